@@ -1,0 +1,7 @@
+"""Automata: the LDGBA value, the LTL → LDGBA translation, HOA input and output."""
+
+from ltlrl.automata.hoa import HOAError, read_hoa, write_hoa
+from ltlrl.automata.ldgba import LDGBA, Edge
+from ltlrl.automata.translation import translate
+
+__all__ = ["LDGBA", "Edge", "translate", "read_hoa", "write_hoa", "HOAError"]
