@@ -140,6 +140,29 @@ class Propositional:
                 return FALSE
         return acc
 
+    def irredundant(self, d: frozenset[int]) -> list[int]:
+        """An irredundant subset of the prime implicants of ``d`` covering the same function.
+
+        Consensus clauses such as G a ∧ G b (from a ∧ G a and ¬a ∧ G b) are dropped when
+        the others cover them, so that they do not glue unrelated clause groups. Temporal
+        atoms occur only positively, so c ⇒ D' reduces to a tautology test over the
+        literals of the clauses of D' whose temporal atoms all occur in c.
+        """
+        kept = sorted(d, key=lambda c: (-c.bit_count(), c))
+        lit = self.lit_mask
+        i = 0
+        while i < len(kept):
+            c = kept[i]
+            others = kept[:i] + kept[i + 1:]
+            ct, cl = c & ~lit, c & lit
+            ccomp = self.complement(cl)
+            cof = [o & lit & ~cl for o in others if (o & ~lit) & ~ct == 0 and not o & ccomp]
+            if cof and self.canon(frozenset(cof)) == TRUE:
+                kept.pop(i)
+            else:
+                i += 1
+        return kept
+
     @staticmethod
     def implies(d1: frozenset[int], d2: frozenset[int]) -> bool:
         """d1 ⇒ d2 propositionally (exact because d2 is in Blake canonical form)."""

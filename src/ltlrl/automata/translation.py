@@ -99,6 +99,40 @@ class _Advice:
         return r
 
 
+def g_scoped_fixpoints(phi: Formula) -> frozenset[Formula]:
+    """[P6] Owl's symmetric selector: the fixpoints worth guessing.
+
+    Only fixpoints below a least fixpoint (F, U, M) that itself lies in a G-scope
+    (operand of G, right operand of R, left operand of W) are collected. Fixpoints
+    outside that are exposed by unfolding and handled by the initial component or
+    the safety remainder.
+    """
+    out: set[Formula] = set()
+    seen: set[tuple[Formula, bool]] = set()
+    stack = [(phi, False)]
+    fix = (fm.UNTIL, fm.STRONG_RELEASE, fm.FINALLY, fm.WEAK_UNTIL, fm.RELEASE, fm.GLOBALLY)
+    while stack:
+        f, scoped = stack.pop()
+        if (f, scoped) in seen:
+            continue
+        seen.add((f, scoped))
+        k = f.kind
+        if scoped and k in (fm.UNTIL, fm.STRONG_RELEASE, fm.FINALLY):
+            out.update(g for g in f.subformulas() if g.kind in fix)
+            continue
+        if scoped:
+            stack.extend((c, True) for c in f.children)
+        elif k == fm.GLOBALLY:
+            stack.append((f.operand, True))
+        elif k == fm.RELEASE:
+            stack.extend([(f.left, False), (f.right, True)])
+        elif k == fm.WEAK_UNTIL:
+            stack.extend([(f.left, True), (f.right, False)])
+        else:
+            stack.extend((c, False) for c in f.children)
+    return frozenset(out)
+
+
 def _subsets(items):
     items = list(items)
     for r in range(len(items) + 1):
@@ -111,11 +145,12 @@ def _subsets(items):
 # ---------------------------------------------------------------------------------
 
 class _Translator:
-    def __init__(self, phi: Formula, aps: tuple[str, ...]):
+    def __init__(self, phi: Formula, aps: tuple[str, ...], selector: bool = True):
         self.phi = phi
         self.prop = Propositional(aps)
         self.advice = _Advice()
         self.n_aps = len(aps)
+        self.selected = g_scoped_fixpoints(phi) if selector else None
 
     # -- letters -----------------------------------------------------------------
     def letters_over(self, care: int) -> list[int]:
@@ -172,7 +207,7 @@ class _Translator:
     def clause_groups(self, d: frozenset[int]) -> list[frozenset[int]]:
         """Union-find over clauses: linked when both co-safety or sharing a ν-subformula."""
         prop = self.prop
-        clauses = sorted(d)
+        clauses = prop.irredundant(d)
         parent = list(range(len(clauses)))
 
         def find(i):
@@ -196,7 +231,7 @@ class _Translator:
         groups: dict[int, list[int]] = {}
         for i, c in enumerate(clauses):
             groups.setdefault(find(i), []).append(c)
-        return [frozenset(g) for g in groups.values()]
+        return [prop.canon(frozenset(g)) for g in groups.values()]
 
     # -- jumps (§2.4) ----------------------------------------------------------------
     def jump_targets(self, q: frozenset[int]) -> list[tuple[frozenset, tuple]]:
@@ -205,8 +240,11 @@ class _Translator:
         for group in self.clause_groups(q):
             if all(prop.clause_is_cosafety(c) for c in group):
                 continue  # the initial component reaches tt by itself (af_μLTL)
-            mus = sorted(frozenset().union(*(prop.mu(c) for c in group)), key=str)
-            nus = sorted(frozenset().union(*(prop.nu(c) for c in group)), key=str)
+            mus = frozenset().union(*(prop.mu(c) for c in group))
+            nus = frozenset().union(*(prop.nu(c) for c in group))
+            if self.selected is not None:
+                mus, nus = mus & self.selected, nus & self.selected
+            mus, nus = sorted(mus, key=str), sorted(nus, key=str)
             group_formula = prop.formula(group)
             for xs in _subsets(mus):
                 rest = prop.dnf(adv.to_safety(group_formula, xs))
@@ -507,7 +545,11 @@ def _live_states(n, succ_rows, jump_rows, k) -> list[bool]:
     return live
 
 
-def translate(formula: str | Formula) -> LDGBA:
-    """Translate an LTL formula (text in Spot syntax, or a ``Formula``) to an LDGBA."""
+def translate(formula: str | Formula, *, selector: bool = True) -> LDGBA:
+    """Translate an LTL formula (text in Spot syntax, or a ``Formula``) to an LDGBA.
+
+    ``selector=False`` guesses every fixpoint at every jump (the plain Master-Theorem
+    construction); the default restricts guesses to G-scoped fixpoints as Owl does.
+    """
     phi = nnf(parse(formula))
-    return _Translator(phi, phi.atoms()).run()
+    return _Translator(phi, phi.atoms(), selector=selector).run()

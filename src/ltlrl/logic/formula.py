@@ -64,6 +64,9 @@ class Formula:
             raise AttributeError("Formula is immutable")
         object.__setattr__(self, key, value)
 
+    def __delattr__(self, key):
+        raise AttributeError("Formula is immutable")
+
     # Convenience accessors -------------------------------------------------------
     @property
     def left(self) -> Formula:
@@ -329,11 +332,13 @@ def _to_spot(f: Formula) -> str:
         s = str(c)
         if c.children:
             cp = _PRECEDENCE[c.kind]
-            # Binary temporal operators and -> / <-> are right-associative in Spot;
-            # every other n-ary operator here is flattened, so equal precedence on
-            # the left needs parentheses only for the right-associative ones.
+            # Binary temporal operators and -> / <-> are right-associative in Spot, so
+            # a same-kind child needs parentheses unless it is the last operand. & and |
+            # are flattened (never a same-kind child); ^ is binary and left-associative,
+            # so a same-kind child needs parentheses unless it is the first operand.
             right_assoc = k in BINARY_TEMPORAL or k in (IMPLIES, EQUIV)
-            need = cp < prec or (cp == prec and (c.kind != k or (right_assoc and i < n - 1)))
+            same_kind_needs = i < n - 1 if right_assoc else i > 0
+            need = cp < prec or (cp == prec and (c.kind != k or same_kind_needs))
             if need:
                 s = f"({s})"
         parts.append(s)

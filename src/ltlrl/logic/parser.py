@@ -74,9 +74,11 @@ def tokenize(text: str) -> list[_Tok]:
                 buf.append(text[j])
                 j += 1
             if j >= n:
-                raise LTLSyntaxError(text, i, "unterminated quoted atom")
+                raise LTLSyntaxError(
+                    text, i, "unterminated quoted atom: expected a closing '\"'"
+                )
             if not buf:
-                raise LTLSyntaxError(text, i, "empty quoted atom")
+                raise LTLSyntaxError(text, i, "empty quoted atom: expected a non-empty name")
             toks.append(_Tok("atom", "".join(buf), i))
             i = j + 1
             continue
@@ -108,7 +110,11 @@ def tokenize(text: str) -> list[_Tok]:
                     toks.append(_Tok("op", val, i))
                 i = j
             else:
-                raise LTLSyntaxError(text, i, f"unexpected character {ch!r}")
+                raise LTLSyntaxError(
+                    text, i,
+                    f"unexpected character {ch!r}: expected an atom, a constant, "
+                    "an operator or a parenthesis",
+                )
     toks.append(_Tok("end", "", n))
     return toks
 
