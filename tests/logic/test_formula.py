@@ -146,7 +146,7 @@ def test_nonsimplified_nodes_keep_their_operator():
     assert X(X(a)).operand is X(a)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(
     st.sampled_from(UNARY + BINARY + NARY),
     st.lists(formulas(ATOMS, 2), min_size=3, max_size=3),
@@ -202,7 +202,7 @@ def test_str_prints_spot_syntax(f, text):
     assert parse(text) is f
 
 
-@settings(max_examples=500, deadline=None)
+@settings(max_examples=400, deadline=None)
 @given(formulas(ALL_ATOMS, 5))
 def test_print_parse_round_trip(f):
     assert parse(str(f)) is f

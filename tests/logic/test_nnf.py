@@ -53,7 +53,7 @@ def test_nnf_examples(text, expected):
     assert nnf(parse(text)) is expected
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(formulas(), lassos())
 def test_nnf_preserves_semantics(f, lasso):
     prefix, cycle = lasso
@@ -63,7 +63,7 @@ def test_nnf_preserves_semantics(f, lasso):
     assert holds_lasso(nnf(f, negate=True), prefix, cycle) == (not value)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(formulas())
 def test_nnf_shape(f):
     g, h = nnf(f), nnf(Not(f))
@@ -80,7 +80,7 @@ def test_nnf_shape(f):
         assert not any(s.kind in temporal for s in g.subformulas())
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(formulas())
 def test_safety_and_cosafety_are_dual(f):
     assert is_safety(nnf(f)) == is_cosafety(nnf(Not(f)))

@@ -13,7 +13,9 @@ Rabin, Streett, co-Büchi, ...) are rejected with an :class:`HOAError` that name
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 from ltlrl.automata.ldgba import LDGBA, Cube, Edge, Guard
 
@@ -58,14 +60,14 @@ def _guard_label(guard: Guard, extra: str | None = None) -> str:
     if not guard:
         return "f"
     cubes = [_cube_label(c, v) for c, v in guard]
+    if any(not lits for lits in cubes):
+        return extra if extra is not None else "t"
     if extra is not None:
         if len(cubes) == 1:
             return "&".join(cubes[0] + [extra])
         body = " | ".join("&".join(lits) if len(lits) == 1 else "(" + "&".join(lits) + ")"
                           for lits in cubes)
         return f"({body})&{extra}"
-    if any(not lits for lits in cubes):
-        return "t"
     if len(cubes) == 1:
         return "&".join(cubes[0])
     return " | ".join(lits[0] if len(lits) == 1 else "(" + "&".join(lits) + ")"
@@ -114,8 +116,7 @@ def write_hoa(aut: LDGBA) -> str:
 # Tokens
 # ---------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class _Tok:
+class _Tok(NamedTuple):
     kind: str  # header, body, end, abort, string, int, ident, alias, punct, eof
     value: str
     line: int
@@ -123,94 +124,70 @@ class _Tok:
     stop: int
 
 
-_PUNCT = "[]{}()!&|"
+_TOKEN = re.compile(
+    r"""(?P<ws>[^\S\n]+)
+      | (?P<nl>\n)
+      | (?P<comment>/\*)
+      | (?P<string>"(?:[^"\\]|\\.)*")
+      | (?P<marker>--(?:BODY|END|ABORT)--)
+      | (?P<int>[0-9]+)
+      | (?P<header>[A-Za-z_][A-Za-z0-9_-]*:)
+      | (?P<ident>[A-Za-z_][A-Za-z0-9_-]*)
+      | (?P<alias>@[A-Za-z0-9_-]+)
+      | (?P<punct>[][{}()!&|])""",
+    re.X | re.S,
+)
+_ESCAPE = re.compile(r"\\(.)", re.S)
 
 
-def _is_ident_char(ch: str) -> bool:
-    return ch.isascii() and (ch.isalnum() or ch in "_-")
+def _skip_comment(text: str, i: int, line: int) -> tuple[int, int]:
+    """Position and line after the (possibly nested) comment opened at ``i``."""
+    start_line, depth, j = line, 1, i + 2
+    while depth:
+        op, cl = text.find("/*", j), text.find("*/", j)
+        if cl < 0:
+            raise _error(start_line, "unterminated comment: expected '*/'")
+        if 0 <= op < cl:
+            depth, k = depth + 1, op + 2
+        else:
+            depth, k = depth - 1, cl + 2
+        line += text.count("\n", j, k)
+        j = k
+    return j, line
 
 
 def _tokenize(text: str) -> list[_Tok]:
     toks: list[_Tok] = []
     i, n, line = 0, len(text), 1
+    match = _TOKEN.match
     while i < n:
-        ch = text[i]
-        if ch == "\n":
-            line += 1
-            i += 1
-        elif ch.isspace():
-            i += 1
-        elif text.startswith("/*", i):
-            start_line, depth = line, 1
-            i += 2
-            while depth:
-                if i >= n:
-                    raise _error(start_line, "unterminated comment: expected '*/'")
-                if text.startswith("/*", i):
-                    depth += 1
-                    i += 2
-                elif text.startswith("*/", i):
-                    depth -= 1
-                    i += 2
-                else:
-                    line += text[i] == "\n"
-                    i += 1
-        elif ch == '"':
-            start, start_line = i, line
-            buf = []
-            i += 1
-            while True:
-                if i >= n:
-                    raise _error(start_line, "unterminated string: expected a closing '\"'")
-                c = text[i]
-                if c == '"':
-                    break
-                if c == "\\" and i + 1 < n:
-                    i += 1
-                    c = text[i]
-                line += c == "\n"
-                buf.append(c)
-                i += 1
-            i += 1
-            toks.append(_Tok("string", "".join(buf), start_line, start, i))
-        elif text.startswith("--", i):
-            j = i + 2
-            while j < n and _is_ident_char(text[j]) and not text.startswith("--", j):
-                j += 1
-            word = text[i + 2:j]
-            if not text.startswith("--", j) or word not in ("BODY", "END", "ABORT"):
-                raise _error(line, f"unexpected {text[i:j + 2]!r}: expected --BODY-- or --END--")
-            toks.append(_Tok(word.lower(), word, line, i, j + 2))
-            i = j + 2
-        elif ch.isdigit():
-            j = i
-            while j < n and text[j].isdigit():
-                j += 1
-            toks.append(_Tok("int", text[i:j], line, i, j))
-            i = j
-        elif ch.isascii() and (ch.isalpha() or ch == "_"):
-            j = i
-            while j < n and _is_ident_char(text[j]):
-                j += 1
-            if j < n and text[j] == ":":
-                toks.append(_Tok("header", text[i:j], line, i, j + 1))
-                i = j + 1
-            else:
-                toks.append(_Tok("ident", text[i:j], line, i, j))
-                i = j
-        elif ch == "@":
-            j = i + 1
-            while j < n and _is_ident_char(text[j]):
-                j += 1
-            if j == i + 1:
+        m = match(text, i)
+        if m is None:
+            if text[i] == '"':
+                raise _error(line, "unterminated string: expected a closing '\"'")
+            if text.startswith("--", i):
+                word = re.match(r"--[A-Za-z_]*-*", text[i:]).group(0)
+                raise _error(line, f"unexpected {word!r}: expected --BODY-- or --END--")
+            if text[i] == "@":
                 raise _error(line, "'@' must be followed by an alias name")
-            toks.append(_Tok("alias", text[i:j], line, i, j))
-            i = j
-        elif ch in _PUNCT:
-            toks.append(_Tok("punct", ch, line, i, i + 1))
-            i += 1
-        else:
-            raise _error(line, f"unexpected character {ch!r}")
+            raise _error(line, f"unexpected character {text[i]!r}")
+        kind, j = m.lastgroup, m.end()
+        if kind == "nl":
+            line += 1
+        elif kind == "comment":
+            j, line = _skip_comment(text, i, line)
+        elif kind == "string":
+            body = m.group(0)[1:-1]
+            toks.append(_Tok("string", _ESCAPE.sub(r"\1", body), line, i, j))
+            line += body.count("\n")
+        elif kind == "marker":
+            word = m.group(0)[2:-2]
+            toks.append(_Tok(word.lower(), word, line, i, j))
+        elif kind == "header":
+            toks.append(_Tok("header", m.group(0)[:-1], line, i, j))
+        elif kind != "ws":
+            toks.append(_Tok(kind, m.group(0), line, i, j))
+        i = j
     toks.append(_Tok("eof", "", line, n, n))
     return toks
 

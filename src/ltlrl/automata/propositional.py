@@ -120,6 +120,15 @@ class Propositional:
         self._canon[key] = out
         return out
 
+    def _absorb(self, clauses: set[int]) -> frozenset[int]:
+        """Drop contradictory clauses and clauses that contain another clause."""
+        cs = sorted((c for c in clauses if not (c & self.complement(c))), key=int.bit_count)
+        kept: list[int] = []
+        for c in cs:
+            if not any(k & ~c == 0 for k in kept):
+                kept.append(c)
+        return frozenset(kept)
+
     def or_(self, *ds: frozenset[int]) -> frozenset[int]:
         if any(d == TRUE for d in ds):
             return TRUE
@@ -135,7 +144,9 @@ class Propositional:
             if acc == TRUE:
                 acc = d
                 continue
-            acc = self.canon({a | b for a in acc for b in d})
+            # Nelson/Blake: multiplying two Blake canonical forms and absorbing gives the
+            # Blake canonical form of the conjunction; no consensus step is needed.
+            acc = self._absorb({a | b for a in acc for b in d})
             if not acc:
                 return FALSE
         return acc

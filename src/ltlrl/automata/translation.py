@@ -22,6 +22,7 @@ from ltlrl.logic import formula as fm
 from ltlrl.logic.formula import Formula
 from ltlrl.logic.nnf import is_cosafety, is_safety, nnf
 from ltlrl.logic.parser import parse
+from ltlrl.logic.simplify import simplify
 
 # An accepting-component state: (safety DNF, GF obligations F(g_i), tracker DNFs).
 AccState = tuple[frozenset, tuple[Formula, ...], tuple[frozenset, ...]]
@@ -551,5 +552,5 @@ def translate(formula: str | Formula, *, selector: bool = True) -> LDGBA:
     ``selector=False`` guesses every fixpoint at every jump (the plain Master-Theorem
     construction); the default restricts guesses to G-scoped fixpoints as Owl does.
     """
-    phi = nnf(parse(formula))
+    phi = simplify(nnf(parse(formula)))
     return _Translator(phi, phi.atoms(), selector=selector).run()

@@ -62,7 +62,8 @@ def is_safety(f: Formula) -> bool:
 
 def is_propositional(f: Formula) -> bool:
     """No temporal operator at all."""
-    return all(g.kind in _PROP_OPS - {fm.NEXT} for g in f.subformulas())
+    boolean = (_PROP_OPS - {fm.NEXT}) | {fm.IMPLIES, fm.EQUIV, fm.XOR}
+    return all(g.kind in boolean for g in f.subformulas())
 
 
 def is_nnf(f: Formula) -> bool:
