@@ -4,7 +4,7 @@ Reads ``../shared/data/owl-ldgba-sizes.json`` (Owl's ε-free state counts, gener
 Büchi, no portfolio), translates every formula with at most ``--max-atoms`` atoms, and
 prints one row per formula plus totals. Writes the rows and a summary as JSON.
 
-    python benchmarks/translator_sizes.py [--max-atoms 7] [--out benchmarks/results/translator_sizes.json]
+    python benchmarks/translator_sizes.py [--max-atoms 7] [--timeout 30] [--out FILE.json]
 """
 
 from __future__ import annotations
@@ -90,7 +90,8 @@ def main(argv=None) -> int:
                 print(f"{row['ours_states']:6d} {row['owl_states']:6d} {row['ms']:9.1f}  "
                       f"{e['formula']}{mark}")
             else:
-                print(f"{'-':>6} {row['owl_states']:6d} {'-':>9}  {e['formula']}  [{status}: {res}]")
+                print(f"{'-':>6} {row['owl_states']:6d} {'-':>9}  {e['formula']}"
+                      f"  [{status}: {res}]")
 
     ok = [r for r in rows if r["status"] == "ok"]
     ours = sum(r["ours_states"] for r in ok)

@@ -7,7 +7,7 @@ canonical hash-consed values) using every operator of ``ltlrl.logic``; ``lassos(
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 from hypothesis import strategies as st
 
@@ -24,7 +24,7 @@ BINARY = (fm.Implies, fm.Equiv, fm.Xor, fm.U, fm.R, fm.W, fm.M)
 NARY = (fm.And, fm.Or)
 
 
-@lru_cache(maxsize=None)
+@cache
 def formulas(atoms: tuple[str, ...] = ATOMS, max_depth: int = 5) -> st.SearchStrategy:
     """Formulas over ``atoms`` of nesting depth at most ``max_depth``, every operator."""
     atoms = tuple(atoms)
@@ -51,7 +51,7 @@ def letters(atoms: tuple[str, ...] = ATOMS) -> st.SearchStrategy:
 def lassos(
     atoms: tuple[str, ...] = ATOMS, max_prefix: int = 3, max_cycle: int = 3
 ) -> st.SearchStrategy:
-    """``(prefix, cycle)`` with ``0 <= len(prefix) <= max_prefix``, ``1 <= len(cycle) <= max_cycle``."""
+    """``(prefix, cycle)``: ``len(prefix) <= max_prefix``, ``1 <= len(cycle) <= max_cycle``."""
     letter = letters(atoms)
     return st.tuples(
         st.lists(letter, min_size=0, max_size=max_prefix),

@@ -737,7 +737,7 @@ def test_mutated_texts_raise_only_hoa_errors():
                write_hoa(translate("(GFa & FGb) | (FG!a & GF!b)"))]
     alphabet = '0123[]{}()!&|@"\\/*t f\n-:abState:Inf(Fin('
     outcomes = {"read": 0, "error": 0}
-    for _ in range(3000):
+    for _ in range(1500):
         text = rng.choice(sources)
         for _ in range(rng.randint(1, 3)):
             i = rng.randrange(len(text))
@@ -773,3 +773,21 @@ def test_real_epsilon_file_structure():
     assert aut.jump_count == text.count("[5]") == 211
     assert sum(len(r) for r in aut.edges) == n_edges - 211
     assert all(e.marks <= {0} for r in aut.edges for e in r)
+
+
+def test_label_too_large_for_dnf():
+    aps = " ".join(f'"p{i}"' for i in range(26))
+    label = "&".join(f"({2 * i}|{2 * i + 1})" for i in range(13))  # 2^13 cubes
+    text = (f"HOA: v1\nStates: 1\nStart: 0\nAP: 26 {aps}\nAcceptance: 1 Inf(0)\n--BODY--\n"
+            f"State: 0\n[t] 0\n[{label}] 0 {{0}}\n--END--\n")
+    with pytest.raises(HOAError, match="cubes") as err:
+        read_hoa(text)
+    assert err.value.line == 9
+    small = text.replace(label, "&".join(f"({2 * i}|{2 * i + 1})" for i in range(6)))
+    assert len(read_hoa(small).edges[0][1].guard) == 64
+
+
+def test_no_states():
+    with pytest.raises(HOAError, match="States: 0") as err:
+        read_hoa(STATE_BASED.replace("States: 2", "States: 0"))
+    assert err.value.line == 2

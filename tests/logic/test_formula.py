@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import os
 import pickle
 import subprocess
 import sys
@@ -13,8 +14,24 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ltlrl.logic import (
-    F, G, M, R, U, W, X, And, Equiv, Formula, Implies, Not, Or, Xor, ap, evaluate_lasso, ff,
-    parse, tt,
+    And,
+    Equiv,
+    F,
+    G,
+    Implies,
+    M,
+    Not,
+    Or,
+    R,
+    U,
+    W,
+    X,
+    Xor,
+    ap,
+    evaluate_lasso,
+    ff,
+    parse,
+    tt,
 )
 from ltlrl.logic import formula as fm
 from tests.logic.reference import apply_op, successors
@@ -108,7 +125,7 @@ def test_pickle_in_a_fresh_process_rebuilds_the_interned_value():
     )
     out = subprocess.run(
         [sys.executable, "-c", code], input=data, capture_output=True, check=True,
-        env={"PYTHONPATH": str(SRC)},
+        env={**os.environ, "PYTHONPATH": str(SRC)},
     )
     assert out.stdout.decode().strip() == str(f)
 

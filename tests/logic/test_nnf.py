@@ -6,7 +6,23 @@ import pytest
 from hypothesis import given, settings
 
 from ltlrl.logic import (
-    F, G, M, R, U, W, X, And, Not, Or, ap, ff, holds_lasso, is_cosafety, is_safety, nnf, parse,
+    And,
+    F,
+    G,
+    M,
+    Not,
+    Or,
+    R,
+    U,
+    W,
+    X,
+    ap,
+    ff,
+    holds_lasso,
+    is_cosafety,
+    is_safety,
+    nnf,
+    parse,
     tt,
 )
 from ltlrl.logic import formula as fm
@@ -117,5 +133,7 @@ def test_is_nnf_and_is_propositional():
     assert not is_nnf(parse("a -> b"))
     assert not is_nnf(parse("a ^ b"))
     assert is_propositional(parse("!a & (b -> c)"))
+    assert is_propositional(parse("(a <-> b) ^ c"))
+    assert is_propositional(parse("true"))
     assert not is_propositional(parse("a & X b"))
     assert not is_propositional(parse("F a"))

@@ -5,8 +5,25 @@ from __future__ import annotations
 import pytest
 
 from ltlrl.logic import (
-    F, G, M, R, U, W, X, And, Equiv, Formula, Implies, LTLSyntaxError, Not, Or, Xor, ap, ff,
-    parse, tt,
+    And,
+    Equiv,
+    F,
+    Formula,
+    G,
+    Implies,
+    LTLSyntaxError,
+    M,
+    Not,
+    Or,
+    R,
+    U,
+    W,
+    X,
+    Xor,
+    ap,
+    ff,
+    parse,
+    tt,
 )
 
 a, b, c, d = ap("a"), ap("b"), ap("c"), ap("d")

@@ -1,12 +1,13 @@
 """HOA v1 input and output (the Hanoi Omega-Automata format).
 
 :func:`write_hoa` prints an :class:`~ltlrl.automata.ldgba.LDGBA` with transition-based
-(generalized) Büchi acceptance. ε-jumps have no HOA counterpart; as Owl and Mungojerrie
-do, they are written as edges labelled by an extra atomic proposition named ``epsilon``
-(appended after the automaton's own APs), and letter edges then carry ``!epsilon``.
+(generalized) Büchi acceptance. ε-jumps have no HOA counterpart; as in Mungojerrie's
+files, they are written as edges labelled by an extra atomic proposition named
+``epsilon`` (appended after the automaton's own APs), and letter edges carry ``!epsilon``.
 
 :func:`read_hoa` reads automata as written by Owl, Spot, Rabinizer and Mungojerrie:
-explicit or implicit labels, state labels, aliases, state- or transition-based marks,
+explicit or implicit labels, state labels (``State: [label] q``, the label before the
+state number as the HOA grammar has it), aliases, state- or transition-based marks,
 and Büchi, generalized-Büchi or ``t`` acceptance. Conditions using ``Fin`` (parity,
 Rabin, Streett, co-Büchi, ...) are rejected with an :class:`HOAError` that names them.
 """
@@ -21,6 +22,9 @@ from ltlrl.automata.ldgba import LDGBA, Cube, Edge, Guard
 
 EPSILON = "epsilon"
 """The reserved AP name whose edges are ε-jumps."""
+
+_MAX_STATES = 10_000_000
+_MAX_CUBES = 1 << 12  # per label and step of the disjunctive normal form
 
 
 class HOAError(ValueError):
@@ -363,6 +367,10 @@ def _simplify(cubes: list[Cube]) -> list[Cube]:
     return kept
 
 
+class _TooLarge(Exception):
+    """A label whose disjunctive normal form exceeds ``_MAX_CUBES`` cubes."""
+
+
 class _Labels:
     """DNF conversion of label expressions, with alias expansion."""
 
@@ -393,9 +401,13 @@ class _Labels:
         conj = (k == "and") != neg  # De Morgan under negation
         parts = [self.dnf(c, neg) for c in node[1]]
         if not conj:
+            if sum(map(len, parts)) > _MAX_CUBES:
+                raise _TooLarge
             return _simplify([c for p in parts for c in p])
         acc: list[Cube] = [(0, 0)]
         for p in parts:
+            if len(acc) * len(p) > _MAX_CUBES:
+                raise _TooLarge
             acc = _simplify([r for a in acc for b in p if (r := _cube_and(a, b)) is not None])
             if not acc:
                 break
@@ -483,6 +495,9 @@ class _Reader:
             elif name == "States":
                 self.n_states = int(v.expect("int", None, "the number of states").value)
                 self.states_line = line
+                if not 0 < self.n_states <= _MAX_STATES:
+                    raise _error(line, f"'States: {self.n_states}': ltlrl reads automata "
+                                       f"with 1 to {_MAX_STATES} states")
             elif name == "Start":
                 if self.start is not None:
                     raise _error(line, "several initial states (a second 'Start:'): "
@@ -645,13 +660,14 @@ class _Reader:
                                          "initial state")
         if self.n_states is None:
             n = max([self.start, self.max_target, *states]) + 1
+            if n > _MAX_STATES:
+                raise _error(self.body_line, f"state index {n - 1} is too large without a "
+                                             "'States:' header item")
         else:
             n = self.n_states
             if self.start >= n:
                 raise _error(self.start_line, f"initial state {self.start} out of range: "
                                               f"'States: {n}' allows 0..{n - 1}")
-        if n == 0:
-            raise _error(self.states_line, "the automaton has no states")
         aps = self.aps
         eps = aps.index(EPSILON) if EPSILON in aps else None
         full = (1 << len(aps)) - 1
@@ -678,7 +694,11 @@ class _Reader:
                     cubes = [(full, k)]
                 else:
                     lab = st.label if st.label is not None else e.label
-                    cubes = labels.dnf(lab)
+                    try:
+                        cubes = labels.dnf(lab)
+                    except _TooLarge:
+                        raise _error(e.line, f"the label of this edge of state {q} needs "
+                                             f"more than {_MAX_CUBES} cubes") from None
                 if eps is not None:
                     b = 1 << eps
                     letter = [(c, v) for c, v in cubes if not (c & b and v & b)]

@@ -239,7 +239,8 @@ class LDGBA:
         return labels, ok
 
     # -- words ------------------------------------------------------------------------
-    def accepts_lasso(self, prefix: Sequence[Iterable[str]], cycle: Sequence[Iterable[str]]) -> bool:
+    def accepts_lasso(self, prefix: Sequence[Iterable[str]],
+                      cycle: Sequence[Iterable[str]]) -> bool:
         """Whether the word prefix · cycle^ω (sets of proposition names) is accepted.
 
         Explores the graph of (state, position) pairs; the word is accepted iff a

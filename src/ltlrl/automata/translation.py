@@ -28,6 +28,13 @@ from ltlrl.logic.simplify import simplify
 AccState = tuple[frozenset, tuple[Formula, ...], tuple[frozenset, ...]]
 
 
+MAX_STATE_APS = 16
+
+
+class TranslationLimitError(ValueError):
+    """The formula is beyond what the translator handles (reported, never a hang)."""
+
+
 # ---------------------------------------------------------------------------------
 # The advice substitutions of the Master Theorem
 # ---------------------------------------------------------------------------------
@@ -89,9 +96,11 @@ class _Advice:
         if not f.children or k == fm.NOT:
             r = f
         elif k == fm.WEAK_UNTIL:
-            r = fm.tt if f in ys else fm.U(self.to_cosafety(f.left, ys), self.to_cosafety(f.right, ys))
+            r = fm.tt if f in ys else fm.U(self.to_cosafety(f.left, ys),
+                                           self.to_cosafety(f.right, ys))
         elif k == fm.RELEASE:
-            r = fm.tt if f in ys else fm.M(self.to_cosafety(f.left, ys), self.to_cosafety(f.right, ys))
+            r = fm.tt if f in ys else fm.M(self.to_cosafety(f.left, ys),
+                                           self.to_cosafety(f.right, ys))
         elif k == fm.GLOBALLY:
             r = fm.tt if f in ys else fm.ff
         else:
@@ -157,6 +166,11 @@ class _Translator:
     def letters_over(self, care: int) -> list[int]:
         """All assignments to the APs in ``care`` (other APs false), as letters."""
         idx = [i for i in range(self.n_aps) if care >> i & 1]
+        if len(idx) > MAX_STATE_APS:
+            raise TranslationLimitError(
+                f"one automaton state depends on {len(idx)} propositions "
+                f"({', '.join(self.prop.aps[i] for i in idx[:6])}, ...); ltlrl enumerates "
+                f"the letters of a state and supports at most {MAX_STATE_APS}")
         out = []
         for bits in range(1 << len(idx)):
             letter = 0
@@ -255,7 +269,8 @@ class _Translator:
                     gfs = self.gf_set(adv.to_cosafety(psi, ys) for psi in xs)
                     if gfs is None:
                         continue
-                    safety = prop.and_(rest, *(prop.dnf(fm.G(adv.to_safety(psi, xs))) for psi in ys))
+                    safety = prop.and_(
+                        rest, *(prop.dnf(fm.G(adv.to_safety(psi, xs))) for psi in ys))
                     safety = prop.unfold(safety)
                     if safety == FALSE:
                         continue
@@ -272,7 +287,8 @@ class _Translator:
     def maximal(self, targets) -> list[tuple[frozenset, tuple]]:
         """[P7] drop targets whose language is contained in another target's."""
         prop = self.prop
-        items = sorted(targets, key=lambda t: (len(t[1]), len(t[0]), sorted(t[0]), [str(g) for g in t[1]]))
+        items = sorted(targets, key=lambda t: (len(t[1]), len(t[0]), sorted(t[0]),
+                                               [str(g) for g in t[1]]))
         kept: list[tuple[frozenset, tuple]] = []
         for i, (s1, g1) in enumerate(items):
             dominated = False

@@ -10,7 +10,7 @@ this for its "ψ ∈ X" tests).
 from __future__ import annotations
 
 import re
-from typing import Iterator
+from collections.abc import Iterator
 
 # Operator kinds. Binary temporal operators take (left, right) in Spot's order.
 TRUE, FALSE, AP, NOT, AND, OR, IMPLIES, EQUIV, XOR = (

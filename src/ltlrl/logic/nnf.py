@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 from ltlrl.logic import formula as fm
 from ltlrl.logic.formula import Formula
@@ -13,7 +13,7 @@ _DUAL = {
 }
 
 
-@lru_cache(maxsize=None)
+@cache
 def nnf(f: Formula, negate: bool = False) -> Formula:
     """``f`` (or ``¬f``) with negations on atoms only and no ->, <->, ^."""
     k = f.kind
@@ -44,7 +44,7 @@ _NU_OPS = {fm.WEAK_UNTIL, fm.RELEASE, fm.GLOBALLY}
 _PROP_OPS = {fm.TRUE, fm.FALSE, fm.AP, fm.NOT, fm.AND, fm.OR, fm.NEXT}
 
 
-@lru_cache(maxsize=None)
+@cache
 def is_cosafety(f: Formula) -> bool:
     """Syntactically co-safety (μLTL) for an NNF formula: no W, R, G."""
     if f.kind in _NU_OPS:
@@ -52,7 +52,7 @@ def is_cosafety(f: Formula) -> bool:
     return all(is_cosafety(c) for c in f.children)
 
 
-@lru_cache(maxsize=None)
+@cache
 def is_safety(f: Formula) -> bool:
     """Syntactically safety (νLTL) for an NNF formula: no U, M, F."""
     if f.kind in _MU_OPS:

@@ -37,7 +37,7 @@ def evaluate_lasso(f: Formula, prefix: Sequence[Letter], cycle: Sequence[Letter]
         raise ValueError("a lasso needs a non-empty cycle")
     word = [frozenset(s) for s in list(prefix) + list(cycle)]
     n = len(word)
-    nxt = list(range(1, n)) + [0]
+    nxt = list(range(1, n)) + [len(prefix)]
     values: dict[Formula, list[bool]] = {}
     for g in f.subformulas():
         k = g.kind

@@ -9,7 +9,7 @@ disjunctions of many GF) obligations.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 from ltlrl.logic import formula as fm
 from ltlrl.logic.formula import Formula
@@ -45,7 +45,7 @@ def _merge(children, junction):
     return junction(*(rest + out))
 
 
-@lru_cache(maxsize=None)
+@cache
 def simplify(f: Formula) -> Formula:
     """An equivalent NNF formula with merged G/FG/X conjuncts and F/GF/X disjuncts."""
     if not f.children:

@@ -1,0 +1,5 @@
+import sys
+
+from ltlrl.cli import main
+
+sys.exit(main())
