@@ -53,7 +53,7 @@ def test_bundled_example_file(capsys):
 
 
 @pytest.mark.parametrize("argv,needle", [
-    (["translate", "G F a &"], "position 7"),
+    (["translate", "G F a &"], "found end of input at position 8"),
     (["translate", "a $ b"], "unexpected character"),
     (["translate", "(a"], "expected ')'"),
     (["translate", "missing.ltl"], "no such formula file"),

@@ -198,13 +198,16 @@ def test_x_chain_needs_three_states():
 
 def test_successors_use_only_mentioned_propositions():
     """A state's edges are computed over the APs it mentions, not the whole alphabet."""
-    props = [f"p{i}" for i in range(14)]
-    text = " & ".join(f"G F {p}" for p in props[:2]) + " & " + " & ".join(
-        f"G(!{p} | X {p})" for p in props[2:])
-    aut = translate(text)
-    assert aut.aps == tuple(sorted(props))
-    # Every guard is a cube over few propositions, never an enumeration of 2^14 letters.
-    assert sum(len(e.guard) for row in aut.edges for e in row) < 2000
+    props = [f"p{i:02d}" for i in range(14)]
+    text = props[-1]
+    for p in reversed(props[:-1]):
+        text = f"{p} & X({text})"
+    aut = translate(f"({text}) & G F q")
+    assert len(aut.aps) == 15
+    widest = max(c.bit_count() for row in aut.edges for e in row for c, _ in e.guard)
+    assert widest <= 2  # each state reads its own p_i (and q), never all 15 propositions
+    assert aut.accepts_lasso([{p} for p in props], [{"q"}])
+    assert not aut.accepts_lasso([{p} for p in props[:-1]], [{"q"}])
 
 
 def test_too_many_propositions_in_one_state_is_a_clear_error():
