@@ -182,7 +182,11 @@ class _Translator:
 
     # -- GF obligations -------------------------------------------------------------
     def gf_body(self, g: Formula) -> Formula:
-        """A body g' with GF g ≡ GF g' and g' simpler."""
+        """A body g' with GF g ≡ GF g' and g' simpler.
+
+        GF Xψ ≡ GF Fψ ≡ GF ψ, GF(ψ1 U ψ2) ≡ GF ψ2, GF(ψ1 M ψ2) ≡ GF(ψ1 ∧ ψ2), and
+        through disjunctions since GF(ψ1 ∨ ψ2) ≡ GF ψ1 ∨ GF ψ2.
+        """
         while True:
             k = g.kind
             if k in (fm.NEXT, fm.FINALLY):
@@ -191,6 +195,11 @@ class _Translator:
                 g = g.right
             elif k == fm.STRONG_RELEASE:
                 g = fm.And(g.left, g.right)
+            elif k == fm.OR:
+                h = fm.Or(*(self.gf_body(c) for c in g.children))
+                if h is g:
+                    return g
+                g = h
             else:
                 return g
 
