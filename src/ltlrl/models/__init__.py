@@ -1,0 +1,59 @@
+"""PL-MDP models: the array value, loaders for JSON, grid-world TOML and PRISM files."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+from ltlrl.models.errors import ModelError
+from ltlrl.models.grid import build_grid, load_grid_toml
+from ltlrl.models.json_format import load_plmdp_json, plmdp_to_dict
+from ltlrl.models.plmdp import PLMDP, GridInfo
+
+PRISM_SUFFIXES = (".prism", ".pm", ".nm")
+SUFFIXES = (".json", ".toml") + PRISM_SUFFIXES
+
+
+def load_model(path: str | os.PathLike[str],
+               constants: Mapping[str, object] | str | None = None) -> PLMDP:
+    """Load a model file, choosing the loader by suffix (.json, .toml, .prism/.pm/.nm).
+
+    ``constants`` (values for undefined PRISM constants) only applies to PRISM files.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ModelError(f"no such model file: {p}")
+    suffix = p.suffix.lower()
+    if suffix not in SUFFIXES:
+        raise ModelError(f"{p}: unknown model file type {p.suffix or '(no suffix)'!r} "
+                         f"(expected one of {', '.join(SUFFIXES)})")
+    if suffix in PRISM_SUFFIXES:
+        try:
+            from ltlrl.models.prism import load_prism
+        except ModuleNotFoundError as e:
+            if e.name == "stormpy":
+                raise ModelError(f"{p}: reading PRISM files needs stormpy "
+                                 "(pip install 'ltlrl[prism]')") from None
+            if e.name != "ltlrl.models.prism":
+                raise
+            raise ModelError(f"{p}: PRISM import is not available in this installation"
+                             ) from None
+        return load_prism(p, constants)
+    if constants:
+        raise ModelError(f"{p}: constants can only be given for PRISM models")
+    if suffix == ".json":
+        return load_plmdp_json(p)
+    return load_grid_toml(p)
+
+
+__all__ = [
+    "PLMDP",
+    "GridInfo",
+    "ModelError",
+    "build_grid",
+    "load_grid_toml",
+    "load_model",
+    "load_plmdp_json",
+    "plmdp_to_dict",
+]

@@ -1,0 +1,446 @@
+"""PRISM import through stormpy (optional dependency: ``pip install 'ltlrl[prism]'``).
+
+A PRISM ``mdp`` (or ``dtmc``: one action per state) is parsed and built as an explicit
+sparse model by Storm, then copied into a :class:`PLMDP`:
+
+- states: Storm's reachable states, named by their valuations (``"x=0,y=1"``,
+  booleans as ``true``/``false``); ``initial`` is the model's single initial state;
+- actions: the command labels (``[a] ...`` gives ``a``); unlabelled commands, and the
+  self-loops Storm adds to deadlock states, are ``tau``. When a state has several choices
+  with the same name, the second is ``a#2``, the third ``a#3``, and so on;
+- labels: every ``label "x" = ...;`` is the proposition ``x`` (in declaration order);
+  Storm's built-in ``init`` and ``deadlock`` are left out unless ``builtin_labels``.
+  Each state's label is its set of labels with probability 1 (PRISM labels are
+  deterministic), so the word is L(s0) L(s1) ... exactly as in Storm/PRISM.
+
+Constants: ``constants`` gives values as a mapping (``{"N": 3, "p": 0.5}``) or a PRISM-style
+string (``"N=3,p=0.5"``). Undefined constants must all be given. A constant that has a
+default in the file (``const int N = 5;``) may be overridden too: Storm refuses to redefine
+a constant, so the default is removed from a copy of the source text before parsing.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import os
+import re
+import tempfile
+from collections.abc import Mapping
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+from ltlrl.models.errors import ModelError
+from ltlrl.models.plmdp import PLMDP
+
+__all__ = ["load_prism"]
+
+UNLABELLED_ACTION = "tau"
+BUILTIN_LABELS = ("init", "deadlock")
+_MAX_PROPS = 63  # label sets are int64 bitmasks
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+def load_prism(
+    path: str | os.PathLike[str],
+    constants: Mapping[str, object] | str | None = None,
+    *,
+    builtin_labels: bool = False,
+) -> PLMDP:
+    """Load a PRISM ``mdp``/``dtmc`` file as a PL-MDP with deterministic labels.
+
+    Raises :class:`ModelError` (one line, naming the file) for a missing file, a syntax
+    error, undefined or unknown constants, several initial states, or an unsupported
+    model type.
+    """
+    try:
+        import stormpy
+    except ImportError:
+        raise ModelError("PRISM models need stormpy: pip install 'ltlrl[prism]'") from None
+
+    p = Path(path)
+    where = str(path)
+    if not p.is_file():
+        raise ModelError(f"no such model file: {where}")
+    definitions = _normalise_constants(constants, where)
+
+    with _quiet(stormpy):
+        program = _parse(stormpy, p, where, definitions)
+        model = _build(stormpy, program, where)
+        return _to_plmdp(model, program, p, where, builtin_labels)
+
+
+# --------------------------------------------------------------------------------------
+# Parsing and constants
+# --------------------------------------------------------------------------------------
+
+@contextmanager
+def _quiet(stormpy):
+    """Silence Storm's own log output; errors reach the caller as ModelError instead."""
+    dev = stormpy.developer
+    old = dev.get_log_level()
+    dev.set_log_level(dev.LogLevel.OFF)
+    try:
+        yield
+    finally:
+        dev.set_log_level(old)
+
+
+def _normalise_constants(constants, where: str) -> dict[str, str]:
+    """Constant definitions as ``name -> PRISM expression text``, in the order given."""
+    if constants is None:
+        return {}
+    out: dict[str, str] = {}
+    if isinstance(constants, str):
+        for part in _split_top_level(constants):
+            if not part.strip():
+                continue
+            name, eq, value = part.partition("=")
+            name, value = name.strip(), value.strip()
+            if not eq or not _NAME.match(name) or not value:
+                raise ModelError(f"{where}: bad constant definition {part.strip()!r} "
+                                 "(expected NAME=VALUE, e.g. 'N=3,p=0.5')")
+            out[name] = value
+        return out
+    if not isinstance(constants, Mapping):
+        raise ModelError(f"{where}: constants must be a mapping or a string like 'N=3,p=0.5'")
+    for name, value in constants.items():
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise ModelError(f"{where}: bad constant name {name!r}")
+        if isinstance(value, bool | np.bool_):
+            text = "true" if value else "false"
+        elif isinstance(value, numbers.Integral):
+            text = str(int(value))
+        elif isinstance(value, numbers.Real):
+            text = _float_text(float(value), name, where)
+        elif isinstance(value, str) and value.strip():
+            text = value.strip()
+        else:
+            raise ModelError(f"{where}: constant {name!r} has unsupported value {value!r} "
+                             "(use a bool, int, float or PRISM expression text)")
+        out[name] = text
+    return out
+
+
+def _float_text(x: float, name: str, where: str) -> str:
+    """A float as PRISM text: its short decimal form, or an exact fraction when that
+    form needs an exponent (Storm's expression parser has no ``1e-9``)."""
+    if not math.isfinite(x):
+        raise ModelError(f"{where}: constant {name!r} must be finite, not {x!r}")
+    text = repr(x)
+    if "e" in text or "E" in text:
+        num, den = x.as_integer_ratio()
+        text = f"{num}/{den}" if num >= 0 else f"-({-num}/{den})"
+    return text
+
+
+def _split_top_level(text: str) -> list[str]:
+    """Split at commas that are not inside parentheses (``N=min(2,3),p=0.5``)."""
+    parts, depth, start = [], 0, 0
+    for i, ch in enumerate(text):
+        if ch == "(":
+            depth += 1
+        elif ch == ")":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    parts.append(text[start:])
+    return parts
+
+
+def _storm_message(exc: BaseException, where: str, source_path: str | None = None) -> str:
+    """One line from a Storm exception: drop the C++ exception class, keep the first line,
+    and add the source line a parse error points at."""
+    text = str(exc).strip()
+    if source_path:
+        text = text.replace(source_path, where)
+    text = re.sub(r"^(?:[A-Za-z]+(?:Exception|Error):\s*)+", "", text)
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    if not lines:
+        return f"{where}: {type(exc).__name__}"
+    msg = re.sub(r"[,:]?\s*here:?$", "", lines[0].strip()).rstrip(":,")
+    msg = re.sub(r"\s+", " ", msg)
+    if len(lines) > 1 and not set(lines[1].strip()) <= {"^"}:
+        msg += f" near: {lines[1].strip()}"
+    return f"{where}: {msg}"
+
+
+def _formula_line(source: str, message: str) -> str:
+    """Storm reports a bad ``formula p = ...`` without its line; find it."""
+    m = re.search(r"formula '([A-Za-z_][A-Za-z0-9_]*)'", message)
+    if not m:
+        return message
+    pat = re.compile(rf"^\s*formula\s+{re.escape(m.group(1))}\s*=\s*(.*?);?\s*$")
+    for i, line in enumerate(source.splitlines(), 1):
+        found = pat.match(line)
+        if found:
+            return f"{message} (line {i}: {found.group(1).strip()})"
+    return message
+
+
+def _parse_file(stormpy, file: str, where: str, source: str):
+    try:
+        return stormpy.parse_prism_program(file)
+    except Exception as e:  # Storm raises RuntimeError/StormError with C++ text
+        raise ModelError(_formula_line(source, _storm_message(e, where, file))) from None
+
+
+def _parse(stormpy, p: Path, where: str, definitions: dict[str, str]):
+    try:
+        source = p.read_text(encoding="utf-8", errors="replace")
+    except OSError as e:
+        raise ModelError(f"{where}: cannot read the file ({e.strerror})") from None
+    program = _parse_file(stormpy, str(p), where, source)
+    if definitions:
+        declared = {c.name: c for c in program.constants}
+        unknown = [n for n in definitions if n not in declared]
+        if unknown:
+            listing = ", ".join(declared) or "none"
+            raise ModelError(f"{where}: unknown constant{'s' * (len(unknown) > 1)} "
+                             f"{', '.join(unknown)} (the model declares: {listing})")
+        overridden = [n for n in definitions if declared[n].defined]
+        if overridden:
+            program = _parse_without_defaults(stormpy, source, overridden, where)
+        spec = ",".join(f"{n}={v}" for n, v in definitions.items())
+        try:
+            program, _ = stormpy.instantiate_constants(program, spec)
+        except Exception as e:
+            raise ModelError(_storm_message(e, where).replace(": ", ": constants: ", 1)
+                             ) from None
+    if program.has_undefined_constants:
+        names = [c.name for c in program.get_undefined_constants()]
+        example = ",".join(f"{n}=..." for n in names)
+        raise ModelError(f"{where}: undefined constant{'s' * (len(names) > 1)} "
+                         f"{', '.join(names)}: give {'them' if len(names) > 1 else 'it'} "
+                         f"a value (constants='{example}')")
+    model_type = str(program.model_type).rsplit(".", 1)[-1]
+    if model_type not in ("MDP", "DTMC"):
+        raise ModelError(f"{where}: {model_type.lower()} models are not supported "
+                         "(only mdp and dtmc)")
+    return program
+
+
+def _parse_without_defaults(stormpy, source: str, names: list[str], where: str):
+    """Re-parse ``source`` with the defaults of the constants ``names`` removed."""
+    comments = [m.span() for m in re.finditer(r"//[^\n]*", source)]
+
+    def in_comment(pos: int) -> bool:
+        return any(a <= pos < b for a, b in comments)
+
+    text = source
+    for name in names:
+        pat = re.compile(
+            rf"(\bconst\s+(?:(?:int|double|bool)\s+)?{re.escape(name)})\s*=([^;]*);")
+        hits = [m for m in pat.finditer(text) if not in_comment(m.start())]
+        if len(hits) != 1:
+            raise ModelError(f"{where}: cannot override constant {name!r}: its declaration "
+                             "'const ... = ...;' was not found")
+        m = hits[0]
+        # Keep the line structure so that Storm's line numbers stay right.
+        replacement = m.group(1) + ";" + "\n" * m.group(0).count("\n")
+        text = text[:m.start()] + replacement + text[m.end():]
+        comments = [m.span() for m in re.finditer(r"//[^\n]*", text)]
+    fd, tmp = tempfile.mkstemp(suffix=".prism", prefix="ltlrl-")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        return _parse_file(stormpy, tmp, where, text)
+    finally:
+        os.unlink(tmp)
+
+
+def _build(stormpy, program, where: str):
+    options = stormpy.BuilderOptions()
+    options.set_build_all_labels()
+    options.set_build_state_valuations()
+    options.set_build_choice_labels()
+    try:
+        return stormpy.build_model(program, options=options)
+    except Exception as e:
+        message = _storm_message(e, where)
+        if "initial state" in message:
+            message += _fractional_inits(program)
+        raise ModelError(message) from None
+
+
+def _fractional_inits(program) -> str:
+    """Explain the usual cause of "no single initial state": an integer variable whose
+    initial value is a fraction (in PRISM ``M/2`` is a real, 3.5 for M = 7)."""
+    found = []
+    variables = list(program.global_integer_variables)
+    for module in program.modules:
+        variables += list(module.integer_variables)
+    for var in variables:
+        try:
+            value = var.initial_value_expression.evaluate_as_double()
+        except Exception:
+            continue
+        if value != int(value):
+            found.append(f"{var.name} starts at {var.initial_value_expression} = {value:g}")
+    if not found:
+        return ""
+    return (f" ({'; '.join(found)}, not an integer: in PRISM '/' is real division; "
+            "use floor(...) or override the constant)")
+
+
+# --------------------------------------------------------------------------------------
+# Copying Storm's sparse model into PLMDP arrays
+# --------------------------------------------------------------------------------------
+
+def _to_plmdp(model, program, p: Path, where: str, builtin_labels: bool) -> PLMDP:
+    S = model.nr_states
+    initial = list(model.initial_states)
+    if len(initial) != 1:
+        raise ModelError(f"{where}: the model has {len(initial)} initial states; "
+                         "exactly one is needed")
+    matrix = model.transition_matrix
+    C = matrix.nr_rows
+
+    # Choices: Storm's row groups are the states' choices.
+    if model.is_nondeterministic_model:
+        choice_ptr = np.asarray(list(model.nondeterministic_choice_indices), dtype=np.int64)
+    else:
+        choice_ptr = np.arange(S + 1, dtype=np.int64)
+    if len(choice_ptr) != S + 1 or choice_ptr[-1] != C:
+        raise ModelError(f"{where}: unexpected choice structure in Storm's model")
+
+    # Transitions: one pass over all entries, row lengths row by row.
+    lengths = np.fromiter((len(matrix.get_row(r)) for r in range(C)), dtype=np.int64, count=C)
+    total = int(lengths.sum())
+    cols = np.empty(total, dtype=np.int64)
+    vals = np.empty(total, dtype=np.float64)
+    if C:
+        for k, entry in enumerate(matrix.row_iter(0, C - 1)):  # both bounds inclusive
+            cols[k] = entry.column
+            vals[k] = entry.value
+    keep = vals > 0
+    row_of = np.repeat(np.arange(C, dtype=np.int64), lengths)
+    counts = np.bincount(row_of[keep], minlength=C)
+    trans_ptr = np.zeros(C + 1, dtype=np.int64)
+    np.cumsum(counts, out=trans_ptr[1:])
+    trans_next = cols[keep].astype(np.int32)
+    trans_prob = vals[keep]
+
+    action_names, choice_action = _action_names(model, choice_ptr, C, where)
+    props, masks = _labels(model, program, S, where, builtin_labels)
+    state_names = _state_names(model, S)
+
+    plmdp = PLMDP(
+        state_names=state_names,
+        action_names=action_names,
+        initial=int(initial[0]),
+        choice_ptr=choice_ptr,
+        choice_action=choice_action,
+        trans_ptr=trans_ptr,
+        trans_next=trans_next,
+        trans_prob=trans_prob,
+        props=props,
+        label_ptr=np.arange(S + 1, dtype=np.int64),
+        label_set=masks,
+        label_prob=np.ones(S, dtype=np.float64),
+        name=p.stem,
+    )
+    try:
+        plmdp.validate()
+    except ModelError as e:
+        raise ModelError(f"{where}: {e}") from None
+    return plmdp
+
+
+def _set_bits(bitvector) -> np.ndarray:
+    return np.fromiter(iter(bitvector), dtype=np.int64)
+
+
+def _action_names(model, choice_ptr: np.ndarray, C: int,
+                  where: str) -> tuple[tuple[str, ...], np.ndarray]:
+    """Name each choice by its command label; disambiguate repeats within a state."""
+    base_names: list[str] = []
+    base = np.full(C, -1, dtype=np.int64)
+    if model.has_choice_labeling():
+        labelling = model.choice_labeling
+        merged: dict[int, list[str]] = {}
+        for label in sorted(labelling.get_labels()):
+            choices = _set_bits(labelling.get_choices(label))
+            if not len(choices):
+                continue
+            again = base[choices] >= 0  # a second label: Storm merged commands (DTMC)
+            for c in choices[again]:
+                merged.setdefault(int(c), [base_names[base[c]]]).append(label)
+            base[choices[~again]] = len(base_names)
+            base_names.append(label)
+        combos: dict[str, int] = {}
+        for c, labels in merged.items():
+            name = "+".join(labels)
+            if name not in combos:
+                combos[name] = len(base_names)
+                base_names.append(name)
+            base[c] = combos[name]
+    if (base < 0).any():
+        base[base < 0] = len(base_names)
+        base_names.append(UNLABELLED_ACTION)
+
+    # Occurrence number of each base name within its state, in choice order.
+    state_of = np.repeat(np.arange(len(choice_ptr) - 1, dtype=np.int64), np.diff(choice_ptr))
+    key = state_of * len(base_names) + base
+    order = np.argsort(key, kind="stable")
+    sorted_key = key[order]
+    starts = np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])
+    group_start = np.repeat(starts, np.diff(np.r_[starts, C]))
+    rank = np.empty(C, dtype=np.int64)
+    rank[order] = np.arange(C, dtype=np.int64) - group_start
+
+    # Actions in order of first appearance.
+    pair = base * (int(rank.max(initial=0)) + 1) + rank
+    uniq, first, inverse = np.unique(pair, return_index=True, return_inverse=True)
+    by_appearance = np.argsort(first, kind="stable")
+    position = np.empty(len(uniq), dtype=np.int64)
+    position[by_appearance] = np.arange(len(uniq))
+    names = []
+    for u in uniq[by_appearance]:
+        b, r = divmod(int(u), int(rank.max(initial=0)) + 1)
+        names.append(base_names[b] if r == 0 else f"{base_names[b]}#{r + 1}")
+    if len(set(names)) != len(names):  # a real action is called like a suffixed one
+        raise ModelError(f"{where}: action names collide after disambiguation: "
+                         + ", ".join(sorted(n for n in names if names.count(n) > 1)))
+    return tuple(names), position[inverse.ravel()].astype(np.int32)
+
+
+def _labels(model, program, S: int, where: str, builtin_labels: bool):
+    labelling = model.labeling
+    present = set(labelling.get_labels())
+    props = [lab.name for lab in program.labels]
+    if builtin_labels:
+        props += [b for b in BUILTIN_LABELS if b in present and b not in props]
+    if len(props) > _MAX_PROPS:
+        raise ModelError(f"{where}: {len(props)} labels; at most {_MAX_PROPS} are supported")
+    masks = np.zeros(S, dtype=np.int64)
+    for i, name in enumerate(props):
+        if name not in present:
+            raise ModelError(f"{where}: Storm did not build label {name!r}")
+        states = _set_bits(labelling.get_states(name))
+        masks[states] |= np.int64(1) << np.int64(i)
+    return tuple(props), masks
+
+
+def _state_names(model, S: int) -> tuple[str, ...]:
+    fallback = tuple(f"s{i}" for i in range(S))
+    if not model.has_state_valuations():
+        return fallback
+    valuations = model.state_valuations
+    columns = []
+    for var in valuations.get_all_variables():
+        values = valuations.get_values_states(var)
+        if var.has_boolean_type():
+            values = ["true" if v else "false" for v in values]
+        uniq, inverse = np.unique(np.asarray([str(v) for v in values] if not
+                                             var.has_integer_type() else values),
+                                  return_inverse=True)
+        text = np.array([f"{var.name}={u}" for u in uniq], dtype=object)
+        columns.append(text[inverse.ravel()].tolist())
+    if not columns:
+        return fallback
+    names = tuple(map(",".join, zip(*columns)))
+    return names if len(set(names)) == S else fallback
