@@ -183,9 +183,12 @@ def _formula_line(source: str, message: str) -> str:
 
 def _parse_file(stormpy, file: str, where: str, source: str):
     try:
-        return stormpy.parse_prism_program(file)
+        return stormpy.parse_prism_program(file, prism_compatibility=True)
     except Exception as e:  # Storm raises RuntimeError/StormError with C++ text
-        raise ModelError(_formula_line(source, _storm_message(e, where, file))) from None
+        message = _formula_line(source, _storm_message(e, where, file))
+        if "<=>" in message:
+            message += " (Storm does not read PRISM's '<=>'; for booleans write (a) = (b))"
+        raise ModelError(message) from None
 
 
 def _parse(stormpy, p: Path, where: str, definitions: dict[str, str]):
@@ -208,8 +211,8 @@ def _parse(stormpy, p: Path, where: str, definitions: dict[str, str]):
         try:
             program, _ = stormpy.instantiate_constants(program, spec)
         except Exception as e:
-            raise ModelError(_storm_message(e, where).replace(": ", ": constants: ", 1)
-                             ) from None
+            detail = _storm_message(e, where)[len(where) + 2:]
+            raise ModelError(f"{where}: constants: {detail}") from None
     if program.has_undefined_constants:
         names = [c.name for c in program.get_undefined_constants()]
         example = ",".join(f"{n}=..." for n in names)
@@ -312,10 +315,20 @@ def _to_plmdp(model, program, p: Path, where: str, builtin_labels: bool) -> PLMD
     total = int(lengths.sum())
     cols = np.empty(total, dtype=np.int64)
     vals = np.empty(total, dtype=np.float64)
+    k = -1
     if C:
         for k, entry in enumerate(matrix.row_iter(0, C - 1)):  # both bounds inclusive
+            if k >= total:
+                break
             cols[k] = entry.column
             vals[k] = entry.value
+    if k + 1 != total:  # not the iterator we expect: go row by row
+        k = 0
+        for r in range(C):
+            for entry in matrix.get_row(r):
+                cols[k] = entry.column
+                vals[k] = entry.value
+                k += 1
     keep = vals > 0
     row_of = np.repeat(np.arange(C, dtype=np.int64), lengths)
     counts = np.bincount(row_of[keep], minlength=C)
@@ -435,9 +448,9 @@ def _state_names(model, S: int) -> tuple[str, ...]:
         values = valuations.get_values_states(var)
         if var.has_boolean_type():
             values = ["true" if v else "false" for v in values]
-        uniq, inverse = np.unique(np.asarray([str(v) for v in values] if not
-                                             var.has_integer_type() else values),
-                                  return_inverse=True)
+        elif not var.has_integer_type():
+            values = [str(v) for v in values]
+        uniq, inverse = np.unique(np.asarray(values), return_inverse=True)
         text = np.array([f"{var.name}={u}" for u in uniq], dtype=object)
         columns.append(text[inverse.ravel()].tolist())
     if not columns:
