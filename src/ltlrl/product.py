@@ -330,12 +330,14 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True) -> EPMDP:
     choice_ptr[1:] = np.cumsum(per_state)
     trans_ptr = np.zeros(len(counts) + 1, dtype=np.int64)
     trans_ptr[1:] = np.cumsum(counts)
-    return EPMDP(
-        model=model, automaton=aut, frontier=frontier,
+    arrays = dict(
         state_s=s.astype(np.int32), state_label=state_label.astype(np.int64),
         state_q=q.astype(np.int32), state_T=T.astype(np.int64),
         choice_ptr=choice_ptr, choice_action=choice_action, choice_jump=choice_jump,
         choice_accepting=choice_acc.astype(bool), choice_marks=choice_marks.astype(np.int64),
         trans_ptr=trans_ptr, trans_next=trans_next, trans_prob=trans_prob,
-        init_states=index.lookup(ukeys), init_probs=init_probs_u, sink=sink,
+        init_states=index.lookup(ukeys), init_probs=init_probs_u,
     )
+    for a in arrays.values():
+        a.flags.writeable = False  # shared by analysis and learning: never changed in place
+    return EPMDP(model=model, automaton=aut, frontier=frontier, sink=sink, **arrays)

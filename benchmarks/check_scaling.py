@@ -1,0 +1,114 @@
+"""Exact Pmax on growing grids: ltlrl against Storm on the same models, in the same run.
+
+Case 2's task on the case-2 map refined from 10 × 10 to 200 × 200 cells. For each size:
+ltlrl end to end (translate, build the EP-MDP, MECs, Pmax) and Storm end to end on the
+same PL-MDP exported as PRISM (parse, build, LTL model checking with its own automaton).
+Prints a table and writes JSON.
+
+    python benchmarks/check_scaling.py [--sizes 10,20,50,100,200] [--no-storm]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+import numpy as np  # noqa: E402
+
+from ltlrl.analysis import max_probability  # noqa: E402
+from ltlrl.logic import formula as fm  # noqa: E402
+from ltlrl.logic import parse  # noqa: E402
+from ltlrl.models import load_grid_toml  # noqa: E402
+from ltlrl.models.export import distinct_labels, to_prism  # noqa: E402
+
+
+def storm_pmax(model, task) -> tuple[float, float, int]:
+    """Storm's Pmax from the initial state of ``model``: (value, seconds, Storm states)."""
+    import stormpy
+
+    t0 = time.perf_counter()
+    labels = distinct_labels(model)
+    lo, hi = model.label_ptr[model.initial], model.label_ptr[model.initial + 1]
+    if model.initial_label is not None:
+        starts = [(int(np.searchsorted(labels, model.initial_label)), 1.0)]
+    else:
+        starts = [(int(np.searchsorted(labels, m)), float(p))
+                  for m, p in zip(model.label_set[lo:hi], model.label_prob[lo:hi])]
+    rename = {p: fm.ap(f"p{i}") for i, p in enumerate(model.props)}
+
+    def sub(f):
+        if f.kind == fm.AP:
+            return rename[f.name]
+        return fm.rebuild(f.kind, [sub(c) for c in f.children]) if f.children else f
+
+    text = str(sub(task)).replace('"', "")
+    value = 0.0
+    states = 0
+    for index, weight in starts:
+        program = stormpy.parse_prism_program_from_string(to_prism(model, index)) \
+            if hasattr(stormpy, "parse_prism_program_from_string") else None
+        if program is None:
+            fd, path = tempfile.mkstemp(suffix=".prism")
+            with os.fdopen(fd, "w") as fh:
+                fh.write(to_prism(model, index))
+            program = stormpy.parse_prism_program(path)
+            os.unlink(path)
+        props = stormpy.parse_properties_for_prism_program(f"Pmax=? [ {text} ]", program)
+        built = stormpy.build_model(program, props)
+        states = built.nr_states
+        result = stormpy.model_checking(built, props[0])
+        value += weight * result.at(built.initial_states[0])
+    return value, time.perf_counter() - t0, states
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", default="10,20,50,100,200",
+                    help="grid sides, multiples of 5 (the case-2 map is 5 × 5)")
+    ap.add_argument("--no-storm", action="store_true")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "check_scaling.json"))
+    args = ap.parse_args(argv)
+    task = parse("G F Base1 & G F Base2 & G F Base3 & G !Obs")
+    rows = []
+    print(f"{'grid':>9} {'MDP':>7} {'product':>9} {'pmax':>8} {'ltlrl s':>8} "
+          f"{'Storm':>8} {'Storm s':>8} {'ratio':>6}")
+    for side in (int(x) for x in args.sizes.split(",")):
+        if side % 5:
+            raise SystemExit("sizes must be multiples of 5")
+        t0 = time.perf_counter()
+        model = load_grid_toml(ROOT / "examples" / "case2.toml", refine=side // 5)
+        res = max_probability(model, task)
+        ours = time.perf_counter() - t0
+        row = {"side": side, "mdp_states": model.num_states,
+               "product_states": int(res.product.num_states),
+               "product_transitions": int(res.product.num_transitions),
+               "pmax": float(res.pmax), "ltlrl_seconds": ours}
+        if not args.no_storm:
+            sv, st, sn = storm_pmax(model, task)
+            row.update(storm_pmax=sv, storm_seconds=st, storm_states=sn,
+                       ratio=st / ours, agree=abs(sv - res.pmax) < 1e-6)
+        rows.append(row)
+        storm = (f"{row['storm_pmax']:8.5f} {row['storm_seconds']:8.2f} {row['ratio']:6.1f}"
+                 if "storm_pmax" in row else "")
+        print(f"{side:>4}x{side:<4} {row['mdp_states']:7d} {row['product_states']:9d} "
+              f"{row['pmax']:8.5f} {ours:8.2f} {storm}")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        json.dump({"task": str(task), "rows": rows}, fh, indent=1)
+    os.replace(tmp, out)
+    print(f"(ratio = Storm seconds / ltlrl seconds)\nwrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

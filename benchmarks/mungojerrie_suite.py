@@ -1,0 +1,108 @@
+"""The Mungojerrie suite: our own translation + exact Pmax against the published values.
+
+For every row of ``../shared/data/mungojerrie/benchmarks.csv`` whose property parses as
+LTL, loads the PRISM model (through stormpy), translates the property with ltlrl's own
+translator, computes Pmax, and compares it with the csv's ``pmax``. Prints a table and
+writes JSON.
+
+    python benchmarks/mungojerrie_suite.py [--tolerance 1e-4] [--out FILE.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from ltlrl.analysis import max_probability  # noqa: E402
+from ltlrl.logic import LTLSyntaxError, parse  # noqa: E402
+from ltlrl.models import ModelError, load_model  # noqa: E402
+
+SUITE = ROOT.parent / "shared" / "data" / "mungojerrie"
+
+
+def rows() -> list[dict]:
+    with open(SUITE / "benchmarks.csv", newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def run_row(row: dict) -> dict:
+    out = {"model": row["model"], "property": row["property"], "expected": float(row["pmax"])}
+    try:
+        formula = parse(row["property"])
+    except LTLSyntaxError as exc:
+        out.update(status="not LTL", detail=str(exc))
+        return out
+    t0 = time.perf_counter()
+    try:
+        model = load_model(SUITE / row["model"])
+        missing = [a for a in formula.atoms() if a not in model.props]
+        if missing:
+            out.update(status="not LTL", detail=f"atoms {missing} are not model labels")
+            return out
+        res = max_probability(model, formula)
+    except ModelError as exc:
+        out.update(status="model error", detail=str(exc))
+        return out
+    out.update(status="ok", pmax=float(res.pmax), seconds=time.perf_counter() - t0,
+               product_states=int(res.product.num_states),
+               mdp_states=int(model.num_states))
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tolerance", type=float, default=1e-4)
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "mungojerrie.json"))
+    args = ap.parse_args(argv)
+    results = []
+    print(f"{'model':40} {'expected':>9} {'ours':>9} {'states':>8} {'seconds':>8}  status")
+    for row in rows():
+        r = run_row(row)
+        if r["status"] == "ok":
+            r["agrees"] = abs(r["pmax"] - r["expected"]) <= args.tolerance
+            flag = "ok" if r["agrees"] else "MISMATCH"
+            print(f"{row['model'][7:47]:40} {r['expected']:9.6f} {r['pmax']:9.6f} "
+                  f"{r['product_states']:8d} {r['seconds']:8.3f}  {flag}")
+        else:
+            print(f"{row['model'][7:47]:40} {r['expected']:9.6f} {'-':>9} {'-':>8} {'-':>8}  "
+                  f"{r['status']}: {r.get('detail', '')[:60]}")
+        results.append(r)
+    ok = [r for r in results if r["status"] == "ok"]
+    summary = {
+        "rows": len(results), "checked": len(ok),
+        "agree": sum(r["agrees"] for r in ok), "mismatch": sum(not r["agrees"] for r in ok),
+        "not_ltl": sum(r["status"] == "not LTL" for r in results),
+        "errors": sum(r["status"] == "model error" for r in results),
+        "total_seconds": sum(r["seconds"] for r in ok),
+        "median_seconds": sorted(r["seconds"] for r in ok)[len(ok) // 2] if ok else None,
+        "max_seconds": max((r["seconds"] for r in ok), default=None),
+    }
+    print()
+    print("| rows | LTL rows checked | agree (1e-4) | mismatch | not LTL | model errors "
+          "| total s | median s | max s |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print(f"| {summary['rows']} | {summary['checked']} | {summary['agree']} | "
+          f"{summary['mismatch']} | {summary['not_ltl']} | {summary['errors']} | "
+          f"{summary['total_seconds']:.1f} | {summary['median_seconds']:.3f} | "
+          f"{summary['max_seconds']:.2f} |")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        json.dump({"summary": summary, "rows": results}, fh, indent=1)
+    os.replace(tmp, out)
+    print(f"wrote {out}")
+    return 0 if summary["mismatch"] == 0 and summary["errors"] == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""Maximal end components (MECs) of an EP-MDP.
+
+An end component is a set of states with, for each of them, a non-empty set of
+*internal* choices whose successors all stay in the set, such that the graph of the
+internal choices is strongly connected. The maximal ones partition part of the state
+space and are computed by iterative refinement: take the strongly connected components
+(SCCs) of the graph of the remaining choices, drop every choice with a successor outside
+its owner's SCC, and repeat until no choice is dropped. States left without a choice
+belong to no MEC.
+
+A MEC is *accepting* when the marks of its internal choices cover all K acceptance
+sets, ``(1 << K) - 1``: a strategy that stays inside and uses every internal choice
+infinitely often then satisfies the generalized Büchi condition.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ltlrl.analysis.graph import choice_owner, transition_owner
+from ltlrl.product import EPMDP
+
+
+@dataclass(frozen=True, eq=False)
+class MEC:
+    """One maximal end component: its states and internal (global) choice indices, both
+    sorted, and the union of the marks of the internal choices."""
+
+    states: np.ndarray
+    choices: np.ndarray
+    marks: int
+    accepting: bool
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+
+@dataclass(frozen=True, eq=False)
+class MECDecomposition:
+    """The MECs as arrays: ``state_mec[x]`` the MEC of state x (-1: none),
+    ``choice_mec[c]`` the MEC a choice is internal to (-1: not internal), ``marks[i]``
+    and ``accepting[i]`` per MEC, ``rounds`` the refinement rounds until stable."""
+
+    state_mec: np.ndarray
+    choice_mec: np.ndarray
+    marks: np.ndarray
+    accepting: np.ndarray
+    rounds: int
+
+    @property
+    def count(self) -> int:
+        return len(self.marks)
+
+    @property
+    def internal(self) -> np.ndarray:
+        """Bool mask of the choices internal to some MEC."""
+        return self.choice_mec >= 0
+
+    def accepting_states(self) -> np.ndarray:
+        """Bool mask of the states lying in an accepting MEC."""
+        m = self.state_mec
+        out = np.zeros(len(m), dtype=bool)
+        inside = m >= 0
+        out[inside] = self.accepting[m[inside]]
+        return out
+
+    def accepting_choices(self) -> np.ndarray:
+        """Bool mask of the choices internal to an accepting MEC."""
+        m = self.choice_mec
+        out = np.zeros(len(m), dtype=bool)
+        inside = m >= 0
+        out[inside] = self.accepting[m[inside]]
+        return out
+
+    def components(self) -> list[MEC]:
+        """The MECs as :class:`MEC` values, in order of their index."""
+        def groups(mec_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            members = np.nonzero(mec_of >= 0)[0]
+            members = members[np.argsort(mec_of[members], kind="stable")]
+            bounds = np.searchsorted(mec_of[members], np.arange(self.count + 1))
+            return members, bounds
+
+        s_members, s_bounds = groups(self.state_mec)
+        c_members, c_bounds = groups(self.choice_mec)
+        return [MEC(states=s_members[s_bounds[i]:s_bounds[i + 1]],
+                    choices=c_members[c_bounds[i]:c_bounds[i + 1]],
+                    marks=int(self.marks[i]), accepting=bool(self.accepting[i]))
+                for i in range(self.count)]
+
+
+def mec_decomposition(product: EPMDP) -> MECDecomposition:
+    """All MECs of ``product`` as arrays (see the module docstring for the algorithm)."""
+    n, C = product.num_states, product.num_choices
+    cs = choice_owner(product)
+    tc = transition_owner(product)
+    tn = product.trans_next.astype(np.int64)
+    src_t = cs[tc]
+    active = np.ones(C, dtype=bool)
+    rounds = 0
+    while True:
+        rounds += 1
+        at = active[tc]
+        g = csr_matrix((np.ones(int(at.sum()), dtype=np.int8), (src_t[at], tn[at])),
+                       shape=(n, n))
+        _, scc = connected_components(g, directed=True, connection="strong")
+        leaving = at & (scc[src_t] != scc[tn])
+        if not leaving.any():
+            break
+        active[tc[leaving]] = False
+    has_choice = np.bincount(cs[active], minlength=n) > 0
+    # Renumber the SCCs of states keeping a choice as MECs 0..m-1.
+    uniq, mec_of = np.unique(scc[has_choice], return_inverse=True)
+    state_mec = np.full(n, -1, dtype=np.int64)
+    state_mec[has_choice] = mec_of
+    count = len(uniq)
+    marks = np.zeros(count, dtype=np.int64)
+    choice_mec = np.where(active, state_mec[cs], -1)
+    if active.any():
+        np.bitwise_or.at(marks, choice_mec[active], product.choice_marks[active])
+    full = (1 << product.acceptance_sets) - 1
+    accepting = (marks & full) == full
+    return MECDecomposition(state_mec=state_mec, choice_mec=choice_mec, marks=marks,
+                            accepting=accepting, rounds=rounds)
+
+
+def maximal_end_components(product: EPMDP) -> list[MEC]:
+    """The maximal end components of ``product`` (states and internal choices)."""
+    return mec_decomposition(product).components()
+
+
+def accepting_mec_states(product: EPMDP) -> np.ndarray:
+    """Bool mask of the states that lie in an accepting MEC."""
+    return mec_decomposition(product).accepting_states()

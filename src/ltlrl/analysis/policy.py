@@ -1,0 +1,125 @@
+"""Exact satisfaction probability of a memoryless deterministic policy on an EP-MDP.
+
+A policy is an integer array over product states holding a *global* choice index
+(``product.choice_ptr[x] <= policy[x] < product.choice_ptr[x+1]``), e.g. ``strategy`` of
+:class:`~ltlrl.analysis.pmax.PmaxResult`; :func:`policy_from_local` converts per-state
+offsets (``argmax`` over a Q-table row) to that form. Entries of states the policy never
+visits from x0 are not read (they may be -1).
+
+The policy induces a Markov chain; from x0 it ends up almost surely in a bottom SCC
+(BSCC), where it takes every transition infinitely often. A BSCC is *accepting* iff the
+marks of the chosen choices of its states cover all K acceptance sets; the probability
+that the policy satisfies the task is the probability to reach an accepting BSCC,
+obtained by one sparse linear solve over the transient states that can reach one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import csr_matrix, identity
+from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.sparse.linalg import spsolve
+
+from ltlrl.analysis.tasks import Task, task_product
+from ltlrl.models.plmdp import PLMDP
+from ltlrl.product import EPMDP
+
+
+def policy_from_local(product: EPMDP, local: np.ndarray) -> np.ndarray:
+    """Global choice indices from per-state offsets into each state's choices."""
+    local = np.asarray(local, dtype=np.int64)
+    if len(local) != product.num_states:
+        raise ValueError(f"a policy needs one entry per product state ({product.num_states})")
+    width = np.diff(product.choice_ptr)
+    if ((local < 0) | (local >= width)).any():
+        raise ValueError("a local choice offset lies outside its state's choices")
+    return product.choice_ptr[:-1] + local
+
+
+def _valid(product: EPMDP, policy: np.ndarray) -> np.ndarray:
+    return (policy >= product.choice_ptr[:-1]) & (policy < product.choice_ptr[1:])
+
+
+def induced_chain(product: EPMDP, policy: np.ndarray) -> tuple[np.ndarray, csr_matrix]:
+    """The states visited from x0 under ``policy`` (sorted) and the induced transition
+    matrix among them. Raises ValueError if a visited state's entry is not one of its
+    choices."""
+    n = product.num_states
+    policy = np.asarray(policy, dtype=np.int64)
+    if policy.shape != (n,):
+        raise ValueError(f"a policy needs one entry per product state ({n})")
+    valid = _valid(product, policy)
+    c = np.where(valid, policy, 0)
+    counts = np.where(valid, product.trans_ptr[c + 1] - product.trans_ptr[c], 0)
+    ptr = np.zeros(n + 2, dtype=np.int64)  # one extra row: a root linked to x0
+    ptr[1:n + 1] = np.cumsum(counts)
+    total = int(ptr[n])
+    starts = np.repeat(product.trans_ptr[c] - ptr[:n], counts)
+    idx = starts + np.arange(total)
+    cols = np.concatenate([product.trans_next[idx].astype(np.int64), product.init_states])
+    data = np.concatenate([product.trans_prob[idx], product.init_probs])
+    ptr[n + 1] = total + len(product.init_states)
+    g = csr_matrix((data, cols, ptr), shape=(n + 1, n + 1))
+    order = breadth_first_order(g, n, directed=True, return_predecessors=False)
+    visited = np.sort(order[order < n])
+    bad = visited[~valid[visited]]
+    if len(bad):
+        raise ValueError(f"policy entry of product state {int(bad[0])} ({policy[bad[0]]}) "
+                         "is not one of its choices")
+    M = g[:n][visited][:, visited]
+    M.sum_duplicates()
+    return visited, M.tocsr()
+
+
+def policy_state_probabilities(product: EPMDP, policy: np.ndarray) -> np.ndarray:
+    """Per product state, the probability that ``policy`` satisfies the task from it,
+    for the states visited from x0 (NaN elsewhere)."""
+    policy = np.asarray(policy, dtype=np.int64)
+    visited, M = induced_chain(product, policy)
+    m = len(visited)
+    _, scc = connected_components(M, directed=True, connection="strong")
+    coo = M.tocoo()
+    leaves = scc[coo.row] != scc[coo.col]
+    ncomp = int(scc.max()) + 1 if m else 0
+    bottom = np.ones(ncomp, dtype=bool)
+    bottom[scc[coo.row[leaves]]] = False
+    marks = np.zeros(ncomp, dtype=np.int64)
+    np.bitwise_or.at(marks, scc, product.choice_marks[policy[visited]])
+    full = (1 << product.acceptance_sets) - 1
+    good_comp = bottom & ((marks & full) == full)
+    good = good_comp[scc]
+    # Backward reachability of the good states in the induced chain.
+    rev = M.T.tocsr()
+    root = m
+    gi = np.nonzero(good)[0]
+    rg = csr_matrix((np.concatenate([rev.data, np.ones(len(gi))]),
+                     np.concatenate([rev.indices, gi]),
+                     np.append(rev.indptr, rev.indptr[-1] + len(gi))), shape=(m + 1, m + 1))
+    order = breadth_first_order(rg, root, directed=True, return_predecessors=False)
+    can = np.zeros(m, dtype=bool)
+    can[order[order < m]] = True
+    val = np.where(good, 1.0, 0.0)
+    trans = np.nonzero(can & ~good)[0]
+    if len(trans):
+        rows = M[trans]
+        A = identity(len(trans), format="csc") - rows[:, trans].tocsc()
+        b = np.asarray(rows[:, gi].sum(axis=1)).ravel()
+        val[trans] = np.clip(np.atleast_1d(spsolve(A, b)), 0.0, 1.0)
+    out = np.full(product.num_states, np.nan)
+    out[visited] = val
+    return out
+
+
+def policy_probability_product(product: EPMDP, policy: np.ndarray) -> float:
+    """Exact probability that the memoryless deterministic ``policy`` (global choice
+    indices per product state) satisfies the task from x0."""
+    vals = policy_state_probabilities(product, policy)
+    return float(np.clip(np.dot(product.init_probs, vals[product.init_states]), 0.0, 1.0))
+
+
+def policy_probability(model: PLMDP, task: Task, policy: np.ndarray, *,
+                       frontier: bool = True) -> float:
+    """:func:`policy_probability_product` on ``build_product(model, translate(task),
+    frontier=frontier)``; ``policy`` indexes that product's choices (the construction is
+    deterministic, so a policy computed on an equal build applies)."""
+    return policy_probability_product(task_product(model, task, frontier=frontier), policy)
