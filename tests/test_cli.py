@@ -68,3 +68,75 @@ def test_bad_input_exits_2_with_one_line(argv, needle):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr
     assert needle in lines[0]
+
+
+CASE1_TABLE = [[1, 1, 0, 1], [1, 1, 0.9, 1], [1, 1, 0, 1], [1, 1, 1, 1], [1, 0, 0.9, 0]]
+
+
+@pytest.mark.parametrize("name", ["example1.json", "case1.toml", "case2.toml", "case3.toml",
+                                  "office.json"])
+def test_check_bundled_examples_reach_one(capsys, name):
+    code, out, err = run(capsys, "check", str(ROOT / "examples" / name), "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    for key in ("pmax", "product_states", "automaton_states", "acceptance_sets", "seconds"):
+        assert key in data
+    assert data["pmax"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_check_each_state_reproduces_case1_table(capsys):
+    code, out, _ = run(capsys, "check", str(ROOT / "examples" / "case1.toml"), "--json",
+                       "--each-state")
+    assert code == 0
+    each = json.loads(out)["each_state"]
+    for r, row in enumerate(CASE1_TABLE):
+        for c, v in enumerate(row):
+            assert each[f"r{r}c{c}"] == pytest.approx(v, abs=1e-9), (r, c)
+    code, text, _ = run(capsys, "check", str(ROOT / "examples" / "case1.toml"), "--each-state")
+    assert "row 0 at the top" in text and "0.9" in text
+
+
+def test_check_with_explicit_task(capsys):
+    code, out, _ = run(capsys, "check", str(ROOT / "examples" / "case1.toml"), "--ltl",
+                       "G !u & F t", "--json")
+    assert code == 0 and json.loads(out)["pmax"] == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["check", "nothere.toml"], "no such model file"),
+    (["check", "examples/case1.toml", "--ltl", "G F nowhere"], "never labels"),
+    (["check", "examples/case1.toml", "--ltl", "G F ("], "cannot parse"),
+])
+def test_check_bad_input(argv, needle):
+    proc = subprocess.run([sys.executable, "-m", "ltlrl", *argv], capture_output=True,
+                          text=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT / "src")})
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr
+
+
+def test_check_malformed_model(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({
+        "format": "ltlrl-plmdp/1", "states": ["s0"], "actions": ["a"], "initial": "s0",
+        "transitions": [["s0", "a", "s0", 0.7]], "labels": {}}))
+    proc = subprocess.run([sys.executable, "-m", "ltlrl", "check", str(bad), "--ltl", "true"],
+                          capture_output=True, text=True, cwd=ROOT,
+                          env={"PYTHONPATH": str(ROOT / "src")})
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "sum" in proc.stderr and "0.7" in proc.stderr
+
+
+PAPER_PRISM = ROOT.parent / "shared" / "data" / "paper-models-prism" / "case2.prism"
+
+
+@pytest.mark.skipif(not PAPER_PRISM.is_file(), reason="shared data absent")
+def test_check_prism_model(capsys):
+    pytest.importorskip("stormpy")
+    code, out, err = run(capsys, "check", str(PAPER_PRISM), "--ltl",
+                         "G F B1 & G F B2 & G F B3 & G !obs", "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["pmax"] == pytest.approx(1.0) and data["acceptance_sets"] == 3
+    # Same answer as the TOML rendering of the same grid.
+    code, out, _ = run(capsys, "check", str(ROOT / "examples" / "case2.toml"), "--json")
+    assert json.loads(out)["product_states"] == data["product_states"]
