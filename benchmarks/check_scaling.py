@@ -20,6 +20,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(ROOT / "tests"))
 
 import numpy as np  # noqa: E402
 
@@ -49,7 +50,9 @@ def storm_pmax(model, task) -> tuple[float, float, int]:
             return rename[f.name]
         return fm.rebuild(f.kind, [sub(c) for c in f.children]) if f.children else f
 
-    text = str(sub(task)).replace('"', "")
+    from storm_oracle import to_storm_ltl
+
+    text = to_storm_ltl(sub(task))
     value = 0.0
     states = 0
     for index, weight in starts:
@@ -61,11 +64,11 @@ def storm_pmax(model, task) -> tuple[float, float, int]:
                 fh.write(to_prism(model, index))
             program = stormpy.parse_prism_program(path)
             os.unlink(path)
-        props = stormpy.parse_properties_for_prism_program(f"Pmax=? [ {text} ]", program)
+        props = stormpy.parse_properties(f"Pmax=? [ {text} ]", program)
         built = stormpy.build_model(program, props)
         states = built.nr_states
         result = stormpy.model_checking(built, props[0])
-        value += weight * result.at(built.initial_states[0])
+        value += weight * result.get_value(built.initial_states[0])
     return value, time.perf_counter() - t0, states
 
 

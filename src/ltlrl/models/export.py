@@ -44,7 +44,8 @@ def to_prism(model: PLMDP, initial_label_index: int = 0, safe_names: bool = True
             for t, p in zip(nxt.tolist(), prob.tolist()):
                 lo, hi = model.label_ptr[t], model.label_ptr[t + 1]
                 for k in range(lo, hi):
-                    terms.append(f"{p * model.label_prob[k]!r} : (s'={t}) & (lab'={lab_index[k]})")
+                    q = float(p * model.label_prob[k])
+                    terms.append(f"{q!r} : (s'={t}) & (lab'={int(lab_index[k])})")
             out.append(f"  [{name}] s={s} -> " + " + ".join(terms) + ";")
     out.append("endmodule")
     out.append("")
