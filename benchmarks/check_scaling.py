@@ -72,6 +72,15 @@ def storm_pmax(model, task) -> tuple[float, float, int]:
     return value, time.perf_counter() - t0, states
 
 
+def _write(out: Path, data: dict) -> None:
+    """Atomic write: a long run interrupted later keeps every finished row."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        json.dump(data, fh, indent=1)
+    os.replace(tmp, out)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="10,20,50,100,200",
@@ -102,14 +111,9 @@ def main(argv=None) -> int:
         storm = (f"{row['storm_pmax']:8.5f} {row['storm_seconds']:8.2f} {row['ratio']:6.1f}"
                  if "storm_pmax" in row else "")
         print(f"{side:>4}x{side:<4} {row['mdp_states']:7d} {row['product_states']:9d} "
-              f"{row['pmax']:8.5f} {ours:8.2f} {storm}")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump({"task": str(task), "rows": rows}, fh, indent=1)
-    os.replace(tmp, out)
-    print(f"(ratio = Storm seconds / ltlrl seconds)\nwrote {out}")
+              f"{row['pmax']:8.5f} {ours:8.2f} {storm}", flush=True)
+        _write(Path(args.out), {"task": str(task), "rows": rows})  # after every size
+    print(f"(ratio = Storm seconds / ltlrl seconds)\nwrote {args.out}")
     return 0
 
 

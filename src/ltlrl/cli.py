@@ -147,6 +147,159 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _atomic_write(path: Path, write) -> None:
+    """Write through a temporary file in the same folder, then rename: never half-written."""
+    import os
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _write_outputs(out: Path, result, model, task, summary: dict) -> None:
+    """result.json, policy.csv, q.npz, curves.csv and checkpoint.npz, each atomic."""
+    import csv
+    import io
+
+    import numpy as np
+
+    out.mkdir(parents=True, exist_ok=True)
+    _atomic_write(out / "result.json",
+                  lambda fh: fh.write((json.dumps(summary, indent=1) + "\n").encode()))
+    spec = result.spec
+    keys = np.arange(result.q.shape[0])
+    s, li, q, T = spec.decode(keys)
+
+    def write_q(fh):
+        np.savez_compressed(fh, q=result.q, counts=result.counts, policy=result.policy,
+                            state=s, label=spec.labels[li], automaton_state=q, frontier=T)
+
+    _atomic_write(out / "q.npz", write_q)
+    visited = result.counts.sum(axis=1) > 0 if result.counts.ndim == 2 else result.counts > 0
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["state", "label", "automaton_state", "frontier", "action", "q_value"])
+    for k in np.nonzero(visited)[0]:
+        label = "{" + ",".join(sorted(model.label_names(int(spec.labels[li[k]])))) + "}"
+        frontier = "{" + ",".join(str(i) for i in range(spec.acceptance_sets)
+                                  if T[k] >> i & 1) + "}"
+        w.writerow([model.state_names[s[k]], label, int(q[k]), frontier,
+                    spec.action_name(int(s[k]), int(q[k]), int(result.policy[k])),
+                    f"{result.q[k, result.policy[k]]:.6g}"])
+    _atomic_write(out / "policy.csv", lambda fh: fh.write(buf.getvalue().encode()))
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["episode", "steps", "reward", "accepting_steps", "value"])
+    for i, row in enumerate(zip(result.curve_steps, result.curve_reward,
+                                result.curve_accepting, result.curve_value), start=1):
+        w.writerow([i, int(row[0]), f"{row[1]:.6g}", int(row[2]), f"{row[3]:.8g}"])
+    _atomic_write(out / "curves.csv", lambda fh: fh.write(buf.getvalue().encode()))
+    if len(result.check_episode):
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow(["episode", "steps", "policy_probability"])
+        for e, st, pr in zip(result.check_episode, result.check_steps, result.check_probability):
+            w.writerow([int(e), int(st), f"{pr:.10g}"])
+        _atomic_write(out / "checkpoints.csv", lambda fh: fh.write(buf.getvalue().encode()))
+    result.state.save(out / "checkpoint.npz")  # atomic by itself
+
+
+def _cmd_learn(args: argparse.Namespace) -> int:
+    from ltlrl.learning import RECIPES, learn
+
+    model = _load_model(args.model, args.const)
+    task = _task_of(model, args.ltl, args.model)
+    options = dict(RECIPES[args.recipe])
+    for name in ("episodes", "r_f", "gamma_f", "epsilon", "alpha", "check_every", "target",
+                 "tolerance", "window"):
+        value = getattr(args, name)
+        if value is not None:
+            if name in ("epsilon", "alpha"):
+                try:
+                    value = float(value)
+                except ValueError:
+                    pass
+            options[name] = value
+    if args.counterfactual:
+        options["counterfactual"] = True
+    if args.steps is not None:
+        options["steps"] = args.steps
+    if options.get("steps") is None and model.horizon is None:
+        raise UsageError(f"{args.model} records no episode length; give one with --steps")
+    resume = None
+    out = Path(args.out) if args.out else None
+    if args.resume:
+        resume = Path(args.resume) / "checkpoint.npz"
+        if not resume.is_file():
+            raise UsageError(f"no checkpoint to resume in {args.resume} (expected {resume})")
+        out = out or Path(args.resume)
+    bar = None
+    if not args.quiet:
+        from tqdm import tqdm
+
+        bar = tqdm(total=options.get("episodes"), unit="ep", file=sys.stderr,
+                   dynamic_ncols=True, leave=True)
+
+    def progress(p) -> None:
+        if bar is None:
+            return
+        bar.total = p.episodes_target
+        bar.n = p.episode
+        best = "-" if p.best_probability is None else f"{p.best_probability:.4f}"
+        bar.set_postfix_str(f"eps={p.epsilon:.3g} U(x0)={p.value:.4f} "
+                            f"steps/s={p.steps_per_second / 1e6:.1f}M best P={best}", refresh=False)
+        bar.refresh()
+
+    try:
+        result = learn(model, task, seed=args.seed, callback=progress, resume=resume,
+                       verify=not args.no_verify, **options)
+    except (ValueError, TypeError) as exc:
+        raise UsageError(str(exc)) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    summary = {
+        "model": args.model, "task": str(task),
+        "estimated_probability": float(result.estimated_probability),
+        "policy_probability": None if result.policy_probability is None
+        else float(result.policy_probability),
+        "best_probability": None if result.best_probability is None
+        else float(result.best_probability),
+        "pmax": None if result.pmax is None else float(result.pmax),
+        "episodes": int(result.episodes), "steps": int(result.steps),
+        "steps_per_second": float(result.steps_per_second),
+        "seconds": round(float(result.seconds), 6), "stop_reason": result.stop_reason,
+        "seed": args.seed, "recipe": args.recipe,
+    }
+    if out is not None:
+        _write_outputs(out, result, model, task, summary)
+    if args.json:
+        sys.stdout.write(json.dumps(summary) + "\n")
+    else:
+        def fmt(v):
+            return "-" if v is None else f"{v:.6g}"
+        sys.stdout.write(
+            f"task: {task}\nstopped: {result.stop_reason} after {result.episodes} episodes, "
+            f"{result.steps} steps ({result.steps_per_second / 1e6:.1f} M steps/s, "
+            f"{result.seconds:.2f} s)\n"
+            f"estimated probability U(x0): {fmt(summary['estimated_probability'])}\n"
+            f"exact probability of the greedy policy: {fmt(summary['policy_probability'])}"
+            f"   (Pmax {fmt(summary['pmax'])})\n"
+            + (f"wrote {out}/result.json, policy.csv, q.npz, curves.csv, checkpoint.npz\n"
+               if out is not None else ""))
+    if result.stop_reason == "interrupted":
+        where = f"; resume with --resume {out}" if out is not None else ""
+        sys.stderr.write(f"ltlrl: interrupted{where}\n")
+        return 130
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="ltlrl", description="LTL control with maximum probabilistic "
                 "satisfaction: translate, check, learn.")
@@ -173,6 +326,41 @@ def build_parser() -> argparse.ArgumentParser:
                    help="Pmax from every MDP state (a grid for grid worlds)")
     c.add_argument("--const", metavar="N=V,...", help="PRISM constants")
     c.set_defaults(func=_cmd_check)
+    lp = sub.add_parser("learn", help="Q-learning of a task (the paper's Algorithm 2), verified",
+                        description="Learn a policy for an LTL task on MODEL by Q-learning over "
+                        "the EP-MDP; when the model is known, report the exact probability of "
+                        "the learned policy beside Pmax.")
+    lp.add_argument("model", metavar="MODEL")
+    lp.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
+    lp.add_argument("--episodes", type=int, help="episode budget")
+    lp.add_argument("--steps", type=int, help="episode length τ (default: the model file's)")
+    lp.add_argument("--seed", type=int, default=0)
+    lp.add_argument("--out", metavar="DIR", help="write result.json, policy.csv, q.npz, "
+                    "curves.csv and a checkpoint here")
+    lp.add_argument("--resume", metavar="DIR", help="continue the run saved in DIR")
+    lp.add_argument("--json", action="store_true", help="machine-readable summary")
+    lp.add_argument("--recipe", choices=["paper", "robust"], default="paper",
+                    help="paper: Algorithm 2's defaults; robust: settings that reach 0.99·Pmax "
+                    "on every bundled example")
+    lp.add_argument("--counterfactual", action="store_true",
+                    help="update every reachable (q, T) from each sampled MDP transition")
+    lp.add_argument("--r-f", dest="r_f", type=float, help="r_F (default 0.99)")
+    lp.add_argument("--gamma-f", dest="gamma_f", type=float, help="γ_F (default 0.9999)")
+    lp.add_argument("--epsilon", help="exploration: 'inverse' (1/episode) or a constant")
+    lp.add_argument("--alpha", help="learning rate: 'inverse' (1/Count) or a constant")
+    lp.add_argument("--check-every", dest="check_every", type=int,
+                    help="exact probability of the greedy policy every N episodes")
+    lp.add_argument("--target", type=float,
+                    help="stop once the exact probability reaches TARGET · Pmax")
+    lp.add_argument("--tolerance", type=float,
+                    help="converged when U(x0) moved less than this over --window episodes "
+                    "(0: never; default 1e-4)")
+    lp.add_argument("--window", type=int, help="convergence window in episodes (default 500)")
+    lp.add_argument("--no-verify", action="store_true",
+                    help="treat the model as a simulator only (no exact probabilities)")
+    lp.add_argument("--const", metavar="N=V,...", help="PRISM constants")
+    lp.add_argument("--quiet", action="store_true", help="no progress bar")
+    lp.set_defaults(func=_cmd_learn)
     return p
 
 

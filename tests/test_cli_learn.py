@@ -1,0 +1,84 @@
+"""``ltlrl learn``: outputs, resume, JSON contract, errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ltlrl.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+EX1 = str(ROOT / "examples" / "example1.json")
+
+
+def test_learn_writes_every_output(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["learn", EX1, "--episodes", "300", "--out", str(out), "--json", "--quiet"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0
+    for key in ("estimated_probability", "policy_probability", "pmax", "episodes", "steps",
+                "steps_per_second", "seconds"):
+        assert key in data
+    assert data["pmax"] == pytest.approx(1.0) and data["policy_probability"] == pytest.approx(1.0)
+    assert data["episodes"] == 300 and data["steps"] == 300 * 100
+    for name in ("result.json", "policy.csv", "q.npz", "curves.csv", "checkpoint.npz"):
+        assert (out / name).is_file(), name
+    assert json.loads((out / "result.json").read_text())["episodes"] == 300
+    assert len((out / "curves.csv").read_text().splitlines()) == 301
+    assert "a01" in (out / "policy.csv").read_text() or "a02" in (out / "policy.csv").read_text()
+    assert not list(out.glob("*.tmp"))
+
+
+def test_resume_equals_uninterrupted(tmp_path, capsys):
+    whole, part = tmp_path / "whole", tmp_path / "part"
+    case1 = str(ROOT / "examples" / "case1.toml")
+    assert main(["learn", case1, "--episodes", "200", "--seed", "4", "--out", str(whole),
+                 "--quiet"]) == 0
+    assert main(["learn", case1, "--episodes", "120", "--seed", "4", "--out", str(part),
+                 "--quiet"]) == 0
+    assert main(["learn", case1, "--episodes", "80", "--resume", str(part), "--quiet"]) == 0
+    capsys.readouterr()
+    a, b = np.load(whole / "q.npz"), np.load(part / "q.npz")
+    assert np.array_equal(a["q"], b["q"]) and np.array_equal(a["counts"], b["counts"])
+    assert (whole / "curves.csv").read_text() == (part / "curves.csv").read_text()
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["learn", "missing.json"], "no such model file"),
+    (["learn", EX1, "--ltl", "G F nowhere"], "never labels"),
+    (["learn", EX1, "--resume", "/nonexistent-run"], "no checkpoint"),
+])
+def test_learn_bad_input(argv, needle):
+    proc = subprocess.run([sys.executable, "-m", "ltlrl", *argv, "--quiet"],
+                          capture_output=True, text=True, cwd=ROOT,
+                          env={"PYTHONPATH": str(ROOT / "src")})
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr
+
+
+def test_ctrl_c_keeps_a_checkpoint_that_resumes(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "run"
+    env = {"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"}
+    proc = subprocess.Popen([sys.executable, "-m", "ltlrl", "learn",
+                             str(ROOT / "examples" / "case3.toml"), "--episodes", "10000000",
+                             "--tolerance", "0", "--out", str(out), "--quiet"], cwd=ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "--resume" in stderr
+    summary = json.loads((out / "result.json").read_text())
+    assert summary["stop_reason"] == "interrupted" and summary["episodes"] > 0
+    code = main(["learn", str(ROOT / "examples" / "case3.toml"), "--episodes", "10",
+                 "--tolerance", "0", "--resume", str(out), "--quiet", "--json"])
+    assert code == 0
+    assert json.loads((out / "result.json").read_text())["episodes"] == summary["episodes"] + 10
