@@ -1,0 +1,298 @@
+"""The Q-learning kernel (the paper's Algorithm 2) over a dense Q-table, in numba.
+
+:func:`run_episodes` runs whole episodes until a given episode number is reached or U(x0)
+has converged. Everything it changes lives in arrays passed in (Q, counts, the generator
+state, the progress counters and the per-episode curves), which it updates in place, so
+a run can be split into any number of calls (and saved in between) without changing a
+single bit of the result. Nothing in the step loop allocates or calls back into Python.
+
+The simulator reaches the kernel only as ``sim``, an opaque tuple of arrays that is
+handed unopened to :func:`~ltlrl.learning.simulator.sample_reset` and
+:func:`~ltlrl.learning.simulator.sample_step`; the learner's own knowledge is the
+structure of :class:`~ltlrl.learning.spec.LearnerSpec` (keys, rows, automaton tables).
+Random numbers: ``rs`` (xoshiro256**, :mod:`.rng`), kept in registers during the call
+and written back after every episode; one draw per step for the ε test, one more for a
+random action or a greedy tie, one per simulator sample.
+
+One step at x = (s, l, q, T), key k, row entries 0..A(s)+J(q)-1:
+
+1. choose u: with probability ε (of the episode) uniformly among the row's entries,
+   else greedily (exact ties broken uniformly with the generator);
+2. u < A(s), an MDP action: (q', T') and "accepting" from the automaton tables at label
+   l; if the automaton has no edge the learner enters the absorbing sink, whose values
+   are 0: the update uses target 0 and the **episode ends** (staying in the sink would
+   not change Q). Otherwise (s', l') ~ simulator, R = 1 - r_F and γ = r_F on an
+   accepting step, else R = 0 and γ = γ_F;
+   u >= A(s), an ε-action: x' = (s, l, jump target, T), R = 0, γ = γ_F;
+3. Count(x,u) += 1; Q(x,u) += α (R + γ max_u' Q(x',u') - Q(x,u)).
+
+Counterfactual mode: after an MDP action the sampled (s, l, a, s', l') is replayed for
+every automaton/frontier pair (q, T) in ``reachable_qt`` (those reachable from (q0, F)),
+each with its own automaton step, reward, discount and count; ε-actions are updated for
+the current pair only.
+
+After each episode e the kernel records U(x0) = Σ_l n_l max_u Q((s0, l, q0, F), u) / Σ n_l,
+n_l the number of episodes that started with label l (the learner's own estimate of the
+initial-label distribution; one term when l0 is fixed), and stops when converged:
+``tolerance > 0``, ``e > window``, U_e > 0 and |U_e - U_j| < tolerance · U_e for every
+j in [e - window, e - 1] (a *relative* change: U(x0) may be far below 1 for a long time,
+see :mod:`ltlrl.learning.api`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ltlrl.learning.rng import below_t, load, store, uniform_t
+from ltlrl.learning.schedules import (
+    ALPHA_CONSTANT,
+    ALPHA_EPISODE,
+    ALPHA_INVERSE,
+    EPS_CONSTANT,
+    EPS_INVERSE,
+)
+from ltlrl.learning.simulator import sample_reset, sample_step
+
+# Layout of the float parameters (fpar) and integer parameters (ipar) of run_episodes.
+F_RF, F_GAMMA, F_EPS_A, F_EPS_B, F_EPS_C, F_ALPHA, F_ALPHA_B, F_ALPHA_C, F_TOL = range(9)
+(I_TAU, I_EPS_KIND, I_ALPHA_KIND, I_COUNTERFACTUAL, I_WINDOW, I_L, I_QNT, I_W, I_S0,
+ I_QT0) = range(10)
+# Layout of the progress counters.
+P_EPISODES, P_STEPS, P_CONVERGED, P_UPDATES = range(4)
+
+
+@njit(cache=True, inline="always")
+def _row_max(Q, row, n):
+    best = Q[row]
+    for i in range(1, n):
+        v = Q[row + i]
+        if v > best:
+            best = v
+    return best
+
+
+@njit(cache=True, inline="always")
+def greedy(Q, row, n, st):
+    """(argmax of Q[row:row+n], next generator state): ties broken uniformly with the
+    generator (tuple state ``st``; no draw without a tie)."""
+    best = Q[row]
+    arg = 0
+    ties = 1
+    for i in range(1, n):
+        v = Q[row + i]
+        if v > best:
+            best = v
+            arg = i
+            ties = 1
+        elif v == best:
+            ties += 1
+    if ties == 1:
+        return arg, st
+    k, st = below_t(st, ties)
+    if ties == n:
+        return k, st
+    for i in range(n):
+        if Q[row + i] == best:
+            if k == 0:
+                return i, st
+            k -= 1
+    return arg, st
+
+
+@njit(cache=True, inline="always")
+def epsilon_value(kind, a, b, c, episode):
+    """ε of a schedule (codes of :mod:`.schedules`) in episode ``episode`` (1-based)."""
+    if kind == EPS_CONSTANT:
+        return a
+    if kind == EPS_INVERSE:
+        return min(1.0, a / episode)
+    return max(c, a * b ** (episode - 1))
+
+
+@njit(cache=True, inline="always")
+def _update(Q, cnt, i, target, alpha_kind, alpha_a):
+    n = cnt[i] + 1
+    cnt[i] = n
+    if alpha_kind == ALPHA_INVERSE:
+        alpha = 1.0 / n
+    elif alpha_kind == ALPHA_CONSTANT:
+        alpha = alpha_a
+    else:
+        alpha = float(n) ** -alpha_a
+    Q[i] += alpha * (target - Q[i])
+
+
+@njit(cache=True)
+def value_x0(Q, init_count, state_actions, qt_jump_ptr, ipar):
+    """U(x0) as described in the module docstring (0 before the first episode)."""
+    L = ipar[I_L]
+    QNT = ipar[I_QNT]
+    W = ipar[I_W]
+    s0 = ipar[I_S0]
+    qt0 = ipar[I_QT0]
+    n0 = state_actions[s0] + qt_jump_ptr[qt0 + 1] - qt_jump_ptr[qt0]
+    total = 0
+    acc = 0.0
+    for li in range(L):
+        c = init_count[li]
+        if c > 0:
+            acc += c * _row_max(Q, ((s0 * L + li) * QNT + qt0) * W, n0)
+            total += c
+    return acc / total if total > 0 else 0.0
+
+
+@njit(cache=True)
+def converged(curve_value, e, tol, window):
+    """The convergence rule of the module docstring after episode ``e`` (1-based)."""
+    if tol <= 0.0 or e <= window:
+        return False
+    u = curve_value[e - 1]
+    if u <= 0.0:
+        return False
+    bound = tol * u
+    for j in range(e - 1 - window, e - 1):
+        if abs(u - curve_value[j]) >= bound:
+            return False
+    return True
+
+
+@njit(cache=True)
+def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, qt_accepting,
+                 reachable_qt, Q, cnt, init_count, rs, fpar, ipar, progress,
+                 curve_value, curve_reward, curve_accepting, curve_steps, stop_episode):
+    """Run episodes until ``progress[P_EPISODES] == stop_episode`` or convergence.
+
+    The structure arguments are :meth:`LearnerSpec.kernel_arrays
+    <ltlrl.learning.spec.LearnerSpec.kernel_arrays>`. Arrays changed in place: Q, cnt
+    (float64 / int64, num_keys · W), init_count (int64, L), rs (uint64[4]), progress
+    (int64[4]: episodes, steps, converged flag, Q updates), curves (indexed by episode - 1,
+    length >= stop_episode). Returns the number of episodes run.
+    """
+    r_f = fpar[F_RF]
+    gamma_f = fpar[F_GAMMA]
+    eps_a = fpar[F_EPS_A]
+    eps_b = fpar[F_EPS_B]
+    eps_c = fpar[F_EPS_C]
+    alpha_a0 = fpar[F_ALPHA]
+    alpha_b = fpar[F_ALPHA_B]
+    alpha_c = fpar[F_ALPHA_C]
+    tol = fpar[F_TOL]
+    tau = ipar[I_TAU]
+    eps_kind = ipar[I_EPS_KIND]
+    alpha_kind0 = ipar[I_ALPHA_KIND]
+    counterfactual = ipar[I_COUNTERFACTUAL] != 0
+    window = ipar[I_WINDOW]
+    L = ipar[I_L]
+    QNT = ipar[I_QNT]
+    W = ipar[I_W]
+    qt0 = ipar[I_QT0]
+    acc_reward = 1.0 - r_f
+    n_cf = len(reachable_qt)
+    e = progress[P_EPISODES]
+    ran = 0
+    st = load(rs)
+    while e < stop_episode:
+        eps = epsilon_value(eps_kind, eps_a, eps_b, eps_c, e + 1)
+        if alpha_kind0 == ALPHA_EPISODE:  # one α for the whole episode
+            alpha_kind = ALPHA_CONSTANT
+            alpha_a = max(alpha_c, alpha_a0 * alpha_b ** e)
+        else:
+            alpha_kind = alpha_kind0
+            alpha_a = alpha_a0
+        s, li, st = sample_reset(sim, st)
+        init_count[li] += 1
+        qt = qt0
+        ret = 0.0
+        n_acc = 0
+        n_steps = 0
+        updates = 0
+        for _ in range(tau):
+            nA = state_actions[s]
+            jlo = qt_jump_ptr[qt]
+            n = nA + qt_jump_ptr[qt + 1] - jlo
+            base = (s * L + li) * QNT
+            row = (base + qt) * W
+            x, st = uniform_t(st)
+            if x < eps:
+                u, st = below_t(st, n)
+            else:
+                u, st = greedy(Q, row, n, st)
+            n_steps += 1
+            if u >= nA:  # ε-action: jump, same s, l, T
+                nqt = qt_jump[jlo + u - nA]
+                n2 = nA + qt_jump_ptr[nqt + 1] - qt_jump_ptr[nqt]
+                target = gamma_f * _row_max(Q, (base + nqt) * W, n2)
+                _update(Q, cnt, row + u, target, alpha_kind, alpha_a)
+                updates += 1
+                qt = nqt
+                continue
+            k = qt * L + li
+            nqt = qt_next[k]
+            if not counterfactual:
+                if nqt < 0:  # no automaton edge: the sink (value 0); the episode ends
+                    _update(Q, cnt, row + u, 0.0, alpha_kind, alpha_a)
+                    updates += 1
+                    break
+                s2, li2, st = sample_step(sim, choice_ptr[s] + u, st)
+                if qt_accepting[k]:
+                    R = acc_reward
+                    g = r_f
+                    ret += R
+                    n_acc += 1
+                else:
+                    R = 0.0
+                    g = gamma_f
+                n2 = state_actions[s2] + qt_jump_ptr[nqt + 1] - qt_jump_ptr[nqt]
+                target = R + g * _row_max(Q, ((s2 * L + li2) * QNT + nqt) * W, n2)
+                _update(Q, cnt, row + u, target, alpha_kind, alpha_a)
+                updates += 1
+            else:
+                s2, li2, st = sample_step(sim, choice_ptr[s] + u, st)
+                base2 = (s2 * L + li2) * QNT
+                nA2 = state_actions[s2]
+                for j in range(n_cf):
+                    cqt = reachable_qt[j]
+                    ck = cqt * L + li
+                    cn = qt_next[ck]
+                    if cn < 0:
+                        target = 0.0
+                    else:
+                        n2 = nA2 + qt_jump_ptr[cn + 1] - qt_jump_ptr[cn]
+                        m = _row_max(Q, (base2 + cn) * W, n2)
+                        if qt_accepting[ck]:
+                            target = acc_reward + r_f * m
+                        else:
+                            target = gamma_f * m
+                    _update(Q, cnt, (base + cqt) * W + u, target, alpha_kind, alpha_a)
+                updates += n_cf
+                if nqt < 0:
+                    break
+                if qt_accepting[k]:
+                    ret += acc_reward
+                    n_acc += 1
+            s = s2
+            li = li2
+            qt = nqt
+        store(st, rs)
+        e += 1
+        ran += 1
+        curve_reward[e - 1] = ret
+        curve_accepting[e - 1] = n_acc
+        curve_steps[e - 1] = n_steps
+        curve_value[e - 1] = value_x0(Q, init_count, state_actions, qt_jump_ptr, ipar)
+        progress[P_EPISODES] = e
+        progress[P_STEPS] += n_steps
+        progress[P_UPDATES] += updates
+        if converged(curve_value, e, tol, window):
+            progress[P_CONVERGED] = 1
+            break
+    return ran
+
+
+def greedy_rows(Q: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """The greedy entry of every row of Q (shape (keys, W)) among its first ``widths``
+    entries; ties go to the lowest entry (deterministic, unlike in learning)."""
+    W = Q.shape[1]
+    masked = np.where(np.arange(W)[None, :] < widths[:, None], Q, -np.inf)
+    return np.argmax(masked, axis=1).astype(np.int32)

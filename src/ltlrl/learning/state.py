@@ -1,0 +1,160 @@
+"""Learning state (everything a run needs to continue bit for bit) and its checkpoints.
+
+A :class:`LearningState` holds the Q-table, the visit counts, the initial-label counts, the
+generator state, the progress counters, all per-episode curves, the exact-probability
+checkpoints and the settings that shaped the learning. :meth:`LearningState.save` writes
+it as one ``.npz`` file (atomically: a temporary file, then a rename);
+:meth:`LearningState.load` reads it back. ``learn(..., resume=state_or_path)`` continues
+it exactly as if the run had never stopped.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ltlrl.learning.kernel import P_CONVERGED, P_EPISODES, P_STEPS, P_UPDATES
+
+FORMAT = "ltlrl-learning-state/1"
+
+#: Settings that must agree for a resumed run to continue the same learning process.
+LEARNING_SETTINGS = ("r_f", "gamma_f", "tau", "epsilon", "alpha", "q_init", "counterfactual",
+                     "frontier", "num_keys", "width", "labels", "num_states", "task")
+
+_CURVES = ("value", "reward", "accepting", "steps")
+
+
+@dataclass(eq=False)
+class LearningState:
+    q: np.ndarray            # float64, num_keys * width (flat)
+    counts: np.ndarray       # int64, same shape
+    init_count: np.ndarray   # int64, per label index: episodes that started with it
+    rng: np.ndarray          # uint64[4], xoshiro256** state
+    progress: np.ndarray     # int64[4]: episodes, steps, converged flag, Q updates
+    settings: dict
+    # Per-episode curves (capacity may exceed the episodes done; see ``curve``).
+    curve_value: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    curve_reward: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    curve_accepting: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    curve_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    # Exact-probability checkpoints: episode, total steps, probability of the greedy policy.
+    check_episode: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    check_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    check_probability: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # The greedy row entries (per key) at the best checkpoint (empty before the first).
+    best_policy: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))
+    kernel_seconds: float = 0.0  # summed over all runs (for steps per second)
+    stop_reason: str = ""
+
+    @classmethod
+    def fresh(cls, num_entries: int, num_labels: int, rng: np.ndarray,
+              settings: dict) -> LearningState:
+        return cls(q=np.zeros(num_entries), counts=np.zeros(num_entries, dtype=np.int64),
+                   init_count=np.zeros(num_labels, dtype=np.int64), rng=rng.copy(),
+                   progress=np.zeros(4, dtype=np.int64), settings=dict(settings))
+
+    # -- counters ----------------------------------------------------------------------
+    @property
+    def episodes(self) -> int:
+        return int(self.progress[P_EPISODES])
+
+    @property
+    def steps(self) -> int:
+        return int(self.progress[P_STEPS])
+
+    @property
+    def updates(self) -> int:
+        return int(self.progress[P_UPDATES])
+
+    @property
+    def converged(self) -> bool:
+        return bool(self.progress[P_CONVERGED])
+
+    def curve(self, name: str) -> np.ndarray:
+        """The per-episode curve ``name`` (value, reward, accepting, steps), trimmed."""
+        if name not in _CURVES:
+            raise ValueError(f"no curve {name!r}; curves are {', '.join(_CURVES)}")
+        return getattr(self, "curve_" + name)[:self.episodes]
+
+    def reserve(self, episodes: int) -> None:
+        """Make room in the curves for ``episodes`` episodes in total."""
+        for name in _CURVES:
+            arr = getattr(self, "curve_" + name)
+            if len(arr) < episodes:
+                new = np.zeros(episodes, dtype=arr.dtype)
+                new[:self.episodes] = arr[:self.episodes]
+                setattr(self, "curve_" + name, new)
+
+    def add_checkpoint(self, probability: float, policy: np.ndarray) -> None:
+        """Record the exact probability of the greedy ``policy`` (row entries per key)
+        now; keep the policy if it is the best so far (the first one on ties)."""
+        best = self.check_probability.max() if len(self.check_probability) else -1.0
+        episodes = np.append(self.check_episode, self.episodes)
+        steps = np.append(self.check_steps, self.steps)
+        probs = np.append(self.check_probability, probability)
+        if probability > best:
+            self.best_policy = np.asarray(policy, dtype=np.int32).copy()
+        self.check_episode, self.check_steps, self.check_probability = episodes, steps, probs
+
+    def copy(self) -> LearningState:
+        arrays = {k: getattr(self, k).copy() for k in _ARRAYS}
+        return LearningState(settings=json.loads(json.dumps(self.settings)),
+                             kernel_seconds=self.kernel_seconds,
+                             stop_reason=self.stop_reason, **arrays)
+
+    # -- files -------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the state to ``path`` (``.npz``; written to a temporary file first, then
+        renamed, so an existing checkpoint is never left half-written). Returns the
+        path written (numpy adds ``.npz`` if missing)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
+        arrays = {k: getattr(self, k) for k in _ARRAYS}
+        for name in _CURVES:
+            arrays["curve_" + name] = self.curve(name)
+        meta = {"format": FORMAT, "settings": self.settings,
+                "kernel_seconds": self.kernel_seconds, "stop_reason": self.stop_reason}
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=path.parent or ".")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> LearningState:
+        """Read a state written by :meth:`save` (ValueError if it is not one)."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                if meta.get("format") != FORMAT:
+                    raise ValueError(f"{path}: not an ltlrl learning state")
+                arrays = {k: z[k].copy() for k in _ARRAYS}
+        except (OSError, KeyError, json.JSONDecodeError) as e:
+            raise ValueError(f"{path}: cannot read a learning state ({e})") from None
+        return cls(settings=meta["settings"], kernel_seconds=float(meta["kernel_seconds"]),
+                   stop_reason=meta.get("stop_reason", ""), **arrays)
+
+    def mismatches(self, settings: dict) -> list[str]:
+        """Learning settings in which ``settings`` differs from this state's."""
+        out = []
+        for k in LEARNING_SETTINGS:
+            if self.settings.get(k) != settings.get(k):
+                out.append(f"{k}: {self.settings.get(k)!r} (state) vs {settings.get(k)!r}")
+        return out
+
+
+_ARRAYS = ("q", "counts", "init_count", "rng", "progress", "curve_value", "curve_reward",
+           "curve_accepting", "curve_steps", "check_episode", "check_steps",
+           "check_probability", "best_policy")

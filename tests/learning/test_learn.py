@@ -1,0 +1,206 @@
+"""Q-learning end to end: learned policies verified exactly, determinism, resume, stops."""
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ltlrl.analysis import policy_probability_product
+from ltlrl.learning import RECIPES, LearningState, Simulator, learn
+from ltlrl.models import load_model
+from tests.learning.models import gamble
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+
+#: Optimistic start, constant exploration and step size, counterfactual updates: the
+#: settings documented in ltlrl.learning.api for verified learning on small grids.
+ROBUST = dict(q_init=1.0, epsilon=0.2, alpha=0.1, counterfactual=True)
+
+
+@pytest.fixture(scope="module")
+def example1():
+    return load_model(EXAMPLES / "example1.json")
+
+
+@pytest.fixture(scope="module")
+def case1():
+    return load_model(EXAMPLES / "case1.toml")
+
+
+def test_example1_paper_defaults_learn_probability_one(example1):
+    r = learn(example1, episodes=200)
+    assert r.stop_reason == "budget" and r.episodes == 200 and r.steps == 200 * 100
+    assert r.pmax == pytest.approx(1.0, abs=1e-12)
+    assert r.policy_probability == pytest.approx(1.0, abs=1e-9)
+    assert (r.check_episode == np.arange(50, 201, 50)).all()
+    assert r.best_probability == pytest.approx(1.0, abs=1e-9)
+    # The reported policy is the one that was verified.
+    assert policy_probability_product(r.product, r.product_policy) == r.policy_probability
+    assert 0.0 < r.value < 1.0
+    assert r.steps_per_second > 0 and r.seconds >= r.kernel_seconds
+
+
+def test_example1_without_frontier_fails(example1):
+    """The paper's point: on the plain product no memoryless policy satisfies the task."""
+    r = learn(example1, episodes=200, frontier=False)
+    assert r.policy_probability == pytest.approx(0.0, abs=1e-12)
+
+
+def test_example1_counterfactual_learns_probability_one(example1):
+    r = learn(example1, episodes=200, counterfactual=True)
+    assert r.policy_probability == pytest.approx(1.0, abs=1e-9)
+    # Every MDP step updates all reachable (q, T) pairs.
+    pairs = len(r.spec.reachable_qt)
+    assert pairs == 3 and r.state.updates == pairs * r.steps
+
+
+def test_case1_from_the_start_reaches_probability_one(case1):
+    r = learn(case1, episodes=3000, seed=0, target=1.0, tolerance=0, **ROBUST)
+    assert r.stop_reason == "verified"
+    assert r.policy_probability == pytest.approx(1.0, abs=1e-9)
+    assert policy_probability_product(r.product, r.product_policy) == pytest.approx(1.0,
+                                                                                    abs=1e-9)
+
+
+def test_case1_from_r1c2_reaches_0_89(case1):
+    m = dataclasses.replace(case1, initial=case1.state_names.index("r1c2"))
+    r = learn(m, episodes=3000, seed=0, target=0.99, tolerance=0, **ROBUST)
+    assert r.pmax == pytest.approx(0.9, abs=1e-9)
+    assert r.stop_reason == "verified"
+    assert r.policy_probability >= 0.89
+
+
+def test_same_seed_same_q_other_seed_other_q(case1):
+    a = learn(case1, episodes=300, seed=4, verify=False)
+    b = learn(case1, episodes=300, seed=4, verify=False)
+    c = learn(case1, episodes=300, seed=5, verify=False)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.counts, b.counts)
+    assert np.array_equal(a.curve_value, b.curve_value)
+    assert not np.array_equal(a.q, c.q)
+    assert a.pmax is None and a.policy_probability is None
+
+
+def _same(a, b):
+    sa, sb = a.state, b.state
+    for name in ("q", "counts", "init_count", "rng", "progress", "check_episode",
+                 "check_steps", "check_probability"):
+        assert np.array_equal(getattr(sa, name), getattr(sb, name)), name
+    for name in ("value", "reward", "accepting", "steps"):
+        assert np.array_equal(sa.curve(name), sb.curve(name)), name
+
+
+@pytest.mark.parametrize("cf", [False, True])
+def test_resume_equals_uninterrupted(case1, tmp_path, cf):
+    kw = dict(seed=3, counterfactual=cf, epsilon=0.1, alpha="power:0.8", tolerance=0)
+    whole = learn(case1, episodes=300, **kw)
+    half = learn(case1, episodes=150, chunk=7, **kw)
+    again = learn(case1, episodes=150, resume=half, **kw)
+    _same(whole, again)
+    path = half.save(tmp_path / "state")
+    assert path.name == "state.npz"
+    loaded = LearningState.load(path)
+    from_file = learn(case1, episodes=150, resume=path, **kw)
+    _same(whole, from_file)
+    assert np.array_equal(loaded.q, half.state.q)
+    assert from_file.episodes == 300 and from_file.episodes_run == 150
+    # The resumed run started from a copy: the first half is unchanged.
+    assert half.episodes == 150
+
+
+def test_resume_refuses_other_settings(case1):
+    half = learn(case1, episodes=20, verify=False)
+    with pytest.raises(ValueError, match="r_f"):
+        learn(case1, episodes=20, resume=half, r_f=0.9, verify=False)
+
+
+def test_interrupt_stops_cleanly_and_resumes(case1):
+    calls = []
+
+    def boom(progress):
+        calls.append(progress)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+
+    kw = dict(seed=1, epsilon=0.1, alpha=0.1, verify=False, tolerance=0)
+    cut = learn(case1, episodes=100, chunk=10, callback=boom, **kw)
+    assert cut.stop_reason == "interrupted" and cut.episodes == 30
+    rest = learn(case1, episodes=70, resume=cut, **kw)
+    _same(rest, learn(case1, episodes=100, **kw))
+
+
+def test_callback_progress_and_stop(case1):
+    seen = []
+
+    def cb(p):
+        seen.append(p)
+        return p.episode >= 20
+
+    r = learn(case1, episodes=100, chunk=5, callback=cb, check_every=10)
+    assert r.stop_reason == "callback" and r.episodes == 20
+    assert [p.episode for p in seen] == [5, 10, 15, 20]
+    assert seen[-1].epsilon == pytest.approx(1 / 20)
+    assert seen[-1].pmax == pytest.approx(1.0) and seen[1].probability is not None
+    assert seen[-1].steps == r.steps and seen[-1].value == r.value
+
+
+def test_verified_stop_is_its_own_reason(example1):
+    r = learn(example1, episodes=1000, target=0.99, check_every=10)
+    assert r.stop_reason == "verified" and r.episodes == 10
+    assert r.policy_probability >= 0.99
+
+
+def test_learner_uses_only_the_simulator_it_is_given():
+    """Structure of a model where x is right, samples from one where y is right: the
+    learner must learn y (it cannot see the first model's probabilities)."""
+    a, b = gamble(0.9), gamble(0.1)
+    kw = dict(episodes=400, epsilon=0.2, seed=2)
+    own = learn(a, **kw)
+    other = learn(a, simulator=Simulator(b), **kw)
+    start = a.initial
+    assert own.action(start, 0, 0) == "x" and own.policy_probability == pytest.approx(0.9)
+    assert other.action(start, 0, 0) == "y"
+    assert other.pmax == pytest.approx(0.9) and other.policy_probability == pytest.approx(0.9)
+    with pytest.raises(ValueError, match="structure"):
+        learn(a, simulator=Simulator(load_model(EXAMPLES / "example1.json")))
+
+
+def test_result_decodes(case1):
+    r = learn(case1, episodes=50, verify=False)
+    spec = r.spec
+    s0, q0 = case1.initial, spec.q0
+    qv = r.q_values(s0, 0, q0)
+    assert len(qv) == sum(spec.num_actions(s0, q0)) == 6
+    key = int(spec.encode(s0, spec.label_index(0), q0, spec.full_frontier))
+    assert spec.decode(key) == (s0, spec.label_index(0), q0, spec.full_frontier)
+    assert r.action(s0, 0, q0) in ("N", "S", "E", "W", "R", "eps->1")
+    assert r.value == pytest.approx(qv.max())
+    summary = r.summary()
+    assert summary["episodes"] == 50 and summary["stop_reason"] == "budget"
+
+
+def test_bad_arguments(case1):
+    with pytest.raises(ValueError, match="episode length"):
+        learn(dataclasses.replace(case1, horizon=None), episodes=1)
+    with pytest.raises(ValueError, match="no task"):
+        learn(dataclasses.replace(case1, task=None), episodes=1)
+    with pytest.raises(ValueError, match="schedule"):
+        learn(case1, episodes=1, epsilon="sometimes")
+
+
+def test_best_policy_is_the_best_checkpoint(case1):
+    r = learn(case1, episodes=400, check_every=20, seed=1, tolerance=0)
+    assert r.best_probability == pytest.approx(max(r.check_probability.max(),
+                                                   r.policy_probability), abs=0)
+    assert policy_probability_product(r.product, r.best_product_policy) == pytest.approx(
+        r.best_probability, abs=1e-12)
+    i = int(np.argmax(r.check_probability))
+    assert r.best_episode == r.check_episode[i]
+
+
+@pytest.mark.parametrize("name", sorted(RECIPES))
+def test_recipes_run(example1, name):
+    r = learn(example1, **{**RECIPES[name], "episodes": 100})
+    assert r.policy_probability == pytest.approx(1.0, abs=1e-9)
+    if RECIPES[name].get("target"):
+        assert r.stop_reason == "verified"

@@ -1,0 +1,59 @@
+"""The learner never reads transition or label probabilities (ARCHITECTURE.md, "What the
+learner may see"): only the simulator module does, and the kernel gets the simulator as
+one opaque tuple that it hands to the sampling functions unopened."""
+
+import ast
+import re
+from pathlib import Path
+
+import ltlrl.learning as learning
+
+PACKAGE = Path(learning.__file__).resolve().parent
+SIMULATOR = PACKAGE / "simulator.py"
+LEARNER = sorted(p for p in PACKAGE.glob("*.py") if p != SIMULATOR)
+FORBIDDEN = ("trans_prob", "label_prob", "_alias_tables", "_draw", "_pack_rows", "cut",
+             "alias")
+
+
+def test_learner_modules_exist():
+    names = {p.name for p in LEARNER}
+    assert {"kernel.py", "spec.py", "api.py", "state.py", "schedules.py", "rng.py"} <= names
+
+
+def test_learner_sources_never_mention_probabilities_or_simulator_tables():
+    for path in LEARNER:
+        text = path.read_text()
+        for word in FORBIDDEN:
+            assert not re.search(rf"\b{word}\b", text), f"{path.name} mentions {word!r}"
+
+
+def test_only_the_simulator_reads_probabilities():
+    text = SIMULATOR.read_text()
+    assert "trans_prob" in text and "label_prob" in text
+
+
+def test_kernel_treats_the_simulator_as_opaque():
+    tree = ast.parse((PACKAGE / "kernel.py").read_text())
+    uses = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Name) and node.id == "sim":
+            uses.append(node)
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)
+             and any(isinstance(a, ast.Name) and a.id == "sim" for a in n.args)]
+    assert {c.func.id for c in calls} == {"sample_reset", "sample_step"}
+    # Every use of `sim` is as the first argument of one of those calls.
+    assert len(uses) == len(calls)
+    assert all(c.args[0].id == "sim" for c in calls)
+    # No subscript, attribute access or unpacking of it anywhere.
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Subscript | ast.Attribute):
+            assert not (isinstance(node.value, ast.Name) and node.value.id == "sim")
+
+
+def test_api_passes_only_the_opaque_tuple():
+    text = (PACKAGE / "api.py").read_text()
+    # The simulator enters the kernel as `sim.data`, and nothing else of it is read
+    # except its model for the exact (verification) analysis and a structure check.
+    attrs = set(re.findall(r"\bsim\.(\w+)", text))
+    assert attrs <= {"data", "model", "num_states", "labels"}
+    assert "sim.model.trans" not in text and "sim.model.label_prob" not in text
