@@ -2,12 +2,14 @@
 
 from ltlrl.analysis import max_probability, policy_probability
 from ltlrl.automata import LDGBA, read_hoa, translate
+from ltlrl.learning import LearningResult, learn
 from ltlrl.logic import Formula, parse
 from ltlrl.models import PLMDP, ModelError, load_model
 from ltlrl.product import EPMDP, build_product
 
 __version__ = "0.1.0"
 __all__ = [
-    "EPMDP", "LDGBA", "PLMDP", "Formula", "ModelError", "build_product", "load_model",
+    "EPMDP", "LDGBA", "PLMDP", "Formula", "LearningResult", "ModelError", "build_product",
+    "learn", "load_model",
     "max_probability", "parse", "policy_probability", "read_hoa", "translate", "__version__",
 ]
