@@ -82,3 +82,12 @@ def test_ctrl_c_keeps_a_checkpoint_that_resumes(tmp_path):
                  "--tolerance", "0", "--resume", str(out), "--quiet", "--json"])
     assert code == 0
     assert json.loads((out / "result.json").read_text())["episodes"] == summary["episodes"] + 10
+
+
+def test_ldba_mode_learns_with_one_accepting_set(capsys):
+    code = main(["learn", EX1, "--episodes", "300", "--ldba", "--json", "--quiet"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and data["ldba"] and data["acceptance_sets"] == 1
+    assert data["pmax"] == pytest.approx(1.0) and data["policy_probability"] == pytest.approx(1.0)
+    code = main(["learn", EX1, "--episodes", "300", "--json", "--quiet"])
+    assert json.loads(capsys.readouterr().out)["acceptance_sets"] == 2

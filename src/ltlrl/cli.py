@@ -256,8 +256,13 @@ def _cmd_learn(args: argparse.Namespace) -> int:
                             f"steps/s={p.steps_per_second / 1e6:.1f}M best P={best}", refresh=False)
         bar.refresh()
 
+    target_task = task
+    if args.ldba:  # the paper's Fig. 4 baseline: one accepting set (round counter)
+        from ltlrl.automata.degeneralize import degeneralize
+
+        target_task = degeneralize(translate(task))
     try:
-        result = learn(model, task, seed=args.seed, callback=progress, resume=resume,
+        result = learn(model, target_task, seed=args.seed, callback=progress, resume=resume,
                        verify=not args.no_verify, **options)
     except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
@@ -275,7 +280,8 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         "episodes": int(result.episodes), "steps": int(result.steps),
         "steps_per_second": float(result.steps_per_second),
         "seconds": round(float(result.seconds), 6), "stop_reason": result.stop_reason,
-        "seed": args.seed, "recipe": args.recipe,
+        "seed": args.seed, "recipe": args.recipe, "ldba": bool(args.ldba),
+        "acceptance_sets": int(result.spec.acceptance_sets),
     }
     if out is not None:
         _write_outputs(out, result, model, task, summary)
@@ -342,6 +348,9 @@ def build_parser() -> argparse.ArgumentParser:
     lp.add_argument("--recipe", choices=["paper", "robust"], default="paper",
                     help="paper: Algorithm 2's defaults; robust: settings that reach 0.99·Pmax "
                     "on every bundled example")
+    lp.add_argument("--ldba", action="store_true",
+                    help="learn with the degeneralised LDBA (one accepting set) instead of "
+                    "the E-LDGBA, for the reward-density comparison")
     lp.add_argument("--counterfactual", action="store_true",
                     help="update every reachable (q, T) from each sampled MDP transition")
     lp.add_argument("--r-f", dest="r_f", type=float, help="r_F (default 0.99)")
