@@ -11,7 +11,6 @@ Prints a table and writes JSON.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import tempfile
@@ -24,6 +23,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 import numpy as np  # noqa: E402
 
+from ltlrl import atomic  # noqa: E402
 from ltlrl.analysis import max_probability  # noqa: E402
 from ltlrl.logic import formula as fm  # noqa: E402
 from ltlrl.logic import parse  # noqa: E402
@@ -74,11 +74,7 @@ def storm_pmax(model, task) -> tuple[float, float, int]:
 
 def _write(out: Path, data: dict) -> None:
     """Atomic write: a long run interrupted later keeps every finished row."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(data, fh, indent=1)
-    os.replace(tmp, out)
+    atomic.write_json(out, data)
 
 
 def main(argv=None) -> int:

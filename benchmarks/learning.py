@@ -16,14 +16,12 @@ that reached it, and how many did; also the exact probability of the discounted 
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import platform
 import statistics
-import tempfile
 import time
 from pathlib import Path
 
+from ltlrl import atomic
 from ltlrl.analysis import reward_optimal
 from ltlrl.analysis.tasks import task_automaton
 from ltlrl.learning import learn
@@ -37,17 +35,8 @@ PAPER = dict(r_f=0.99, gamma_f=0.9999, epsilon="inverse", alpha="inverse", q_ini
 
 
 def write_json(path: Path, data) -> None:
-    """Write ``data`` as JSON atomically (temporary file + os.replace)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    """Write ``data`` as JSON atomically."""
+    atomic.write_json(path, data, indent=2)
 
 
 def modes(recipe: str | None) -> dict[str, dict]:

@@ -12,16 +12,14 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from ltlrl import atomic  # noqa: E402
 from ltlrl.analysis import max_probability  # noqa: E402
 from ltlrl.logic import LTLSyntaxError, parse  # noqa: E402
 from ltlrl.models import ModelError, load_model  # noqa: E402
@@ -122,12 +120,7 @@ def main(argv=None) -> int:
           f"{summary['differs_from_storm']} | {summary['not_ltl']} | {summary['errors']} | "
           f"{summary['total_seconds']:.1f} | {summary['median_seconds']:.3f} | "
           f"{summary['max_seconds']:.2f} |")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump({"summary": summary, "rows": results}, fh, indent=1)
-    os.replace(tmp, out)
+    out = atomic.write_json(args.out, {"summary": summary, "rows": results})
     print(f"wrote {out}")
     return 0 if summary["differs_from_storm"] == 0 else 1
 

@@ -20,14 +20,13 @@ os.environ["NUMBA_NUM_THREADS"] = "1"  # before numba is imported
 
 import argparse  # noqa: E402
 import bisect  # noqa: E402
-import json  # noqa: E402
 import platform  # noqa: E402
 import random  # noqa: E402
 import statistics  # noqa: E402
-import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from ltlrl import atomic  # noqa: E402
 from ltlrl.analysis.tasks import task_automaton  # noqa: E402
 from ltlrl.learning import learn  # noqa: E402
 from ltlrl.models import load_grid_toml  # noqa: E402
@@ -39,17 +38,8 @@ TAU = 100
 
 
 def write_json(path: Path, data) -> None:
-    """Write ``data`` as JSON atomically (temporary file + os.replace)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    """Write ``data`` as JSON atomically."""
+    atomic.write_json(path, data, indent=2)
 
 
 # -- plain Python (csrl/LCRL style) ----------------------------------------------------------

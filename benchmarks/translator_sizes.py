@@ -12,16 +12,15 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing as mp
-import os
 import statistics
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from ltlrl import atomic  # noqa: E402
 from ltlrl.automata import translate  # noqa: E402
 from ltlrl.logic import parse  # noqa: E402
 
@@ -121,12 +120,7 @@ def main(argv=None) -> int:
           f"{summary['ratio']:.3f} | {summary['smaller']}/{summary['equal']}/{summary['larger']} | "
           f"{summary['median_ms']:.1f} | {summary['p95_ms']:.1f} | {summary['max_ms']:.0f} |")
     print(f"slowest: {summary['slowest']}")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump({"summary": summary, "rows": rows}, fh, indent=1)
-    os.replace(tmp, out)
+    out = atomic.write_json(args.out, {"summary": summary, "rows": rows})
     print(f"wrote {out}")
     return 0 if summary["failed"] == 0 else 1
 

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ltlrl import __version__
+from ltlrl.atomic import atomic_write
 from ltlrl.automata.translation import TranslationLimitError, translate
 from ltlrl.logic.formula import Formula
 from ltlrl.logic.parser import LTLSyntaxError, parse
@@ -147,21 +148,6 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
-def _atomic_write(path: Path, write) -> None:
-    """Write through a temporary file in the same folder, then rename: never half-written."""
-    import os
-    import tempfile
-
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def _write_outputs(out: Path, result, model, task, summary: dict) -> None:
     """result.json, policy.csv, q.npz, curves.csv and checkpoint.npz, each atomic."""
     import csv
@@ -170,7 +156,7 @@ def _write_outputs(out: Path, result, model, task, summary: dict) -> None:
     import numpy as np
 
     out.mkdir(parents=True, exist_ok=True)
-    _atomic_write(out / "result.json",
+    atomic_write(out / "result.json",
                   lambda fh: fh.write((json.dumps(summary, indent=1) + "\n").encode()))
     spec = result.spec
     keys = np.arange(result.q.shape[0])
@@ -180,7 +166,7 @@ def _write_outputs(out: Path, result, model, task, summary: dict) -> None:
         np.savez_compressed(fh, q=result.q, counts=result.counts, policy=result.policy,
                             state=s, label=spec.labels[li], automaton_state=q, frontier=T)
 
-    _atomic_write(out / "q.npz", write_q)
+    atomic_write(out / "q.npz", write_q)
     visited = result.counts.sum(axis=1) > 0 if result.counts.ndim == 2 else result.counts > 0
     buf = io.StringIO()
     w = csv.writer(buf)
@@ -192,21 +178,21 @@ def _write_outputs(out: Path, result, model, task, summary: dict) -> None:
         w.writerow([model.state_names[s[k]], label, int(q[k]), frontier,
                     spec.action_name(int(s[k]), int(q[k]), int(result.policy[k])),
                     f"{result.q[k, result.policy[k]]:.6g}"])
-    _atomic_write(out / "policy.csv", lambda fh: fh.write(buf.getvalue().encode()))
+    atomic_write(out / "policy.csv", lambda fh: fh.write(buf.getvalue().encode()))
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(["episode", "steps", "reward", "accepting_steps", "value"])
     for i, row in enumerate(zip(result.curve_steps, result.curve_reward,
                                 result.curve_accepting, result.curve_value), start=1):
         w.writerow([i, int(row[0]), f"{row[1]:.6g}", int(row[2]), f"{row[3]:.8g}"])
-    _atomic_write(out / "curves.csv", lambda fh: fh.write(buf.getvalue().encode()))
+    atomic_write(out / "curves.csv", lambda fh: fh.write(buf.getvalue().encode()))
     if len(result.check_episode):
         buf = io.StringIO()
         w = csv.writer(buf)
         w.writerow(["episode", "steps", "policy_probability"])
         for e, st, pr in zip(result.check_episode, result.check_steps, result.check_probability):
             w.writerow([int(e), int(st), f"{pr:.10g}"])
-        _atomic_write(out / "checkpoints.csv", lambda fh: fh.write(buf.getvalue().encode()))
+        atomic_write(out / "checkpoints.csv", lambda fh: fh.write(buf.getvalue().encode()))
     result.state.save(out / "checkpoint.npz")  # atomic by itself
 
 

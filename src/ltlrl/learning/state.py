@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ltlrl.atomic import atomic_write
 from ltlrl.learning.kernel import P_CONVERGED, P_EPISODES, P_STEPS, P_UPDATES
 
 FORMAT = "ltlrl-learning-state/1"
@@ -120,16 +120,8 @@ class LearningState:
             arrays["curve_" + name] = self.curve(name)
         meta = {"format": FORMAT, "settings": self.settings,
                 "kernel_seconds": self.kernel_seconds, "stop_reason": self.stop_reason}
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".npz", dir=path.parent or ".")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        return atomic_write(path, lambda fh: np.savez(fh, meta=np.array(json.dumps(meta)),
+                                                      **arrays))
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> LearningState:
