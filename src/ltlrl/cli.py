@@ -292,6 +292,22 @@ def _cmd_learn(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from ltlrl.models import ModelError
+    from ltlrl.reports.run_figures import plot_run
+
+    run = Path(args.run)
+    if not (run / "result.json").is_file() or not (run / "q.npz").is_file():
+        raise UsageError(f"{args.run} holds no ltlrl learn result (result.json, q.npz)")
+    try:
+        written = plot_run(run, model_path=args.model, steps=args.steps, seed=args.seed)
+    except (ModelError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
+    for path in written:
+        sys.stdout.write(f"wrote {path}\n")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="ltlrl", description="LTL control with maximum probabilistic "
                 "satisfaction: translate, check, learn.")
@@ -356,6 +372,15 @@ def build_parser() -> argparse.ArgumentParser:
     lp.add_argument("--const", metavar="N=V,...", help="PRISM constants")
     lp.add_argument("--quiet", action="store_true", help="no progress bar")
     lp.set_defaults(func=_cmd_learn)
+    pl = sub.add_parser("plot", help="figures of an ltlrl learn --out result on a grid world",
+                        description="Heat maps of exact Pmax and learned U with policy arrows, "
+                        "a trajectory, the learning curve and the automaton (DOT), written to "
+                        "RESULT_DIR/figures/.")
+    pl.add_argument("run", metavar="RESULT_DIR")
+    pl.add_argument("--model", help="the model file (default: the one recorded in result.json)")
+    pl.add_argument("--steps", type=int, default=25, help="trajectory length (default 25)")
+    pl.add_argument("--seed", type=int, default=0)
+    pl.set_defaults(func=_cmd_plot)
     return p
 
 

@@ -1,0 +1,1 @@
+"""Figures and reports (read-only consumers of models, analysis and learning results)."""

@@ -1,0 +1,96 @@
+"""Figures for one ``ltlrl learn --out DIR`` result on a grid world (``ltlrl plot``)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ltlrl.atomic import write_text
+from ltlrl.reports import plots
+
+
+def _read_csv(path: Path) -> list[dict]:
+    if not path.is_file():
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int = 25,
+             seed: int = 0) -> list[Path]:
+    """Heat maps (exact Pmax and learned U per start cell, greedy policy arrows), a
+    ``steps``-step trajectory of the greedy policy, the learning curve and the automaton
+    (DOT), written to ``run_dir/figures/``. Returns the files written."""
+    from ltlrl.analysis import max_probability_each_state
+    from ltlrl.automata.degeneralize import degeneralize
+    from ltlrl.automata.translation import translate
+    from ltlrl.learning.api import ProductMap
+    from ltlrl.learning.spec import LearnerSpec
+    from ltlrl.models import load_model
+    from ltlrl.product import build_product
+
+    run = Path(run_dir)
+    summary = json.loads((run / "result.json").read_text())
+    model = load_model(model_path or summary["model"])
+    if model.grid is None:
+        raise ValueError(f"{summary['model']} is not a grid world; ltlrl plot draws grid worlds")
+    aut = translate(summary["task"])
+    if summary.get("ldba"):
+        aut = degeneralize(aut)
+    spec = LearnerSpec.build(model, aut)
+    with np.load(run / "q.npz") as z:
+        q, policy = z["q"], z["policy"]
+    out = run / "figures"
+    written: list[Path] = []
+    # Learned U and greedy action per start cell, at (s, l, q0, F) weighted by p_L(s, ·).
+    u = np.zeros(model.num_states)
+    actions = []
+    for s in range(model.num_states):
+        sets, probs = model.labels(s)
+        best_label = int(sets[np.argmax(probs)])
+        for m, p in zip(sets.tolist(), probs.tolist()):
+            key = int(spec.encode(s, spec.label_index(m), aut.initial, spec.full_frontier))
+            a, j = spec.num_actions(s, aut.initial)
+            u[s] += p * float(q[key, :a + j].max())
+        key = int(spec.encode(s, spec.label_index(best_label), aut.initial, spec.full_frontier))
+        actions.append(spec.action_name(s, aut.initial, int(policy[key])))
+    exact = max_probability_each_state(model, aut)
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(2.2 * model.grid.cols + 3, 1.1 * model.grid.rows + 1))
+    plots.grid_figure(model, exact, title="exact Pmax per start cell", ax=axes[0])
+    hi = max(1e-9, float(np.nanmax(u)))
+    plots.grid_figure(model, u, actions, title="learned U per start cell, greedy policy",
+                      ax=axes[1], vmax=hi)
+    written += plots.save(fig, out / "values")
+    # A trajectory of the greedy policy on the exact EP-MDP.
+    product = build_product(model, aut)
+    choice = ProductMap(spec, product).policy(policy)
+    rng = np.random.default_rng(seed)
+    x = int(rng.choice(product.init_states, p=product.init_probs))
+    path = [int(product.state_s[x])]
+    for _ in range(steps):
+        c = int(choice[x])
+        lo, hi_ = product.trans_ptr[c], product.trans_ptr[c + 1]
+        x = int(product.trans_next[lo + rng.choice(hi_ - lo, p=product.trans_prob[lo:hi_])])
+        if x == product.sink:
+            break
+        if product.choice_action[c] >= 0:
+            path.append(int(product.state_s[x]))
+    fig = plots.trajectory_figure(model, path, title=f"{len(path) - 1}-step trajectory of the "
+                                  "greedy policy")
+    written += plots.save(fig, out / "trajectory")
+    checks = _read_csv(run / "checkpoints.csv")
+    curves = _read_csv(run / "curves.csv")
+    if checks:
+        ep = [int(r["episode"]) for r in checks]
+        pr = [float(r["policy_probability"]) for r in checks]
+        values = [float(r["value"]) for r in curves] if curves else None
+        fig = plots.learning_curve_figure(ep, pr, summary.get("pmax"), values=values,
+                                          title=summary["task"])
+        written += plots.save(fig, out / "learning_curve")
+    written.append(write_text(out / "automaton.dot", aut.to_dot()))
+    return written

@@ -1,0 +1,51 @@
+"""``ltlrl plot``: real figures from a learning result on a grid world."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib.image as mpimg
+import numpy as np
+
+from ltlrl.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_plot_writes_real_figures(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["learn", str(ROOT / "examples" / "case1.toml"), "--episodes", "200",
+                 "--check-every", "20", "--out", str(run), "--quiet"]) == 0
+    assert main(["plot", str(run)]) == 0
+    out = capsys.readouterr().out
+    figures = run / "figures"
+    for stem in ("values", "trajectory", "learning_curve"):
+        png = figures / f"{stem}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        img = mpimg.imread(png)
+        assert img.shape[0] > 200 and img.shape[1] > 200
+        assert float(np.std(img[..., :3])) > 0.05  # not a blank canvas
+        assert (figures / f"{stem}.svg").read_text().lstrip().startswith("<?xml")
+        assert f"{stem}.png" in out
+    assert (figures / "automaton.dot").read_text().startswith("digraph")
+
+
+def test_plot_refuses_non_grid_models(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["learn", str(ROOT / "examples" / "example1.json"), "--episodes", "20",
+                 "--out", str(run), "--quiet"]) == 0
+    capsys.readouterr()
+    proc = subprocess.run([sys.executable, "-m", "ltlrl", "plot", str(run)],
+                          capture_output=True, text=True, cwd=ROOT,
+                          env={"PYTHONPATH": str(ROOT / "src")})
+    assert proc.returncode == 2 and "not a grid world" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_plot_needs_a_result(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "ltlrl", "plot", str(tmp_path)],
+                          capture_output=True, text=True, cwd=ROOT,
+                          env={"PYTHONPATH": str(ROOT / "src")})
+    assert proc.returncode == 2 and "holds no ltlrl learn result" in proc.stderr
