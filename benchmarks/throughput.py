@@ -26,6 +26,8 @@ import statistics  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import numpy as np  # noqa: E402
+
 from ltlrl import atomic  # noqa: E402
 from ltlrl.analysis.tasks import task_automaton  # noqa: E402
 from ltlrl.learning import learn  # noqa: E402
@@ -157,6 +159,47 @@ class PythonLearner:
         return steps
 
 
+class NumpyStyleLearner(PythonLearner):
+    """The same loop in the style of csrl and LCRL: a numpy generator drawing each
+    successor and label with ``choice(p=...)`` and the greedy action with ``argmax``
+    over a numpy row, one call per step."""
+
+    def __init__(self, model, aut, **kw):
+        super().__init__(model, aut, **kw)
+        self.np_rng = np.random.default_rng(kw.get("seed", 0))
+        self.succ = [(np.array(v), np.diff(np.concatenate([[0.0], c]))) for v, c in self.succ]
+        self.lab = [(np.array(v), np.diff(np.concatenate([[0.0], c]))) for v, c in self.lab]
+        self.rng = _NumpyRandom(self.np_rng)
+
+    def _draw(self, rng, table):
+        vals, probs = table
+        return int(vals[self.np_rng.choice(len(vals), p=probs)])
+
+    def _row(self, x):
+        row = self.Q.get(x)
+        if row is None:
+            n = len(self.actions[x[0]]) + len(self.jumps[x[2]])
+            row = self.Q[x] = np.zeros(n)
+            self.N[x] = np.zeros(n, dtype=np.int64)
+        return row
+
+
+class _NumpyRandom:
+    """``random.Random``'s methods used by the loop, on a numpy generator."""
+
+    def __init__(self, gen):
+        self.gen = gen
+
+    def random(self):
+        return self.gen.random()
+
+    def randrange(self, n):
+        return int(self.gen.integers(n))
+
+    def choice(self, seq):
+        return seq[int(self.gen.integers(len(seq)))]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=300_000,
@@ -188,14 +231,23 @@ def main(argv=None) -> int:
     py_sps = py_steps / py_seconds
     speedup = numba_sps / py_sps
 
-    rows = [("numba kernel (median)", med["steps"], med["kernel_seconds"], numba_sps, speedup),
-            ("plain Python", py_steps, py_seconds, py_sps, 1.0)]
+    npy = NumpyStyleLearner(model, aut, seed=0)
+    np_episodes = max(1, args.python_steps // (4 * TAU))
+    t0 = time.perf_counter()
+    np_steps = npy.run(np_episodes, TAU)
+    np_seconds = time.perf_counter() - t0
+    np_sps = np_steps / np_seconds
+
+    rows = [("numba kernel (median)", med["steps"], med["kernel_seconds"], numba_sps, 1.0),
+            ("plain Python, lean", py_steps, py_seconds, py_sps, numba_sps / py_sps),
+            ("numpy per step (csrl)", np_steps, np_seconds, np_sps, numba_sps / np_sps)]
     print(f"case 2 task over the 40x40 refinement: {model.num_states} states, tau = {TAU}, "
           f"{args.reps} numba reps (warm-up compile {warm.compile_seconds:.2f} s), "
           "NUMBA_NUM_THREADS=1")
-    print(f"{'implementation':<24}{'steps':>12}{'seconds':>10}{'steps/s':>14}{'speed-up':>10}")
+    print(f"{'implementation':<24}{'steps':>12}{'seconds':>10}{'steps/s':>14}"
+          f"{'numba is':>12}")
     for name, steps, sec, sps, up in rows:
-        print(f"{name:<24}{steps:>12,}{sec:>10.3f}{sps:>14,.0f}{up:>9.0f}x")
+        print(f"{name:<24}{steps:>12,}{sec:>10.3f}{sps:>14,.0f}{up:>11,.0f}x")
     for x in reps:
         print(f"  numba rep seed {x['seed']}: {x['steps']:,} steps in "
               f"{x['kernel_seconds']:.3f} s = {x['steps_per_second']:,.0f} steps/s")
@@ -208,9 +260,14 @@ def main(argv=None) -> int:
         "numba": {"reps": reps, "median_steps_per_second": numba_sps},
         "plain_python": {"episodes": py_episodes, "steps": py_steps, "seconds": py_seconds,
                          "steps_per_second": py_sps, "q_rows": len(py.Q)},
+        "numpy_per_step": {"episodes": np_episodes, "steps": np_steps, "seconds": np_seconds,
+                           "steps_per_second": np_sps},
         "speedup": speedup,
+        "speedup_vs_numpy_per_step": numba_sps / np_sps,
         "goal": {"steps_per_second": 20e6, "speedup": 500},
-        "goal_met": {"steps_per_second": numba_sps >= 20e6, "speedup": speedup >= 500},
+        "goal_met": {"steps_per_second": numba_sps >= 20e6,
+                     "speedup_vs_lean_python": speedup >= 500,
+                     "speedup_vs_numpy_per_step": numba_sps / np_sps >= 500},
     })
     return 0
 
