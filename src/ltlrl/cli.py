@@ -308,6 +308,15 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from ltlrl.reports.reproduce import CASES, reproduce
+
+    cases = CASES if args.case == "all" else (args.case,)
+    report = reproduce(cases, args.out, seed=args.seed, episodes=args.episodes)
+    sys.stdout.write(f"wrote {report} and its figures\n")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="ltlrl", description="LTL control with maximum probabilistic "
                 "satisfaction: translate, check, learn.")
@@ -381,6 +390,14 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--steps", type=int, default=25, help="trajectory length (default 25)")
     pl.add_argument("--seed", type=int, default=0)
     pl.set_defaults(func=_cmd_plot)
+    rp = sub.add_parser("reproduce", help="the paper's results beside the published values",
+                        description="Reproduce the paper's results with figures and a "
+                        "report.md (so far: example1, case1; 'all' runs every one available).")
+    rp.add_argument("case", choices=["all", "example1", "case1"])
+    rp.add_argument("--out", required=True, metavar="DIR")
+    rp.add_argument("--seed", type=int, default=0)
+    rp.add_argument("--episodes", type=int, help="learning budget per run")
+    rp.set_defaults(func=_cmd_reproduce)
     return p
 
 

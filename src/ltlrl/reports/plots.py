@@ -54,7 +54,7 @@ def grid_figure(model: PLMDP, values, actions=None, *, title: str = "",
                 vmin: float = 0.0, vmax: float = 1.0, ax=None, colorbar: bool = True,
                 show_values: bool = True, cmap: str = "viridis", text_color: str = "white"):
     """Heat map of ``values`` per state; ``actions`` (one name per state) as arrows,
-    R as a dot; the cells' propositions written in."""
+    R as a dot, an automaton jump as ε; the cells' propositions written in."""
     own = ax is None
     if own:
         fig, ax = plt.subplots(figsize=(1.1 * model.grid.cols + 1.5, 1.1 * model.grid.rows + 0.8))
@@ -83,6 +83,8 @@ def grid_figure(model: PLMDP, values, actions=None, *, title: str = "",
                          length_includes_head=True, color="red")
             elif a == "R":
                 ax.plot(c, r, "o", color="red", markersize=5)
+            elif str(a).startswith("eps"):  # an automaton jump (ε-action)
+                ax.text(c, r, "ε", color="red", fontsize=14, ha="center", va="center")
     ax.set_xticks(range(g.cols))
     ax.set_yticks(range(g.rows))
     ax.set_xlabel("col")

@@ -1,0 +1,143 @@
+"""``ltlrl reproduce``: the paper's results, beside the published values, with figures.
+
+Implemented so far: ``example1`` (why the frontier is needed) and ``case1`` (maximum
+satisfaction probability per start cell). Each writes figures (PNG and SVG) and a
+``report.md`` with every table: the published value beside ours, and the exact value
+beside the learned one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from pathlib import Path
+
+import numpy as np
+
+from ltlrl.atomic import write_text
+from ltlrl.reports import plots
+
+ROOT = Path(__file__).resolve().parents[3]
+CASE1_PUBLISHED = [[1, 1, 0, 1], [1, 1, 0.9, 1], [1, 1, 0, 1], [1, 1, 1, 1], [1, 0, 0.9, 0]]
+CASES = ("example1", "case1")
+
+
+def _example(name: str) -> Path:
+    for base in (ROOT / "examples", Path.cwd() / "examples"):
+        if (base / name).is_file():
+            return base / name
+    raise FileNotFoundError(f"bundled example {name} not found")
+
+
+def _best_memoryless(product) -> float:
+    """Exact best probability over every memoryless deterministic policy (small products)."""
+    from ltlrl.analysis import policy_probability_product
+
+    ranges = [range(int(product.choice_ptr[x]), int(product.choice_ptr[x + 1]))
+              for x in range(product.num_states)]
+    total = int(np.prod([len(r) for r in ranges], dtype=np.float64))
+    if total > 1 << 16:
+        raise ValueError(f"{total} policies: too many to enumerate")
+    best = 0.0
+    for combo in itertools.product(*ranges):
+        best = max(best, policy_probability_product(product, np.array(combo)))
+    return best
+
+
+def reproduce_example1(out: Path, seed: int = 0, episodes: int = 500) -> dict:
+    from ltlrl.analysis import max_probability
+    from ltlrl.automata import translate
+    from ltlrl.learning import learn
+    from ltlrl.models import load_model
+    from ltlrl.product import build_product
+
+    model = load_model(_example("example1.json"))
+    aut = translate(model.task)
+    pmax = max_probability(model, aut).pmax
+    plain = _best_memoryless(build_product(model, aut, frontier=False))
+    ep = _best_memoryless(build_product(model, aut, frontier=True))
+    res = learn(model, aut, episodes=episodes, seed=seed, check_every=10)
+    fig = plots.learning_curve_figure(res.check_episode, res.check_probability, pmax,
+                                      values=res.curve_value, title=f"example 1: {model.task}")
+    plots.save(fig, out / "example1_learning_curve")
+    rows = [("Pmax (with memory)", "1", f"{pmax:.6g}"),
+            ("best memoryless policy, plain product (no frontier)", "0", f"{plain:.6g}"),
+            ("best memoryless policy, EP-MDP (frontier)", "1", f"{ep:.6g}"),
+            (f"learned policy, exact probability ({res.episodes} episodes, seed {seed})", "1",
+             f"{res.policy_probability:.6g}")]
+    md = ["## Example 1 (Fig. 1): why the frontier is needed", "",
+          f"Task `{model.task}` on the 3-state MDP of Fig. 1.", "",
+          "| quantity | paper | ltlrl |", "|---|---:|---:|"]
+    md += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    md += ["", "![learning curve](example1_learning_curve.png)", ""]
+    return {"markdown": "\n".join(md), "pmax": pmax, "plain_memoryless": plain,
+            "ep_memoryless": ep, "learned": res.policy_probability}
+
+
+def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
+    from ltlrl.analysis import max_probability_each_state
+    from ltlrl.automata import translate
+    from ltlrl.learning import RECIPES, learn
+    from ltlrl.models import load_model
+
+    model = load_model(_example("case1.toml"))
+    aut = translate(model.task)
+    exact = max_probability_each_state(model, aut)
+    options = {**RECIPES["robust"], "episodes": episodes, "tolerance": 0.0}
+    learned_u = np.zeros(model.num_states)
+    learned_p = np.zeros(model.num_states)
+    actions = []
+    first = None
+    for s in range(model.num_states):
+        start = dataclasses.replace(model, initial=s)
+        res = learn(start, aut, seed=seed, **options)
+        learned_u[s] = res.value
+        learned_p[s] = res.policy_probability
+        sets, probs = model.labels(s)
+        actions.append(res.action(s, int(sets[np.argmax(probs)]), aut.initial))
+        if s == model.initial:
+            first = res
+    import matplotlib.pyplot as plt
+
+    g = model.grid
+    fig, axes = plt.subplots(1, 2, figsize=(2.2 * g.cols + 3, 1.1 * g.rows + 1))
+    plots.grid_figure(model, exact, title="case 1: exact Pmax per start cell", ax=axes[0])
+    plots.grid_figure(model, learned_u, actions, ax=axes[1], vmax=max(1e-9, learned_u.max()),
+                      title="learned U per start cell, greedy policy")
+    plots.save(fig, out / "case1_values")
+    fig = plots.learning_curve_figure(first.check_episode, first.check_probability,
+                                      float(exact[model.initial]), values=first.curve_value,
+                                      title="case 1 from (0,0)")
+    plots.save(fig, out / "case1_learning_curve")
+    published = np.array(CASE1_PUBLISHED, dtype=float)
+    grid_exact = plots.cell_grid(model, exact)
+    grid_learned = plots.cell_grid(model, learned_p)
+    md = ["## Case 1 (Fig. 2): maximum satisfaction probability per start cell", "",
+          f"Task `{model.task}`; cells (row, col), row 0 at the top. Each cell: published "
+          "/ exact (ltlrl) / exact probability of the policy learned from that cell "
+          f"(robust recipe, ≤ {episodes} episodes, seed {seed}).", "",
+          "| row | " + " | ".join(f"col {c}" for c in range(g.cols)) + " |",
+          "|---|" + "---|" * g.cols]
+    for r in range(g.rows):
+        cells = [f"{published[r, c]:g} / {grid_exact[r, c]:.4g} / {grid_learned[r, c]:.4g}"
+                 for c in range(g.cols)]
+        md.append(f"| {r} | " + " | ".join(cells) + " |")
+    agree = bool(np.allclose(grid_exact, published, atol=1e-9))
+    md += ["", f"Exact values equal the published table: **{'yes' if agree else 'NO'}**.", "",
+           "![values](case1_values.png)", "", "![learning curve](case1_learning_curve.png)", ""]
+    return {"markdown": "\n".join(md), "exact": grid_exact.tolist(),
+            "learned": grid_learned.tolist(), "agrees_with_published": agree}
+
+
+def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = None) -> Path:
+    """Run the named cases, write figures and ``report.md`` into ``out``; return the report."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    runners = {"example1": reproduce_example1, "case1": reproduce_case1}
+    sections = ["# ltlrl: the paper's results, reproduced", ""]
+    for name in cases:
+        kwargs = {"seed": seed}
+        if episodes is not None:
+            kwargs["episodes"] = episodes
+        sections.append(runners[name](out, **kwargs)["markdown"])
+    return write_text(out / "report.md", "\n".join(sections) + "\n")

@@ -1,0 +1,42 @@
+"""``ltlrl reproduce example1`` and ``case1`` with small budgets: real figures, right numbers."""
+
+from __future__ import annotations
+
+import matplotlib.image as mpimg
+import numpy as np
+
+from ltlrl.cli import main
+from ltlrl.reports.reproduce import CASE1_PUBLISHED, reproduce_case1, reproduce_example1
+
+
+def _real_png(path):
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    img = mpimg.imread(path)
+    assert img.shape[0] > 150 and float(np.std(img[..., :3])) > 0.05
+
+
+def test_example1_numbers_and_figure(tmp_path):
+    res = reproduce_example1(tmp_path, episodes=100)
+    assert res["pmax"] == 1.0 and res["plain_memoryless"] == 0.0 and res["ep_memoryless"] == 1.0
+    assert res["learned"] == 1.0
+    _real_png(tmp_path / "example1_learning_curve.png")
+    assert "| best memoryless policy, plain product (no frontier) | 0 | 0 |" in res["markdown"]
+
+
+def test_case1_exact_table_equals_the_paper(tmp_path):
+    res = reproduce_case1(tmp_path, episodes=200)
+    assert res["agrees_with_published"]
+    assert np.allclose(res["exact"], CASE1_PUBLISHED, atol=1e-9)
+    learned = np.array(res["learned"])
+    assert ((learned >= -1e-12) & (learned <= np.array(CASE1_PUBLISHED) + 1e-9)).all()
+    for stem in ("case1_values", "case1_learning_curve"):
+        _real_png(tmp_path / f"{stem}.png")
+        assert (tmp_path / f"{stem}.svg").is_file()
+    assert "0.9 / 0.9 /" in res["markdown"]
+
+
+def test_cli_reproduce_writes_report(tmp_path, capsys):
+    assert main(["reproduce", "example1", "--out", str(tmp_path), "--episodes", "50"]) == 0
+    report = (tmp_path / "report.md").read_text()
+    assert "Example 1" in report and "example1_learning_curve.png" in report
+    assert "report.md" in capsys.readouterr().out
