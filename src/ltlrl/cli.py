@@ -392,8 +392,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=_cmd_plot)
     rp = sub.add_parser("reproduce", help="the paper's results beside the published values",
                         description="Reproduce the paper's results with figures and a "
-                        "report.md (so far: example1, case1; 'all' runs every one available).")
-    rp.add_argument("case", choices=["all", "example1", "case1"])
+                        "report.md (so far: example1, case1, case2, case3; 'all' runs them all).")
+    rp.add_argument("case", choices=["all", "example1", "case1", "case2", "case3"])
     rp.add_argument("--out", required=True, metavar="DIR")
     rp.add_argument("--seed", type=int, default=0)
     rp.add_argument("--episodes", type=int, help="learning budget per run")

@@ -40,3 +40,15 @@ def test_cli_reproduce_writes_report(tmp_path, capsys):
     report = (tmp_path / "report.md").read_text()
     assert "Example 1" in report and "example1_learning_curve.png" in report
     assert "report.md" in capsys.readouterr().out
+
+
+def test_label_cases_smoke(tmp_path):
+    from ltlrl.reports.reproduce import reproduce_label_case
+
+    for name in ("case2", "case3"):
+        res = reproduce_label_case(name, tmp_path, episodes=20)
+        assert res["pmax"] == 1.0 and 0.0 <= res["learned"] <= 1.0
+        assert 1 <= len(res["path"]) <= 26
+        _real_png(tmp_path / f"{name}_trajectory.png")
+        _real_png(tmp_path / f"{name}_learning_curve.png")
+        assert "exact Pmax from the start | 1 | 1 |" in res["markdown"]

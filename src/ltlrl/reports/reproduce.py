@@ -1,9 +1,9 @@
 """``ltlrl reproduce``: the paper's results, beside the published values, with figures.
 
-Implemented so far: ``example1`` (why the frontier is needed) and ``case1`` (maximum
-satisfaction probability per start cell). Each writes figures (PNG and SVG) and a
-``report.md`` with every table: the published value beside ours, and the exact value
-beside the learned one.
+Implemented so far: ``example1`` (why the frontier is needed), ``case1`` (maximum
+satisfaction probability per start cell), ``case2`` and ``case3`` (label uncertainty).
+Each writes figures (PNG and SVG) and a ``report.md`` with every table: the published
+value beside ours, and the exact value beside the learned one.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from ltlrl.reports import plots
 
 ROOT = Path(__file__).resolve().parents[3]
 CASE1_PUBLISHED = [[1, 1, 0, 1], [1, 1, 0.9, 1], [1, 1, 0, 1], [1, 1, 1, 1], [1, 0, 0.9, 0]]
-CASES = ("example1", "case1")
+CASES = ("example1", "case1", "case2", "case3")
 
 
 def _example(name: str) -> Path:
@@ -129,11 +129,45 @@ def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
             "learned": grid_learned.tolist(), "agrees_with_published": agree}
 
 
+def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
+    """Cases 2 and 3 (Fig. 3): the map with bases, obstacle and supply probabilities, a
+    25-step trajectory of the learned policy, and its exact probability beside Pmax."""
+    from ltlrl.automata import translate
+    from ltlrl.learning import RECIPES, learn
+    from ltlrl.models import load_model
+    from ltlrl.reports.run_figures import greedy_trajectory
+
+    model = load_model(_example(f"{name}.toml"))
+    aut = translate(model.task)
+    res = learn(model, aut, seed=seed, **{**RECIPES["robust"], "episodes": episodes})
+    policy = res.best_product_policy if res.best_product_policy is not None \
+        else res.product_policy
+    path = greedy_trajectory(res.product, policy, 25, seed)
+    fig = plots.trajectory_figure(model, path, title=f"{name}: 25 steps of the learned policy")
+    plots.save(fig, out / f"{name}_trajectory")
+    fig = plots.learning_curve_figure(res.check_episode, res.check_probability, res.pmax,
+                                      title=f"{name}: {model.task}")
+    plots.save(fig, out / f"{name}_learning_curve")
+    best = res.best_probability if res.best_probability is not None else res.policy_probability
+    md = [f"## {name.capitalize()[:-1]} {name[-1]} (Fig. 3): label uncertainty", "",
+          f"Task `{model.task}`, τ = {model.horizon}; learned with the robust recipe "
+          f"(seed {seed}), stopped: {res.stop_reason} after {res.episodes} episodes, "
+          f"{res.steps:,} steps, {res.seconds:.2f} s.", "",
+          "| quantity | paper | ltlrl |", "|---|---:|---:|",
+          f"| exact Pmax from the start | 1 | {res.pmax:.6g} |",
+          f"| exact probability of the learned policy | – | {best:.6g} |", "",
+          f"![trajectory]({name}_trajectory.png)", "",
+          f"![learning curve]({name}_learning_curve.png)", ""]
+    return {"markdown": "\n".join(md), "pmax": res.pmax, "learned": best, "path": path}
+
+
 def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = None) -> Path:
     """Run the named cases, write figures and ``report.md`` into ``out``; return the report."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    runners = {"example1": reproduce_example1, "case1": reproduce_case1}
+    runners = {"example1": reproduce_example1, "case1": reproduce_case1,
+               "case2": lambda o, **k: reproduce_label_case("case2", o, **k),
+               "case3": lambda o, **k: reproduce_label_case("case3", o, **k)}
     sections = ["# ltlrl: the paper's results, reproduced", ""]
     for name in cases:
         kwargs = {"seed": seed}

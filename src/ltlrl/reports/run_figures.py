@@ -19,6 +19,25 @@ def _read_csv(path: Path) -> list[dict]:
         return list(csv.DictReader(fh))
 
 
+def greedy_trajectory(product, choice, steps: int, seed: int = 0) -> list[int]:
+    """MDP states visited by a memoryless policy (global choices per product state) in
+    ``steps`` MDP moves from x0 on the exact EP-MDP (ε-actions are not counted)."""
+    rng = np.random.default_rng(seed)
+    x = int(rng.choice(product.init_states, p=product.init_probs))
+    path = [int(product.state_s[x])]
+    moves = 0
+    while moves < steps:
+        c = int(choice[x])
+        lo, hi = product.trans_ptr[c], product.trans_ptr[c + 1]
+        x = int(product.trans_next[lo + rng.choice(hi - lo, p=product.trans_prob[lo:hi])])
+        if x == product.sink:
+            break
+        if product.choice_action[c] >= 0:
+            path.append(int(product.state_s[x]))
+            moves += 1
+    return path
+
+
 def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int = 25,
              seed: int = 0) -> list[Path]:
     """Heat maps (exact Pmax and learned U per start cell, greedy policy arrows), a
@@ -69,17 +88,7 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
     # A trajectory of the greedy policy on the exact EP-MDP.
     product = build_product(model, aut)
     choice = ProductMap(spec, product).policy(policy)
-    rng = np.random.default_rng(seed)
-    x = int(rng.choice(product.init_states, p=product.init_probs))
-    path = [int(product.state_s[x])]
-    for _ in range(steps):
-        c = int(choice[x])
-        lo, hi_ = product.trans_ptr[c], product.trans_ptr[c + 1]
-        x = int(product.trans_next[lo + rng.choice(hi_ - lo, p=product.trans_prob[lo:hi_])])
-        if x == product.sink:
-            break
-        if product.choice_action[c] >= 0:
-            path.append(int(product.state_s[x]))
+    path = greedy_trajectory(product, choice, steps, seed)
     fig = plots.trajectory_figure(model, path, title=f"{len(path) - 1}-step trajectory of the "
                                   "greedy policy")
     written += plots.save(fig, out / "trajectory")
