@@ -312,7 +312,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ltlrl.reports.reproduce import CASES, reproduce
 
     cases = CASES if args.case == "all" else (args.case,)
-    report = reproduce(cases, args.out, seed=args.seed, episodes=args.episodes)
+    report = reproduce(cases, args.out, seed=args.seed, episodes=args.episodes, jobs=args.jobs)
     sys.stdout.write(f"wrote {report} and its figures\n")
     return 0
 
@@ -392,8 +392,11 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=_cmd_plot)
     rp = sub.add_parser("reproduce", help="the paper's results beside the published values",
                         description="Reproduce the paper's results with figures and a "
-                        "report.md (so far: example1, case1, case2, case3; 'all' runs them all).")
-    rp.add_argument("case", choices=["all", "example1", "case1", "case2", "case3"])
+                        "report.md (so far: example1, case1-3, reward-density, scalability; "
+                        "'all' runs them all).")
+    rp.add_argument("case", choices=["all", "example1", "case1", "case2", "case3",
+                                     "reward-density", "scalability"])
+    rp.add_argument("--jobs", type=int, default=1, help="processes for the reward-density runs")
     rp.add_argument("--out", required=True, metavar="DIR")
     rp.add_argument("--seed", type=int, default=0)
     rp.add_argument("--episodes", type=int, help="learning budget per run")

@@ -52,3 +52,16 @@ def test_label_cases_smoke(tmp_path):
         _real_png(tmp_path / f"{name}_trajectory.png")
         _real_png(tmp_path / f"{name}_learning_curve.png")
         assert "exact Pmax from the start | 1 | 1 |" in res["markdown"]
+
+
+def test_reward_density_and_scalability_smoke(tmp_path):
+    from ltlrl.reports.reproduce import reproduce_reward_density, reproduce_scalability
+
+    res = reproduce_reward_density(tmp_path, episodes=30, runs=3)
+    assert set(res["mean"]) == {"E-LDGBA", "LDBA"} and len(res["mean"]["LDBA"]) == 30
+    assert all(v >= 0 for v in res["mean"]["E-LDGBA"])
+    _real_png(tmp_path / "reward_density.png")
+    res = reproduce_scalability(tmp_path, episodes=5, sides=(15,))
+    row = res["rows"][0]
+    assert row["mdp_states"] == 225 and row["pmax"] == 1.0 and row["tau"] == 300
+    assert "| 15 × 15 | 225 (225) |" in res["markdown"]

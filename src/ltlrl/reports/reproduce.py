@@ -19,7 +19,7 @@ from ltlrl.reports import plots
 
 ROOT = Path(__file__).resolve().parents[3]
 CASE1_PUBLISHED = [[1, 1, 0, 1], [1, 1, 0.9, 1], [1, 1, 0, 1], [1, 1, 1, 1], [1, 0, 0.9, 0]]
-CASES = ("example1", "case1", "case2", "case3")
+CASES = ("example1", "case1", "case2", "case3", "reward-density", "scalability")
 
 
 def _example(name: str) -> Path:
@@ -161,13 +161,119 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
     return {"markdown": "\n".join(md), "pmax": res.pmax, "learned": best, "path": path}
 
 
-def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = None) -> Path:
+def _density_run(args):
+    """One learning run of the reward-density study (module-level: picklable for --jobs)."""
+    from ltlrl.learning import learn
+    from ltlrl.models import load_model
+
+    aut, seed, episodes = args
+    model = load_model(_example("case2.toml"))
+    res = learn(model, aut, episodes=episodes, seed=seed, verify=False, check_every=None,
+                tolerance=0.0)
+    return res.curve_reward
+
+
+def reproduce_reward_density(out: Path, seed: int = 0, episodes: int = 1000, runs: int = 100,
+                             jobs: int = 1) -> dict:
+    """Fig. 4: reward per episode on case 2, E-LDGBA (3 sets) against the LDBA (1 set,
+    round counter), mean ± std over ``runs`` runs with the paper's defaults."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    import matplotlib.pyplot as plt
+
+    from ltlrl.automata import translate
+    from ltlrl.automata.degeneralize import degeneralize
+    from ltlrl.models import load_model
+
+    model = load_model(_example("case2.toml"))
+    eldgba = translate(model.task)
+    ldba = degeneralize(eldgba)
+    curves = {}
+    for name, aut in (("E-LDGBA", eldgba), ("LDBA", ldba)):
+        work = [(aut, seed + i, episodes) for i in range(runs)]
+        if jobs > 1:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
+                rows = list(pool.map(_density_run, work))
+        else:
+            rows = [_density_run(w) for w in work]
+        curves[name] = np.array(rows)
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    x = np.arange(1, episodes + 1)
+    sets = {"E-LDGBA": eldgba.acceptance_sets, "LDBA": ldba.acceptance_sets}
+    for name, color in (("E-LDGBA", "tab:blue"), ("LDBA", "tab:orange")):
+        mean, std = curves[name].mean(axis=0), curves[name].std(axis=0)
+        ax.plot(x, mean, color=color, label=f"{name} ({sets[name]} accepting sets)")
+        ax.fill_between(x, mean - std, mean + std, color=color, alpha=0.2)
+    ax.set_xlabel("episode")
+    ax.set_ylabel("reward collected per episode")
+    ax.set_title(f"case 2, {runs} runs, mean ± std")
+    ax.legend()
+    fig.tight_layout()
+    plots.save(fig, out / "reward_density")
+    marks = [e for e in (100, 400, 500, 1000) if e <= episodes]
+    md = ["## Reward density (Fig. 4): E-LDGBA against LDBA", "",
+          f"Case 2, {runs} runs × {episodes} episodes (τ = {model.horizon}), paper's "
+          "defaults; mean reward per episode (± std) at selected episodes. Published shape: "
+          "E-LDGBA about 0.10 by episode 500; LDBA near 0 until about episode 400 and about "
+          "0.01 by episode 1000.", "",
+          "| episode | " + " | ".join(curves) + " |", "|---:|" + "---:|" * len(curves)]
+    for e in marks:
+        md.append(f"| {e} | " + " | ".join(
+            f"{curves[n][:, e - 1].mean():.4f} ± {curves[n][:, e - 1].std():.4f}"
+            for n in curves) + " |")
+    md += ["", "![reward density](reward_density.png)", ""]
+    return {"markdown": "\n".join(md),
+            "mean": {n: curves[n].mean(axis=0).tolist() for n in curves}}
+
+
+PAPER_SCALABILITY = {15: (225, 800), 25: (625, 2000), 40: (1600, 5000)}
+
+
+def reproduce_scalability(out: Path, seed: int = 0, episodes: int = 20_000,
+                          sides=(15, 25, 40, 100)) -> dict:
+    """Table I: case 2's task on refined maps; episodes, steps and seconds until the greedy
+    policy reaches 0.99·Pmax (robust recipe), beside the paper's numbers."""
+    from ltlrl.automata import translate
+    from ltlrl.learning import RECIPES, learn
+    from ltlrl.models import load_grid_toml
+
+    rows = []
+    md = ["## Scalability (Table I): refined case-2 maps", "",
+          f"Robust recipe, seed {seed}, budget {episodes} episodes, stop at 0.99·Pmax; "
+          "episode length τ = 100 × the refinement factor (the paper does not say).", "",
+          "| grid | MDP states (paper) | EP-MDP states | Pmax | paper: steps to converge "
+          "| τ | episodes | steps | seconds | exact P reached | stop |",
+          "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for side in sides:
+        model = load_grid_toml(_example("case2.toml"), refine=side // 5)
+        aut = translate(model.task)
+        tau = model.horizon * (side // 5)  # episodes long enough to cross the refined map
+        res = learn(model, aut, seed=seed, **{**RECIPES["robust"], "episodes": episodes,
+                                              "check_every": 100, "steps": tau})
+        paper = PAPER_SCALABILITY.get(side)
+        best = res.best_probability or 0.0
+        rows.append({"side": side, "tau": tau, "mdp_states": model.num_states,
+                     "product_states": res.product.num_states, "pmax": res.pmax,
+                     "episodes": res.episodes, "steps": res.steps, "seconds": res.seconds,
+                     "best_probability": best, "stop_reason": res.stop_reason})
+        md.append(f"| {side} × {side} | {model.num_states} ({paper[0] if paper else '–'}) | "
+                  f"{res.product.num_states} | {res.pmax:.4g} | {paper[1] if paper else '–'} | "
+                  f"{tau} | {res.episodes} | {res.steps:,} | {res.seconds:.2f} | {best:.4g} | "
+                  f"{res.stop_reason} |")
+    md.append("")
+    return {"markdown": "\n".join(md), "rows": rows}
+
+
+def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = None,
+              jobs: int = 1) -> Path:
     """Run the named cases, write figures and ``report.md`` into ``out``; return the report."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     runners = {"example1": reproduce_example1, "case1": reproduce_case1,
                "case2": lambda o, **k: reproduce_label_case("case2", o, **k),
-               "case3": lambda o, **k: reproduce_label_case("case3", o, **k)}
+               "case3": lambda o, **k: reproduce_label_case("case3", o, **k),
+               "reward-density": lambda o, **k: reproduce_reward_density(o, jobs=jobs, **k),
+               "scalability": reproduce_scalability}
     sections = ["# ltlrl: the paper's results, reproduced", ""]
     for name in cases:
         kwargs = {"seed": seed}
