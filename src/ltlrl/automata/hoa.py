@@ -723,24 +723,7 @@ class _Reader:
             names=tuple(names),
             formula=None,
         )
-        return replace(aut, initial_component=_initial_component(aut))
-
-
-def _initial_component(aut: LDGBA) -> frozenset[int]:
-    """States that reach a state with ε-jumps or letter nondeterminism (not in Q_D)."""
-    preds: list[list[int]] = [[] for _ in aut.states]
-    for q in aut.states:
-        for t in [e.target for e in aut.edges[q]] + list(aut.epsilon[q]):
-            preds[t].append(q)
-    found = {q for q in aut.states if aut.epsilon[q] or not aut.is_deterministic_state(q)}
-    stack = list(found)
-    while stack:
-        t = stack.pop()
-        for s in preds[t]:
-            if s not in found:
-                found.add(s)
-                stack.append(s)
-    return frozenset(found)
+        return replace(aut, initial_component=aut.nondeterministic_part())
 
 
 def read_hoa(text: str) -> LDGBA:

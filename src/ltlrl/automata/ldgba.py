@@ -178,22 +178,8 @@ class LDGBA:
         Q_I deterministic on letters, and every state reaching an accepting SCC
         lying in Q_D. Jumps from Q_I become the agent's choices in the product.
         """
-        n = self.num_states
-        nondet = {q for q in self.states if self.epsilon[q] or not self.is_deterministic_state(q)}
         marked = {q for q in self.states if any(e.marks for e in self.edges[q])}
-        # Q_D = states from which no nondeterministic state is reachable.
-        reach_nd = set(nondet)
-        preds: list[list[int]] = [[] for _ in range(n)]
-        for q in self.states:
-            for t in self._succ_states(q):
-                preds[t].append(q)
-        stack = list(nondet)
-        while stack:
-            t = stack.pop()
-            for s in preds[t]:
-                if s not in reach_nd:
-                    reach_nd.add(s)
-                    stack.append(s)
+        reach_nd = self.nondeterministic_part()
         q_d = set(self.states) - reach_nd
         # Every state of an accepting SCC must be in Q_D; marks outside Q_D may only sit
         # in SCCs that can never be accepting (they are then irrelevant).
@@ -213,6 +199,23 @@ class LDGBA:
                     if row[i].target != row[j].target and _overlap(row[i].guard, row[j].guard):
                         return False
         return True
+
+    def nondeterministic_part(self) -> frozenset[int]:
+        """States from which a state with ε-jumps or letter nondeterminism is reachable:
+        the complement of the deterministic accepting part Q_D."""
+        preds: list[list[int]] = [[] for _ in self.states]
+        for q in self.states:
+            for t in self._succ_states(q):
+                preds[t].append(q)
+        found = {q for q in self.states if self.epsilon[q] or not self.is_deterministic_state(q)}
+        stack = list(found)
+        while stack:
+            t = stack.pop()
+            for s in preds[t]:
+                if s not in found:
+                    found.add(s)
+                    stack.append(s)
+        return frozenset(found)
 
     def _succ_states(self, q: int) -> list[int]:
         return [e.target for e in self.edges[q]] + list(self.epsilon[q])
