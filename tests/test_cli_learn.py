@@ -18,7 +18,8 @@ EX1 = str(ROOT / "examples" / "example1.json")
 
 def test_learn_writes_every_output(tmp_path, capsys):
     out = tmp_path / "run"
-    code = main(["learn", EX1, "--episodes", "300", "--out", str(out), "--json", "--quiet"])
+    code = main(["learn", EX1, "--recipe", "paper", "--episodes", "300", "--out", str(out),
+                 "--json", "--quiet"])
     data = json.loads(capsys.readouterr().out)
     assert code == 0
     for key in ("estimated_probability", "policy_probability", "pmax", "episodes", "steps",
@@ -37,12 +38,12 @@ def test_learn_writes_every_output(tmp_path, capsys):
 def test_resume_equals_uninterrupted(tmp_path, capsys):
     whole, part = tmp_path / "whole", tmp_path / "part"
     case1 = str(ROOT / "examples" / "case1.toml")
-    assert main(["learn", case1, "--episodes", "200", "--seed", "4", "--out", str(whole),
-                 "--quiet"]) == 0
-    assert main(["learn", case1, "--episodes", "120", "--seed", "4", "--out", str(part),
-                 "--quiet"]) == 0
-    assert main(["learn", case1, "--episodes", "80", "--resume", str(part), "--quiet"]) == 0
-    capsys.readouterr()
+    run = ["learn", case1, "--target", "0", "--quiet", "--json"]
+    assert main([*run, "--episodes", "200", "--seed", "4", "--out", str(whole)]) == 0
+    assert main([*run, "--episodes", "120", "--seed", "4", "--out", str(part)]) == 0
+    assert main([*run, "--episodes", "80", "--resume", str(part)]) == 0
+    episodes = [json.loads(line)["episodes"] for line in capsys.readouterr().out.splitlines()]
+    assert episodes == [200, 120, 200]
     a, b = np.load(whole / "q.npz"), np.load(part / "q.npz")
     assert np.array_equal(a["q"], b["q"]) and np.array_equal(a["counts"], b["counts"])
     assert (whole / "curves.csv").read_text() == (part / "curves.csv").read_text()
@@ -69,7 +70,7 @@ def test_ctrl_c_keeps_a_checkpoint_that_resumes(tmp_path):
     env = {"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"}
     proc = subprocess.Popen([sys.executable, "-m", "ltlrl", "learn",
                              str(ROOT / "examples" / "case3.toml"), "--episodes", "10000000",
-                             "--tolerance", "0", "--out", str(out), "--quiet"], cwd=ROOT, env=env,
+                             "--target", "0", "--out", str(out), "--quiet"], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(6)
     proc.send_signal(signal.SIGINT)
@@ -79,7 +80,7 @@ def test_ctrl_c_keeps_a_checkpoint_that_resumes(tmp_path):
     summary = json.loads((out / "result.json").read_text())
     assert summary["stop_reason"] == "interrupted" and summary["episodes"] > 0
     code = main(["learn", str(ROOT / "examples" / "case3.toml"), "--episodes", "10",
-                 "--tolerance", "0", "--resume", str(out), "--quiet", "--json"])
+                 "--target", "0", "--resume", str(out), "--quiet", "--json"])
     assert code == 0
     assert json.loads((out / "result.json").read_text())["episodes"] == summary["episodes"] + 10
 
@@ -91,3 +92,20 @@ def test_ldba_mode_learns_with_one_accepting_set(capsys):
     assert data["pmax"] == pytest.approx(1.0) and data["policy_probability"] == pytest.approx(1.0)
     code = main(["learn", EX1, "--episodes", "300", "--json", "--quiet"])
     assert json.loads(capsys.readouterr().out)["acceptance_sets"] == 2
+
+
+@pytest.mark.parametrize("name", ["example1.json", "case1.toml", "case2.toml", "case3.toml",
+                                  "office.json"])
+def test_default_learn_is_within_one_percent_of_pmax(name, capsys):
+    """``ltlrl learn MODEL`` with nothing else: verified within 1 % of Pmax."""
+    assert main(["learn", str(ROOT / "examples" / name), "--json", "--quiet"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["recipe"] == "robust" and data["stop_reason"] == "verified"
+    assert data["policy_probability"] >= 0.99 * data["pmax"] - 1e-9
+
+
+def test_paper_recipe_is_algorithm_2_as_published(capsys):
+    assert main(["learn", EX1, "--recipe", "paper", "--json", "--quiet"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["recipe"] == "paper" and data["stop_reason"] in ("budget", "converged")
+    assert data["episodes"] <= 2000

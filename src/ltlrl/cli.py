@@ -212,8 +212,10 @@ def _cmd_learn(args: argparse.Namespace) -> int:
                 except ValueError:
                     pass
             options[name] = value
-    if args.counterfactual:
-        options["counterfactual"] = True
+    if args.counterfactual is not None:
+        options["counterfactual"] = args.counterfactual
+    if options.get("target") == 0:
+        options["target"] = None
     if args.steps is not None:
         options["steps"] = args.steps
     if options.get("steps") is None and model.horizon is None:
@@ -349,33 +351,43 @@ def build_parser() -> argparse.ArgumentParser:
                         "the learned policy beside Pmax.")
     lp.add_argument("model", metavar="MODEL")
     lp.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
-    lp.add_argument("--episodes", type=int, help="episode budget")
+    lp.add_argument("--episodes", type=int, help="episode budget (robust 50000, paper 2000)")
     lp.add_argument("--steps", type=int, help="episode length τ (default: the model file's)")
     lp.add_argument("--seed", type=int, default=0)
     lp.add_argument("--out", metavar="DIR", help="write result.json, policy.csv, q.npz, "
                     "curves.csv and a checkpoint here")
     lp.add_argument("--resume", metavar="DIR", help="continue the run saved in DIR")
     lp.add_argument("--json", action="store_true", help="machine-readable summary")
-    lp.add_argument("--recipe", choices=["paper", "robust"], default="paper",
-                    help="paper: Algorithm 2's defaults; robust: settings that reach 0.99·Pmax "
-                    "on every bundled example")
+    lp.add_argument("--recipe", choices=["robust", "paper"], default="robust",
+                    help="robust (default): settings that reach 0.99·Pmax on every bundled "
+                    "example, stopping once verified; paper: the paper's Algorithm 2 settings "
+                    "(r_F 0.99, γ_F 0.9999, ε 1/episode, α 1/Count, Q 0, 2000 episodes)")
     lp.add_argument("--ldba", action="store_true",
                     help="learn with the degeneralised LDBA (one accepting set) instead of "
                     "the E-LDGBA, for the reward-density comparison")
-    lp.add_argument("--counterfactual", action="store_true",
-                    help="update every reachable (q, T) from each sampled MDP transition")
-    lp.add_argument("--r-f", dest="r_f", type=float, help="r_F (default 0.99)")
-    lp.add_argument("--gamma-f", dest="gamma_f", type=float, help="γ_F (default 0.9999)")
-    lp.add_argument("--epsilon", help="exploration: 'inverse' (1/episode) or a constant")
-    lp.add_argument("--alpha", help="learning rate: 'inverse' (1/Count) or a constant")
+    cf = lp.add_mutually_exclusive_group()
+    cf.add_argument("--counterfactual", dest="counterfactual", action="store_const",
+                    const=True, help="update every reachable (q, T) from each sampled MDP "
+                    "transition (on in the robust recipe)")
+    cf.add_argument("--no-counterfactual", dest="counterfactual", action="store_const",
+                    const=False, help="update only the visited (q, T)")
+    lp.add_argument("--r-f", dest="r_f", type=float, help="r_F (robust 0.9999, paper 0.99)")
+    lp.add_argument("--gamma-f", dest="gamma_f", type=float,
+                    help="γ_F (robust 1-1e-8, paper 0.9999)")
+    lp.add_argument("--epsilon", help="exploration: 'inverse' (1/episode), "
+                    "'exponential:START,DECAY,MIN' or a constant (robust 0.1)")
+    lp.add_argument("--alpha", help="learning rate: 'inverse' (1/Count), 'power:W', "
+                    "'exponential:START,DECAY,MIN' (per episode) or a constant (robust "
+                    "exponential:0.1,0.9998,0.001)")
     lp.add_argument("--check-every", dest="check_every", type=int,
                     help="exact probability of the greedy policy every N episodes")
     lp.add_argument("--target", type=float,
-                    help="stop once the exact probability reaches TARGET · Pmax")
+                    help="stop once the exact probability reaches TARGET · Pmax (robust "
+                    "0.99; 0: never)")
     lp.add_argument("--tolerance", type=float,
                     help="converged when U(x0) moved less than this over --window episodes "
-                    "(0: never; default 1e-4)")
-    lp.add_argument("--window", type=int, help="convergence window in episodes (default 500)")
+                    "(0: never; robust 0, paper 1e-3)")
+    lp.add_argument("--window", type=int, help="convergence window in episodes (default 1000)")
     lp.add_argument("--no-verify", action="store_true",
                     help="treat the model as a simulator only (no exact probabilities)")
     lp.add_argument("--const", metavar="N=V,...", help="PRISM constants")

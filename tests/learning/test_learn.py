@@ -18,6 +18,12 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 ROBUST = dict(q_init=1.0, epsilon=0.2, alpha=0.1, counterfactual=True)
 
 
+def learn_paper(model, task=None, **kw):
+    """``learn`` with the paper's settings underneath the test's own (the defaults are the
+    "robust" recipe's)."""
+    return learn(model, task, **{**RECIPES["paper"], **kw})
+
+
 @pytest.fixture(scope="module")
 def example1():
     return load_model(EXAMPLES / "example1.json")
@@ -29,7 +35,7 @@ def case1():
 
 
 def test_example1_paper_defaults_learn_probability_one(example1):
-    r = learn(example1, episodes=200)
+    r = learn_paper(example1, episodes=200)
     assert r.stop_reason == "budget" and r.episodes == 200 and r.steps == 200 * 100
     assert r.pmax == pytest.approx(1.0, abs=1e-12)
     assert r.policy_probability == pytest.approx(1.0, abs=1e-9)
@@ -43,12 +49,12 @@ def test_example1_paper_defaults_learn_probability_one(example1):
 
 def test_example1_without_frontier_fails(example1):
     """The paper's point: on the plain product no memoryless policy satisfies the task."""
-    r = learn(example1, episodes=200, frontier=False)
+    r = learn_paper(example1, episodes=200, frontier=False)
     assert r.policy_probability == pytest.approx(0.0, abs=1e-12)
 
 
 def test_example1_counterfactual_learns_probability_one(example1):
-    r = learn(example1, episodes=200, counterfactual=True)
+    r = learn_paper(example1, episodes=200, counterfactual=True)
     assert r.policy_probability == pytest.approx(1.0, abs=1e-9)
     # Every MDP step updates all reachable (q, T) pairs.
     pairs = len(r.spec.reachable_qt)
@@ -56,7 +62,7 @@ def test_example1_counterfactual_learns_probability_one(example1):
 
 
 def test_case1_from_the_start_reaches_probability_one(case1):
-    r = learn(case1, episodes=3000, seed=0, target=1.0, tolerance=0, **ROBUST)
+    r = learn_paper(case1, episodes=3000, seed=0, target=1.0, tolerance=0, **ROBUST)
     assert r.stop_reason == "verified"
     assert r.policy_probability == pytest.approx(1.0, abs=1e-9)
     assert policy_probability_product(r.product, r.product_policy) == pytest.approx(1.0,
@@ -65,16 +71,16 @@ def test_case1_from_the_start_reaches_probability_one(case1):
 
 def test_case1_from_r1c2_reaches_0_89(case1):
     m = dataclasses.replace(case1, initial=case1.state_names.index("r1c2"))
-    r = learn(m, episodes=3000, seed=0, target=0.99, tolerance=0, **ROBUST)
+    r = learn_paper(m, episodes=3000, seed=0, target=0.99, tolerance=0, **ROBUST)
     assert r.pmax == pytest.approx(0.9, abs=1e-9)
     assert r.stop_reason == "verified"
     assert r.policy_probability >= 0.89
 
 
 def test_same_seed_same_q_other_seed_other_q(case1):
-    a = learn(case1, episodes=300, seed=4, verify=False)
-    b = learn(case1, episodes=300, seed=4, verify=False)
-    c = learn(case1, episodes=300, seed=5, verify=False)
+    a = learn_paper(case1, episodes=300, seed=4, verify=False)
+    b = learn_paper(case1, episodes=300, seed=4, verify=False)
+    c = learn_paper(case1, episodes=300, seed=5, verify=False)
     assert np.array_equal(a.q, b.q) and np.array_equal(a.counts, b.counts)
     assert np.array_equal(a.curve_value, b.curve_value)
     assert not np.array_equal(a.q, c.q)
@@ -93,14 +99,14 @@ def _same(a, b):
 @pytest.mark.parametrize("cf", [False, True])
 def test_resume_equals_uninterrupted(case1, tmp_path, cf):
     kw = dict(seed=3, counterfactual=cf, epsilon=0.1, alpha="power:0.8", tolerance=0)
-    whole = learn(case1, episodes=300, **kw)
-    half = learn(case1, episodes=150, chunk=7, **kw)
-    again = learn(case1, episodes=150, resume=half, **kw)
+    whole = learn_paper(case1, episodes=300, **kw)
+    half = learn_paper(case1, episodes=150, chunk=7, **kw)
+    again = learn_paper(case1, episodes=150, resume=half, **kw)
     _same(whole, again)
     path = half.save(tmp_path / "state")
     assert path.name == "state.npz"
     loaded = LearningState.load(path)
-    from_file = learn(case1, episodes=150, resume=path, **kw)
+    from_file = learn_paper(case1, episodes=150, resume=path, **kw)
     _same(whole, from_file)
     assert np.array_equal(loaded.q, half.state.q)
     assert from_file.episodes == 300 and from_file.episodes_run == 150
@@ -109,9 +115,9 @@ def test_resume_equals_uninterrupted(case1, tmp_path, cf):
 
 
 def test_resume_refuses_other_settings(case1):
-    half = learn(case1, episodes=20, verify=False)
+    half = learn_paper(case1, episodes=20, verify=False)
     with pytest.raises(ValueError, match="r_f"):
-        learn(case1, episodes=20, resume=half, r_f=0.9, verify=False)
+        learn_paper(case1, episodes=20, resume=half, r_f=0.9, verify=False)
 
 
 def test_interrupt_stops_cleanly_and_resumes(case1):
@@ -123,10 +129,10 @@ def test_interrupt_stops_cleanly_and_resumes(case1):
             raise KeyboardInterrupt
 
     kw = dict(seed=1, epsilon=0.1, alpha=0.1, verify=False, tolerance=0)
-    cut = learn(case1, episodes=100, chunk=10, callback=boom, **kw)
+    cut = learn_paper(case1, episodes=100, chunk=10, callback=boom, **kw)
     assert cut.stop_reason == "interrupted" and cut.episodes == 30
-    rest = learn(case1, episodes=70, resume=cut, **kw)
-    _same(rest, learn(case1, episodes=100, **kw))
+    rest = learn_paper(case1, episodes=70, resume=cut, **kw)
+    _same(rest, learn_paper(case1, episodes=100, **kw))
 
 
 def test_callback_progress_and_stop(case1):
@@ -136,7 +142,7 @@ def test_callback_progress_and_stop(case1):
         seen.append(p)
         return p.episode >= 20
 
-    r = learn(case1, episodes=100, chunk=5, callback=cb, check_every=10)
+    r = learn_paper(case1, episodes=100, chunk=5, callback=cb, check_every=10)
     assert r.stop_reason == "callback" and r.episodes == 20
     assert [p.episode for p in seen] == [5, 10, 15, 20]
     assert seen[-1].epsilon == pytest.approx(1 / 20)
@@ -145,7 +151,7 @@ def test_callback_progress_and_stop(case1):
 
 
 def test_verified_stop_is_its_own_reason(example1):
-    r = learn(example1, episodes=1000, target=0.99, check_every=10)
+    r = learn_paper(example1, episodes=1000, target=0.99, check_every=10)
     assert r.stop_reason == "verified" and r.episodes == 10
     assert r.policy_probability >= 0.99
 
@@ -155,18 +161,18 @@ def test_learner_uses_only_the_simulator_it_is_given():
     learner must learn y (it cannot see the first model's probabilities)."""
     a, b = gamble(0.9), gamble(0.1)
     kw = dict(episodes=400, epsilon=0.2, seed=2)
-    own = learn(a, **kw)
-    other = learn(a, simulator=Simulator(b), **kw)
+    own = learn_paper(a, **kw)
+    other = learn_paper(a, simulator=Simulator(b), **kw)
     start = a.initial
     assert own.action(start, 0, 0) == "x" and own.policy_probability == pytest.approx(0.9)
     assert other.action(start, 0, 0) == "y"
     assert other.pmax == pytest.approx(0.9) and other.policy_probability == pytest.approx(0.9)
     with pytest.raises(ValueError, match="structure"):
-        learn(a, simulator=Simulator(load_model(EXAMPLES / "example1.json")))
+        learn_paper(a, simulator=Simulator(load_model(EXAMPLES / "example1.json")))
 
 
 def test_result_decodes(case1):
-    r = learn(case1, episodes=50, verify=False)
+    r = learn_paper(case1, episodes=50, verify=False)
     spec = r.spec
     s0, q0 = case1.initial, spec.q0
     qv = r.q_values(s0, 0, q0)
@@ -181,15 +187,15 @@ def test_result_decodes(case1):
 
 def test_bad_arguments(case1):
     with pytest.raises(ValueError, match="episode length"):
-        learn(dataclasses.replace(case1, horizon=None), episodes=1)
+        learn_paper(dataclasses.replace(case1, horizon=None), episodes=1)
     with pytest.raises(ValueError, match="no task"):
-        learn(dataclasses.replace(case1, task=None), episodes=1)
+        learn_paper(dataclasses.replace(case1, task=None), episodes=1)
     with pytest.raises(ValueError, match="schedule"):
-        learn(case1, episodes=1, epsilon="sometimes")
+        learn_paper(case1, episodes=1, epsilon="sometimes")
 
 
 def test_best_policy_is_the_best_checkpoint(case1):
-    r = learn(case1, episodes=400, check_every=20, seed=1, tolerance=0)
+    r = learn_paper(case1, episodes=400, check_every=20, seed=1, tolerance=0)
     assert r.best_probability == pytest.approx(max(r.check_probability.max(),
                                                    r.policy_probability), abs=0)
     assert policy_probability_product(r.product, r.best_product_policy) == pytest.approx(
@@ -204,3 +210,31 @@ def test_recipes_run(example1, name):
     assert r.policy_probability == pytest.approx(1.0, abs=1e-9)
     if RECIPES[name].get("target"):
         assert r.stop_reason == "verified"
+
+
+@pytest.mark.parametrize("name", ["example1.json", "case1.toml", "case2.toml", "case3.toml",
+                                  "office.json"])
+def test_defaults_reach_one_percent_of_pmax_on_every_bundled_example(name):
+    """The issue's promise: the defaults (budget, τ from the file) give a policy within 1 %
+    of Pmax; the reported probability is the policy's exact one, recomputed here."""
+    model = load_model(EXAMPLES / name)
+    r = learn(model, seed=0)
+    assert r.stop_reason == "verified"
+    assert r.policy_probability >= 0.99 * r.pmax - 1e-9
+    assert policy_probability_product(r.product, r.product_policy) == pytest.approx(
+        r.policy_probability, abs=1e-12)
+
+
+def test_default_discounting_is_maximum_probability_on_case3():
+    """r_F, γ_F of the defaults are slow enough that the exact discounted optimum is itself
+    a maximum-probability policy on case 3 (the paper's r_F = 0.99, γ_F = 0.9999 is not)."""
+    from ltlrl.analysis import reward_optimal
+    from ltlrl.automata import translate
+    from ltlrl.product import build_product
+
+    model = load_model(EXAMPLES / "case3.toml")
+    product = build_product(model, translate(model.task))
+    good = reward_optimal(product, RECIPES["robust"]["r_f"], RECIPES["robust"]["gamma_f"])
+    bad = reward_optimal(product, RECIPES["paper"]["r_f"], RECIPES["paper"]["gamma_f"])
+    assert good.probability == pytest.approx(1.0, abs=1e-9)
+    assert bad.probability == pytest.approx(0.0, abs=1e-9)

@@ -3,9 +3,14 @@
 import numpy as np
 import pytest
 
-from ltlrl.learning import Alpha, Epsilon, as_alpha, as_epsilon, learn
+from ltlrl.learning import RECIPES, Alpha, Epsilon, as_alpha, as_epsilon, learn
 from ltlrl.learning.kernel import epsilon_value
 from tests.learning.models import loop, two_rooms
+
+
+def learn_paper(model, task=None, **kw):
+    """``learn`` with the paper's settings underneath the test's own."""
+    return learn(model, task, **{**RECIPES["paper"], **kw})
 
 
 def test_epsilon_values_and_names():
@@ -42,7 +47,7 @@ def test_alpha_values_and_names():
                                    Alpha.power(0.6), Alpha.exponential(0.5, 0.8, 0.2)])
 def test_kernel_applies_the_update_rule(alpha):
     """One state, one action, every step accepting: Q_n = Q + α_n (0.01 + 0.99 Q - Q)."""
-    r = learn(loop(), episodes=5, alpha=alpha, tolerance=0, verify=False)
+    r = learn_paper(loop(), episodes=5, alpha=alpha, tolerance=0, verify=False)
     q, n = 0.0, 0
     expected = []
     for e in range(1, 6):
@@ -64,11 +69,11 @@ def test_epsilon_controls_exploration():
     """Two rooms, G F a: greedy stays in A (every step accepting); a random action moves to
     B with probability 1/2, costing one non-accepting step: fraction 1 - ε/2."""
     m = two_rooms()
-    const = learn(m, episodes=10, steps=4000, epsilon=0.5, tolerance=0, verify=False)
+    const = learn_paper(m, episodes=10, steps=4000, epsilon=0.5, tolerance=0, verify=False)
     assert _accepting_fraction(const, slice(1, None)) == pytest.approx(0.75, abs=0.015)
-    zero = learn(m, episodes=10, steps=4000, epsilon=0.0, tolerance=0, verify=False)
+    zero = learn_paper(m, episodes=10, steps=4000, epsilon=0.0, tolerance=0, verify=False)
     assert _accepting_fraction(zero, slice(1, None)) > 0.999
-    inv = learn(m, episodes=10, steps=4000, tolerance=0, verify=False)  # ε = 1/episode
+    inv = learn_paper(m, episodes=10, steps=4000, tolerance=0, verify=False)  # ε = 1/episode
     for e in (2, 4, 10):
         frac = inv.curve_accepting[e - 1] / inv.curve_steps[e - 1]
         assert frac == pytest.approx(1 - 1 / (2 * e), abs=0.025)
@@ -77,7 +82,7 @@ def test_epsilon_controls_exploration():
 def test_convergence_stop():
     """α = 1: U_e = 1 - 0.99^(10 e); the run stops at the first e > 5 with
     |U_e - U_j| < 1e-3 · U_e for the 5 previous episodes."""
-    r = learn(loop(), episodes=1000, alpha=1.0, tolerance=1e-3, window=5)
+    r = learn_paper(loop(), episodes=1000, alpha=1.0, tolerance=1e-3, window=5)
     u = 1 - 0.99 ** (10 * np.arange(1, 1001))
     first = next(e for e in range(6, 1001)
                  if all(abs(u[e - 1] - u[j]) < 1e-3 * u[e - 1] for j in range(e - 6, e - 1)))
@@ -85,10 +90,10 @@ def test_convergence_stop():
     assert r.stop_reason == "converged" and r.episodes == first
     assert r.curve_value == pytest.approx(u[:first], rel=1e-9)
     # Resuming a converged run does not run further.
-    again = learn(loop(), episodes=1000, alpha=1.0, tolerance=1e-3, window=5, resume=r)
+    again = learn_paper(loop(), episodes=1000, alpha=1.0, tolerance=1e-3, window=5, resume=r)
     assert again.stop_reason == "converged" and again.episodes_run == 0
 
 
 def test_no_convergence_while_nothing_was_learned():
-    r = learn(loop(label=False), episodes=50, tolerance=1e-3, window=5)
+    r = learn_paper(loop(label=False), episodes=50, tolerance=1e-3, window=5)
     assert r.stop_reason == "budget" and r.value == 0.0

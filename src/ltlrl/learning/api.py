@@ -22,46 +22,45 @@ Stop reasons (``LearningResult.stop_reason``):
 * ``"interrupted"``: KeyboardInterrupt (Ctrl-C), caught between kernel calls; the result
   and its state are consistent and can be resumed.
 
-Defaults (the paper's Algorithm 2): r_F = 0.99, γ_F = 0.9999, ε = 1/episode,
-α = 1/Count(x, u), Q = 0, τ from the model file, budget :data:`DEFAULT_EPISODES` = 2000
-episodes per call, convergence when U(x0) moved by less than 0.1 % over the last 1000
-episodes. With γ_F = 0.9999 and α = 1/Count, U(x0) creeps up for tens of thousands of
-episodes (each update averages over all earlier, smaller targets; after 20,000 episodes
-U(x0) is still 0.0003-0.11 on the bundled examples against optimal discounted values
-of 0.65-0.9995), so an absolute tolerance over a short window fires long before anything
-has converged; a relative one over a long window almost never fires there.
+Defaults: the ``"robust"`` recipe (:data:`RECIPES`), because the paper's own settings
+cannot keep the promise that ``learn(model)`` gives a policy within 1 % of Pmax:
+r_F = 0.9999, γ_F = 1 - 1e-8, Q = 0.5, ε = 0.1, α annealed from 0.1 by 0.9998 per
+episode down to 0.001, counterfactual updates, τ from the model file, checkpoints every
+50 episodes, stop once a checkpoint's exact probability reaches 0.99 · Pmax (needs the
+model; otherwise the budget), budget :data:`DEFAULT_EPISODES` = 50,000 episodes per call.
+``**RECIPES["paper"]`` is the paper's Algorithm 2 as published: r_F = 0.99,
+γ_F = 0.9999, ε = 1/episode, α = 1/Count(x, u), Q = 0, 2000 episodes, convergence when
+U(x0) moved by less than 0.1 % over the last 1000 episodes. (With γ_F = 0.9999 and
+α = 1/Count, U(x0) creeps up for tens of thousands of episodes, so an absolute tolerance
+over a short window would fire long before anything has converged.)
 
-What the defaults achieve. Episodes until the greedy policy's exact probability first
-reaches 0.99 · Pmax (checkpoints every 50 episodes; stop ``target=0.99``; median over 5
-seeds, 3 for case 3; "k/n" seeds reached it within the budget; measured with this code):
+Why not the paper's settings (``benchmarks/learning.py``, 10 seeds, checkpoints every 10
+episodes, cap 20,000 episodes for the paper's, 50,000 for robust; "rew-opt P": exact
+satisfaction probability of the exact optimum of the discounted objective,
+:func:`ltlrl.analysis.reward_optimal`; episodes median / worst over the seeds that
+reached 0.99 · Pmax):
 
-=============  ======  ==========  ===========  ==============  ================
-model           Pmax   paper       paper + cf   "robust"        "robust" w/o cf
-=============  ======  ==========  ===========  ==============  ================
-example1        1      5/5: 50     5/5: 50      5/5: 50         5/5: 50
-case1 (0,0)     1      1/5: 150    2/5: 200     5/5: 100        5/5: 300
-case1 (1,2)     0.9    3/5: 150    4/5: 50      5/5: 50         5/5: 50
-office          1      3/5: 100    5/5: 50      5/5: 50         5/5: 50
-case2           1      0/5         0/5          5/5: 1450       0/5
-case3           1      0/3         0/3          3/3: 7600       0/3
-=============  ======  ==========  ===========  ==============  ================
+=========  ====  ==========  ============  ==========  ============  ==========  ========
+model      Pmax  paper:      paper:        paper + cf  paper + cf    robust:     robust:
+                 rew-opt P   reached, ep.  reached     episodes      rew-opt P   episodes
+=========  ====  ==========  ============  ==========  ============  ==========  ========
+example1   1     1           10/10, 10/10  10/10       10/10         1           10/10
+case1      1     1           4/10, 325/730 6/10        170/240       1           55/140
+case2      1     1           0/10          0/10        –             1           530/15240
+case3      1     **0**       0/10          0/10        –             1           2170/4230
+office     1     1           5/10, 60/150  10/10       10/100        1           10/20
+=========  ====  ==========  ============  ==========  ============  ==========  ========
 
-(budgets 2000 / 10,000 / 10,000 / 10,000 / 60,000 / 30,000 episodes). So **the paper's
-defaults do not give a policy within 1 % of Pmax on the bundled examples**, whatever the
-budget: ε = 1/episode stops exploring after a few dozen episodes and the greedy policy
-keeps the first rewarding route, which on case 2 and case 3 passes cells that may carry
-Obs (exact probability 0), on case 1 and office often a suboptimal one. On case 3 no
-budget can help: with r_F = 0.99, γ_F = 0.9999 the *exact* optimum of the discounted
-objective (:func:`ltlrl.analysis.reward_optimal`) has satisfaction probability 0 (it
-takes a small risk per round); so it has up to r_F = 0.999, γ_F = 1 - 1e-7, and it is 1
-from r_F = 0.9999, γ_F = 1 - 1e-8 on. The ``"robust"`` recipe (:data:`RECIPES`) reaches
-0.99 · Pmax on all of them within its 50,000-episode budget (worst seed: 14,400
-episodes on case 2, 13,850 on case 3); counterfactual updates are what make case 2 and
-case 3 learnable. On case 3 it relies on the verified stop: its r_F, γ_F still make the
-discounted optimum risky, but the learning passes through safe greedy policies, which
-the exact checkpoints catch. The verified stop picks the first good checkpoint; without
-it the greedy policy of a constant-α run keeps flipping between probability 1 and 0 on
-case 2 (``best_policy`` keeps the best checkpoint's).
+ε = 1/episode stops exploring after a few dozen episodes and the greedy policy keeps the
+first rewarding route, which on case 2 and case 3 passes cells that may carry Obs (exact
+probability 0), on case 1 and office often a suboptimal one. On case 3 no budget can
+help: with r_F = 0.99, γ_F = 0.9999 the exact optimum of the discounted objective has
+satisfaction probability 0 (it takes a small risk per round); it still has at r_F =
+0.999, γ_F = 1 - 1e-7 and is 1 from r_F = 0.9999, γ_F = 1 - 1e-8 on, the robust values.
+Counterfactual updates are what make case 2 and case 3 learnable within the budget. The
+verified stop picks the first good checkpoint; without a model (``verify=False``) the run
+uses its whole budget and the annealed α settles the greedy policy (at 20,000 episodes,
+6 seeds: exact probability ≥ 0.99 on every seed of case 1 and case 2, 4 of 6 on case 3).
 """
 
 from __future__ import annotations
@@ -107,32 +106,40 @@ from ltlrl.learning.state import LearningState
 from ltlrl.models.plmdp import PLMDP
 from ltlrl.product import EPMDP, EPSILON, build_product
 
-#: Default episode budget (per call of :func:`learn`).
-DEFAULT_EPISODES = 2000
-#: Default convergence rule: |ΔU(x0)| < DEFAULT_TOLERANCE · U(x0) over the last
-#: DEFAULT_WINDOW episodes.
+#: Default episode budget (per call of :func:`learn`); the paper recipe's is PAPER_EPISODES.
+DEFAULT_EPISODES = 50_000
+PAPER_EPISODES = 2000
+#: Convergence rule of the paper recipe: |ΔU(x0)| < DEFAULT_TOLERANCE · U(x0) over the
+#: last DEFAULT_WINDOW episodes (the default recipe stops on verification instead).
 DEFAULT_TOLERANCE = 1e-3
 DEFAULT_WINDOW = 1000
 #: Default: exact probability of the greedy policy every this many episodes.
 DEFAULT_CHECK_EVERY = 50
+#: Default stop: the greedy policy's exact probability reached DEFAULT_TARGET · Pmax.
+DEFAULT_TARGET = 0.99
 
 STOP_REASONS = ("converged", "budget", "verified", "callback", "interrupted")
 
 #: Named settings: ``learn(model, **RECIPES[name])`` (explicit keywords can be merged on
 #: top, ``learn(model, **{**RECIPES[name], "seed": 3})``).
 #:
-#: * ``"paper"``: the paper's Algorithm 2, i.e. :func:`learn`'s defaults.
-#: * ``"robust"``: what reaches 0.99 · Pmax on every bundled example (measurements in the
-#:   module docstring): slower discounting (r_F = 0.999, γ_F = 1 - 1e-7; case 2 learns
-#:   faster with it and case 3 at all), a half-optimistic start (Q = 0.5), constant
-#:   ε = 0.1 and α = 0.1,
-#:   counterfactual updates, and the verified stop (target 0.99: needs the model) instead
-#:   of the convergence rule; budget 50,000 episodes.
+#: * ``"robust"``: :func:`learn`'s defaults, what reaches 0.99 · Pmax on every bundled
+#:   example (measurements in the module docstring): r_F = 0.9999, γ_F = 1 - 1e-8 (slow
+#:   enough that the exact discounted optimum is a maximum-probability policy on all of
+#:   them), a half-optimistic start (Q = 0.5), ε = 0.1, α annealed from 0.1 by 0.9998 per
+#:   episode down to 0.001, counterfactual updates, and the verified stop (target 0.99;
+#:   needs the model) instead of the convergence rule; budget 50,000 episodes.
+#: * ``"paper"``: the paper's Algorithm 2 as published: r_F = 0.99, γ_F = 0.9999,
+#:   ε = 1/episode, α = 1/Count, Q = 0, no counterfactual updates, convergence rule,
+#:   2000 episodes.
 RECIPES: dict[str, dict] = {
+    "robust": dict(r_f=0.9999, gamma_f=1 - 1e-8, epsilon=0.1,
+                   alpha="exponential:0.1,0.9998,0.001", q_init=0.5, counterfactual=True,
+                   target=DEFAULT_TARGET, tolerance=0.0, window=DEFAULT_WINDOW,
+                   episodes=DEFAULT_EPISODES),
     "paper": dict(r_f=0.99, gamma_f=0.9999, epsilon="inverse", alpha="inverse", q_init=0.0,
-                  counterfactual=False, episodes=DEFAULT_EPISODES),
-    "robust": dict(r_f=0.999, gamma_f=0.9999999, epsilon=0.1, alpha=0.1, q_init=0.5,
-                   counterfactual=True, target=0.99, tolerance=0.0, episodes=50_000),
+                  counterfactual=False, target=None, tolerance=DEFAULT_TOLERANCE,
+                  window=DEFAULT_WINDOW, episodes=PAPER_EPISODES),
 }
 
 
@@ -335,11 +342,12 @@ def _resolve_state(resume) -> LearningState | None:
 
 # -- the entry point ----------------------------------------------------------------------
 def learn(model: PLMDP, task=None, *, episodes: int | None = None, steps: int | None = None,
-          seed: int = 0, r_f: float = 0.99, gamma_f: float = 0.9999,
-          epsilon: Epsilon | str | float = "inverse", alpha: Alpha | str | float = "inverse",
-          q_init: float = 0.0, counterfactual: bool = False, frontier: bool = True,
+          seed: int = 0, r_f: float = 0.9999, gamma_f: float = 1 - 1e-8,
+          epsilon: Epsilon | str | float = 0.1,
+          alpha: Alpha | str | float = "exponential:0.1,0.9998,0.001",
+          q_init: float = 0.5, counterfactual: bool = True, frontier: bool = True,
           check_every: int | None = DEFAULT_CHECK_EVERY, verify: bool = True,
-          target: float | None = None, tolerance: float = DEFAULT_TOLERANCE,
+          target: float | None = DEFAULT_TARGET, tolerance: float = 0.0,
           window: int = DEFAULT_WINDOW, chunk: int | None = None,
           callback: Callable[[Progress], object] | None = None,
           resume: LearningState | LearningResult | str | os.PathLike[str] | None = None,

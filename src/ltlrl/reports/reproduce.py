@@ -47,7 +47,7 @@ def _best_memoryless(product) -> float:
 def reproduce_example1(out: Path, seed: int = 0, episodes: int = 500) -> dict:
     from ltlrl.analysis import max_probability
     from ltlrl.automata import translate
-    from ltlrl.learning import learn
+    from ltlrl.learning import RECIPES, learn
     from ltlrl.models import load_model
     from ltlrl.product import build_product
 
@@ -56,7 +56,8 @@ def reproduce_example1(out: Path, seed: int = 0, episodes: int = 500) -> dict:
     pmax = max_probability(model, aut).pmax
     plain = _best_memoryless(build_product(model, aut, frontier=False))
     ep = _best_memoryless(build_product(model, aut, frontier=True))
-    res = learn(model, aut, episodes=episodes, seed=seed, check_every=10)
+    res = learn(model, aut, seed=seed, **{**RECIPES["paper"], "episodes": episodes,
+                                          "check_every": 10})
     fig = plots.learning_curve_figure(res.check_episode, res.check_probability, pmax,
                                       values=res.curve_value, title=f"example 1: {model.task}")
     plots.save(fig, out / "example1_learning_curve")
@@ -163,13 +164,14 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
 
 def _density_run(args):
     """One learning run of the reward-density study (module-level: picklable for --jobs)."""
-    from ltlrl.learning import learn
+    from ltlrl.learning import RECIPES, learn
     from ltlrl.models import load_model
 
     aut, seed, episodes = args
     model = load_model(_example("case2.toml"))
-    res = learn(model, aut, episodes=episodes, seed=seed, verify=False, check_every=None,
-                tolerance=0.0)
+    res = learn(model, aut, seed=seed, **{**RECIPES["paper"], "episodes": episodes,
+                                          "verify": False, "check_every": None,
+                                          "tolerance": 0.0})
     return res.curve_reward
 
 
