@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 
 from ltlrl import atomic  # noqa: E402
 from ltlrl.analysis.tasks import task_automaton  # noqa: E402
-from ltlrl.learning import learn  # noqa: E402
+from ltlrl.learning import RECIPES, learn  # noqa: E402
 from ltlrl.models import load_grid_toml  # noqa: E402
 from ltlrl.product import automaton_table  # noqa: E402
 
@@ -211,7 +211,10 @@ def main(argv=None) -> int:
 
     model = load_grid_toml(ROOT / "examples/case2.toml", refine=8)
     aut = task_automaton(TASK)
-    common = dict(steps=TAU, verify=False, check_every=None, tolerance=0.0)
+    # The paper's Algorithm 2 (no counterfactual updates), as the plain-Python loops run it.
+    common = {**RECIPES["paper"], "steps": TAU, "verify": False, "check_every": None,
+              "tolerance": 0.0}
+    del common["episodes"]
 
     warm = learn(model, aut, episodes=10, seed=0, **common)  # compile / load the cache
     reps = []

@@ -404,9 +404,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=_cmd_plot)
     rp = sub.add_parser("reproduce", help="the paper's results beside the published values",
                         description="Reproduce the paper's results with figures and a "
-                        "report.md (so far: example1, case1-3, reward-density, scalability; "
-                        "'all' runs them all).")
-    rp.add_argument("case", choices=["all", "example1", "case1", "case2", "case3",
+                        "report.md (example1, case1-3, office, reward-density, scalability, and a "
+                        "page of learning curves; 'all' runs them all).")
+    rp.add_argument("case", choices=["all", "example1", "case1", "case2", "case3", "office",
                                      "reward-density", "scalability"])
     rp.add_argument("--jobs", type=int, default=1, help="processes for the reward-density runs")
     rp.add_argument("--out", required=True, metavar="DIR")

@@ -67,3 +67,89 @@ def test_example1_fixed_policies():
     assert policy_probability_product(p, p.choice_ptr[:-1].copy()) == 0.0
     res = max_probability(m, EXAMPLE1_TASK)
     assert policy_probability(m, EXAMPLE1_TASK, res.strategy) == pytest.approx(1.0, abs=1e-12)
+
+
+def _dense_chain(p, pol):
+    """The chain of ``pol`` over all product states as a dense matrix (an independent
+    construction: one row per state from its chosen choice's transitions)."""
+    n = p.num_states
+    P = np.zeros((n, n))
+    for x in range(n):
+        c = int(pol[x])
+        for k in range(int(p.trans_ptr[c]), int(p.trans_ptr[c + 1])):
+            P[x, int(p.trans_next[k])] += p.trans_prob[k]
+    d0 = np.zeros(n)
+    np.add.at(d0, p.init_states, p.init_probs)
+    return P, d0
+
+
+def _random_policy(p, rng):
+    width = np.diff(p.choice_ptr)
+    return p.choice_ptr[:-1] + (rng.random(p.num_states) * width).astype(np.int64)
+
+
+def test_reach_and_visit_probability_match_dense_iteration():
+    from ltlrl.analysis import policy_reach_probability, policy_visit_probability
+    from tests.random_models import random_plmdp, random_task
+
+    rng = np.random.default_rng(7)
+    checked = 0
+    for _ in range(60):
+        m = random_plmdp(rng)
+        p = task_product(m, random_task(rng))
+        pol = _random_policy(p, rng)
+        P, d0 = _dense_chain(p, pol)
+        target_s = rng.choice(m.num_states, size=max(1, m.num_states // 4), replace=False)
+        hit = np.isin(p.state_s, target_s) & (p.state_s >= 0)
+        # Probability to reach `hit` within k steps, k large: iterate v = 1_hit + 1_¬hit·Pv.
+        v = hit.astype(float)
+        for _ in range(3000):
+            v = np.where(hit, 1.0, P @ v)
+        expect = float(d0 @ v)
+        assert policy_visit_probability(p, pol, target_s) == pytest.approx(expect, abs=1e-6)
+        if p.sink >= 0:
+            w = np.zeros(p.num_states)
+            w[p.sink] = 1.0
+            sink = np.zeros(p.num_states, dtype=bool)
+            sink[p.sink] = True
+            for _ in range(3000):
+                w = np.where(sink, 1.0, P @ w)
+            got = policy_reach_probability(p, pol, [p.sink])
+            assert got == pytest.approx(float(d0 @ w), abs=1e-6)
+            # Satisfaction and a finite violation are disjoint events.
+            assert got + policy_probability_product(p, pol) <= 1.0 + 1e-9
+            checked += 1
+    assert checked >= 10
+
+
+def test_flow_counts_expected_moves():
+    from ltlrl.analysis import policy_flow
+    from tests.random_models import random_plmdp, random_task
+
+    m = example1()
+    p = task_product(m, EXAMPLE1_TASK)
+    pol = max_probability(m, EXAMPLE1_TASK).strategy
+    flow = policy_flow(p, pol, 50)
+    # No jumps and no sink on example 1: every step is one move, of mass 1.
+    assert flow.sum() == pytest.approx(50.0, abs=1e-9)
+    assert (flow >= 0).all()
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        m = random_plmdp(rng)
+        p = task_product(m, random_task(rng))
+        pol = _random_policy(p, rng)
+        P, d = _dense_chain(p, pol)
+        steps = int(rng.integers(1, 12))
+        expect = np.zeros((m.num_states, m.num_states))
+        for _ in range(steps):  # distribution over product states, step by step
+            for x in np.nonzero(d)[0]:
+                c = int(pol[x])
+                if p.choice_action[c] < 0:
+                    continue
+                for y in np.nonzero(P[x])[0]:
+                    if y != p.sink:
+                        expect[p.state_s[x], p.state_s[y]] += d[x] * P[x, y]
+            d = d @ P
+            if p.sink >= 0:
+                d[p.sink] = 0.0
+        assert np.allclose(policy_flow(p, pol, steps), expect, atol=1e-9)

@@ -65,3 +65,29 @@ def test_reward_density_and_scalability_smoke(tmp_path):
     row = res["rows"][0]
     assert row["mdp_states"] == 225 and row["pmax"] == 1.0 and row["tau"] == 300
     assert "| 15 × 15 | 225 (225) |" in res["markdown"]
+    assert 0.0 <= row["p_violated"] <= 1.0 and 0.0 <= row["p_loop"] <= 1.0
+    assert row["discounted_optimum_probability"] == 1.0
+
+
+def test_office_policy_avoids_s6(tmp_path):
+    """Fig. 5's claim, checked exactly: the learned policy never enters S6, and no policy
+    can satisfy the task with positive probability while using S6 forever."""
+    from ltlrl.reports.reproduce import reproduce_office
+
+    res = reproduce_office(tmp_path, episodes=2000)
+    assert res["pmax"] == 1.0 and res["learned"] >= 0.99
+    assert res["p_enter_s6"] == 0.0
+    assert res["pmax_via_s6"] == 0.0 and res["pmax_without_s6"] == 1.0
+    _real_png(tmp_path / "office_policy.png")
+    assert (tmp_path / "office_policy.svg").is_file()
+    assert "| probability that the learned policy ever enters S6 | 0 (avoids S6) | 0 |" \
+        in res["markdown"]
+
+
+def test_reproduce_adds_learning_curves_and_run_times(tmp_path):
+    from ltlrl.reports.reproduce import reproduce
+
+    report = reproduce(["example1", "office"], tmp_path, episodes=100).read_text()
+    _real_png(tmp_path / "learning_curves.png")
+    assert "## Learning curves" in report and "learning_curves.png" in report
+    assert "| example1 |" in report and "| office |" in report and "| total |" in report

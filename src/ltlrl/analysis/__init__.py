@@ -23,10 +23,13 @@ from ltlrl.analysis.pmax import (
 )
 from ltlrl.analysis.policy import (
     induced_chain,
+    policy_flow,
     policy_from_local,
     policy_probability,
     policy_probability_product,
+    policy_reach_probability,
     policy_state_probabilities,
+    policy_visit_probability,
 )
 from ltlrl.analysis.reachability import ReachResult, max_reachability
 from ltlrl.analysis.tasks import task_automaton, task_product
@@ -36,7 +39,9 @@ __all__ = [
     "accepting_mec_states", "ReachResult", "max_reachability", "PmaxResult",
     "max_probability", "max_probability_product", "max_probability_each_state",
     "policy_from_local", "policy_probability", "policy_probability_product",
-    "policy_state_probabilities", "induced_chain", "DiscountedResult", "SweepPoint",
+    "policy_state_probabilities", "policy_visit_probability",
+    "policy_reach_probability", "policy_flow", "induced_chain",
+    "DiscountedResult", "SweepPoint",
     "reward_optimal", "gamma_sweep", "MonteCarloResult", "monte_carlo_probability",
     "wilson_interval", "task_automaton", "task_product",
 ]

@@ -88,7 +88,15 @@ def policy_state_probabilities(product: EPMDP, policy: np.ndarray) -> np.ndarray
     full = (1 << product.acceptance_sets) - 1
     good_comp = bottom & ((marks & full) == full)
     good = good_comp[scc]
-    # Backward reachability of the good states in the induced chain.
+    out = np.full(product.num_states, np.nan)
+    out[visited] = _chain_reach(M, good)
+    return out
+
+
+def _chain_reach(M: csr_matrix, good: np.ndarray) -> np.ndarray:
+    """Probability to reach a ``good`` state from every state of the chain ``M``: zero
+    where no good state is reachable (backward search), one sparse solve for the rest."""
+    m = M.shape[0]
     rev = M.T.tocsr()
     root = m
     gi = np.nonzero(good)[0]
@@ -105,9 +113,60 @@ def policy_state_probabilities(product: EPMDP, policy: np.ndarray) -> np.ndarray
         A = identity(len(trans), format="csc") - rows[:, trans].tocsc()
         b = np.asarray(rows[:, gi].sum(axis=1)).ravel()
         val[trans] = np.clip(np.atleast_1d(spsolve(A, b)), 0.0, 1.0)
-    out = np.full(product.num_states, np.nan)
-    out[visited] = val
-    return out
+    return val
+
+
+def policy_reach_probability(product: EPMDP, policy: np.ndarray, targets) -> float:
+    """Exact probability that ``policy`` ever reaches one of the product states
+    ``targets`` (indices or a boolean mask) from x0; e.g. ``[product.sink]``: the
+    probability that the run violates the task at a finite point."""
+    policy = np.asarray(policy, dtype=np.int64)
+    visited, M = induced_chain(product, policy)
+    mask = np.zeros(product.num_states, dtype=bool)
+    t = np.asarray(targets)
+    if t.dtype == bool:
+        mask |= t
+    else:
+        mask[t[t >= 0].astype(np.int64)] = True
+    val = _chain_reach(M, mask[visited])
+    pos = np.searchsorted(visited, product.init_states)
+    return float(np.clip(np.dot(product.init_probs, val[pos]), 0.0, 1.0))
+
+
+def policy_visit_probability(product: EPMDP, policy: np.ndarray, mdp_states) -> float:
+    """Exact probability that ``policy`` ever brings the MDP into one of ``mdp_states``
+    (indices) from x0, e.g. that a robot ever enters a corridor it should avoid."""
+    mask = np.isin(product.state_s, np.asarray(list(mdp_states), dtype=np.int64))
+    return policy_reach_probability(product, policy, mask & (product.state_s >= 0))
+
+
+def policy_flow(product: EPMDP, policy: np.ndarray, steps: int) -> np.ndarray:
+    """Expected number of MDP moves s → s' that ``policy`` makes in its first ``steps``
+    steps from x0 (ε-jumps count as steps, as in a learning episode, but not as moves;
+    after the sink nothing moves): an (n, n) array over MDP states."""
+    policy = np.asarray(policy, dtype=np.int64)
+    n = product.model.num_states
+    visited, _ = induced_chain(product, policy)
+    c = policy[visited]
+    counts = product.trans_ptr[c + 1] - product.trans_ptr[c]
+    idx = np.repeat(product.trans_ptr[c], counts) + (
+        np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts))
+    src = np.repeat(visited, counts)
+    dst = product.trans_next[idx].astype(np.int64)
+    prob = product.trans_prob[idx]
+    move = np.repeat(product.choice_action[c] >= 0, counts) & (dst != product.sink)
+    pair = product.state_s[src].astype(np.int64) * n + np.where(
+        dst == product.sink, 0, product.state_s[np.maximum(dst, 0)]).astype(np.int64)
+    d = np.zeros(product.num_states)
+    np.add.at(d, product.init_states, product.init_probs)
+    flow = np.zeros(n * n)
+    for _ in range(int(steps)):
+        w = d[src] * prob
+        flow += np.bincount(pair[move], weights=w[move], minlength=n * n)
+        d = np.bincount(dst, weights=w, minlength=product.num_states)
+        if product.sink >= 0:
+            d[product.sink] = 0.0
+    return flow.reshape(n, n)
 
 
 def policy_probability_product(product: EPMDP, policy: np.ndarray) -> float:

@@ -1,5 +1,6 @@
-"""Pictures of grid-world results: value heat maps with policy arrows, trajectories,
-learning curves. Headless (Agg), no LaTeX; every figure is saved as PNG and SVG.
+"""Pictures of results: value heat maps with policy arrows and trajectories on grid
+worlds, state graphs with a policy's flow, learning curves. Headless (Agg), no LaTeX;
+every figure is saved as PNG and SVG.
 
 Grid coordinates are (row, col) with row 0 at the top, as everywhere in ltlrl; the axes
 say so.
@@ -131,6 +132,90 @@ def learning_curve_figure(episodes, probabilities, pmax: float | None, *, title:
     ax.set_ylim(-0.02, 1.05)
     ax.set_title(title)
     ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def graph_figure(model: PLMDP, flow, *, positions: dict[str, tuple[float, float]] | None = None,
+                 node_values=None, value_label: str = "", title: str = "",
+                 highlight: tuple[str, ...] = (), ax=None):
+    """A PL-MDP drawn as a graph of its states: every possible move as a thin grey line,
+    and ``flow[s, s']`` (e.g. expected moves under a policy) as arrows whose width grows
+    with it; nodes coloured by ``node_values`` (0-1), ``highlight`` nodes outlined red.
+    ``positions`` maps state names to (x, y); default: a circle."""
+    own = ax is None
+    if own:
+        fig, ax = plt.subplots(figsize=(7.5, 5))
+    else:
+        fig = ax.figure
+    n = model.num_states
+    names = model.state_names
+    if positions is None:
+        angle = 2 * np.pi * np.arange(n) / max(n, 1)
+        positions = {names[s]: (float(np.cos(angle[s])), float(np.sin(angle[s])))
+                     for s in range(n)}
+    xy = np.array([positions[name] for name in names], dtype=float)
+    flow = np.asarray(flow, dtype=float)
+    for s in range(n):
+        for c in model.choices(s):
+            for t in model.successors(c)[0].tolist():
+                if t != s:
+                    ax.plot(*zip(xy[s], xy[t]), color="0.85", linewidth=1, zorder=1)
+    top = flow.max() if flow.size and flow.max() > 0 else 1.0
+    for s, t in zip(*np.nonzero(flow > 1e-9 * top)):
+        if s == t:
+            continue
+        width = 0.8 + 5.0 * flow[s, t] / top
+        ax.annotate("", xy=xy[t], xytext=xy[s], zorder=2,
+                    arrowprops=dict(arrowstyle="-|>", color="tab:blue", lw=width,
+                                    shrinkA=16, shrinkB=16, mutation_scale=12,
+                                    connectionstyle="arc3,rad=0.12", alpha=0.8))
+    vals = np.zeros(n) if node_values is None else np.asarray(node_values, dtype=float)
+    cmap = plt.get_cmap("viridis")
+    for s in range(n):
+        edge = "red" if names[s] in highlight else "black"
+        ax.scatter(*xy[s], s=900, color=cmap(float(np.clip(vals[s], 0, 1))), zorder=3,
+                   edgecolors=edge, linewidths=2.5 if names[s] in highlight else 1)
+        ax.text(*xy[s], names[s], ha="center", va="center", fontsize=9, zorder=4,
+                color="white" if vals[s] < 0.6 else "black", fontweight="bold")
+    pad = 0.6
+    ax.set_xlim(xy[:, 0].min() - pad, xy[:, 0].max() + pad)
+    ax.set_ylim(xy[:, 1].min() - pad, xy[:, 1].max() + pad)
+    ax.set_aspect("equal")
+    ax.axis("off")
+    ax.set_title(title)
+    if node_values is not None:
+        sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, 1))
+        fig.colorbar(sm, ax=ax, fraction=0.035, pad=0.02, label=value_label)
+    return fig
+
+
+def curves_figure(curves, *, title: str = "", columns: int = 3):
+    """Several learning curves, one panel each: ``curves`` is a list of (label, episodes,
+    exact probabilities at those checkpoints, Pmax[, U(x0) per episode])."""
+    k = max(len(curves), 1)
+    cols = min(columns, k)
+    rows = -(-k // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.9 * rows), squeeze=False)
+    for ax, (label, episodes, probs, pmax, *rest) in zip(axes.flat, curves):
+        values = rest[0] if rest else None
+        if values is not None and len(values):
+            ax.plot(np.arange(1, len(values) + 1), values, color="0.55", linewidth=0.8,
+                    label="U(x0) (estimate)")
+        if len(episodes):
+            ax.step(episodes, probs, where="post", marker=".", markersize=3,
+                    label="exact P(greedy policy)")
+        if pmax is not None:
+            ax.axhline(pmax, color="red", linestyle="--", label=f"Pmax = {pmax:.4g}")
+        ax.set_ylim(-0.02, 1.05)
+        ax.set_xlabel("episode")
+        ax.set_ylabel("probability")
+        ax.set_title(label, fontsize=10)
+        ax.legend(loc="center right", fontsize=7)
+    for ax in list(axes.flat)[len(curves):]:
+        ax.axis("off")
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     return fig
 

@@ -1,8 +1,10 @@
 """``ltlrl reproduce``: the paper's results, beside the published values, with figures.
 
-Implemented so far: ``example1`` (why the frontier is needed), ``case1`` (maximum
-satisfaction probability per start cell), ``case2`` and ``case3`` (label uncertainty).
-Each writes figures (PNG and SVG) and a ``report.md`` with every table: the published
+Cases: ``example1`` (why the frontier is needed), ``case1`` (maximum satisfaction
+probability per start cell), ``case2`` and ``case3`` (label uncertainty), ``office``
+(corridor S6 avoided), ``reward-density`` (E-LDGBA against LDBA) and ``scalability``
+(refined maps); :func:`reproduce` adds a page of every case's learning curve. Each writes
+figures (PNG and SVG) and a section of ``report.md`` with every table: the published
 value beside ours, and the exact value beside the learned one.
 """
 
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import time
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +22,8 @@ from ltlrl.reports import plots
 
 ROOT = Path(__file__).resolve().parents[3]
 CASE1_PUBLISHED = [[1, 1, 0, 1], [1, 1, 0.9, 1], [1, 1, 0, 1], [1, 1, 1, 1], [1, 0, 0.9, 0]]
-CASES = ("example1", "case1", "case2", "case3", "reward-density", "scalability")
+CASES = ("example1", "case1", "case2", "case3", "office", "reward-density",
+         "scalability")
 
 
 def _example(name: str) -> Path:
@@ -72,7 +76,9 @@ def reproduce_example1(out: Path, seed: int = 0, episodes: int = 500) -> dict:
     md += [f"| {a} | {b} | {c} |" for a, b, c in rows]
     md += ["", "![learning curve](example1_learning_curve.png)", ""]
     return {"markdown": "\n".join(md), "pmax": pmax, "plain_memoryless": plain,
-            "ep_memoryless": ep, "learned": res.policy_probability}
+            "ep_memoryless": ep, "learned": res.policy_probability,
+            "curves": [("example 1", res.check_episode, res.check_probability, pmax,
+                        res.curve_value)]}
 
 
 def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
@@ -127,7 +133,9 @@ def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
     md += ["", f"Exact values equal the published table: **{'yes' if agree else 'NO'}**.", "",
            "![values](case1_values.png)", "", "![learning curve](case1_learning_curve.png)", ""]
     return {"markdown": "\n".join(md), "exact": grid_exact.tolist(),
-            "learned": grid_learned.tolist(), "agrees_with_published": agree}
+            "learned": grid_learned.tolist(), "agrees_with_published": agree,
+            "curves": [("case 1 from (0,0)", first.check_episode, first.check_probability,
+                        float(exact[model.initial]), first.curve_value)]}
 
 
 def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
@@ -159,7 +167,77 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
           f"| exact probability of the learned policy | – | {best:.6g} |", "",
           f"![trajectory]({name}_trajectory.png)", "",
           f"![learning curve]({name}_learning_curve.png)", ""]
-    return {"markdown": "\n".join(md), "pmax": res.pmax, "learned": best, "path": path}
+    return {"markdown": "\n".join(md), "pmax": res.pmax, "learned": best, "path": path,
+            "curves": [(name.replace("case", "case "), res.check_episode,
+                        res.check_probability, res.pmax, res.curve_value)]}
+
+
+#: Fig. 5's floor plan, roughly: S1 along the top, S8 along the bottom, S6 on the right
+#: beside Obs, S0 on the left.
+OFFICE_LAYOUT = {"S0": (0.0, 0.0), "S1": (1.5, 1.2), "S3": (0.9, 2.4), "S2": (2.1, 2.4),
+                 "S5": (3.3, 2.4), "S6": (4.0, 0.0), "Obs": (5.3, 0.0), "S8": (1.5, -1.2),
+                 "S7": (0.9, -2.4), "S9": (2.1, -2.4)}
+
+
+def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
+    """Fig. 5: the office room graph with the learned policy's moves; the policy never
+    enters corridor S6, and neither can any policy that satisfies the task with P > 0
+    while using S6 forever."""
+    from ltlrl.analysis import max_probability, policy_flow, policy_visit_probability
+    from ltlrl.automata import translate
+    from ltlrl.learning import learn
+    from ltlrl.logic import parse
+    from ltlrl.models import load_model
+
+    model = load_model(_example("office.json"))
+    aut = translate(model.task)
+    res = learn(model, aut, seed=seed, episodes=episodes)
+    policy = res.best_product_policy if res.best_product_policy is not None \
+        else res.product_policy
+    s6 = model.state_names.index("S6")
+    p_s6 = policy_visit_probability(res.product, policy, [s6])
+    flow = policy_flow(res.product, policy, model.horizon)
+    visits = flow.sum(axis=0)
+    visits[model.initial] += 1.0
+    task = parse(model.task)
+    via_s6 = max_probability(model, parse(f"({task}) & G F S6")).pmax
+    without_s6 = max_probability(model, parse(f"({task}) & G !S6")).pmax
+    best = res.best_probability if res.best_probability is not None else res.policy_probability
+    positions = OFFICE_LAYOUT if set(OFFICE_LAYOUT) == set(model.state_names) else None
+    fig = plots.graph_figure(
+        model, flow, positions=positions, highlight=("S6", "Obs"),
+        node_values=np.minimum(visits / max(visits.max(), 1e-12), 1.0),
+        value_label="expected visits (relative to the most visited)",
+        title=f"office: the learned policy's moves in τ = {model.horizon} steps\n"
+              f"(arrow width ∝ expected count); P(ever enters S6) = {p_s6:.3g}, "
+              f"P(task) = {res.policy_probability:.3g}")
+    plots.save(fig, out / "office_policy")
+    fig = plots.learning_curve_figure(res.check_episode, res.check_probability, res.pmax,
+                                      title=f"office: {model.task}")
+    plots.save(fig, out / "office_learning_curve")
+    names = model.state_names
+    top = sorted(((flow[a, b], names[a], names[b]) for a, b in zip(*np.nonzero(flow > 1e-9))),
+                 reverse=True)[:8]
+    md = ["## Office (Fig. 5): the policy avoids corridor S6", "",
+          f"Task `{model.task}`, τ = {model.horizon}, on the abstract PL-MDP of "
+          "`examples/office.json` (its `assumptions` field lists every reading of Fig. 5). "
+          f"Learned with the default recipe (seed {seed}), stopped: {res.stop_reason} after "
+          f"{res.episodes} episodes.", "",
+          "| quantity | paper | ltlrl |", "|---|---:|---:|",
+          f"| exact Pmax from S0 | – | {res.pmax:.6g} |",
+          f"| exact probability of the learned policy | – | {best:.6g} |",
+          f"| probability that the learned policy ever enters S6 | 0 (avoids S6) | "
+          f"{p_s6:.6g} |",
+          f"| Pmax of the task ∧ G F S6 (use S6 forever) | 0 | {via_s6:.6g} |",
+          f"| Pmax of the task ∧ G ¬S6 (never S6) | – | {without_s6:.6g} |", "",
+          f"Most frequent moves of the learned policy in its first {model.horizon} steps "
+          "(expected count): " + ", ".join(f"{a}→{b} {w:.1f}" for w, a, b in top) + ".", "",
+          "![office policy](office_policy.png)", "",
+          "![learning curve](office_learning_curve.png)", ""]
+    return {"markdown": "\n".join(md), "pmax": res.pmax, "learned": best,
+            "p_enter_s6": p_s6, "pmax_via_s6": via_s6, "pmax_without_s6": without_s6,
+            "curves": [("office", res.check_episode, res.check_probability, res.pmax,
+                        res.curve_value)]}
 
 
 def _density_run(args):
@@ -234,36 +312,71 @@ PAPER_SCALABILITY = {15: (225, 800), 25: (625, 2000), 40: (1600, 5000)}
 def reproduce_scalability(out: Path, seed: int = 0, episodes: int = 20_000,
                           sides=(15, 25, 40, 100)) -> dict:
     """Table I: case 2's task on refined maps; episodes, steps and seconds until the greedy
-    policy reaches 0.99·Pmax (robust recipe), beside the paper's numbers."""
+    policy reaches 0.99·Pmax (robust recipe), beside the paper's numbers; and, to tell
+    learning from the objective apart, the exact probability of the exact optimum of the
+    same discounted objective and how likely the learned policy walks into a cell that
+    may carry Obs."""
+    from ltlrl.analysis import policy_reach_probability, policy_visit_probability, reward_optimal
     from ltlrl.automata import translate
     from ltlrl.learning import RECIPES, learn
     from ltlrl.models import load_grid_toml
 
     rows = []
+    curves = []
+    recipe = RECIPES["robust"]
     md = ["## Scalability (Table I): refined case-2 maps", "",
-          f"Robust recipe, seed {seed}, budget {episodes} episodes, stop at 0.99·Pmax; "
-          "episode length τ = 100 × the refinement factor (the paper does not say).", "",
+          f"Default (robust) recipe, seed {seed}, budget {episodes} episodes, stop at "
+          "0.99·Pmax; episode length τ = 100 × the refinement factor (the paper does not "
+          "say). \"Discounted optimum P\": exact satisfaction probability of the exact "
+          "optimum of the discounted objective the learner maximises (same r_F, γ_F). "
+          "Where the final greedy policy's probability goes: \"P(Obs cell)\" that it "
+          "ever enters a cell that may carry Obs, \"P(violated)\" that it ever sees Obs "
+          "(the task is then lost at a finite point), \"P(loop)\" that it instead ends "
+          "up circling forever without visiting every base.", "",
           "| grid | MDP states (paper) | EP-MDP states | Pmax | paper: steps to converge "
-          "| τ | episodes | steps | seconds | exact P reached | stop |",
-          "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+          "| τ | episodes | steps | seconds | exact P reached | stop | discounted optimum P "
+          "| P(Obs cell) | P(violated) | P(loop) |",
+          "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
     for side in sides:
         model = load_grid_toml(_example("case2.toml"), refine=side // 5)
         aut = translate(model.task)
         tau = model.horizon * (side // 5)  # episodes long enough to cross the refined map
-        res = learn(model, aut, seed=seed, **{**RECIPES["robust"], "episodes": episodes,
+        res = learn(model, aut, seed=seed, **{**recipe, "episodes": episodes,
                                               "check_every": 100, "steps": tau})
+        optimum = reward_optimal(res.product, recipe["r_f"], recipe["gamma_f"]).probability
+        obs = model.props.index("Obs")
+        risky = [s for s in range(model.num_states)
+                 if any(m >> obs & 1 for m in model.labels(s)[0].tolist())]
+        p_obs = policy_visit_probability(res.product, res.product_policy, risky)
+        p_sink = policy_reach_probability(res.product, res.product_policy,
+                                          [res.product.sink])
+        p_loop = max(0.0, 1.0 - p_sink - res.policy_probability)
+        curves.append((f"case 2 on {side} × {side}", res.check_episode,
+                       res.check_probability, res.pmax, res.curve_value))
         paper = PAPER_SCALABILITY.get(side)
         best = res.best_probability or 0.0
         rows.append({"side": side, "tau": tau, "mdp_states": model.num_states,
                      "product_states": res.product.num_states, "pmax": res.pmax,
                      "episodes": res.episodes, "steps": res.steps, "seconds": res.seconds,
-                     "best_probability": best, "stop_reason": res.stop_reason})
+                     "best_probability": best, "stop_reason": res.stop_reason,
+                     "discounted_optimum_probability": optimum, "p_obs_cell": p_obs,
+                     "p_violated": p_sink, "p_loop": p_loop})
         md.append(f"| {side} × {side} | {model.num_states} ({paper[0] if paper else '–'}) | "
                   f"{res.product.num_states} | {res.pmax:.4g} | {paper[1] if paper else '–'} | "
                   f"{tau} | {res.episodes} | {res.steps:,} | {res.seconds:.2f} | {best:.4g} | "
-                  f"{res.stop_reason} |")
+                  f"{res.stop_reason} | {optimum:.4g} | {p_obs:.4g} | {p_sink:.4g} | "
+                  f"{p_loop:.4g} |")
+    if any(r["best_probability"] < 0.99 * r["pmax"] for r in rows):
+        md += ["", "Where the learned policy falls short, the objective is not to blame: its "
+               "exact optimum satisfies the task with the probability shown. Either the "
+               "policy takes routes next to cells that may carry Obs, where a sideways slip "
+               "risks the task a little on every round (over an infinite run that makes the "
+               "probability 0; the Q-values of the safe and the risky route differ by about "
+               "that small risk, less than the estimation noise after this budget), or, on "
+               "the larger maps, the value of the far bases has not propagated back yet and "
+               "the greedy policy circles without reaching them."]
     md.append("")
-    return {"markdown": "\n".join(md), "rows": rows}
+    return {"markdown": "\n".join(md), "rows": rows, "curves": curves}
 
 
 def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = None,
@@ -274,12 +387,30 @@ def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = N
     runners = {"example1": reproduce_example1, "case1": reproduce_case1,
                "case2": lambda o, **k: reproduce_label_case("case2", o, **k),
                "case3": lambda o, **k: reproduce_label_case("case3", o, **k),
+               "office": reproduce_office,
                "reward-density": lambda o, **k: reproduce_reward_density(o, jobs=jobs, **k),
                "scalability": reproduce_scalability}
     sections = ["# ltlrl: the paper's results, reproduced", ""]
+    curves = []
+    timing = []
     for name in cases:
         kwargs = {"seed": seed}
         if episodes is not None:
             kwargs["episodes"] = episodes
-        sections.append(runners[name](out, **kwargs)["markdown"])
+        t0 = time.perf_counter()
+        result = runners[name](out, **kwargs)
+        timing.append((name, time.perf_counter() - t0))
+        sections.append(result["markdown"])
+        curves += result.get("curves", [])
+    if curves:
+        fig = plots.curves_figure(curves, title="exact probability of the greedy policy "
+                                  "at checkpoints, against Pmax (dashed)")
+        plots.save(fig, out / "learning_curves")
+        sections += ["## Learning curves", "",
+                     "Exact satisfaction probability of the greedy policy at each checkpoint "
+                     "(the learning curve against Pmax), for every case above.", "",
+                     "![learning curves](learning_curves.png)", ""]
+    sections += ["## Run time", "", "| case | seconds |", "|---|---:|"]
+    sections += [f"| {name} | {sec:.1f} |" for name, sec in timing]
+    sections += [f"| total | {sum(sec for _, sec in timing):.1f} |", ""]
     return write_text(out / "report.md", "\n".join(sections) + "\n")
