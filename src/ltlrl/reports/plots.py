@@ -111,8 +111,9 @@ def trajectory_figure(model: PLMDP, states, *, title: str = "", ax=None):
     cols = g.cell_col[np.asarray(states)]
     jitter = np.linspace(-0.15, 0.15, len(rows)) if len(rows) > 1 else np.zeros(1)
     ax.plot(cols + jitter, rows + jitter, "-o", color="orange", markersize=3, linewidth=1.5)
-    ax.plot(cols[0], rows[0], "s", color="lime", markersize=9, label="start")
-    ax.legend(loc="upper right", fontsize=7)
+    ax.plot(cols[0], rows[0], "s", color="lime", markersize=9, markeredgecolor="black")
+    ax.annotate("start", (cols[0], rows[0]), xytext=(8, -10), textcoords="offset points",
+                fontsize=7)
     return fig
 
 

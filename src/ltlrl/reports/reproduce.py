@@ -151,13 +151,36 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
     res = learn(model, aut, seed=seed, **{**RECIPES["robust"], "episodes": episodes})
     policy = res.best_product_policy if res.best_product_policy is not None \
         else res.product_policy
+    best = res.best_probability if res.best_probability is not None else res.policy_probability
+    import matplotlib.pyplot as plt
+
+    from ltlrl.analysis import max_probability_product, policy_flow
+
+    exact = max_probability_product(res.product)
     path = greedy_trajectory(res.product, policy, 25, seed)
-    fig = plots.trajectory_figure(model, path, title=f"{name}: 25 steps of the learned policy")
+    long_path = greedy_trajectory(res.product, policy, model.horizon, seed)
+    opt_path = greedy_trajectory(exact.product, exact.strategy, model.horizon, seed)
+    arrivals = _base_arrivals(model, policy_flow(res.product, policy, model.horizon))
+    opt_arrivals = _base_arrivals(model, policy_flow(exact.product, exact.strategy,
+                                                     model.horizon))
+    runs = 200
+    all_bases = _all_bases_within(model, res.product, policy, model.horizon, runs, seed)
+    opt_all_bases = _all_bases_within(model, exact.product, exact.strategy, model.horizon,
+                                      runs, seed)
+    g = model.grid
+    fig, axes = plt.subplots(1, 3, figsize=(3.3 * g.cols + 3, 1.1 * g.rows + 1.4))
+    plots.trajectory_figure(model, path, title=f"{name}: 25 steps of the learned policy",
+                            ax=axes[0])
+    plots.trajectory_figure(model, long_path, ax=axes[1],
+                            title=f"learned policy, {model.horizon} steps (P = {best:.3g})")
+    plots.trajectory_figure(model, opt_path, ax=axes[2],
+                            title=f"exact optimal strategy, {model.horizon} steps "
+                                  f"(P = {exact.pmax:.3g})")
+    fig.tight_layout()
     plots.save(fig, out / f"{name}_trajectory")
     fig = plots.learning_curve_figure(res.check_episode, res.check_probability, res.pmax,
                                       title=f"{name}: {model.task}")
     plots.save(fig, out / f"{name}_learning_curve")
-    best = res.best_probability if res.best_probability is not None else res.policy_probability
     md = [f"## {name.capitalize()[:-1]} {name[-1]} (Fig. 3): label uncertainty", "",
           f"Task `{model.task}`, τ = {model.horizon}; learned with the robust recipe "
           f"(seed {seed}), stopped: {res.stop_reason} after {res.episodes} episodes, "
@@ -165,9 +188,23 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
           "| quantity | paper | ltlrl |", "|---|---:|---:|",
           f"| exact Pmax from the start | 1 | {res.pmax:.6g} |",
           f"| exact probability of the learned policy | – | {best:.6g} |", "",
+          f"Expected arrivals at each base in τ = {model.horizon} steps (exact, from the "
+          "policy's chain): learned policy "
+          + ", ".join(f"{b} {n:.2f}" for b, n in arrivals.items())
+          + "; the exact optimal strategy of `ltlrl check` "
+          + ", ".join(f"{b} {n:.2f}" for b, n in opt_arrivals.items())
+          + f". Runs (of {runs} simulated) that visit every base within τ steps: learned "
+          f"{all_bases:.0%}, exact optimal {opt_all_bases:.0%}. Probability is all the "
+          "objective rewards once γ_F → 1, not speed, so a learned policy may be as safe as "
+          "the optimum and much slower; and where every direct move risks a cell that may "
+          "carry Obs, a maximum-probability policy pushes against a wall and waits for a "
+          "slip" + (": case 2 leaves Base1 at (4,4) that way, since moving W enters (4,3) "
+                    "(Obs 0.1) and moving N may slip there." if name == "case2" else "."), "",
           f"![trajectory]({name}_trajectory.png)", "",
           f"![learning curve]({name}_learning_curve.png)", ""]
     return {"markdown": "\n".join(md), "pmax": res.pmax, "learned": best, "path": path,
+            "arrivals": arrivals, "optimal_arrivals": opt_arrivals,
+            "all_bases_within_tau": all_bases, "optimal_all_bases_within_tau": opt_all_bases,
             "curves": [(name.replace("case", "case "), res.check_episode,
                         res.check_probability, res.pmax, res.curve_value)]}
 
@@ -238,6 +275,37 @@ def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
             "p_enter_s6": p_s6, "pmax_via_s6": via_s6, "pmax_without_s6": without_s6,
             "curves": [("office", res.check_episode, res.check_probability, res.pmax,
                         res.curve_value)]}
+
+
+def _base_arrivals(model, flow) -> dict[str, float]:
+    """Expected arrivals at the cells that surely carry each BaseN, from a flow matrix
+    (:func:`ltlrl.analysis.policy_flow`): moves into such a cell from another cell."""
+    out = {}
+    for i, prop in enumerate(model.props):
+        if not prop.startswith("Base"):
+            continue
+        sure = np.array([all(m >> i & 1 for m in model.labels(s)[0].tolist())
+                         for s in range(model.num_states)])
+        into = flow[:, sure].copy()
+        into[sure] = 0.0  # moves inside the base are not arrivals
+        out[prop] = float(into.sum())
+    return dict(sorted(out.items()))
+
+
+def _all_bases_within(model, product, policy, steps: int, runs: int, seed: int) -> float:
+    """Fraction of ``runs`` simulated runs of ``policy`` that visit a cell surely carrying
+    each BaseN within ``steps`` moves (Monte Carlo; seeds seed..seed+runs-1)."""
+    from ltlrl.reports.run_figures import greedy_trajectory
+
+    bases = [np.array([all(m >> i & 1 for m in model.labels(s)[0].tolist())
+                       for s in range(model.num_states)])
+             for i, prop in enumerate(model.props) if prop.startswith("Base")]
+    hits = 0
+    for k in range(runs):
+        seen = np.zeros(model.num_states, dtype=bool)
+        seen[greedy_trajectory(product, policy, steps, seed + k)] = True
+        hits += all((seen & b).any() for b in bases)
+    return hits / runs
 
 
 def _density_run(args):
