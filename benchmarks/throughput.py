@@ -225,6 +225,16 @@ def main(argv=None) -> int:
                      "steps_per_second": r.steps_per_second})
     numba_sps = statistics.median(x["steps_per_second"] for x in reps)
     med = sorted(reps, key=lambda x: x["steps_per_second"])[len(reps) // 2]
+    # The default recipe for comparison: counterfactual updates make a step cost one
+    # update per reachable (q, T) at the state, so fewer steps per second, more updates.
+    cf = {**RECIPES["robust"], "steps": TAU, "verify": False, "check_every": None,
+          "target": None}
+    del cf["episodes"]
+    r = learn(model, aut, episodes=args.episodes // 5, seed=1, **cf)
+    cf_row = {"episodes": r.episodes_run, "steps": r.steps_run,
+              "kernel_seconds": r.kernel_seconds, "steps_per_second": r.steps_per_second,
+              "updates": int(r.state.updates),
+              "updates_per_second": r.state.updates / max(r.kernel_seconds, 1e-12)}
 
     py = PythonLearner(model, aut, seed=0)
     py_episodes = max(1, args.python_steps // TAU)
@@ -244,6 +254,8 @@ def main(argv=None) -> int:
     rows = [("numba kernel (median)", med["steps"], med["kernel_seconds"], numba_sps, 1.0),
             ("plain Python, lean", py_steps, py_seconds, py_sps, numba_sps / py_sps),
             ("numpy per step (csrl)", np_steps, np_seconds, np_sps, numba_sps / np_sps)]
+    default_row = ("numba, default recipe", cf_row["steps"], cf_row["kernel_seconds"],
+                   cf_row["steps_per_second"], None)
     print(f"case 2 task over the 40x40 refinement: {model.num_states} states, tau = {TAU}, "
           f"{args.reps} numba reps (warm-up compile {warm.compile_seconds:.2f} s), "
           "NUMBA_NUM_THREADS=1")
@@ -251,6 +263,9 @@ def main(argv=None) -> int:
           f"{'numba is':>12}")
     for name, steps, sec, sps, up in rows:
         print(f"{name:<24}{steps:>12,}{sec:>10.3f}{sps:>14,.0f}{up:>11,.0f}x")
+    name, steps, sec, sps, _ = default_row
+    print(f"{name:<24}{steps:>12,}{sec:>10.3f}{sps:>14,.0f}{'':>12}  "
+          f"({cf_row['updates_per_second']:,.0f} Q-updates/s, counterfactual)")
     for x in reps:
         print(f"  numba rep seed {x['seed']}: {x['steps']:,} steps in "
               f"{x['kernel_seconds']:.3f} s = {x['steps_per_second']:,.0f} steps/s")
@@ -265,6 +280,7 @@ def main(argv=None) -> int:
                          "steps_per_second": py_sps, "q_rows": len(py.Q)},
         "numpy_per_step": {"episodes": np_episodes, "steps": np_steps, "seconds": np_seconds,
                            "steps_per_second": np_sps},
+        "default_recipe": cf_row,
         "speedup": speedup,
         "speedup_vs_numpy_per_step": numba_sps / np_sps,
         "goal": {"steps_per_second": 20e6, "speedup": 500},
