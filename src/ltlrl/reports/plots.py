@@ -192,32 +192,38 @@ def graph_figure(model: PLMDP, flow, *, positions: dict[str, tuple[float, float]
 
 
 def curves_figure(curves, *, title: str = "", columns: int = 3):
-    """Several learning curves, one panel each: ``curves`` is a list of (label, episodes,
-    exact probabilities at those checkpoints, Pmax[, U(x0) per episode])."""
+    """Several learning curves, one panel each, episodes on a log axis: ``curves`` is a
+    list of (label, episodes, exact probabilities at those checkpoints, Pmax[, U(x0) per
+    episode])."""
     k = max(len(curves), 1)
     cols = min(columns, k)
     rows = -(-k // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.9 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.7 * rows + 0.6),
+                             squeeze=False)
     for ax, (label, episodes, probs, pmax, *rest) in zip(axes.flat, curves):
         values = rest[0] if rest else None
         if values is not None and len(values):
             ax.plot(np.arange(1, len(values) + 1), values, color="0.55", linewidth=0.8,
-                    label="U(x0) (estimate)")
+                    label="U(x0), the learner's estimate")
         if len(episodes):
-            ax.step(episodes, probs, where="post", marker=".", markersize=3,
-                    label="exact P(greedy policy)")
+            ax.step(episodes, probs, where="post", marker="o", markersize=3,
+                    label="exact P of the greedy policy")
         if pmax is not None:
-            ax.axhline(pmax, color="red", linestyle="--", label=f"Pmax = {pmax:.4g}")
-        ax.set_ylim(-0.02, 1.05)
-        ax.set_xlabel("episode")
+            ax.axhline(pmax, color="red", linestyle="--", linewidth=1, label="Pmax")
+            ax.text(0.02, pmax - 0.03, f"Pmax = {pmax:.4g}", transform=ax.get_yaxis_transform(),
+                    color="red", fontsize=7, va="top")
+        ax.set_xscale("log")
+        ax.set_ylim(-0.03, 1.08)
+        ax.set_xlabel("episode (log scale)")
         ax.set_ylabel("probability")
         ax.set_title(label, fontsize=10)
-        ax.legend(loc="center right", fontsize=7)
     for ax in list(axes.flat)[len(curves):]:
         ax.axis("off")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     return fig
 
 

@@ -90,7 +90,7 @@ def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
     model = load_model(_example("case1.toml"))
     aut = translate(model.task)
     exact = max_probability_each_state(model, aut)
-    options = {**RECIPES["robust"], "episodes": episodes, "tolerance": 0.0}
+    options = {**RECIPES["robust"], "episodes": episodes, "check_every": 10}
     learned_u = np.zeros(model.num_states)
     learned_p = np.zeros(model.num_states)
     actions = []
@@ -107,10 +107,12 @@ def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
     import matplotlib.pyplot as plt
 
     g = model.grid
-    fig, axes = plt.subplots(1, 2, figsize=(2.2 * g.cols + 3, 1.1 * g.rows + 1))
+    fig, axes = plt.subplots(1, 3, figsize=(3.3 * g.cols + 4, 1.1 * g.rows + 1))
     plots.grid_figure(model, exact, title="case 1: exact Pmax per start cell", ax=axes[0])
     plots.grid_figure(model, learned_u, actions, ax=axes[1], vmax=max(1e-9, learned_u.max()),
-                      title="learned U per start cell, greedy policy")
+                      title="learned U per start cell (estimate), greedy policy")
+    plots.grid_figure(model, learned_p, ax=axes[2],
+                      title="exact P of the policy learned from each cell")
     plots.save(fig, out / "case1_values")
     fig = plots.learning_curve_figure(first.check_episode, first.check_probability,
                                       float(exact[model.initial]), values=first.curve_value,
@@ -148,7 +150,8 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
 
     model = load_model(_example(f"{name}.toml"))
     aut = translate(model.task)
-    res = learn(model, aut, seed=seed, **{**RECIPES["robust"], "episodes": episodes})
+    res = learn(model, aut, seed=seed, **{**RECIPES["robust"], "episodes": episodes,
+                                          "check_every": 10})
     policy = res.best_product_policy if res.best_product_policy is not None \
         else res.product_policy
     best = res.best_probability if res.best_probability is not None else res.policy_probability
@@ -228,7 +231,7 @@ def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
 
     model = load_model(_example("office.json"))
     aut = translate(model.task)
-    res = learn(model, aut, seed=seed, episodes=episodes)
+    res = learn(model, aut, seed=seed, episodes=episodes, check_every=10)
     policy = res.best_product_policy if res.best_product_policy is not None \
         else res.product_policy
     s6 = model.state_names.index("S6")
