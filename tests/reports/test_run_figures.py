@@ -49,3 +49,30 @@ def test_plot_needs_a_result(tmp_path):
                           capture_output=True, text=True, cwd=ROOT,
                           env={"PYTHONPATH": str(ROOT / "src")})
     assert proc.returncode == 2 and "holds no ltlrl learn result" in proc.stderr
+
+
+def test_start_cell_probabilities_match_a_product_built_from_each_cell():
+    """The per-cell exact probability of a learned policy equals the probability computed
+    on a product built with that cell as the initial state (an independent build)."""
+    import dataclasses
+
+    from ltlrl.analysis import policy_probability_product
+    from ltlrl.learning import learn
+    from ltlrl.learning.api import ProductMap
+    from ltlrl.models import load_model
+    from ltlrl.product import build_product
+    from ltlrl.reports.run_figures import start_cell_probabilities
+
+    model = load_model(ROOT / "examples" / "case1.toml")
+    res = learn(model, seed=2, episodes=60, target=None)
+    got = start_cell_probabilities(model, res.product, res.product_policy)
+    aut = res.product.automaton
+    for s in range(model.num_states):
+        start = dataclasses.replace(model, initial=s)
+        product = build_product(start, aut)
+        policy = ProductMap(res.spec, product).policy(res.policy)
+        expect = policy_probability_product(product, policy)
+        if not np.isnan(got[s]):
+            assert abs(got[s] - expect) < 1e-9, s
+    assert np.isfinite(got).sum() >= model.num_states // 2
+    assert abs(got[model.initial] - res.policy_probability) < 1e-9

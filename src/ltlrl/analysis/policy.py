@@ -40,10 +40,11 @@ def _valid(product: EPMDP, policy: np.ndarray) -> np.ndarray:
     return (policy >= product.choice_ptr[:-1]) & (policy < product.choice_ptr[1:])
 
 
-def induced_chain(product: EPMDP, policy: np.ndarray) -> tuple[np.ndarray, csr_matrix]:
-    """The states visited from x0 under ``policy`` (sorted) and the induced transition
-    matrix among them. Raises ValueError if a visited state's entry is not one of its
-    choices."""
+def induced_chain(product: EPMDP, policy: np.ndarray,
+                  starts: np.ndarray | None = None) -> tuple[np.ndarray, csr_matrix]:
+    """The states visited from x0 (or from the product states ``starts``) under
+    ``policy`` (sorted) and the induced transition matrix among them. Raises ValueError
+    if a visited state's entry is not one of its choices."""
     n = product.num_states
     policy = np.asarray(policy, dtype=np.int64)
     if policy.shape != (n,):
@@ -54,11 +55,12 @@ def induced_chain(product: EPMDP, policy: np.ndarray) -> tuple[np.ndarray, csr_m
     ptr = np.zeros(n + 2, dtype=np.int64)  # one extra row: a root linked to x0
     ptr[1:n + 1] = np.cumsum(counts)
     total = int(ptr[n])
-    starts = np.repeat(product.trans_ptr[c] - ptr[:n], counts)
-    idx = starts + np.arange(total)
-    cols = np.concatenate([product.trans_next[idx].astype(np.int64), product.init_states])
-    data = np.concatenate([product.trans_prob[idx], product.init_probs])
-    ptr[n + 1] = total + len(product.init_states)
+    offset = np.repeat(product.trans_ptr[c] - ptr[:n], counts)
+    idx = offset + np.arange(total)
+    roots = product.init_states if starts is None else np.asarray(starts, dtype=np.int64)
+    cols = np.concatenate([product.trans_next[idx].astype(np.int64), roots])
+    data = np.concatenate([product.trans_prob[idx], np.ones(len(roots))])
+    ptr[n + 1] = total + len(roots)
     g = csr_matrix((data, cols, ptr), shape=(n + 1, n + 1))
     order = breadth_first_order(g, n, directed=True, return_predecessors=False)
     visited = np.sort(order[order < n])
@@ -71,11 +73,13 @@ def induced_chain(product: EPMDP, policy: np.ndarray) -> tuple[np.ndarray, csr_m
     return visited, M.tocsr()
 
 
-def policy_state_probabilities(product: EPMDP, policy: np.ndarray) -> np.ndarray:
+def policy_state_probabilities(product: EPMDP, policy: np.ndarray,
+                               starts: np.ndarray | None = None) -> np.ndarray:
     """Per product state, the probability that ``policy`` satisfies the task from it,
-    for the states visited from x0 (NaN elsewhere)."""
+    for the states visited from x0 (or from the product states ``starts``; NaN
+    elsewhere)."""
     policy = np.asarray(policy, dtype=np.int64)
-    visited, M = induced_chain(product, policy)
+    visited, M = induced_chain(product, policy, starts)
     m = len(visited)
     _, scc = connected_components(M, directed=True, connection="strong")
     coo = M.tocoo()

@@ -122,15 +122,17 @@ def learning_curve_figure(episodes, probabilities, pmax: float | None, *, title:
     """Exact probability of the greedy policy at checkpoints, with the Pmax line, and
     optionally the estimate U(x0) per episode."""
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.step(episodes, probabilities, where="post", label="exact P(greedy policy)")
+    ax.step(episodes, probabilities, where="post", marker="o", markersize=3, zorder=3,
+            label="exact P(greedy policy)")
     if values is not None:
         ax.plot(np.arange(1, len(values) + 1), values, color="0.5", linewidth=0.8,
                 label="U(x0) (estimate)")
     if pmax is not None:
-        ax.axhline(pmax, color="red", linestyle="--", label=f"Pmax = {pmax:.4g}")
+        ax.axhline(pmax, color="red", linestyle="--", linewidth=1, zorder=1,
+                   label=f"Pmax = {pmax:.4g}")
     ax.set_xlabel("episode")
     ax.set_ylabel("probability")
-    ax.set_ylim(-0.02, 1.05)
+    ax.set_ylim(-0.03, 1.08)
     ax.set_title(title)
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()

@@ -38,6 +38,30 @@ def greedy_trajectory(product, choice, steps: int, seed: int = 0) -> list[int]:
     return path
 
 
+def start_cell_probabilities(model, product, choice) -> np.ndarray:
+    """Exact probability that the memoryless ``choice`` (global choice per product state)
+    satisfies the task when the run starts in MDP state s instead of the model's initial
+    state: Σ_l p_L(s, l) · P(from (s, l, q0, F)), NaN where such a product state is not
+    part of the (reachable) product."""
+    from ltlrl.analysis import policy_state_probabilities
+
+    q0 = product.automaton.initial
+    full = (1 << product.acceptance_sets) - 1 if product.frontier else 0
+    index = {}
+    for x in np.nonzero((product.state_q == q0) & (product.state_T == full)
+                        & (product.state_s >= 0))[0].tolist():
+        index[(int(product.state_s[x]), int(product.state_label[x]))] = x
+    starts = np.array(sorted(index.values()), dtype=np.int64)
+    vals = policy_state_probabilities(product, choice, starts)
+    out = np.full(model.num_states, np.nan)
+    for s in range(model.num_states):
+        sets, probs = model.labels(s)
+        xs = [index.get((s, int(m))) for m in sets.tolist()]
+        if all(x is not None for x in xs):
+            out[s] = float(sum(p * vals[x] for p, x in zip(probs.tolist(), xs)))
+    return out
+
+
 def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int = 25,
              seed: int = 0) -> list[Path]:
     """Heat maps (exact Pmax and learned U per start cell, greedy policy arrows), a
@@ -77,17 +101,21 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
         key = int(spec.encode(s, spec.label_index(best_label), aut.initial, spec.full_frontier))
         actions.append(spec.action_name(s, aut.initial, int(policy[key])))
     exact = max_probability_each_state(model, aut)
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(2.2 * model.grid.cols + 3, 1.1 * model.grid.rows + 1))
-    plots.grid_figure(model, exact, title="exact Pmax per start cell", ax=axes[0])
-    hi = max(1e-9, float(np.nanmax(u)))
-    plots.grid_figure(model, u, actions, title="learned U per start cell, greedy policy",
-                      ax=axes[1], vmax=hi)
-    written += plots.save(fig, out / "values")
-    # A trajectory of the greedy policy on the exact EP-MDP.
     product = build_product(model, aut)
     choice = ProductMap(spec, product).policy(policy)
+    learned = start_cell_probabilities(model, product, choice)
+    import matplotlib.pyplot as plt
+
+    g = model.grid
+    fig, axes = plt.subplots(1, 3, figsize=(3.3 * g.cols + 4, 1.1 * g.rows + 1))
+    plots.grid_figure(model, exact, title="exact Pmax per start cell", ax=axes[0])
+    hi = max(1e-9, float(np.nanmax(u)))
+    plots.grid_figure(model, u, actions, title="learned U per start cell (estimate), "
+                      "greedy policy", ax=axes[1], vmax=hi)
+    plots.grid_figure(model, learned, ax=axes[2],
+                      title="exact P of the learned policy per start cell")
+    written += plots.save(fig, out / "values")
+    # A trajectory of the greedy policy on the exact EP-MDP.
     path = greedy_trajectory(product, choice, steps, seed)
     fig = plots.trajectory_figure(model, path, title=f"{len(path) - 1}-step trajectory of the "
                                   "greedy policy")
