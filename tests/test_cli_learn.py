@@ -33,6 +33,9 @@ def test_learn_writes_every_output(tmp_path, capsys):
     assert len((out / "curves.csv").read_text().splitlines()) == 301
     assert "a01" in (out / "policy.csv").read_text() or "a02" in (out / "policy.csv").read_text()
     assert not list(out.glob("*.tmp"))
+    with np.load(out / "q.npz") as z:  # the best verified checkpoint's policy, per row
+        assert z["best_policy"].shape == z["policy"].shape
+    assert data["best_episode"] is not None and data["best_episode"] <= 300
 
 
 def test_resume_equals_uninterrupted(tmp_path, capsys):

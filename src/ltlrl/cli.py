@@ -163,8 +163,10 @@ def _write_outputs(out: Path, result, model, task, summary: dict) -> None:
     s, li, q, T = spec.decode(keys)
 
     def write_q(fh):
+        extra = {} if result.best_policy is None else {"best_policy": result.best_policy}
         np.savez_compressed(fh, q=result.q, counts=result.counts, policy=result.policy,
-                            state=s, label=spec.labels[li], automaton_state=q, frontier=T)
+                            state=s, label=spec.labels[li], automaton_state=q, frontier=T,
+                            **extra)
 
     atomic_write(out / "q.npz", write_q)
     visited = result.counts.sum(axis=1) > 0 if result.counts.ndim == 2 else result.counts > 0
@@ -264,6 +266,7 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         else float(result.policy_probability),
         "best_probability": None if result.best_probability is None
         else float(result.best_probability),
+        "best_episode": None if result.best_episode is None else int(result.best_episode),
         "pmax": None if result.pmax is None else float(result.pmax),
         "episodes": int(result.episodes), "steps": int(result.steps),
         "steps_per_second": float(result.steps_per_second),
