@@ -112,3 +112,20 @@ def test_paper_recipe_is_algorithm_2_as_published(capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["recipe"] == "paper" and data["stop_reason"] in ("budget", "converged")
     assert data["episodes"] <= 2000
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["learn", EX1, "--out", "OUT/not-a-dir/run"], "Not a directory"),
+    (["reproduce", "example1", "--out", "OUT/not-a-dir"], "File exists"),
+    (["reproduce", "example1", "--out", "OUT/r", "--jobs", "0"], "--jobs"),
+    (["reproduce", "example1", "--out", "OUT/r", "--episodes", "-5"], "--episodes"),
+])
+def test_unusable_output_is_a_one_line_error(tmp_path, argv, needle):
+    (tmp_path / "not-a-dir").write_text("a file")
+    argv = [a.replace("OUT", str(tmp_path)) for a in argv]
+    proc = subprocess.run([sys.executable, "-m", "ltlrl", *argv, "--quiet"]
+                          if argv[0] == "learn" else [sys.executable, "-m", "ltlrl", *argv],
+                          capture_output=True, text=True, cwd=ROOT,
+                          env={"PYTHONPATH": str(ROOT / "src")})
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr

@@ -229,6 +229,8 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         if not resume.is_file():
             raise UsageError(f"no checkpoint to resume in {args.resume} (expected {resume})")
         out = out or Path(args.resume)
+    if out is not None:  # fail now, not after the learning
+        out.mkdir(parents=True, exist_ok=True)
     bar = None
     if not args.quiet:
         from tqdm import tqdm
@@ -318,6 +320,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ltlrl.reports.reproduce import CASES, reproduce
 
     cases = CASES if args.case == "all" else (args.case,)
+    if args.jobs < 1:
+        raise UsageError("--jobs must be at least 1")
+    if args.episodes is not None and args.episodes < 1:
+        raise UsageError("--episodes must be at least 1")
     report = reproduce(cases, args.out, seed=args.seed, episodes=args.episodes, jobs=args.jobs)
     sys.stdout.write(f"wrote {report} and its figures\n")
     return 0
@@ -431,6 +437,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("ltlrl: interrupted\n")
         return 130
+    except (FileNotFoundError, FileExistsError, PermissionError, NotADirectoryError,
+            IsADirectoryError) as exc:  # e.g. an --out that cannot be a directory
+        where = f" {exc.filename}" if exc.filename else ""
+        sys.stderr.write(f"ltlrl: error: cannot use{where}: {exc.strerror or exc}\n")
+        return 2
     except BrokenPipeError:
         return 0
 
