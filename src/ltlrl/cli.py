@@ -262,7 +262,7 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     summary = {
-        "model": args.model, "task": str(task),
+        "model": args.model, "model_file": str(Path(args.model).resolve()), "task": str(task),
         "estimated_probability": float(result.estimated_probability),
         "policy_probability": None if result.policy_probability is None
         else float(result.policy_probability),

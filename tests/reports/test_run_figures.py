@@ -76,3 +76,38 @@ def test_start_cell_probabilities_match_a_product_built_from_each_cell():
             assert abs(got[s] - expect) < 1e-9, s
     assert np.isfinite(got).sum() >= model.num_states // 2
     assert abs(got[model.initial] - res.policy_probability) < 1e-9
+
+
+def test_plot_bad_results_are_one_line_errors(tmp_path, capsys):
+    import json
+    import shutil
+
+    run = tmp_path / "run"
+    assert main(["learn", str(ROOT / "examples" / "case1.toml"), "--episodes", "20",
+                 "--out", str(run), "--quiet"]) == 0
+    capsys.readouterr()
+    # The model path is recorded as given and absolute: plotting works from elsewhere.
+    summary = json.loads((run / "result.json").read_text())
+    assert Path(summary["model_file"]).is_absolute()
+
+    def plot(*extra):
+        proc = subprocess.run([sys.executable, "-m", "ltlrl", "plot", str(run), *extra],
+                              capture_output=True, text=True, cwd=tmp_path,
+                              env={"PYTHONPATH": str(ROOT / "src")})
+        assert "Traceback" not in proc.stderr
+        return proc
+
+    assert plot().returncode == 0
+    bad = plot("--model", str(ROOT / "examples" / "case2.toml"))
+    assert bad.returncode == 2 and "does not fit" in bad.stderr
+    summary["model"] = summary["model_file"] = str(tmp_path / "gone.toml")
+    (run / "result.json").write_text(json.dumps(summary))
+    bad = plot()
+    assert bad.returncode == 2 and "give it with --model" in bad.stderr
+    shutil.copy(run / "result.json", tmp_path / "keep.json")
+    (run / "q.npz").write_text("not an archive")
+    bad = plot("--model", str(ROOT / "examples" / "case1.toml"))
+    assert bad.returncode == 2 and "cannot read" in bad.stderr and "q.npz" in bad.stderr
+    (run / "result.json").write_text("{")
+    bad = plot()
+    assert bad.returncode == 2 and "cannot read" in bad.stderr and "result.json" in bad.stderr

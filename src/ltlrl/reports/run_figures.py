@@ -76,16 +76,33 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
     from ltlrl.product import build_product
 
     run = Path(run_dir)
-    summary = json.loads((run / "result.json").read_text())
-    model = load_model(model_path or summary["model"])
+    try:
+        summary = json.loads((run / "result.json").read_text())
+        recorded = summary["model"], summary["task"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"cannot read {run / 'result.json'}: {exc}") from None
+    if model_path is None:  # as given to ltlrl learn, else its absolute form
+        model_path = next((p for p in (summary.get("model"), summary.get("model_file"))
+                           if p and Path(p).is_file()), None)
+        if model_path is None:
+            raise ValueError(f"the model file {recorded[0]!r} recorded in "
+                             f"{run / 'result.json'} is not here; give it with --model")
+    model = load_model(model_path)
     if model.grid is None:
         raise ValueError(f"{summary['model']} is not a grid world; ltlrl plot draws grid worlds")
     aut = translate(summary["task"])
     if summary.get("ldba"):
         aut = degeneralize(aut)
     spec = LearnerSpec.build(model, aut)
-    with np.load(run / "q.npz") as z:
-        q, policy = z["q"], z["policy"]
+    try:
+        with np.load(run / "q.npz") as z:
+            q, policy = z["q"], z["policy"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise ValueError(f"cannot read {run / 'q.npz'}: {exc}") from None
+    if q.shape[0] != spec.num_keys or policy.shape != (q.shape[0],):
+        raise ValueError(f"{run / 'q.npz'} does not fit {model_path} with task "
+                         f"{summary['task']!r} ({q.shape[0]} Q rows, the learner has "
+                         f"{spec.num_keys})")
     out = run / "figures"
     written: list[Path] = []
     # Learned U and greedy action per start cell, at (s, l, q0, F) weighted by p_L(s, ·).
