@@ -9,6 +9,7 @@ say so.
 from __future__ import annotations
 
 import io
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -133,8 +134,8 @@ def learning_curve_figure(episodes, probabilities, pmax: float | None, *, title:
     ax.set_xlabel("episode")
     ax.set_ylabel("probability")
     ax.set_ylim(-0.03, 1.08)
-    ax.set_title(title)
-    ax.legend(loc="lower right", fontsize=8)
+    ax.set_title(textwrap.fill(title, 70), fontsize=10 if len(title) > 50 else 12)
+    ax.legend(loc="center right", fontsize=8)
     fig.tight_layout()
     return fig
 

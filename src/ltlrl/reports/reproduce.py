@@ -182,7 +182,7 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
     fig.tight_layout()
     plots.save(fig, out / f"{name}_trajectory")
     fig = plots.learning_curve_figure(res.check_episode, res.check_probability, res.pmax,
-                                      title=f"{name}: {model.task}")
+                                      values=res.curve_value, title=f"{name}: {model.task}")
     plots.save(fig, out / f"{name}_learning_curve")
     md = [f"## {name.capitalize()[:-1]} {name[-1]} (Fig. 3): label uncertainty", "",
           f"Task `{model.task}`, τ = {model.horizon}; learned with the robust recipe "
@@ -253,7 +253,7 @@ def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
               f"P(task) = {res.policy_probability:.3g}")
     plots.save(fig, out / "office_policy")
     fig = plots.learning_curve_figure(res.check_episode, res.check_probability, res.pmax,
-                                      title=f"office: {model.task}")
+                                      values=res.curve_value, title=f"office: {model.task}")
     plots.save(fig, out / "office_learning_curve")
     names = model.state_names
     top = sorted(((flow[a, b], names[a], names[b]) for a, b in zip(*np.nonzero(flow > 1e-9))),
