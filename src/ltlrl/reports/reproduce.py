@@ -280,15 +280,18 @@ def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
                         res.curve_value)]}
 
 
+def _bases(model) -> dict[str, np.ndarray]:
+    """BaseN -> mask of the MDP states that surely carry it."""
+    return {prop: np.array([all(m >> i & 1 for m in model.labels(s)[0].tolist())
+                            for s in range(model.num_states)])
+            for i, prop in enumerate(model.props) if prop.startswith("Base")}
+
+
 def _base_arrivals(model, flow) -> dict[str, float]:
     """Expected arrivals at the cells that surely carry each BaseN, from a flow matrix
     (:func:`ltlrl.analysis.policy_flow`): moves into such a cell from another cell."""
     out = {}
-    for i, prop in enumerate(model.props):
-        if not prop.startswith("Base"):
-            continue
-        sure = np.array([all(m >> i & 1 for m in model.labels(s)[0].tolist())
-                         for s in range(model.num_states)])
+    for prop, sure in _bases(model).items():
         into = flow[:, sure].copy()
         into[sure] = 0.0  # moves inside the base are not arrivals
         out[prop] = float(into.sum())
@@ -300,9 +303,7 @@ def _all_bases_within(model, product, policy, steps: int, runs: int, seed: int) 
     each BaseN within ``steps`` moves (Monte Carlo; seeds seed..seed+runs-1)."""
     from ltlrl.reports.run_figures import greedy_trajectory
 
-    bases = [np.array([all(m >> i & 1 for m in model.labels(s)[0].tolist())
-                       for s in range(model.num_states)])
-             for i, prop in enumerate(model.props) if prop.startswith("Base")]
+    bases = list(_bases(model).values())
     hits = 0
     for k in range(runs):
         seen = np.zeros(model.num_states, dtype=bool)
