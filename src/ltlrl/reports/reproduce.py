@@ -250,7 +250,7 @@ def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
         value_label="expected visits (relative to the most visited)",
         title=f"office: the learned policy's moves in τ = {model.horizon} steps\n"
               f"(arrow width ∝ expected count); P(ever enters S6) = {p_s6:.3g}, "
-              f"P(task) = {res.policy_probability:.3g}")
+              f"P(task) = {best:.3g}")
     plots.save(fig, out / "office_policy")
     fig = plots.learning_curve_figure(res.check_episode, res.check_probability, res.pmax,
                                       values=res.curve_value, title=f"office: {model.task}")
