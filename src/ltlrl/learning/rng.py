@@ -47,24 +47,10 @@ def seed_state(seed: int) -> np.ndarray:
 
 @njit(cache=True, inline="always")
 def next_u64(state):
-    """Advance ``state`` (uint64[4]) and return the next 64-bit output."""
-    s0 = state[0]
-    s1 = state[1]
-    s2 = state[2]
-    s3 = state[3]
-    x = s1 * _U5
-    result = ((x << _U7) | (x >> _U57)) * _U9
-    t = s1 << _U17
-    s2 ^= s0
-    s3 ^= s1
-    s1 ^= s2
-    s0 ^= s3
-    s2 ^= t
-    s3 = (s3 << _U45) | (s3 >> _U19)
-    state[0] = s0
-    state[1] = s1
-    state[2] = s2
-    state[3] = s3
+    """Advance ``state`` (uint64[4]) and return the next 64-bit output (the same step as
+    :func:`next_u64_t`, on an array)."""
+    result, st = next_u64_t(load(state))
+    store(st, state)
     return result
 
 
