@@ -30,9 +30,9 @@ import numpy as np  # noqa: E402
 
 from ltlrl import atomic  # noqa: E402
 from ltlrl.analysis.tasks import task_automaton  # noqa: E402
-from ltlrl.learning import RECIPES, learn  # noqa: E402
+from ltlrl.embedded import label_table  # noqa: E402
+from ltlrl.learning import learn  # noqa: E402
 from ltlrl.models import load_grid_toml  # noqa: E402
-from ltlrl.product import automaton_table  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 TASK = "G F Base1 & G F Base2 & G F Base3 & G !Obs"
@@ -49,7 +49,7 @@ class PythonLearner:
     """Algorithm 2 on the E-LDGBA product with Python data structures only."""
 
     def __init__(self, model, aut, r_f=0.99, gamma_f=0.9999, seed=0):
-        labels, delta, marks = automaton_table(model, aut)
+        labels, delta, marks = label_table(model, aut)
         self.labels = [int(x) for x in labels]
         index = {lab: i for i, lab in enumerate(self.labels)}
         self.delta = delta.tolist()
@@ -212,14 +212,12 @@ def main(argv=None) -> int:
     model = load_grid_toml(ROOT / "examples/case2.toml", refine=8)
     aut = task_automaton(TASK)
     # The paper's Algorithm 2 (no counterfactual updates), as the plain-Python loops run it.
-    common = {**RECIPES["paper"], "steps": TAU, "verify": False, "check_every": None,
-              "tolerance": 0.0}
-    del common["episodes"]
+    common = {"steps": TAU, "check_every": 0, "tolerance": 0.0}
 
-    warm = learn(model, aut, episodes=10, seed=0, **common)  # compile / load the cache
+    warm = learn(model, aut, "paper", episodes=10, seed=0, **common)  # compile / load cache
     reps = []
     for rep in range(args.reps):
-        r = learn(model, aut, episodes=args.episodes, seed=rep + 1, **common)
+        r = learn(model, aut, "paper", episodes=args.episodes, seed=rep + 1, **common)
         reps.append({"seed": rep + 1, "episodes": r.episodes_run, "steps": r.steps_run,
                      "kernel_seconds": r.kernel_seconds, "seconds": r.seconds,
                      "steps_per_second": r.steps_per_second})
@@ -227,10 +225,8 @@ def main(argv=None) -> int:
     med = sorted(reps, key=lambda x: x["steps_per_second"])[len(reps) // 2]
     # The default recipe for comparison: counterfactual updates make a step cost one
     # update per reachable (q, T) at the state, so fewer steps per second, more updates.
-    cf = {**RECIPES["robust"], "steps": TAU, "verify": False, "check_every": None,
-          "target": None}
-    del cf["episodes"]
-    r = learn(model, aut, episodes=args.episodes // 5, seed=1, **cf)
+    r = learn(model, aut, "robust", episodes=args.episodes // 5, seed=1, steps=TAU,
+              check_every=0, target=None)
     cf_row = {"episodes": r.episodes_run, "steps": r.steps_run,
               "kernel_seconds": r.kernel_seconds, "steps_per_second": r.steps_per_second,
               "updates": int(r.state.updates),

@@ -129,3 +129,57 @@ def test_unusable_output_is_a_one_line_error(tmp_path, argv, needle):
                           env={"PYTHONPATH": str(ROOT / "src")})
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr
+
+
+def test_no_verify_then_check_policy(tmp_path, capsys):
+    """A model-free run reports no exact numbers; ``ltlrl check --policy`` scores the
+    policy it saved, exactly, and agrees with a verified run of the same seed."""
+    case1 = str(ROOT / "examples" / "case1.toml")
+    free, known = tmp_path / "free", tmp_path / "known"
+    common = ["learn", case1, "--episodes", "300", "--seed", "2", "--quiet", "--json",
+              "--target", "0"]
+    assert main([*common, "--no-verify", "--out", str(free)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["policy_probability"] is None and data["pmax"] is None
+    assert main([*common, "--out", str(known)]) == 0
+    verified = json.loads(capsys.readouterr().out)
+    assert main(["check", case1, "--policy", str(free), "--json"]) == 0
+    checked = json.loads(capsys.readouterr().out)
+    assert checked["policy_probability"] == pytest.approx(verified["policy_probability"],
+                                                         abs=1e-12)
+    assert checked["pmax"] == pytest.approx(1.0) and checked["policy"] == str(free)
+    assert main(["check", case1, "--policy", str(free)]) == 0
+    assert "probability of the policy" in capsys.readouterr().out
+
+
+def test_check_policy_that_does_not_fit(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["learn", EX1, "--episodes", "20", "--quiet", "--out", str(run)]) == 0
+    capsys.readouterr()
+    case1 = str(ROOT / "examples" / "case1.toml")
+    assert main(["check", case1, "--ltl", "F G t", "--policy", str(run)]) == 2
+    err = capsys.readouterr().err
+    assert "does not fit" in err and len(err.strip().splitlines()) == 1
+    assert main(["check", case1, "--policy", str(tmp_path / "nothing")]) == 2
+    assert "holds no ltlrl learn result" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["--target", "2"], "target must lie in (0, 1]"),
+    (["--steps", "0"], "at least 1"),
+    (["--reward", "other"], "invalid choice"),
+])
+def test_learn_bad_settings_one_line(argv, needle, capsys):
+    with pytest.raises(SystemExit) if needle == "invalid choice" else _nothing():
+        code = main(["learn", EX1, "--quiet", "--episodes", "5", *argv])
+        assert code == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1
+
+
+class _nothing:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False

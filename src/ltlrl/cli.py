@@ -14,7 +14,6 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ltlrl import __version__
-from ltlrl.atomic import atomic_write
 from ltlrl.automata.translation import TranslationLimitError, translate
 from ltlrl.logic.formula import Formula
 from ltlrl.logic.parser import LTLSyntaxError, parse
@@ -111,9 +110,32 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     model = _load_model(args.model, args.const)
+    run = None
+    if args.policy is not None:
+        from ltlrl.learning.run_dir import RunDirError, read_run
+
+        try:
+            run = read_run(args.policy)
+        except RunDirError as exc:
+            raise UsageError(str(exc)) from None
+        if args.ltl is None:  # the run's own task
+            args.ltl = run.task
     task = _task_of(model, args.ltl, args.model)
+    policy_p = None
     try:
-        result = max_probability(model, task)
+        if run is not None:
+            from ltlrl.learning.run_dir import RunDirError
+            from ltlrl.verify import ExactVerifier
+
+            try:
+                spec = run.spec_for(model, task)
+            except RunDirError as exc:
+                raise UsageError(str(exc)) from None
+            verifier = ExactVerifier(model, spec)
+            result = verifier.result
+            policy_p = verifier(run.policy)
+        else:
+            result = max_probability(model, task)
         each = max_probability_each_state(model, task) if args.each_state else None
     except TranslationLimitError as exc:
         raise UsageError(str(exc)) from None
@@ -128,6 +150,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
     }
     if each is not None:
         out["each_state"] = {name: float(v) for name, v in zip(model.state_names, each)}
+    if run is not None:
+        out["policy"] = str(args.policy)
+        out["policy_probability"] = float(policy_p)
     if args.json:
         sys.stdout.write(json.dumps(out) + "\n")
         return 0
@@ -135,6 +160,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
         f"model: {args.model} ({model.num_states} states)\n"
         f"task: {task}\n"
         f"Pmax from the initial state: {result.pmax:.10g}\n"
+        + (f"probability of the policy in {args.policy}: {policy_p:.10g}\n"
+           if run is not None else "") +
         f"automaton: {out['automaton_states']} states, {out['acceptance_sets']} acceptance sets\n"
         f"product: {out['product_states']} states, {out['product_choices']} choices\n"
         f"time: {seconds:.3f} s\n")
@@ -148,79 +175,18 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_outputs(out: Path, result, model, task, summary: dict) -> None:
-    """result.json, policy.csv, q.npz, curves.csv and checkpoint.npz, each atomic."""
-    import csv
-    import io
-
-    import numpy as np
-
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write(out / "result.json",
-                  lambda fh: fh.write((json.dumps(summary, indent=1) + "\n").encode()))
-    spec = result.spec
-    keys = np.arange(result.q.shape[0])
-    s, li, q, T = spec.decode(keys)
-
-    def write_q(fh):
-        extra = {} if result.best_policy is None else {"best_policy": result.best_policy}
-        np.savez_compressed(fh, q=result.q, counts=result.counts, policy=result.policy,
-                            state=s, label=spec.labels[li], automaton_state=q, frontier=T,
-                            **extra)
-
-    atomic_write(out / "q.npz", write_q)
-    visited = result.counts.sum(axis=1) > 0 if result.counts.ndim == 2 else result.counts > 0
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["state", "label", "automaton_state", "frontier", "action", "q_value"])
-    for k in np.nonzero(visited)[0]:
-        label = "{" + ",".join(sorted(model.label_names(int(spec.labels[li[k]])))) + "}"
-        frontier = "{" + ",".join(str(i) for i in range(spec.acceptance_sets)
-                                  if T[k] >> i & 1) + "}"
-        w.writerow([model.state_names[s[k]], label, int(q[k]), frontier,
-                    spec.action_name(int(s[k]), int(q[k]), int(result.policy[k])),
-                    f"{result.q[k, result.policy[k]]:.6g}"])
-    atomic_write(out / "policy.csv", lambda fh: fh.write(buf.getvalue().encode()))
-    buf = io.StringIO()
-    w = csv.writer(buf)
-    w.writerow(["episode", "steps", "reward", "accepting_steps", "value"])
-    for i, row in enumerate(zip(result.curve_steps, result.curve_reward,
-                                result.curve_accepting, result.curve_value), start=1):
-        w.writerow([i, int(row[0]), f"{row[1]:.6g}", int(row[2]), f"{row[3]:.8g}"])
-    atomic_write(out / "curves.csv", lambda fh: fh.write(buf.getvalue().encode()))
-    if len(result.check_episode):
-        buf = io.StringIO()
-        w = csv.writer(buf)
-        w.writerow(["episode", "steps", "policy_probability"])
-        for e, st, pr in zip(result.check_episode, result.check_steps, result.check_probability):
-            w.writerow([int(e), int(st), f"{pr:.10g}"])
-        atomic_write(out / "checkpoints.csv", lambda fh: fh.write(buf.getvalue().encode()))
-    result.state.save(out / "checkpoint.npz")  # atomic by itself
-
-
 def _cmd_learn(args: argparse.Namespace) -> int:
-    from ltlrl.learning import RECIPES, learn
+    from ltlrl.learning import settings as learning_settings
+    from ltlrl.verify import learn
 
     model = _load_model(args.model, args.const)
     task = _task_of(model, args.ltl, args.model)
-    options = dict(RECIPES[args.recipe])
-    for name in ("episodes", "r_f", "gamma_f", "epsilon", "alpha", "check_every", "target",
-                 "tolerance", "window"):
-        value = getattr(args, name)
-        if value is not None:
-            if name in ("epsilon", "alpha"):
-                try:
-                    value = float(value)
-                except ValueError:
-                    pass
-            options[name] = value
-    if args.counterfactual is not None:
-        options["counterfactual"] = args.counterfactual
-    if options.get("target") == 0:
-        options["target"] = None
-    if args.steps is not None:
-        options["steps"] = args.steps
-    if options.get("steps") is None and model.horizon is None:
+    try:
+        options = learning_settings.overrides_from(args)
+        recipe = learning_settings.resolve(args.recipe, **options)
+    except (ValueError, TypeError) as exc:
+        raise UsageError(str(exc)) from None
+    if recipe.steps is None and model.horizon is None:
         raise UsageError(f"{args.model} records no episode length; give one with --steps")
     resume = None
     out = Path(args.out) if args.out else None
@@ -235,7 +201,7 @@ def _cmd_learn(args: argparse.Namespace) -> int:
     if not args.quiet:
         from tqdm import tqdm
 
-        bar = tqdm(total=options.get("episodes"), unit="ep", file=sys.stderr,
+        bar = tqdm(total=recipe.episodes, unit="ep", file=sys.stderr,
                    dynamic_ncols=True, leave=True)
 
     def progress(p) -> None:
@@ -243,9 +209,10 @@ def _cmd_learn(args: argparse.Namespace) -> int:
             return
         bar.total = p.episodes_target
         bar.n = p.episode
-        best = "-" if p.best_probability is None else f"{p.best_probability:.4f}"
-        bar.set_postfix_str(f"eps={p.epsilon:.3g} U(x0)={p.value:.4f} "
-                            f"steps/s={p.steps_per_second / 1e6:.1f}M best P={best}", refresh=False)
+        best = "" if p.best_probability is None else f" best P={p.best_probability:.4f}"
+        eps = "" if p.epsilon is None else f"eps={p.epsilon:.3g} "
+        bar.set_postfix_str(f"{eps}U(x0)={p.value:.4f} "
+                            f"steps/s={p.steps_per_second / 1e6:.1f}M{best}", refresh=False)
         bar.refresh()
 
     target_task = task
@@ -254,8 +221,8 @@ def _cmd_learn(args: argparse.Namespace) -> int:
 
         target_task = degeneralize(translate(task))
     try:
-        result = learn(model, target_task, seed=args.seed, callback=progress, resume=resume,
-                       verify=not args.no_verify, **options)
+        result = learn(model, target_task, recipe, seed=args.seed, callback=progress,
+                       resume=resume, verify=not args.no_verify)
     except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
     finally:
@@ -273,11 +240,14 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         "episodes": int(result.episodes), "steps": int(result.steps),
         "steps_per_second": float(result.steps_per_second),
         "seconds": round(float(result.seconds), 6), "stop_reason": result.stop_reason,
-        "seed": args.seed, "recipe": args.recipe, "ldba": bool(args.ldba),
-        "acceptance_sets": int(result.spec.acceptance_sets),
+        "seed": args.seed, "recipe": args.recipe, "learner": result.learner,
+        "ldba": bool(args.ldba), "frontier": bool(result.spec.frontier),
+        "verified": not args.no_verify, "acceptance_sets": int(result.spec.acceptance_sets),
     }
     if out is not None:
-        _write_outputs(out, result, model, task, summary)
+        from ltlrl.learning.run_dir import write_run
+
+        write_run(out, result, model, summary)
     if args.json:
         sys.stdout.write(json.dumps(summary) + "\n")
     else:
@@ -354,6 +324,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--each-state", action="store_true",
                    help="Pmax from every MDP state (a grid for grid worlds)")
     c.add_argument("--const", metavar="N=V,...", help="PRISM constants")
+    c.add_argument("--policy", metavar="RUN_DIR", help="also the exact probability of the "
+                   "policy saved by 'ltlrl learn --out RUN_DIR' (its task, unless --ltl)")
     c.set_defaults(func=_cmd_check)
     lp = sub.add_parser("learn", help="Q-learning of a task (the paper's Algorithm 2), verified",
                         description="Learn a policy for an LTL task on MODEL by Q-learning over "
@@ -361,45 +333,25 @@ def build_parser() -> argparse.ArgumentParser:
                         "the learned policy beside Pmax.")
     lp.add_argument("model", metavar="MODEL")
     lp.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
-    lp.add_argument("--episodes", type=int, help="episode budget (robust 50000, paper 2000)")
-    lp.add_argument("--steps", type=int, help="episode length τ (default: the model file's)")
+    from ltlrl.learning.settings import RECIPES, add_arguments
     lp.add_argument("--seed", type=int, default=0)
     lp.add_argument("--out", metavar="DIR", help="write result.json, policy.csv, q.npz, "
                     "curves.csv and a checkpoint here")
     lp.add_argument("--resume", metavar="DIR", help="continue the run saved in DIR")
     lp.add_argument("--json", action="store_true", help="machine-readable summary")
-    lp.add_argument("--recipe", choices=["robust", "paper"], default="robust",
-                    help="robust (default): settings that reach 0.99·Pmax on every bundled "
-                    "example, stopping once verified; paper: the paper's Algorithm 2 settings "
-                    "(r_F 0.99, γ_F 0.9999, ε 1/episode, α 1/Count, Q 0, 2000 episodes)")
+    lp.add_argument("--recipe", choices=list(RECIPES), default="robust",
+                    help="named settings, each flag below overriding one of them: robust "
+                    "(default), paper (Algorithm 2 as published: r_F 0.99, γ_F 0.9999, ε "
+                    "1/episode, α 1/Count, Q 0, 2000 episodes), zeta-reach (Hahn et al. "
+                    "2019), kc (Shao & Kwiatkowska 2023)")
     lp.add_argument("--ldba", action="store_true",
                     help="learn with the degeneralised LDBA (one accepting set) instead of "
                     "the E-LDGBA, for the reward-density comparison")
-    cf = lp.add_mutually_exclusive_group()
-    cf.add_argument("--counterfactual", dest="counterfactual", action="store_const",
-                    const=True, help="update every reachable (q, T) from each sampled MDP "
-                    "transition (on in the robust recipe)")
-    cf.add_argument("--no-counterfactual", dest="counterfactual", action="store_const",
-                    const=False, help="update only the visited (q, T)")
-    lp.add_argument("--r-f", dest="r_f", type=float, help="r_F (robust 0.9999, paper 0.99)")
-    lp.add_argument("--gamma-f", dest="gamma_f", type=float,
-                    help="γ_F (robust 1-1e-8, paper 0.9999)")
-    lp.add_argument("--epsilon", help="exploration: 'inverse' (1/episode), "
-                    "'exponential:START,DECAY,MIN' or a constant (robust 0.1)")
-    lp.add_argument("--alpha", help="learning rate: 'inverse' (1/Count), 'power:W', "
-                    "'exponential:START,DECAY,MIN' (per episode) or a constant (robust "
-                    "exponential:0.1,0.9998,0.001)")
-    lp.add_argument("--check-every", dest="check_every", type=int,
-                    help="exact probability of the greedy policy every N episodes")
-    lp.add_argument("--target", type=float,
-                    help="stop once the exact probability reaches TARGET · Pmax (robust "
-                    "0.99; 0: never)")
-    lp.add_argument("--tolerance", type=float,
-                    help="converged when U(x0) moved less than this over --window episodes "
-                    "(0: never; robust 0, paper 1e-3)")
-    lp.add_argument("--window", type=int, help="convergence window in episodes (default 1000)")
     lp.add_argument("--no-verify", action="store_true",
-                    help="treat the model as a simulator only (no exact probabilities)")
+                    help="treat the model as a simulator only: no exact probabilities, no "
+                    "verified stop; the policy returned is the learner's own choice")
+    settings_group = lp.add_argument_group("learning settings (default: the recipe's)")
+    add_arguments(settings_group)
     lp.add_argument("--const", metavar="N=V,...", help="PRISM constants")
     lp.add_argument("--quiet", action="store_true", help="no progress bar")
     lp.set_defaults(func=_cmd_learn)

@@ -44,7 +44,7 @@ from ltlrl.automata.ldgba import LDGBA
 from ltlrl.logic import Formula
 from ltlrl.models import load_model
 from ltlrl.models.plmdp import PLMDP
-from ltlrl.product import EPMDP, build_product
+from ltlrl.product import EPMDP, PAPER_GAMMA_F, PAPER_R_F, build_product
 
 ENV_ID = "ltlrl/EPMDP-v0"
 
@@ -72,8 +72,8 @@ class EPMDPEnv(gymnasium.Env):
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
 
     def __init__(self, model: PLMDP | EPMDP | str | os.PathLike[str],
-                 task: str | Formula | LDGBA | None = None, *, r_f: float = 0.99,
-                 gamma_f: float = 0.9999, max_steps: int | None = None,
+                 task: str | Formula | LDGBA | None = None, *, r_f: float = PAPER_R_F,
+                 gamma_f: float = PAPER_GAMMA_F, max_steps: int | None = None,
                  frontier: bool = True, invalid_action: str = "raise",
                  render_mode: str | None = None):
         if not 0.0 < r_f < 1.0:

@@ -6,11 +6,12 @@ follows the paper's Def. 4: an MDP action a at x moves to (s', l', δ(q, l), T')
 probability p_S(s, a, s') · p_L(s', l'): the automaton reads the label of the state
 being left. An ε-action (an LDGBA jump q → p) moves to (s, l, p, T) with probability 1.
 
-Frontier rule (eq. 1 of the paper): on an automaton edge with marks M the step is
-*accepting* iff M ∩ T ≠ ∅; then T' = T \\ M, and an empty T' is reset at once to F \\ M,
-or to F when F \\ M is empty. Otherwise T' = T. With ``frontier=False`` the plain
-product is built instead (T is always 0; a step is accepting when it carries every
-mark), which is what the paper's Example 1 contrasts with.
+Every automaton/frontier step (the frontier rule of eq. 1, accepting flags, marks,
+ε-jumps) and the numbering of product states come from :mod:`ltlrl.embedded`, which the
+learner uses too: ``state_key[x]`` is the learner's key of product state x. With
+``frontier=False`` the plain product is built instead (T is always 0; a step is
+accepting when it carries every mark), which is what the paper's Example 1 contrasts
+with.
 
 Automaton edges that do not exist lead to one absorbing, non-accepting sink state.
 Only the part reachable from the initial states is built, level by level with numpy
@@ -24,12 +25,20 @@ from dataclasses import dataclass
 import numpy as np
 
 from ltlrl.automata.ldgba import LDGBA
+from ltlrl.embedded import EmbeddedAutomaton, label_table
 from ltlrl.models.plmdp import PLMDP
 
 EPSILON = -1  # choice_action of an ε-action (an automaton jump)
 SINK = -2  # choice_action of the sink's self-loop
 
 _DENSE_LIMIT = 1 << 25
+
+#: The paper's reward and discount of eqs. 6-7 (r_F, γ_F): the semantic layer's defaults.
+PAPER_R_F = 0.99
+PAPER_GAMMA_F = 0.9999
+
+#: δ and marks per (automaton state, model label): :func:`ltlrl.embedded.label_table`.
+automaton_table = label_table
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,7 +51,8 @@ class EPMDP:
     shares it) and ``choice_marks[c]`` the automaton marks of the step (bitmask).
     Successors of choice c are ``trans_next[trans_ptr[c]:trans_ptr[c+1]]`` with
     ``trans_prob``. ``init_states``/``init_probs``: the distribution of x0 (the initial
-    label may be random).
+    label may be random). ``embedded`` holds the automaton/frontier step tables and
+    ``state_key`` each state's key (:mod:`ltlrl.embedded`).
     """
 
     model: PLMDP
@@ -62,6 +72,8 @@ class EPMDP:
     trans_prob: np.ndarray
     init_states: np.ndarray
     init_probs: np.ndarray
+    state_key: np.ndarray  # int64: key of (s, l, q, T) in embedded's KeySpace (-1: the sink)
+    embedded: EmbeddedAutomaton
     sink: int  # index of the sink state, or -1 when it is unreachable
 
     @property
@@ -106,54 +118,12 @@ class EPMDP:
             return "sink"
         return self.model.action_names[a]
 
-    def rewards(self, r_f: float = 0.99, gamma_f: float = 0.9999) -> tuple[np.ndarray, np.ndarray]:
+    def rewards(self, r_f: float = PAPER_R_F, gamma_f: float = PAPER_GAMMA_F
+                ) -> tuple[np.ndarray, np.ndarray]:
         """Per-choice reward and discount of the paper's eqs. 6-7: an accepting step earns
         1 - r_F and is discounted by r_F; every other step earns 0, discounted by γ_F."""
         acc = self.choice_accepting
         return np.where(acc, 1.0 - r_f, 0.0), np.where(acc, r_f, gamma_f)
-
-
-def automaton_table(model: PLMDP, aut: LDGBA) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """δ and marks for every (automaton state, distinct model label).
-
-    Returns (labels, delta, marks): ``labels`` the sorted distinct label bitmasks of the
-    model, ``delta[q, i]`` the successor on ``labels[i]`` (-1: none) and ``marks[q, i]``
-    the edge's marks as a bitmask. Letter-nondeterministic automata are refused.
-    """
-    labels = np.unique(model.label_set)
-    if model.initial_label is not None:
-        labels = np.union1d(labels, [model.initial_label])
-    prop_to_ap = [aut.aps.index(p) if p in aut.aps else -1 for p in model.props]
-    letters = []
-    for lab in labels:
-        letter = 0
-        for i, j in enumerate(prop_to_ap):
-            if j >= 0 and int(lab) >> i & 1:
-                letter |= 1 << j
-        letters.append(letter)
-    Q = aut.num_states
-    delta = np.full((Q, len(labels)), -1, dtype=np.int32)
-    marks = np.zeros((Q, len(labels)), dtype=np.int64)
-    for q in range(Q):
-        for i, letter in enumerate(letters):
-            succ = aut.successors(q, letter)
-            if len(succ) > 1:
-                raise ValueError(f"automaton state {q} is not deterministic on letters; "
-                                 "the product needs choices only at ε-jumps")
-            if succ:
-                t, m = succ[0]
-                delta[q, i] = t
-                marks[q, i] = sum(1 << x for x in m)
-    return labels, delta, marks
-
-
-def _frontier_step(T: np.ndarray, M: np.ndarray, full: int) -> tuple[np.ndarray, np.ndarray]:
-    acc = (M & T) != 0
-    T2 = np.where(acc, T & ~M, T)
-    reset = acc & (T2 == 0)
-    refill = np.where((full & ~M) != 0, full & ~M, full)
-    T2 = np.where(reset, refill, T2)
-    return T2, acc
 
 
 def _ranges(ptr: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -195,32 +165,15 @@ class _Index:
 
 def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True) -> EPMDP:
     """The reachable EP-MDP of ``model`` and ``aut`` (see the module docstring)."""
-    labels, delta, emarks = automaton_table(model, aut)
-    L = len(labels)
-    Q = aut.num_states
-    K = aut.acceptance_sets
-    full = (1 << K) - 1
-    NT = 1 << K if frontier else 1
-    keyspace = model.num_states * L * Q * NT
-
+    emb = EmbeddedAutomaton.build(model, aut, frontier=frontier)
+    labels = emb.labels
+    L = emb.num_labels
+    NT = emb.num_frontiers
+    QNT = emb.num_q * NT
+    keyspace = emb.keys(model.num_states)
     lab_index = np.searchsorted(labels, model.label_set)  # label entry -> label index
+    decode = keyspace.decode
 
-    def encode(s, li, q, T):
-        return ((s.astype(np.int64) * L + li) * Q + q) * NT + T
-
-    def decode(key):
-        T = key % NT
-        rest = key // NT
-        q = rest % Q
-        rest //= Q
-        return rest // L, rest % L, q, T
-
-    # Jumps as CSR over automaton states.
-    jump_ptr = np.zeros(Q + 1, dtype=np.int64)
-    jump_ptr[1:] = np.cumsum([len(aut.jumps(q)) for q in range(Q)])
-    jump_to = np.array([t for q in range(Q) for t in aut.jumps(q)], dtype=np.int64)
-
-    T0 = full if frontier else 0
     s0 = model.initial
     if model.initial_label is not None:
         init_li = np.array([np.searchsorted(labels, model.initial_label)])
@@ -229,9 +182,9 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True) -> EPMDP:
         lo, hi = model.label_ptr[s0], model.label_ptr[s0 + 1]
         init_li = lab_index[lo:hi]
         init_p = model.label_prob[lo:hi]
-    init_keys = encode(np.full(len(init_li), s0), init_li, aut.initial, T0)
+    init_keys = (s0 * L + init_li.astype(np.int64)) * QNT + emb.initial_qt
 
-    index = _Index(keyspace)
+    index = _Index(keyspace.size)
     SINK_KEY = -1
     # Per level: choice records (owner key, action, jump, accepting, marks) and their
     # transitions (choice position within the level, next key, prob).
@@ -243,21 +196,22 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True) -> EPMDP:
     frontier_keys = index.add(ukeys)
     while len(frontier_keys):
         s, li, q, T = decode(frontier_keys)
-        # MDP actions.
+        base = s * L + li  # key = base · QNT + qt
+        qt = q * NT + T
+        # MDP actions: the automaton/frontier step at the current label.
         own, c = _ranges(model.choice_ptr, s)
-        q2 = delta[q[own], li[own]]
-        M = emarks[q[own], li[own]]
-        if frontier:
-            T2, acc = _frontier_step(T[own], M, full)
-        else:
-            T2, acc = np.zeros_like(M), M == full
-        dead = q2 < 0
+        k = qt[own] * L + li[own]
+        qt2 = emb.qt_next[k].astype(np.int64)
+        acc = emb.qt_accepting[k]
+        M = emb.qt_marks[k]
+        dead = qt2 < 0
         towner, t = _ranges(model.trans_ptr, c)
         s_next = model.trans_next[t]
         p_next = model.trans_prob[t]
         lowner, lab = _ranges(model.label_ptr, s_next)
         tchoice = towner[lowner]
-        keys = encode(s_next[lowner], lab_index[lab], np.maximum(q2[tchoice], 0), T2[tchoice])
+        keys = ((s_next[lowner].astype(np.int64) * L + lab_index[lab]) * QNT
+                + np.maximum(qt2[tchoice], 0))
         keys = np.where(dead[tchoice], SINK_KEY, keys)
         probs = p_next[lowner] * model.label_prob[lab]
         # Dead choices: one transition to the sink with probability 1.
@@ -266,15 +220,15 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True) -> EPMDP:
         probs_mdp = np.concatenate([probs[alive_t], np.ones(dead.sum())])
         chpos_mdp = np.concatenate([tchoice[alive_t], np.nonzero(dead)[0]])
         # ε-actions.
-        jown, j = _ranges(jump_ptr, q)
-        jkeys = encode(s[jown], li[jown], jump_to[j], T[jown])
+        jown, j = _ranges(emb.qt_jump_ptr, qt)
+        jkeys = base[jown] * QNT + emb.qt_jump[j]
         n_mdp = len(c)
         owners = np.concatenate([frontier_keys[own], frontier_keys[jown]])
         ch_owner.append(owners)
         ch_action.append(np.concatenate([model.choice_action[c], np.full(len(j), EPSILON)]))
-        ch_jump.append(np.concatenate([np.full(n_mdp, -1), jump_to[j]]))
-        ch_acc.append(np.concatenate([acc & ~dead, np.zeros(len(j), dtype=bool)]))
-        ch_marks.append(np.concatenate([np.where(dead, 0, M), np.zeros(len(j), dtype=np.int64)]))
+        ch_jump.append(np.concatenate([np.full(n_mdp, -1), emb.qt_jump[j] // NT]))
+        ch_acc.append(np.concatenate([acc, np.zeros(len(j), dtype=bool)]))
+        ch_marks.append(np.concatenate([M, np.zeros(len(j), dtype=np.int64)]))
         all_pos = np.concatenate([chpos_mdp, n_mdp + np.arange(len(j))])
         all_keys = np.concatenate([keys_mdp, jkeys])
         all_probs = np.concatenate([probs_mdp, np.ones(len(j))])
@@ -313,7 +267,9 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True) -> EPMDP:
 
     s, li, q, T = decode(keys_all)
     state_label = labels[li]
+    state_key = keys_all.astype(np.int64)
     if sink_used:  # the sink: one self-loop, never accepting
+        state_key = np.append(state_key, -1)
         s = np.append(s, -1)
         state_label = np.append(state_label, 0)
         q = np.append(q, -1)
@@ -336,8 +292,9 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True) -> EPMDP:
         choice_ptr=choice_ptr, choice_action=choice_action, choice_jump=choice_jump,
         choice_accepting=choice_acc.astype(bool), choice_marks=choice_marks.astype(np.int64),
         trans_ptr=trans_ptr, trans_next=trans_next, trans_prob=trans_prob,
-        init_states=index.lookup(ukeys), init_probs=init_probs_u,
+        init_states=index.lookup(ukeys), init_probs=init_probs_u, state_key=state_key,
     )
     for a in arrays.values():
         a.flags.writeable = False  # shared by analysis and learning: never changed in place
-    return EPMDP(model=model, automaton=aut, frontier=frontier, sink=sink, **arrays)
+    return EPMDP(model=model, automaton=aut, frontier=frontier, sink=sink, embedded=emb,
+                 **arrays)

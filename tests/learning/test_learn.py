@@ -6,8 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ltlrl import learn
 from ltlrl.analysis import policy_probability_product
-from ltlrl.learning import RECIPES, LearningState, Simulator, learn
+from ltlrl.learning import RECIPES, LearningState, Simulator
 from ltlrl.models import load_model
 from tests.learning.models import gamble
 
@@ -21,7 +22,7 @@ ROBUST = dict(q_init=1.0, epsilon=0.2, alpha=0.1, counterfactual=True)
 def learn_paper(model, task=None, **kw):
     """``learn`` with the paper's settings underneath the test's own (the defaults are the
     "robust" recipe's)."""
-    return learn(model, task, **{**RECIPES["paper"], **kw})
+    return learn(model, task, "paper", **kw)
 
 
 @pytest.fixture(scope="module")
@@ -206,9 +207,9 @@ def test_best_policy_is_the_best_checkpoint(case1):
 
 @pytest.mark.parametrize("name", sorted(RECIPES))
 def test_recipes_run(example1, name):
-    r = learn(example1, **{**RECIPES[name], "episodes": 100})
+    r = learn(example1, recipe=name, episodes=100)
     assert r.policy_probability == pytest.approx(1.0, abs=1e-9)
-    if RECIPES[name].get("target"):
+    if RECIPES[name].target:
         assert r.stop_reason == "verified"
 
 
@@ -234,7 +235,48 @@ def test_default_discounting_is_maximum_probability_on_case3():
 
     model = load_model(EXAMPLES / "case3.toml")
     product = build_product(model, translate(model.task))
-    good = reward_optimal(product, RECIPES["robust"]["r_f"], RECIPES["robust"]["gamma_f"])
-    bad = reward_optimal(product, RECIPES["paper"]["r_f"], RECIPES["paper"]["gamma_f"])
+    good = reward_optimal(product, RECIPES["robust"].r_f, RECIPES["robust"].gamma_f)
+    bad = reward_optimal(product, RECIPES["paper"].r_f, RECIPES["paper"].gamma_f)
     assert good.probability == pytest.approx(1.0, abs=1e-9)
     assert bad.probability == pytest.approx(0.0, abs=1e-9)
+
+
+# -- reward schemes, the settled stop, model-free runs --------------------------------------
+def test_zeta_reach_with_zeta_zero_ends_every_episode_at_its_first_acceptance(example1):
+    r = learn(example1, recipe="zeta-reach", zeta=0.0, episodes=50, verify=False)
+    acc = r.curve_accepting
+    assert (acc <= 1).all() and acc.sum() > 0
+    assert np.array_equal(r.curve_reward, acc.astype(float))  # reward 1 on termination
+    assert (r.curve_steps[acc == 1] < 100).any()
+
+
+def test_k_counter_rewards_grow_with_the_episodes_acceptances(example1):
+    U, K = 0.1, 3
+    r = learn(example1, recipe="kc", kc_u=U, kc_k=K, counterfactual=False, episodes=20,
+              steps=40, reset_on_accept=False, verify=False)
+    for n, got in zip(r.curve_accepting, r.curve_reward):
+        expect = sum(U * (min(k, K) + 1) / (K + 1) for k in range(int(n)))
+        assert got == pytest.approx(expect, rel=1e-12)
+
+
+def test_reset_on_accept_counts_tau_from_the_last_acceptance_up_to_the_cap(example1):
+    r = learn(example1, recipe="robust", steps=5, reset_on_accept=True, max_steps_factor=4,
+              episodes=30, verify=False, target=None)
+    assert r.curve_steps.max() > 5 and r.curve_steps.max() <= 20
+
+
+def test_model_free_run_reads_nothing_of_the_model_and_settles(case1):
+    r = learn_paper(case1, episodes=20_000, check_every=50, settle=5, verify=False, seed=1,
+                    tolerance=0)
+    assert r.stop_reason == "settled" and r.episodes < 20_000
+    assert r.pmax is None and r.policy_probability is None and r.product is None
+    assert r.state.settled_checks == 5 and len(r.check_probability) == 0
+    # Resuming a settled run stops at once; the state survives a file round trip.
+    again = learn_paper(case1, episodes=100, check_every=50, settle=5, verify=False,
+                        tolerance=0, resume=r)
+    assert again.stop_reason == "settled" and again.episodes_run == 0
+
+
+def test_unknown_proposition_is_an_error_not_probability_zero(example1):
+    with pytest.raises(ValueError, match="never labels"):
+        learn(example1, "G F zzz", episodes=1)

@@ -3,14 +3,15 @@
 import numpy as np
 import pytest
 
-from ltlrl.learning import RECIPES, Alpha, Epsilon, as_alpha, as_epsilon, learn
+from ltlrl import learn
+from ltlrl.learning import Alpha, Epsilon, as_alpha, as_epsilon
 from ltlrl.learning.kernel import epsilon_value
 from tests.learning.models import loop, two_rooms
 
 
 def learn_paper(model, task=None, **kw):
     """``learn`` with the paper's settings underneath the test's own."""
-    return learn(model, task, **{**RECIPES["paper"], **kw})
+    return learn(model, task, "paper", **kw)
 
 
 def test_epsilon_values_and_names():

@@ -17,7 +17,20 @@ FORBIDDEN = ("trans_prob", "label_prob", "_alias_tables", "_draw", "_pack_rows",
 
 def test_learner_modules_exist():
     names = {p.name for p in LEARNER}
-    assert {"kernel.py", "spec.py", "api.py", "state.py", "schedules.py", "rng.py"} <= names
+    assert {"kernel.py", "spec.py", "api.py", "state.py", "schedules.py", "rng.py",
+            "loop.py", "qlearning.py", "settings.py", "run_dir.py"} <= names
+
+
+def test_learning_never_imports_the_analysis():
+    """Layering (ARCHITECTURE.md): learning knows the product, never the exact analysis;
+    verification is passed in by the caller."""
+    for path in LEARNER + [SIMULATOR]:
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                assert not (node.module or "").startswith("ltlrl.analysis"), path.name
+            elif isinstance(node, ast.Import):
+                assert not any(a.name.startswith("ltlrl.analysis") for a in node.names)
 
 
 def test_learner_sources_never_mention_probabilities_or_simulator_tables():

@@ -56,9 +56,8 @@ def test_start_cell_probabilities_match_a_product_built_from_each_cell():
     on a product built with that cell as the initial state (an independent build)."""
     import dataclasses
 
+    from ltlrl import learn
     from ltlrl.analysis import policy_probability_product
-    from ltlrl.learning import learn
-    from ltlrl.learning.api import ProductMap
     from ltlrl.models import load_model
     from ltlrl.product import build_product
     from ltlrl.reports.run_figures import start_cell_probabilities
@@ -70,7 +69,7 @@ def test_start_cell_probabilities_match_a_product_built_from_each_cell():
     for s in range(model.num_states):
         start = dataclasses.replace(model, initial=s)
         product = build_product(start, aut)
-        policy = ProductMap(res.spec, product).policy(res.policy)
+        policy = res.spec.product_policy(product, res.policy)
         expect = policy_probability_product(product, policy)
         if not np.isnan(got[s]):
             assert abs(got[s] - expect) < 1e-9, s

@@ -29,7 +29,7 @@ from scipy.sparse.linalg import spsolve
 
 from ltlrl.analysis.graph import choice_matrix
 from ltlrl.analysis.policy import policy_probability_product
-from ltlrl.product import EPMDP
+from ltlrl.product import EPMDP, PAPER_GAMMA_F, PAPER_R_F
 
 
 @dataclass(eq=False)
@@ -74,7 +74,7 @@ def _greedy(q: np.ndarray, starts: np.ndarray, current: np.ndarray | None,
     return best, np.where(keep, current, arg)
 
 
-def reward_optimal(product: EPMDP, r_f: float = 0.99, gamma_f: float = 0.9999,
+def reward_optimal(product: EPMDP, r_f: float = PAPER_R_F, gamma_f: float = PAPER_GAMMA_F,
                    tol: float = 1e-10, *, warm_sweeps: int = 200,
                    max_rounds: int = 10_000) -> DiscountedResult:
     """Optimal values and greedy policy of the discounted objective (module docstring),
@@ -108,7 +108,7 @@ def reward_optimal(product: EPMDP, r_f: float = 0.99, gamma_f: float = 0.9999,
                             gamma_f=gamma_f, rounds=rounds, seconds=time.perf_counter() - t0)
 
 
-def gamma_sweep(product: EPMDP, gammas: Iterable[float], r_f: float = 0.99,
+def gamma_sweep(product: EPMDP, gammas: Iterable[float], r_f: float = PAPER_R_F,
                 tol: float = 1e-10) -> list[SweepPoint]:
     """For each γ_F: the reward-optimal policy's exact probability and U(x0)."""
     out = []

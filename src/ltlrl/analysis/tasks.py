@@ -2,20 +2,14 @@
 
 from __future__ import annotations
 
-from ltlrl.automata import translate
+from ltlrl.automata import task_automaton
 from ltlrl.automata.ldgba import LDGBA
 from ltlrl.logic import Formula
 from ltlrl.models.plmdp import PLMDP
 from ltlrl.product import EPMDP, build_product
 
 Task = str | Formula | LDGBA
-
-
-def task_automaton(task: Task) -> LDGBA:
-    """The LDGBA of a task: LTL text (Spot syntax), a ``Formula``, or an automaton."""
-    if isinstance(task, LDGBA):
-        return task
-    return translate(task)
+__all__ = ["Task", "task_automaton", "task_product"]
 
 
 def task_product(model: PLMDP, task: Task, *, frontier: bool = True) -> EPMDP:

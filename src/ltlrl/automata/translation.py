@@ -579,3 +579,10 @@ def translate(formula: str | Formula, *, selector: bool = True) -> LDGBA:
     """
     phi = simplify(nnf(parse(formula)))
     return _Translator(phi, phi.atoms(), selector=selector).run()
+
+
+def task_automaton(task: str | Formula | LDGBA) -> LDGBA:
+    """The LDGBA of a task: LTL text (Spot syntax), a ``Formula``, or an automaton."""
+    if isinstance(task, LDGBA):
+        return task
+    return translate(task)

@@ -21,10 +21,23 @@ One step at x = (s, l, q, T), key k, row entries 0..A(s)+J(q)-1:
 2. u < A(s), an MDP action: (q', T') and "accepting" from the automaton tables at label
    l; if the automaton has no edge the learner enters the absorbing sink, whose values
    are 0: the update uses target 0 and the **episode ends** (staying in the sink would
-   not change Q). Otherwise (s', l') ~ simulator, R = 1 - r_F and γ = r_F on an
-   accepting step, else R = 0 and γ = γ_F;
+   not change Q). Otherwise (s', l') ~ simulator and the target is
+   R + γ max_u' Q(x', u') with R and γ from the reward scheme (below);
    u >= A(s), an ε-action: x' = (s, l, jump target, T), R = 0, γ = γ_F;
-3. Count(x,u) += 1; Q(x,u) += α (R + γ max_u' Q(x',u') - Q(x,u)).
+3. Count(x,u) += 1; Q(x,u) += α (target - Q(x,u)).
+
+Reward schemes (``scheme``), on a non-accepting step always R = 0, γ = γ_F:
+
+* ``SCHEME_DISCOUNT``, the paper's eqs. 6-7: an accepting step has R = 1 - r_F, γ = r_F.
+* ``SCHEME_ZETA``, ζ-reach (Hahn et al., TACAS 2019): an accepting step ends the
+  episode with probability 1 - ζ and target 1 (one draw), else R = 0, γ = γ_F; the
+  counterfactual updates use the expected target (1 - ζ) + ζ γ_F max Q(x', ·).
+* ``SCHEME_COUNTER``, the K-counter reward (Shao & Kwiatkowska, IJCAI 2023): the k-th
+  accepting step of the episode (k = 0, 1, ...) has R = U (min(k, K) + 1) / (K + 1) and
+  γ = 1 - R (the counter belongs to the episode, not to the Q-table's key).
+
+With ``reset_on_accept`` the step budget τ counts the steps since the last accepting
+step (Mungojerrie's and Shao & Kwiatkowska's episodes), capped at ``max_steps`` in all.
 
 Counterfactual mode: after an MDP action the sampled (s, l, a, s', l') is replayed for
 every automaton/frontier pair (q, T) in ``reachable_qt`` (those reachable from (q0, F)),
@@ -54,10 +67,8 @@ from ltlrl.learning.schedules import (
 )
 from ltlrl.learning.simulator import sample_reset, sample_step
 
-# Layout of the float parameters (fpar) and integer parameters (ipar) of run_episodes.
-F_RF, F_GAMMA, F_EPS_A, F_EPS_B, F_EPS_C, F_ALPHA, F_ALPHA_B, F_ALPHA_C, F_TOL = range(9)
-(I_TAU, I_EPS_KIND, I_ALPHA_KIND, I_COUNTERFACTUAL, I_WINDOW, I_L, I_QNT, I_W, I_S0,
- I_QT0) = range(10)
+# Reward schemes (module docstring).
+SCHEME_DISCOUNT, SCHEME_ZETA, SCHEME_COUNTER = 0, 1, 2
 # Layout of the progress counters.
 P_EPISODES, P_STEPS, P_CONVERGED, P_UPDATES = range(4)
 
@@ -124,13 +135,8 @@ def _update(Q, cnt, i, target, alpha_kind, alpha_a):
 
 
 @njit(cache=True)
-def value_x0(Q, init_count, state_actions, qt_jump_ptr, ipar):
+def value_x0(Q, init_count, state_actions, qt_jump_ptr, L, QNT, W, s0, qt0):
     """U(x0) as described in the module docstring (0 before the first episode)."""
-    L = ipar[I_L]
-    QNT = ipar[I_QNT]
-    W = ipar[I_W]
-    s0 = ipar[I_S0]
-    qt0 = ipar[I_QT0]
     n0 = state_actions[s0] + qt_jump_ptr[qt0 + 1] - qt_jump_ptr[qt0]
     total = 0
     acc = 0.0
@@ -159,35 +165,26 @@ def converged(curve_value, e, tol, window):
 
 @njit(cache=True)
 def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, qt_accepting,
-                 reachable_qt, Q, cnt, init_count, rs, fpar, ipar, progress,
-                 curve_value, curve_reward, curve_accepting, curve_steps, stop_episode):
+                 reachable_qt, Q, cnt, init_count, rs, progress,
+                 curve_value, curve_reward, curve_accepting, curve_steps, stop_episode,
+                 L, QNT, W, s0, qt0,
+                 scheme, r_f, gamma_f, zeta, kc_u, kc_k,
+                 tau, reset_on_accept, max_steps,
+                 eps_kind, eps_a, eps_b, eps_c,
+                 alpha_kind0, alpha_a0, alpha_b, alpha_c,
+                 counterfactual, tol, window):
     """Run episodes until ``progress[P_EPISODES] == stop_episode`` or convergence.
 
     The structure arguments are :meth:`LearnerSpec.kernel_arrays
     <ltlrl.learning.spec.LearnerSpec.kernel_arrays>`. Arrays changed in place: Q, cnt
     (float64 / int64, num_keys · W), init_count (int64, L), rs (uint64[4]), progress
     (int64[4]: episodes, steps, converged flag, Q updates), curves (indexed by episode - 1,
-    length >= stop_episode). Returns the number of episodes run.
+    length >= stop_episode). Keys: L labels, QNT pairs (q, T), rows of W entries; x0 is
+    (s0, ·, qt0). The other scalars are the settings of
+    :class:`~ltlrl.learning.settings.QLearning` (schedules as codes of :mod:`.schedules`).
+    Returns the number of episodes run.
     """
-    r_f = fpar[F_RF]
-    gamma_f = fpar[F_GAMMA]
-    eps_a = fpar[F_EPS_A]
-    eps_b = fpar[F_EPS_B]
-    eps_c = fpar[F_EPS_C]
-    alpha_a0 = fpar[F_ALPHA]
-    alpha_b = fpar[F_ALPHA_B]
-    alpha_c = fpar[F_ALPHA_C]
-    tol = fpar[F_TOL]
-    tau = ipar[I_TAU]
-    eps_kind = ipar[I_EPS_KIND]
-    alpha_kind0 = ipar[I_ALPHA_KIND]
-    counterfactual = ipar[I_COUNTERFACTUAL] != 0
-    window = ipar[I_WINDOW]
-    L = ipar[I_L]
-    QNT = ipar[I_QNT]
-    W = ipar[I_W]
-    qt0 = ipar[I_QT0]
-    acc_reward = 1.0 - r_f
+    acc_reward = 1.0 - r_f  # R of an accepting step (SCHEME_DISCOUNT)
     n_cf = len(reachable_qt)
     e = progress[P_EPISODES]
     ran = 0
@@ -207,7 +204,9 @@ def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, 
         n_acc = 0
         n_steps = 0
         updates = 0
-        for _ in range(tau):
+        since = 0  # steps since the episode's start or (reset_on_accept) last acceptance
+        while since < tau and n_steps < max_steps:
+            since += 1
             nA = state_actions[s]
             jlo = qt_jump_ptr[qt]
             n = nA + qt_jump_ptr[qt + 1] - jlo
@@ -229,15 +228,33 @@ def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, 
                 continue
             k = qt * L + li
             nqt = qt_next[k]
+            # The accepting step's reward R and discount g (module docstring).
+            if scheme == SCHEME_COUNTER:
+                R = kc_u * (min(n_acc, kc_k) + 1) / (kc_k + 1)
+                g = 1.0 - R
+            elif scheme == SCHEME_ZETA:
+                R = 0.0
+                g = gamma_f
+            else:
+                R = acc_reward
+                g = r_f
+            stop = False
+            if nqt >= 0 and qt_accepting[k] and scheme == SCHEME_ZETA:
+                z, st = uniform_t(st)
+                stop = z >= zeta  # with probability 1 - ζ: target 1, the episode ends
             if not counterfactual:
                 if nqt < 0:  # no automaton edge: the sink (value 0); the episode ends
                     _update(Q, cnt, row + u, 0.0, alpha_kind, alpha_a)
                     updates += 1
                     break
+                if stop:
+                    _update(Q, cnt, row + u, 1.0, alpha_kind, alpha_a)
+                    updates += 1
+                    ret += 1.0
+                    n_acc += 1
+                    break
                 s2, li2, st = sample_step(sim, choice_ptr[s] + u, st)
                 if qt_accepting[k]:
-                    R = acc_reward
-                    g = r_f
                     ret += R
                     n_acc += 1
                 else:
@@ -260,17 +277,24 @@ def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, 
                     else:
                         n2 = nA2 + qt_jump_ptr[cn + 1] - qt_jump_ptr[cn]
                         m = _row_max(Q, (base2 + cn) * W, n2)
-                        if qt_accepting[ck]:
-                            target = acc_reward + r_f * m
-                        else:
+                        if not qt_accepting[ck]:
                             target = gamma_f * m
+                        elif scheme == SCHEME_ZETA:
+                            target = (1.0 - zeta) + zeta * (gamma_f * m)
+                        else:
+                            target = R + g * m
                     _update(Q, cnt, (base + cqt) * W + u, target, alpha_kind, alpha_a)
                 updates += n_cf
                 if nqt < 0:
                     break
                 if qt_accepting[k]:
-                    ret += acc_reward
                     n_acc += 1
+                    if stop:
+                        ret += 1.0
+                        break
+                    ret += R
+            if qt_accepting[k] and reset_on_accept:
+                since = 0
             s = s2
             li = li2
             qt = nqt
@@ -280,7 +304,8 @@ def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, 
         curve_reward[e - 1] = ret
         curve_accepting[e - 1] = n_acc
         curve_steps[e - 1] = n_steps
-        curve_value[e - 1] = value_x0(Q, init_count, state_actions, qt_jump_ptr, ipar)
+        curve_value[e - 1] = value_x0(Q, init_count, state_actions, qt_jump_ptr, L, QNT, W,
+                                      s0, qt0)
         progress[P_EPISODES] = e
         progress[P_STEPS] += n_steps
         progress[P_UPDATES] += updates

@@ -22,9 +22,8 @@ from ltlrl.learning.kernel import P_CONVERGED, P_EPISODES, P_STEPS, P_UPDATES
 
 FORMAT = "ltlrl-learning-state/1"
 
-#: Settings that must agree for a resumed run to continue the same learning process.
-LEARNING_SETTINGS = ("r_f", "gamma_f", "tau", "epsilon", "alpha", "q_init", "counterfactual",
-                     "frontier", "num_keys", "width", "labels", "num_states", "task")
+#: Entries of ``settings`` that may differ in a resumed run (the rest must agree).
+FREE_SETTINGS = ("seed", "model")
 
 _CURVES = ("value", "reward", "accepting", "steps")
 
@@ -48,6 +47,11 @@ class LearningState:
     check_probability: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # The greedy row entries (per key) at the best checkpoint (empty before the first).
     best_policy: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))
+    # The settled stop rule: the greedy policy at the last checkpoint, and for how many
+    # checkpoints in a row it has not changed; the episode of the last checkpoint.
+    last_policy: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int32))
+    settled_checks: int = 0
+    last_check: int = -1
     kernel_seconds: float = 0.0  # summed over all runs (for steps per second)
     stop_reason: str = ""
 
@@ -105,7 +109,8 @@ class LearningState:
         arrays = {k: getattr(self, k).copy() for k in _ARRAYS}
         return LearningState(settings=json.loads(json.dumps(self.settings)),
                              kernel_seconds=self.kernel_seconds,
-                             stop_reason=self.stop_reason, **arrays)
+                             stop_reason=self.stop_reason, settled_checks=self.settled_checks,
+                             last_check=self.last_check, **arrays)
 
     # -- files -------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -119,7 +124,8 @@ class LearningState:
         for name in _CURVES:
             arrays["curve_" + name] = self.curve(name)
         meta = {"format": FORMAT, "settings": self.settings,
-                "kernel_seconds": self.kernel_seconds, "stop_reason": self.stop_reason}
+                "kernel_seconds": self.kernel_seconds, "stop_reason": self.stop_reason,
+                "settled_checks": self.settled_checks, "last_check": self.last_check}
         return atomic_write(path, lambda fh: np.savez(fh, meta=np.array(json.dumps(meta)),
                                                       **arrays))
 
@@ -132,16 +138,20 @@ class LearningState:
                 meta = json.loads(str(z["meta"]))
                 if meta.get("format") != FORMAT:
                     raise ValueError(f"{path}: not an ltlrl learning state")
-                arrays = {k: z[k].copy() for k in _ARRAYS}
+                arrays = {k: z[k].copy() for k in _ARRAYS if k in z}
         except (OSError, KeyError, json.JSONDecodeError) as e:
             raise ValueError(f"{path}: cannot read a learning state ({e})") from None
         return cls(settings=meta["settings"], kernel_seconds=float(meta["kernel_seconds"]),
-                   stop_reason=meta.get("stop_reason", ""), **arrays)
+                   stop_reason=meta.get("stop_reason", ""),
+                   settled_checks=int(meta.get("settled_checks", 0)),
+                   last_check=int(meta.get("last_check", -1)), **arrays)
 
     def mismatches(self, settings: dict) -> list[str]:
         """Learning settings in which ``settings`` differs from this state's."""
         out = []
-        for k in LEARNING_SETTINGS:
+        for k in sorted(set(self.settings) | set(settings)):
+            if k in FREE_SETTINGS or k not in self.settings:  # older states lack new fields
+                continue
             if self.settings.get(k) != settings.get(k):
                 out.append(f"{k}: {self.settings.get(k)!r} (state) vs {settings.get(k)!r}")
         return out
@@ -149,4 +159,4 @@ class LearningState:
 
 _ARRAYS = ("q", "counts", "init_count", "rng", "progress", "curve_value", "curve_reward",
            "curve_accepting", "curve_steps", "check_episode", "check_steps",
-           "check_probability", "best_policy")
+           "check_probability", "best_policy", "last_policy")

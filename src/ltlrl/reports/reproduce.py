@@ -49,9 +49,9 @@ def _best_memoryless(product) -> float:
 
 
 def reproduce_example1(out: Path, seed: int = 0, episodes: int = 500) -> dict:
+    from ltlrl import learn
     from ltlrl.analysis import max_probability
     from ltlrl.automata import translate
-    from ltlrl.learning import RECIPES, learn
     from ltlrl.models import load_model
     from ltlrl.product import build_product
 
@@ -60,7 +60,7 @@ def reproduce_example1(out: Path, seed: int = 0, episodes: int = 500) -> dict:
     pmax = max_probability(model, aut).pmax
     plain = _best_memoryless(build_product(model, aut, frontier=False))
     ep = _best_memoryless(build_product(model, aut, frontier=True))
-    res = learn(model, aut, seed=seed, **{**RECIPES["paper"], "episodes": episodes,
+    res = learn(model, aut, "paper", seed=seed, **{"episodes": episodes,
                                           "check_every": 10})
     fig = plots.learning_curve_figure(res.check_episode, res.check_probability, pmax,
                                       values=res.curve_value, title=f"example 1: {model.task}")
@@ -82,15 +82,15 @@ def reproduce_example1(out: Path, seed: int = 0, episodes: int = 500) -> dict:
 
 
 def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
+    from ltlrl import learn
     from ltlrl.analysis import max_probability_each_state
     from ltlrl.automata import translate
-    from ltlrl.learning import RECIPES, learn
     from ltlrl.models import load_model
 
     model = load_model(_example("case1.toml"))
     aut = translate(model.task)
     exact = max_probability_each_state(model, aut)
-    options = {**RECIPES["robust"], "episodes": episodes, "check_every": 10}
+    options = {"episodes": episodes, "check_every": 10}
     learned_u = np.zeros(model.num_states)
     learned_p = np.zeros(model.num_states)
     actions = []
@@ -143,14 +143,14 @@ def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
 def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
     """Cases 2 and 3 (Fig. 3): the map with bases, obstacle and supply probabilities, a
     25-step trajectory of the learned policy, and its exact probability beside Pmax."""
+    from ltlrl import learn
     from ltlrl.automata import translate
-    from ltlrl.learning import RECIPES, learn
     from ltlrl.models import load_model
     from ltlrl.reports.run_figures import greedy_trajectory
 
     model = load_model(_example(f"{name}.toml"))
     aut = translate(model.task)
-    res = learn(model, aut, seed=seed, **{**RECIPES["robust"], "episodes": episodes,
+    res = learn(model, aut, "robust", seed=seed, **{"episodes": episodes,
                                           "check_every": 10})
     policy = res.best_product_policy if res.best_product_policy is not None \
         else res.product_policy
@@ -223,9 +223,9 @@ def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
     """Fig. 5: the office room graph with the learned policy's moves; the policy never
     enters corridor S6, and neither can any policy that satisfies the task with P > 0
     while using S6 forever."""
+    from ltlrl import learn
     from ltlrl.analysis import max_probability, policy_flow, policy_visit_probability
     from ltlrl.automata import translate
-    from ltlrl.learning import learn
     from ltlrl.logic import parse
     from ltlrl.models import load_model
 
@@ -314,12 +314,12 @@ def _all_bases_within(model, product, policy, steps: int, runs: int, seed: int) 
 
 def _density_run(args):
     """One learning run of the reward-density study (module-level: picklable for --jobs)."""
-    from ltlrl.learning import RECIPES, learn
+    from ltlrl import learn
     from ltlrl.models import load_model
 
     aut, seed, episodes = args
     model = load_model(_example("case2.toml"))
-    res = learn(model, aut, seed=seed, **{**RECIPES["paper"], "episodes": episodes,
+    res = learn(model, aut, "paper", seed=seed, **{"episodes": episodes,
                                           "verify": False, "check_every": None,
                                           "tolerance": 0.0})
     return res.curve_reward
@@ -388,14 +388,13 @@ def reproduce_scalability(out: Path, seed: int = 0, episodes: int = 20_000,
     learning from the objective apart, the exact probability of the exact optimum of the
     same discounted objective and how likely the learned policy walks into a cell that
     may carry Obs."""
+    from ltlrl import learn
     from ltlrl.analysis import policy_reach_probability, policy_visit_probability, reward_optimal
     from ltlrl.automata import translate
-    from ltlrl.learning import RECIPES, learn
     from ltlrl.models import load_grid_toml
 
     rows = []
     curves = []
-    recipe = RECIPES["robust"]
     md = ["## Scalability (Table I): refined case-2 maps", "",
           f"Default (robust) recipe, seed {seed}, budget {episodes} episodes, stop at "
           "0.99·Pmax; episode length τ = 100 × the refinement factor (the paper does not "
@@ -413,9 +412,9 @@ def reproduce_scalability(out: Path, seed: int = 0, episodes: int = 20_000,
         model = load_grid_toml(_example("case2.toml"), refine=side // 5)
         aut = translate(model.task)
         tau = model.horizon * (side // 5)  # episodes long enough to cross the refined map
-        res = learn(model, aut, seed=seed, **{**recipe, "episodes": episodes,
+        res = learn(model, aut, "robust", seed=seed, **{"episodes": episodes,
                                               "check_every": 100, "steps": tau})
-        optimum = reward_optimal(res.product, recipe["r_f"], recipe["gamma_f"]).probability
+        optimum = reward_optimal(res.product, res.settings.r_f, res.settings.gamma_f).probability
         obs = model.props.index("Obs")
         risky = [s for s in range(model.num_states)
                  if any(m >> obs & 1 for m in model.labels(s)[0].tolist())]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import json
 from pathlib import Path
 
 import numpy as np
@@ -68,41 +67,23 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
     ``steps``-step trajectory of the greedy policy, the learning curve and the automaton
     (DOT), written to ``run_dir/figures/``. Returns the files written."""
     from ltlrl.analysis import max_probability_each_state
-    from ltlrl.automata.degeneralize import degeneralize
-    from ltlrl.automata.translation import translate
-    from ltlrl.learning.api import ProductMap
-    from ltlrl.learning.spec import LearnerSpec
+    from ltlrl.learning.run_dir import read_run
     from ltlrl.models import load_model
     from ltlrl.product import build_product
 
-    run = Path(run_dir)
-    try:
-        summary = json.loads((run / "result.json").read_text())
-        recorded = summary["model"], summary["task"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise ValueError(f"cannot read {run / 'result.json'}: {exc}") from None
-    if model_path is None:  # as given to ltlrl learn, else its absolute form
-        model_path = next((p for p in (summary.get("model"), summary.get("model_file"))
-                           if p and Path(p).is_file()), None)
+    record = read_run(run_dir)
+    run, summary = record.path, record.summary
+    if model_path is None:
+        model_path = record.model_path()
         if model_path is None:
-            raise ValueError(f"the model file {recorded[0]!r} recorded in "
+            raise ValueError(f"the model file {summary['model']!r} recorded in "
                              f"{run / 'result.json'} is not here; give it with --model")
     model = load_model(model_path)
     if model.grid is None:
         raise ValueError(f"{summary['model']} is not a grid world; ltlrl plot draws grid worlds")
-    aut = translate(summary["task"])
-    if summary.get("ldba"):
-        aut = degeneralize(aut)
-    spec = LearnerSpec.build(model, aut)
-    try:
-        with np.load(run / "q.npz") as z:
-            q, policy = z["q"], z["policy"]
-    except (OSError, ValueError, KeyError) as exc:
-        raise ValueError(f"cannot read {run / 'q.npz'}: {exc}") from None
-    if q.shape[0] != spec.num_keys or policy.shape != (q.shape[0],):
-        raise ValueError(f"{run / 'q.npz'} does not fit {model_path} with task "
-                         f"{summary['task']!r} ({q.shape[0]} Q rows, the learner has "
-                         f"{spec.num_keys})")
+    spec = record.spec_for(model)
+    aut = spec.automaton
+    q, policy = record.q, record.policy
     out = run / "figures"
     written: list[Path] = []
     # Learned U and greedy action per start cell, at (s, l, q0, F) weighted by p_L(s, ·).
@@ -118,8 +99,8 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
         key = int(spec.encode(s, spec.label_index(best_label), aut.initial, spec.full_frontier))
         actions.append(spec.action_name(s, aut.initial, int(policy[key])))
     exact = max_probability_each_state(model, aut)
-    product = build_product(model, aut)
-    choice = ProductMap(spec, product).policy(policy)
+    product = build_product(model, aut, frontier=spec.frontier)
+    choice = spec.product_policy(product, policy)
     learned = start_cell_probabilities(model, product, choice)
     import matplotlib.pyplot as plt
 

@@ -1,0 +1,610 @@
+"""A seeded suite of learning tasks nobody tuned for, and a model-free scorer of learners.
+
+:func:`generate` builds, deterministically from a seed, random grid worlds (5 x 5 to
+12 x 12, slip, obstacles, hazards ``u`` and uncertain goal labels) and random sparse
+PL-MDPs (10-60 states, 2-4 actions), each paired with one of the task families in
+:data:`FAMILIES`; it adds the bundled examples (their own task and τ) and the Mungojerrie
+pairs that ltlrl loads and translates (product <= 20,000 states). Every task keeps its
+exact Pmax; tasks with Pmax = 0 are dropped.
+
+The runner learns every task with every recipe and seed under the model-free protocol
+(``verify=False``, no ``target``: nothing reads p_S or p_L during learning), then scores
+the returned greedy policy exactly (:func:`score`). A run succeeds when its exact
+probability is >= 0.99 · Pmax. Prints one table per recipe (overall, per origin, per
+family) and the failing (task, seed) pairs; writes every run record and the summary as
+JSON (atomically, also while running, so an interrupted run keeps what it did).
+
+    python3 benchmarks/suite.py [--recipes robust,paper] [--seeds 5] [--jobs N]
+        [--limit N] [--family F ...] [--origin O ...] [--suite-seed 0] [--list]
+        [--out benchmarks/results/suite.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import platform
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ltlrl import atomic
+from ltlrl.analysis import max_probability, max_probability_product, task_product
+from ltlrl.logic import parse
+from ltlrl.models import PLMDP, ModelError, load_model
+from ltlrl.models.builder import build_plmdp
+from ltlrl.models.grid import grid_from_dict
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
+MUNGOJERRIE = ROOT.parent / "shared" / "data" / "mungojerrie"
+ORIGINS = ("grid", "random", "bundled", "mungojerrie")
+SUCCESS_RATIO = 0.99
+VALUE_TOLERANCE = 0.05
+MAX_PRODUCT_STATES = 20_000
+MJ_STATE_BOUND = 200_000   # skip PRISM files whose variable ranges allow more states
+DEFAULT_TAU = 100
+GRIDS_PER_FAMILY = 6
+RANDOMS_PER_FAMILY = 4
+WALL_SHARE = 0.35          # grids (with hazards) split by a wall with one risky door
+TRAP_SHARE = 0.5           # random PL-MDPs with absorbing trap states
+ATTEMPTS = 25              # redraws of a generated model until its Pmax > 0
+
+#: Task families of the generated models: name -> LTL (Spot syntax) over a, b, c, u
+#: (``u`` a hazard, the others goals; each model labels exactly the atoms of its task).
+FAMILIES: dict[str, str] = {
+    "gf2-safe": "G F a & G F b & G !u",
+    "fg-safe": "F G a & G !u",
+    "until-persist": "(!u U a) & F G !u",
+    "sequence": "F(a & F(b & F c)) & G !u",
+    "reach2-safe": "F a & F b & G !u",
+    "response": "G(a -> F b) & G F a & G !u",
+    "response-gf": "G(a -> F b) & G F c",
+    "gf-or": "(G F a | G F b) & G !u",
+    "safe-reach": "G !u & F a",
+    "safe-recur": "G !u & G F a",
+    "alternate": "G F a & G F b & G(a -> X(!a U b)) & G !u",
+    "supply": "G F a & G F b & G(c -> X(!c U (a | b))) & G !u",
+    "gf2-persist": "G F a & G F b & F G !u",
+}
+#: Atoms that need at least one cell/state where they hold surely (F G a needs it).
+CERTAIN = {"fg-safe": ("a",)}
+
+
+@dataclass(frozen=True)
+class Task:
+    """One learning task: a model with its horizon set, an LTL task and its exact Pmax."""
+
+    name: str
+    family: str
+    origin: str  # "grid" | "random" | "bundled" | "mungojerrie"
+    model: PLMDP
+    task: str
+    pmax: float
+    product_states: int = 0
+
+
+# -- generation ---------------------------------------------------------------------------
+def _atoms(formula: str) -> tuple[str, ...]:
+    return parse(formula).atoms()
+
+
+def _pmax(model: PLMDP, formula: str) -> tuple[float, int]:
+    res = max_probability(model, formula)
+    return float(res.pmax), int(res.product.num_states)
+
+
+def _prob(rng: np.random.Generator, lo: float, hi: float) -> float:
+    return round(float(rng.uniform(lo, hi)), 3)
+
+
+def _hazard_prob(rng: np.random.Generator) -> float:
+    """Log-uniform in [0.01, 1]."""
+    return round(float(10.0 ** rng.uniform(-2.0, 0.0)), 3)
+
+
+def grid_doc(rng: np.random.Generator, family: str, name: str) -> dict[str, Any]:
+    """A random grid world (the TOML dict of :func:`ltlrl.models.grid.grid_from_dict`)."""
+    atoms = _atoms(FAMILIES[family])
+    rows, cols = (int(x) for x in rng.integers(5, 13, size=2))
+    wall: list[tuple[int, int]] = []
+    door = None
+    if "u" in atoms and rng.random() < WALL_SHARE:  # a wall whose one door is risky
+        if rng.random() < 0.5:
+            r = int(rng.integers(2, rows - 2))
+            wall = [(r, c) for c in range(cols)]
+        else:
+            c = int(rng.integers(2, cols - 2))
+            wall = [(r, c) for r in range(rows)]
+        door = wall.pop(int(rng.integers(len(wall))))
+    cells = [(r, c) for r in range(rows) for c in range(cols)
+             if (r, c) not in wall and (r, c) != door]
+    order = [cells[i] for i in rng.permutation(len(cells))]
+    n_obs = int(rng.integers(0, rows * cols // 12 + 1))
+    obstacles, free = wall + order[:n_obs], order[n_obs:]
+    start, free = free[0], free[1:]
+    labels: list[dict[str, Any]] = []
+    goal_cells: list[tuple[int, int]] = []
+    for atom in (a for a in atoms if a != "u"):
+        k = int(rng.integers(1, 4))
+        for j, cell in enumerate(free[:k]):
+            sure = (j == 0 and atom in CERTAIN.get(family, ())) or rng.random() < 0.3
+            labels.append({"cell": list(cell),
+                           "props": {atom: 1.0 if sure else _prob(rng, 0.5, 1.0)}})
+            goal_cells.append(cell)
+        free = free[k:]
+    if "u" in atoms:
+        for cell in free[:int(rng.integers(1, max(2, rows * cols // 10) + 1))]:
+            labels.append({"cell": list(cell), "props": {"u": _hazard_prob(rng)}})
+        if goal_cells and rng.random() < 0.25:  # a goal that is itself risky
+            cell = goal_cells[int(rng.integers(len(goal_cells)))]
+            labels.append({"cell": list(cell), "props": {"u": _prob(rng, 0.01, 0.1)}})
+        if door is not None:
+            labels.append({"cell": list(door), "props": {"u": _prob(rng, 0.01, 0.2)}})
+    return {"name": name, "rows": rows, "cols": cols, "start": list(start),
+            "slip": _prob(rng, 0.05, 0.3), "obstacles": [list(c) for c in obstacles],
+            "label": labels, "horizon": max(DEFAULT_TAU, 10 * (rows + cols)),
+            "task": FAMILIES[family]}
+
+
+def random_plmdp(rng: np.random.Generator, family: str, name: str) -> PLMDP:
+    """A random sparse PL-MDP: 10-60 states, 2-4 of 4 actions per state, 1-3 successors
+    per action; the first action of every state may follow one Hamiltonian cycle (so every
+    state reaches every other), some actions stay put surely; goal atoms on 1-4 states
+    (probability 0.5-1), hazards ``u`` on 5-10 % of the states; in half of the models up
+    to 10 % of the states are absorbing traps (no label, every action stays)."""
+    atoms = _atoms(FAMILIES[family])
+    n = int(rng.integers(10, 61))
+    order = [int(s) for s in rng.permutation(n)]
+    initial, rest = order[0], order[1:]
+    n_traps = int(rng.integers(1, n // 10 + 1)) if rng.random() < TRAP_SHARE else 0
+    traps, rest = set(rest[len(rest) - n_traps:]), rest[:len(rest) - n_traps]
+    hazards = rest[len(rest) - max(1, int(round(n * rng.uniform(0.05, 0.1)))):]
+    goals = rest[: len(rest) // 2]
+    cycle = rng.permutation(n)
+    after = np.empty(n, dtype=np.int64)
+    after[cycle] = np.roll(cycle, -1)
+    actions = ("a0", "a1", "a2", "a3")
+    choices: list[list[tuple[int, dict[int, float]]]] = []
+    for s in range(n):
+        acts = sorted(int(a) for a in rng.choice(4, size=int(rng.integers(2, 5)),
+                                                 replace=False))
+        state_choices = []
+        for j, a in enumerate(acts):
+            m = int(rng.integers(1, 4))
+            succ = [int(t) for t in rng.choice(n, size=m, replace=False)]
+            if j == 0 and int(after[s]) not in succ:
+                succ[0] = int(after[s])
+            if s in traps or (j == len(acts) - 1 and rng.random() < 0.25):
+                succ, m = [s], 1
+            probs = rng.dirichlet(np.ones(m))
+            state_choices.append((a, {t: float(p) for t, p in zip(succ, probs)}))
+        choices.append(state_choices)
+    props = tuple(sorted(atoms))
+    bit = {p: 1 << i for i, p in enumerate(props)}
+    holds: list[dict[str, float]] = [{} for _ in range(n)]
+    for atom in props:
+        if atom == "u":
+            for s in hazards:
+                holds[s]["u"] = _hazard_prob(rng)
+            continue
+        for j, s in enumerate(rng.choice(goals, size=min(len(goals), int(rng.integers(1, 5))),
+                                         replace=False)):
+            s = int(s)
+            sure = (j == 0 and atom in CERTAIN.get(family, ())) or rng.random() < 0.3
+            holds[s][atom] = 1.0 if sure else _prob(rng, 0.5, 1.0)
+            if j == 0 and atom in CERTAIN.get(family, ()):  # somewhere to stay for F G
+                a = choices[s][-1][0]
+                choices[s][-1] = (a, {s: 1.0})
+    labels: list[dict[int, float]] = []
+    for h in holds:
+        dist = {0: 1.0}
+        for atom, q in h.items():
+            new: dict[int, float] = {}
+            for mask, p in dist.items():
+                for m, w in ((mask, p * (1.0 - q)), (mask | bit[atom], p * q)):
+                    if w > 0:
+                        new[m] = new.get(m, 0.0) + w
+            dist = new
+        labels.append(dist)
+    model = build_plmdp([f"s{i}" for i in range(n)], actions, initial, choices, props, labels,
+                        task=FAMILIES[family], horizon=DEFAULT_TAU, name=name)
+    model.validate()
+    return model
+
+
+def _generated(seed: int, origin: str, per_family: int,
+               make: Callable[[np.random.Generator, str, str], PLMDP]) -> list[Task]:
+    """``per_family`` tasks with Pmax > 0 per family; each (family, index) its own stream."""
+    out = []
+    for f, family in enumerate(FAMILIES):
+        for i in range(per_family):
+            name = f"{origin}/{family}/{i}"
+            rng = np.random.default_rng([seed, ORIGINS.index(origin), f, i])
+            for _ in range(ATTEMPTS):
+                model = make(rng, family, name)
+                pmax, size = _pmax(model, FAMILIES[family])
+                if pmax > 0:
+                    out.append(Task(name, family, origin, model, FAMILIES[family], pmax, size))
+                    break
+            else:
+                print(f"  {name}: Pmax = 0 in {ATTEMPTS} draws, left out", file=sys.stderr)
+    return out
+
+
+def _grid_model(rng: np.random.Generator, family: str, name: str) -> PLMDP:
+    return grid_from_dict(grid_doc(rng, family, name), src=name, default_name=name)
+
+
+def _with_horizon(model: PLMDP) -> PLMDP:
+    return model if model.horizon else dataclasses.replace(model, horizon=DEFAULT_TAU)
+
+
+def bundled_tasks() -> list[Task]:
+    """The bundled examples with their own task and τ."""
+    out = []
+    for path in sorted([*EXAMPLES.glob("*.toml"), *EXAMPLES.glob("*.json")]):
+        model = _with_horizon(load_model(path))
+        if model.task is None:
+            continue
+        pmax, size = _pmax(model, model.task)
+        if pmax > 0:
+            out.append(Task(f"bundled/{path.stem}", "bundled", "bundled", model, model.task,
+                            pmax, size))
+    return out
+
+
+def _prism_state_bound(path: Path) -> int | None:
+    """Product of the variable ranges of a PRISM file (an upper bound on its states)."""
+    try:
+        import stormpy
+
+        stormpy.developer.set_log_level(stormpy.developer.LogLevel.OFF)
+        prog = stormpy.parse_prism_program(str(path), prism_compatibility=True)
+        bound = 1
+        for module in prog.modules:
+            for v in module.integer_variables:
+                bound *= (v.upper_bound_expression.evaluate_as_int()
+                          - v.lower_bound_expression.evaluate_as_int() + 1)
+            bound *= 2 ** len(module.boolean_variables)
+        return bound
+    except Exception:  # undefined constants, no stormpy, ...: let the loader decide
+        return None
+
+
+def mungojerrie_tasks(suite: Path = MUNGOJERRIE) -> list[Task]:
+    """Mungojerrie pairs that load, translate, have a product <= 20,000 states, Pmax > 0."""
+    csv_path = suite / "benchmarks.csv"
+    if not csv_path.is_file():
+        return []
+    with open(csv_path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    models: dict[str, PLMDP | None] = {}
+    out = []
+    for i, row in enumerate(rows):
+        path = suite / row["model"]
+        if row["model"] not in models:
+            bound = _prism_state_bound(path)
+            model = None
+            if bound is None or bound <= MJ_STATE_BOUND:
+                try:
+                    model = _with_horizon(load_model(path))
+                except ModelError:
+                    pass
+            models[row["model"]] = model
+        model = models[row["model"]]
+        if model is None:
+            continue
+        try:
+            atoms = _atoms(row["property"])
+            if any(a not in model.props for a in atoms):
+                continue
+            product = task_product(model, row["property"])
+        except Exception:  # not LTL, or not translatable by ltlrl
+            continue
+        if product.num_states > MAX_PRODUCT_STATES:
+            continue
+        pmax = float(max_probability_product(product).pmax)
+        if pmax > 0:
+            out.append(Task(f"mungojerrie/{path.stem}/{i}", "mungojerrie", "mungojerrie",
+                            model, row["property"], pmax, int(product.num_states)))
+    return out
+
+
+def generate(seed: int = 0) -> list[Task]:
+    """The whole suite, deterministic given ``seed``: grids, random PL-MDPs, bundled
+    examples, Mungojerrie pairs (in that order)."""
+    return [*_generated(seed, "grid", GRIDS_PER_FAMILY, _grid_model),
+            *_generated(seed, "random", RANDOMS_PER_FAMILY, random_plmdp),
+            *bundled_tasks(), *mungojerrie_tasks()]
+
+
+# -- running and scoring ------------------------------------------------------------------
+def recipe_settings(name: str) -> dict:
+    """The settings of a recipe, JSON-ready (KeyError for an unknown name)."""
+    import dataclasses
+
+    from ltlrl.learning import RECIPES
+
+    return dataclasses.asdict(RECIPES[name])
+
+
+def score(task: Task, result) -> float:
+    """Exact satisfaction probability of the learned greedy policy on ``task`` (the model
+    is read here, after learning, and only here)."""
+    from ltlrl.product import build_product
+    from ltlrl.verify import policy_probability_of_rows
+
+    product = build_product(task.model, result.spec.automaton, frontier=result.spec.frontier)
+    return policy_probability_of_rows(result.spec, product, result.policy)
+
+
+def run_one(task: Task, recipe: str, seed: int) -> dict:
+    """Learn ``task`` model-free with ``recipe`` and ``seed``; the run record
+    (``seconds``: wall time of ``learn()`` without numba compilation/cache loading)."""
+    import ltlrl
+
+    rec: dict[str, Any] = {"task": task.name, "family": task.family, "origin": task.origin,
+                           "recipe": recipe, "seed": seed, "pmax": task.pmax,
+                           "probability": None, "value": None, "value_error": None,
+                           "episodes": None, "steps": None, "seconds": None,
+                           "compile_seconds": None, "stop_reason": None, "success": False,
+                           "error": None}
+    t0 = time.perf_counter()
+    try:
+        # Model-free: the model is a simulator only (no verified stop, no checkpoints
+        # that read it); the returned policy is the learner's own choice.
+        result = ltlrl.learn(task.model, task.task, recipe, seed=seed, verify=False)
+        p = score(task, result)
+        compile_s = float(getattr(result, "compile_seconds", 0.0) or 0.0)
+        rec.update(probability=p, value=float(result.value),
+                   value_error=abs(float(result.value) - p), episodes=int(result.episodes),
+                   steps=int(result.steps),
+                   seconds=float(result.seconds) - compile_s, compile_seconds=compile_s,
+                   stop_reason=result.stop_reason,
+                   success=p >= SUCCESS_RATIO * task.pmax - 1e-9)
+    except Exception as exc:  # record and go on
+        rec.update(error=f"{type(exc).__name__}: {exc}", seconds=time.perf_counter() - t0)
+    return rec
+
+
+_WORKER_TASKS: list[Task] = []
+
+
+def _init_worker(tasks: list[Task]) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    _WORKER_TASKS[:] = tasks
+
+
+def _run_index(index: int, recipe: str, seed: int) -> dict:
+    return run_one(_WORKER_TASKS[index], recipe, seed)
+
+
+# -- summaries ----------------------------------------------------------------------------
+def summarise(runs: Sequence[dict]) -> dict:
+    """Success rate, steps/seconds quantiles, value accuracy, worst ratio of some runs."""
+    ok = [r for r in runs if r["error"] is None]
+
+    def q(key: str, pct: float) -> float | None:
+        vals = [r[key] for r in ok]
+        return float(np.percentile(vals, pct)) if vals else None
+
+    return {
+        "runs": len(runs), "errors": len(runs) - len(ok),
+        "success_rate": sum(r["success"] for r in runs) / len(runs) if runs else None,
+        "steps_median": q("steps", 50), "steps_p90": q("steps", 90),
+        "seconds_median": q("seconds", 50), "seconds_p90": q("seconds", 90),
+        "value_within": (sum(r["value_error"] <= VALUE_TOLERANCE for r in ok) / len(ok)
+                         if ok else None),
+        "worst_ratio": min((r["probability"] / r["pmax"] for r in ok), default=None),
+    }
+
+
+def summary_tables(runs: Sequence[dict]) -> dict:
+    """Per recipe: overall, per origin and per family summaries."""
+    out: dict[str, dict] = {}
+    for recipe in dict.fromkeys(r["recipe"] for r in runs):
+        mine = [r for r in runs if r["recipe"] == recipe]
+        out[recipe] = {
+            "all": summarise(mine),
+            "origin": {o: summarise([r for r in mine if r["origin"] == o])
+                       for o in dict.fromkeys(r["origin"] for r in mine)},
+            "family": {f: summarise([r for r in mine if r["family"] == f])
+                       for f in dict.fromkeys(r["family"] for r in mine)},
+        }
+    return out
+
+
+def _fmt(x: float | None, spec: str) -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def print_table(recipe: str, table: dict, runs: Sequence[dict], max_failures: int = 40) -> None:
+    """One table for a recipe, then its failing (task, seed) pairs."""
+    head = (f"{'group':<28}{'runs':>6}{'success':>9}{'steps med':>12}{'p90':>12}"
+            f"{'s med':>8}{'p90':>8}{'|U-p|<=.05':>11}{'worst p/Pmax':>13}{'errors':>7}")
+    print(f"\nrecipe {recipe} (success: p >= {SUCCESS_RATIO} Pmax; quantiles over runs "
+          "without error)")
+    print(head)
+    print("-" * len(head))
+    groups = [("all", table["all"])]
+    groups += [(f"origin {k}", v) for k, v in table["origin"].items()]
+    groups += [(f"family {k}", v) for k, v in table["family"].items()]
+    for name, s in groups:
+        print(f"{name:<28}{s['runs']:>6}{_fmt(s['success_rate'], '.0%'):>9}"
+              f"{_fmt(s['steps_median'], ',.0f'):>12}{_fmt(s['steps_p90'], ',.0f'):>12}"
+              f"{_fmt(s['seconds_median'], '.2f'):>8}{_fmt(s['seconds_p90'], '.2f'):>8}"
+              f"{_fmt(s['value_within'], '.0%'):>11}{_fmt(s['worst_ratio'], '.3f'):>13}"
+              f"{s['errors']:>7}")
+    failed: dict[str, list[dict]] = {}
+    for r in runs:
+        if r["recipe"] == recipe and not r["success"]:
+            failed.setdefault(r["task"], []).append(r)
+    if failed:
+        print(f"failing: {sum(map(len, failed.values()))} runs on {len(failed)} tasks "
+              "(task: seeds, p / Pmax or error)")
+        for name, rs in list(failed.items())[:max_failures]:
+            seeds = ",".join(str(r["seed"]) for r in rs)
+            what = "; ".join(r["error"][:60] if r["error"] else
+                             f"{r['probability']:.3f}/{r['pmax']:.3f}" for r in rs[:5])
+            print(f"  {name}: seeds {seeds}: {what}")
+        if len(failed) > max_failures:
+            print(f"  ... and {len(failed) - max_failures} more tasks")
+
+
+def _task_info(t: Task) -> dict:
+    return {"name": t.name, "family": t.family, "origin": t.origin, "task": t.task,
+            "pmax": t.pmax, "states": t.model.num_states, "product_states": t.product_states,
+            "tau": t.model.horizon}
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    return x if isinstance(x, str | int | float | bool | type(None)) else repr(x)
+
+
+def select(tasks: list[Task], families: Sequence[str] | None, origins: Sequence[str] | None,
+           limit: int | None) -> list[Task]:
+    """Filter by family and origin; ``limit``: that many tasks spread evenly over the rest."""
+    if families:
+        tasks = [t for t in tasks if t.family in families]
+    if origins:
+        tasks = [t for t in tasks if t.origin in origins]
+    if limit is not None and 0 < limit < len(tasks):
+        tasks = [tasks[i * len(tasks) // limit] for i in range(limit)]
+    return tasks
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--recipes", default="robust,paper", help="comma-separated recipe names")
+    ap.add_argument("--seeds", type=int, default=5, help="learning seeds 0..N-1 (default 5)")
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    ap.add_argument("--limit", type=int, default=None,
+                    help="only N tasks, spread evenly over the selected ones")
+    ap.add_argument("--family", nargs="+", action="extend", default=None,
+                    help=f"only these families ({', '.join(FAMILIES)}, bundled, mungojerrie)")
+    ap.add_argument("--origin", nargs="+", action="extend", default=None, choices=ORIGINS,
+                    help="only these origins")
+    ap.add_argument("--suite-seed", type=int, default=0, help="seed of the generator")
+    ap.add_argument("--list", action="store_true", help="print the tasks and exit")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "suite.json"))
+    args = ap.parse_args(argv)
+    recipes = [r.strip() for r in args.recipes.split(",") if r.strip()]
+    for r in recipes:
+        try:
+            recipe_settings(r)
+        except KeyError:
+            raise SystemExit(f"no recipe {r!r}") from None
+
+    known = {*FAMILIES, "bundled", "mungojerrie"}
+    if args.family and not set(args.family) <= known:
+        raise SystemExit(f"unknown family {sorted(set(args.family) - known)} "
+                         f"(have: {', '.join(sorted(known))})")
+
+    t0 = time.perf_counter()
+    try:
+        all_tasks = generate(args.suite_seed)
+    except KeyboardInterrupt:
+        print("\ninterrupted while generating the suite")
+        return 130
+    gen_seconds = time.perf_counter() - t0
+    tasks = select(all_tasks, args.family, args.origin, args.limit)
+    counts = {o: sum(t.origin == o for t in all_tasks) for o in ORIGINS}
+    print(f"generated {len(all_tasks)} tasks (seed {args.suite_seed}) in {gen_seconds:.1f} s: "
+          + ", ".join(f"{o} {n}" for o, n in counts.items())
+          + f"; {sum(t.pmax < 1 - 1e-9 for t in all_tasks)} with Pmax < 1; "
+          f"selected {len(tasks)}")
+    if args.list:
+        print(f"{'name':<34}{'family':<15}{'origin':<12}{'states':>7}{'product':>9}"
+              f"{'tau':>5}{'Pmax':>8}  task")
+        for t in tasks:
+            print(f"{t.name:<34}{t.family:<15}{t.origin:<12}{t.model.num_states:>7}"
+                  f"{t.product_states:>9}{t.model.horizon:>5}{t.pmax:>8.4f}  {t.task[:60]}")
+        return 0
+
+    runs: list[dict] = []
+    doc: dict[str, Any] = {
+        "benchmark": "suite", "command": sys.argv if argv is None else ["suite.py", *argv],
+        "suite_seed": args.suite_seed, "seeds": args.seeds, "recipes":
+        {r: _jsonable(recipe_settings(r)) for r in recipes},
+        "success": f"p >= {SUCCESS_RATIO} * pmax - 1e-9", "generation_seconds": gen_seconds,
+        "python": platform.python_version(), "machine": platform.machine(),
+        "tasks": [_task_info(t) for t in tasks], "complete": False,
+    }
+    index = {t.name: i for i, t in enumerate(tasks)}
+    last_write = [0.0]
+
+    def write(force: bool = False) -> None:
+        if force or time.perf_counter() - last_write[0] > 10.0:
+            order = sorted(runs, key=lambda r: (recipes.index(r["recipe"]), index[r["task"]],
+                                                r["seed"]))
+            atomic.write_json(args.out, {**doc, "summary": summary_tables(order),
+                                         "runs": order})
+            last_write[0] = time.perf_counter()
+
+    def done(rec: dict, total: int) -> None:
+        runs.append(rec)
+        n = sum(r["recipe"] == rec["recipe"] for r in runs)
+        if n % max(1, total // 20) == 0 or n == total:
+            ok = sum(r["success"] for r in runs if r["recipe"] == rec["recipe"])
+            print(f"  [{time.perf_counter() - t0:7.1f} s] {rec['recipe']}: {n}/{total} runs, "
+                  f"{ok} successes", flush=True)
+        write()
+
+    pool = (ProcessPoolExecutor(args.jobs, initializer=_init_worker, initargs=(tasks,))
+            if args.jobs > 1 else None)
+    interrupted = False
+    try:
+        for recipe in recipes:
+            jobs = [(i, seed) for i in range(len(tasks)) for seed in range(args.seeds)]
+            if pool is None:
+                for i, seed in jobs:
+                    rec = run_one(tasks[i], recipe, seed)
+                    if rec["stop_reason"] == "interrupted":  # learn() caught Ctrl-C
+                        raise KeyboardInterrupt
+                    done(rec, len(jobs))
+            else:
+                pending = {pool.submit(_run_index, i, recipe, seed) for i, seed in jobs}
+                while pending:
+                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for fut in finished:
+                        done(fut.result(), len(jobs))
+            write(force=True)
+    except KeyboardInterrupt:
+        interrupted = True
+        print("\ninterrupted: keeping the finished runs", flush=True)
+        if pool is not None:
+            workers = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for proc in workers:  # their current runs are lost anyway
+                proc.terminate()
+            pool = None
+    finally:
+        if pool is not None:
+            pool.shutdown()
+
+    doc["complete"] = not interrupted
+    doc["seconds"] = time.perf_counter() - t0
+    write(force=True)
+    order = sorted(runs, key=lambda r: (recipes.index(r["recipe"]), index[r["task"]], r["seed"]))
+    tables = summary_tables(order)
+    for recipe, table in tables.items():
+        print_table(recipe, table, order)
+    print(f"\ntotal {time.perf_counter() - t0:.1f} s; wrote {args.out}")
+    return 130 if interrupted else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

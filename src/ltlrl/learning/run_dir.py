@@ -1,0 +1,154 @@
+"""A run directory (``ltlrl learn --out DIR``): written once, read back for checks and plots.
+
+Files, each written atomically:
+
+* ``result.json``: the summary (the ``ltlrl learn --json`` fields, plus ``model``,
+  ``model_file``, ``task``, ``ldba``, ``frontier``, ``recipe``, ``learner``, ``seed``);
+* ``q.npz``: the Q-table, counts and greedy ``policy`` per key with each key's decoding
+  (``state``, ``label``, ``automaton_state``, ``frontier``), and ``best_policy`` when a
+  verified checkpoint was kept;
+* ``policy.csv``: the greedy action of every visited key, readable;
+* ``curves.csv`` (per episode) and ``checkpoints.csv`` (exact probabilities, if any);
+* ``checkpoint.npz``: the :class:`~.state.LearningState` for ``--resume``.
+
+:func:`read_run` reads a directory back as a :class:`Run`; :meth:`Run.spec_for` rebuilds
+the learner's structure on a model and refuses one that does not fit.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ltlrl.atomic import atomic_write
+from ltlrl.automata.degeneralize import degeneralize
+from ltlrl.automata.translation import task_automaton
+from ltlrl.learning.result import LearningResult
+from ltlrl.learning.spec import LearnerSpec
+from ltlrl.models.plmdp import PLMDP
+
+
+class RunDirError(ValueError):
+    """A run directory that cannot be read, or does not fit the model it is used with."""
+
+
+def _csv_bytes(header: list[str], rows) -> bytes:
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(header)
+    w.writerows(rows)
+    return buf.getvalue().encode()
+
+
+def write_run(out: Path, result: LearningResult, model: PLMDP, summary: dict) -> None:
+    """Write every file of the module docstring into ``out`` (created if missing)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    spec = result.spec
+    atomic_write(out / "result.json",
+                 lambda fh: fh.write((json.dumps(summary, indent=1) + "\n").encode()))
+    keys = np.arange(result.q.shape[0])
+    s, li, q, T = spec.decode(keys)
+
+    def write_q(fh):
+        extra = {} if result.best_policy is None else {"best_policy": result.best_policy}
+        np.savez_compressed(fh, q=result.q, counts=result.counts, policy=result.policy,
+                            state=s, label=spec.labels[li], automaton_state=q, frontier=T,
+                            **extra)
+
+    atomic_write(out / "q.npz", write_q)
+    visited = np.nonzero(result.counts.sum(axis=1) > 0)[0]
+
+    def policy_rows():
+        for k in visited:
+            label = "{" + ",".join(sorted(model.label_names(int(spec.labels[li[k]])))) + "}"
+            frontier = "{" + ",".join(str(i) for i in range(spec.acceptance_sets)
+                                      if T[k] >> i & 1) + "}"
+            yield [model.state_names[s[k]], label, int(q[k]), frontier,
+                   spec.action_name(int(s[k]), int(q[k]), int(result.policy[k])),
+                   f"{result.q[k, result.policy[k]]:.6g}"]
+
+    atomic_write(out / "policy.csv", lambda fh: fh.write(_csv_bytes(
+        ["state", "label", "automaton_state", "frontier", "action", "q_value"],
+        policy_rows())))
+    curves = ([i, int(a), f"{b:.6g}", int(c), f"{d:.8g}"] for i, (a, b, c, d) in enumerate(
+        zip(result.curve_steps, result.curve_reward, result.curve_accepting,
+            result.curve_value), start=1))
+    atomic_write(out / "curves.csv", lambda fh: fh.write(_csv_bytes(
+        ["episode", "steps", "reward", "accepting_steps", "value"], curves)))
+    if len(result.check_episode):
+        checks = ([int(e), int(st), f"{pr:.10g}"] for e, st, pr in zip(
+            result.check_episode, result.check_steps, result.check_probability))
+        atomic_write(out / "checkpoints.csv", lambda fh: fh.write(_csv_bytes(
+            ["episode", "steps", "policy_probability"], checks)))
+    result.state.save(out / "checkpoint.npz")  # atomic by itself
+
+
+@dataclass(frozen=True, eq=False)
+class Run:
+    """A run directory read back: its summary, Q-table and greedy policy."""
+
+    path: Path
+    summary: dict
+    q: np.ndarray        # (keys, width)
+    policy: np.ndarray   # greedy row entry per key
+    best_policy: np.ndarray | None
+
+    @property
+    def task(self) -> str:
+        return self.summary["task"]
+
+    def model_path(self) -> str | None:
+        """The recorded model file, as given to ``ltlrl learn`` or in absolute form,
+        whichever exists here (None if neither does)."""
+        for p in (self.summary.get("model"), self.summary.get("model_file")):
+            if p and Path(p).is_file():
+                return p
+        return None
+
+    def automaton(self, task=None):
+        """The automaton the run learned with (the recorded task, degeneralised if the
+        run used ``--ldba``), or of ``task`` if given."""
+        aut = task_automaton(self.task if task is None else task)
+        return degeneralize(aut) if self.summary.get("ldba") else aut
+
+    def spec_for(self, model: PLMDP, task=None) -> LearnerSpec:
+        """The learner's structure on ``model``; RunDirError if the saved policy does not
+        fit it (another model, task or product)."""
+        spec = LearnerSpec.build(model, self.automaton(task),
+                                 frontier=bool(self.summary.get("frontier", True)))
+        if self.q.shape != (spec.num_keys, spec.width) or self.policy.shape != (spec.num_keys,):
+            raise RunDirError(
+                f"the policy in {self.path} does not fit this model and task: it has "
+                f"{self.q.shape[0]:,} product keys x {self.q.shape[1]} actions, the model "
+                f"with task {self.task if task is None else task!r} has "
+                f"{spec.num_keys:,} x {spec.width}")
+        widths = spec.row_widths()
+        if (self.policy < 0).any() or (self.policy >= widths).any():
+            raise RunDirError(f"the policy in {self.path} picks actions this model does "
+                              "not have")
+        return spec
+
+
+def read_run(path: str | Path) -> Run:
+    """Read ``result.json`` and ``q.npz`` of a run directory (RunDirError if unreadable)."""
+    path = Path(path)
+    if not (path / "result.json").is_file() or not (path / "q.npz").is_file():
+        raise RunDirError(f"{path} holds no ltlrl learn result (result.json, q.npz)")
+    try:
+        summary = json.loads((path / "result.json").read_text())
+        summary["task"], summary["model"]  # noqa: B018 (must be present)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise RunDirError(f"cannot read {path / 'result.json'}: {exc}") from None
+    try:
+        with np.load(path / "q.npz", allow_pickle=False) as z:
+            q, policy = z["q"], z["policy"]
+            best = z["best_policy"] if "best_policy" in z else None
+    except (OSError, ValueError, KeyError) as exc:
+        raise RunDirError(f"cannot read {path / 'q.npz'}: {exc}") from None
+    return Run(path=path, summary=summary, q=q, policy=policy, best_policy=best)

@@ -1,0 +1,228 @@
+"""Typed settings of the training loop and of each learner: every default written once.
+
+A settings object is a frozen dataclass (CleanRL's ``Args`` is the model). Each field
+carries its help text, and the paper's symbol where it has one, in its metadata; the
+``ltlrl learn`` flags are derived from the fields (:func:`add_arguments`), and a recipe
+is a named instance (:data:`RECIPES`). Fields marked ``learning=True`` shape the learning
+process itself: a resumed run must agree on them.
+
+* :class:`Loop`: what the shared training loop (:mod:`.loop`) needs: the episode budget,
+  checkpoints, the verified stop (with a model) and the settled stop (without one).
+* :class:`QLearning`: the tabular Q-learner over the EP-MDP (:mod:`.qlearning`), with the
+  reward schemes of the paper, of Hahn et al. (ζ-reach) and of Shao & Kwiatkowska
+  (K-counter).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from ltlrl.learning.schedules import as_alpha, as_epsilon
+from ltlrl.product import PAPER_GAMMA_F, PAPER_R_F
+
+
+def setting(default: Any, help: str, *, symbol: str = "", learning: bool = False,
+            choices: tuple[str, ...] | None = None, flag_type: Any = None) -> Any:
+    """A settings field: its default and the text its command-line flag shows."""
+    meta = {"help": help, "symbol": symbol, "learning": learning, "choices": choices,
+            "flag_type": flag_type}
+    return field(default=default, metadata=meta)
+
+
+def _number_or_text(text: str) -> float | str:
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _optional_int(text: str) -> int | None:
+    return None if text.lower() in ("none", "model") else int(text)
+
+
+@dataclass(frozen=True)
+class Loop:
+    """Settings of the shared training loop (:func:`ltlrl.learning.loop.train`)."""
+
+    episodes: int = setting(50_000, "episode budget of a fresh run (a resumed run adds "
+                            "--episodes more, or finishes its own budget)")
+    check_every: int = setting(50, "look at the greedy policy every N episodes: its exact "
+                               "probability when a verifier is given, and the settled "
+                               "stop rule")
+    target: float | None = setting(0.99, "stop once a checkpoint's exact probability "
+                                   "reaches TARGET · Pmax (needs the model; 0: never)",
+                                   flag_type=float)
+    settle: int = setting(0, "stop once the greedy policy, on the keys it reaches, has "
+                          "not changed for SETTLE checkpoints in a row (0: never)")
+
+    def replace(self, **changes: Any) -> Loop:
+        """A copy with some fields changed (unknown names raise TypeError)."""
+        return dataclasses.replace(self, **changes)
+
+    def validate(self) -> None:
+        """ValueError on settings that cannot work."""
+        if self.episodes < 0:
+            raise ValueError("episodes must be >= 0")
+        if self.check_every is not None and self.check_every < 0:
+            raise ValueError("check_every must be >= 0 (0 or None: only at the end)")
+        if self.target is not None and not 0.0 < self.target <= 1.0:
+            raise ValueError(f"target must lie in (0, 1] (0 or None: never), not {self.target}")
+        if self.settle < 0:
+            raise ValueError("settle must be >= 0")
+
+
+@dataclass(frozen=True)
+class QLearning(Loop):
+    """Q-learning over the EP-MDP (the paper's Algorithm 2 and its variants).
+
+    The defaults are the ``"robust"`` recipe; ``RECIPES["paper"]`` is Algorithm 2 as
+    published. Reward schemes (``reward``): ``discount``, the paper's eqs. 6-7 (an
+    accepting step earns 1 - r_F and is discounted by r_F, every other step by γ_F);
+    ``zeta-reach``, Hahn et al. (an accepting step ends the episode with reward 1 with
+    probability 1 - ζ); ``k-counter``, Shao & Kwiatkowska (the k-th accepting step of
+    an episode earns U (min(k, K) + 1) / (K + 1) and is discounted by 1 minus that).
+    """
+
+    reward: str = setting("discount", "reward scheme: discount (the paper's eqs. 6-7), "
+                          "zeta-reach (Hahn et al. 2019), k-counter (Shao & Kwiatkowska "
+                          "2023)", learning=True,
+                          choices=("discount", "zeta-reach", "k-counter"))
+    r_f: float = setting(0.9999, "reward 1 - r_F and discount r_F of an accepting step "
+                         "(discount scheme)", symbol="r_F", learning=True)
+    gamma_f: float = setting(1 - 1e-8, "discount of every other step", symbol="γ_F",
+                             learning=True)
+    zeta: float = setting(0.99, "probability that an accepting step does not end the "
+                          "episode (zeta-reach)", symbol="ζ", learning=True)
+    kc_u: float = setting(0.1, "largest reward of an accepting step (k-counter)",
+                          symbol="U", learning=True)
+    kc_k: int = setting(10, "accepting steps after which the reward stops growing "
+                        "(k-counter)", symbol="K", learning=True)
+    epsilon: float | str = setting(0.1, "exploration: 'inverse' (1/episode), "
+                                   "'exponential:START,DECAY,MIN' or a constant",
+                                   symbol="ε", learning=True, flag_type=_number_or_text)
+    alpha: float | str = setting("exponential:0.1,0.9998,0.001", "learning rate: 'inverse' "
+                                 "(1/Count), 'power:W', 'exponential:START,DECAY,MIN' (per "
+                                 "episode) or a constant", symbol="α", learning=True,
+                                 flag_type=_number_or_text)
+    q_init: float = setting(0.5, "initial value of every Q entry", symbol="Q_0",
+                            learning=True)
+    counterfactual: bool = setting(True, "update every reachable (q, T) from each sampled "
+                                   "MDP transition", learning=True)
+    frontier: bool = setting(True, "learn on the E-LDGBA product (with the frontier T)",
+                             learning=True)
+    steps: int | None = setting(None, "episode length τ (default: the model's horizon)",
+                                symbol="τ", learning=True, flag_type=_optional_int)
+    reset_on_accept: bool = setting(False, "count τ from the last accepting step instead "
+                                    "of the episode's start", learning=True)
+    max_steps_factor: int = setting(10, "with reset-on-accept, end an episode after "
+                                    "this many times τ steps in all", learning=True)
+    tolerance: float = setting(0.0, "converged when U(x0) moved by less than TOLERANCE · "
+                               "U(x0) over --window episodes (0: never)")
+    window: int = setting(1000, "convergence window in episodes")
+
+    def validate(self) -> None:
+        super().validate()
+        if not (0.0 < self.r_f < 1.0 and 0.0 < self.gamma_f <= 1.0):
+            raise ValueError("need 0 < r_F < 1 and 0 < γ_F <= 1")
+        if self.reward not in ("discount", "zeta-reach", "k-counter"):
+            raise ValueError(f"unknown reward scheme {self.reward!r}")
+        if not 0.0 <= self.zeta < 1.0:
+            raise ValueError("need 0 <= ζ < 1")
+        if not (0.0 < self.kc_u < 1.0 and self.kc_k >= 0):
+            raise ValueError("need 0 < U < 1 and K >= 0")
+        if self.window < 1:
+            raise ValueError("window must be >= 1")
+        if self.steps is not None and self.steps < 1:
+            raise ValueError(f"the episode length τ (steps) must be at least 1, not "
+                             f"{self.steps}")
+        if self.max_steps_factor < 1:
+            raise ValueError("max_steps_factor must be >= 1")
+        as_epsilon(self.epsilon)
+        as_alpha(self.alpha)
+
+
+#: Named settings. ``robust`` is the default; ``paper`` Algorithm 2 as published;
+#: ``zeta-reach`` Mungojerrie's default learner (Hahn et al., TACAS 2019); ``kc`` the
+#: K-counter learner of Shao & Kwiatkowska (IJCAI 2023).
+RECIPES: dict[str, QLearning] = {
+    "robust": QLearning(),
+    "paper": QLearning(r_f=PAPER_R_F, gamma_f=PAPER_GAMMA_F, epsilon="inverse", alpha="inverse",
+                       q_init=0.0, counterfactual=False, target=None, tolerance=1e-3,
+                       episodes=2000),
+    "zeta-reach": QLearning(reward="zeta-reach", zeta=0.99, gamma_f=0.99999, epsilon=0.1,
+                            alpha=0.1, q_init=0.0, counterfactual=False,
+                            reset_on_accept=True),
+    "kc": QLearning(reward="k-counter", kc_u=0.1, kc_k=10, gamma_f=0.99, q_init=0.2,
+                    epsilon=0.1, alpha=0.1, counterfactual=True, steps=300,
+                    reset_on_accept=True),
+}
+
+
+def resolve(recipe: str | Loop | None = None, **overrides: Any) -> Loop:
+    """A settings object: a recipe (its name, an instance, or None for the default
+    ``robust``) with ``overrides`` applied (field names; TypeError for unknown ones)."""
+    if recipe is None:
+        base: Loop = RECIPES["robust"]
+    elif isinstance(recipe, str):
+        if recipe not in RECIPES:
+            raise ValueError(f"no recipe {recipe!r} (have: {', '.join(RECIPES)})")
+        base = RECIPES[recipe]
+    else:
+        base = recipe
+    names = {f.name for f in dataclasses.fields(base)}
+    unknown = sorted(set(overrides) - names)
+    if unknown:
+        raise TypeError(f"unknown learning setting(s) {', '.join(unknown)} for "
+                        f"{type(base).__name__} (have: {', '.join(sorted(names))})")
+    out = dataclasses.replace(base, **overrides)
+    out.validate()
+    return out
+
+
+def learning_fields(settings: Loop) -> dict[str, Any]:
+    """The fields marked ``learning=True``, JSON-ready (schedules by their description)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(settings):
+        if f.metadata.get("learning"):
+            value = getattr(settings, f.name)
+            if f.name == "epsilon":
+                value = as_epsilon(value).describe()
+            elif f.name == "alpha":
+                value = as_alpha(value).describe()
+            out[f.name] = value
+    return out
+
+
+# -- the command line --------------------------------------------------------------------
+def add_arguments(parser: argparse.ArgumentParser, cls: type[Loop] = QLearning) -> None:
+    """One ``--flag`` per field of ``cls`` (default None: the recipe's value applies),
+    with the field's help, symbol and the default recipe's value."""
+    defaults = cls()
+    for f in dataclasses.fields(cls):
+        flag = "--" + f.name.replace("_", "-")
+        meta = f.metadata
+        default = getattr(defaults, f.name)
+        sym = f"{meta['symbol']}: " if meta.get("symbol") else ""
+        help_ = f"{sym}{meta['help']} (default {default})".replace("%", "%%")
+        if isinstance(default, bool):
+            parser.add_argument(flag, dest=f.name, action=argparse.BooleanOptionalAction,
+                                default=None, help=help_)
+            continue
+        kind = meta.get("flag_type") or type(default)
+        parser.add_argument(flag, dest=f.name, type=kind, default=None,
+                            choices=meta.get("choices"), help=help_, metavar=f.name.upper())
+
+
+def overrides_from(args: argparse.Namespace, cls: type[Loop] = QLearning) -> dict[str, Any]:
+    """The fields given on the command line (the flags of :func:`add_arguments`)."""
+    out = {}
+    for f in dataclasses.fields(cls):
+        value = getattr(args, f.name, None)
+        if value is not None:
+            out[f.name] = value
+    if out.get("target") == 0:
+        out["target"] = None
+    return out

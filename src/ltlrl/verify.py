@@ -1,0 +1,52 @@
+"""Exact verification of learned policies, for a caller that knows the model.
+
+The learning layer never reads a model's probabilities; this module does, through the
+exact analysis: :class:`ExactVerifier` scores a learner's greedy policy (row entries per
+key) on the EP-MDP, :func:`learn` is :func:`ltlrl.learning.learn` with that verifier
+(``ltlrl.learn``), and :func:`policy_probability_of_rows` scores a saved policy, e.g. one
+read back from a run directory.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ltlrl.analysis import max_probability_product, policy_probability_product
+from ltlrl.learning import LearnerSpec, LearningResult
+from ltlrl.learning import learn as learn_from_samples
+from ltlrl.models.plmdp import PLMDP
+from ltlrl.product import EPMDP, build_product
+
+
+class ExactVerifier:
+    """Exact Pmax of ``model`` and the exact probability of any greedy policy of a learner
+    with structure ``spec`` (the product is built once)."""
+
+    def __init__(self, model: PLMDP, spec: LearnerSpec, product: EPMDP | None = None):
+        self.spec = spec
+        self.product = product if product is not None else build_product(
+            model, spec.automaton, frontier=spec.frontier)
+        self.result = max_probability_product(self.product)  # Pmax, optimal strategy
+        self.pmax = float(self.result.pmax)
+
+    def __call__(self, rows: np.ndarray) -> float:
+        return policy_probability_of_rows(self.spec, self.product, rows)
+
+
+def policy_probability_of_rows(spec: LearnerSpec, product: EPMDP, rows: np.ndarray) -> float:
+    """Exact satisfaction probability of the memoryless policy ``rows`` (a row entry per
+    key of ``spec``) on ``product``."""
+    return float(policy_probability_product(product, spec.product_policy(product, rows)))
+
+
+def learn(model: PLMDP, task=None, recipe=None, *, verify: bool = True,
+          **kwargs: Any) -> LearningResult:
+    """:func:`ltlrl.learning.learn`; with ``verify`` (the default) the model is also used
+    to compute Pmax and the exact probability of the greedy policy at checkpoints, and
+    ``target`` may stop the run. ``verify=False``: the model is a simulator only."""
+    if verify:
+        truth = kwargs["simulator"].model if kwargs.get("simulator") is not None else model
+        kwargs["verify"] = lambda spec: ExactVerifier(truth, spec)
+    return learn_from_samples(model, task, recipe, **kwargs)
