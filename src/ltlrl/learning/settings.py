@@ -152,12 +152,15 @@ RECIPES: dict[str, QLearning] = {
     "paper": QLearning(r_f=PAPER_R_F, gamma_f=PAPER_GAMMA_F, epsilon="inverse", alpha="inverse",
                        q_init=0.0, counterfactual=False, target=None, tolerance=1e-3,
                        episodes=2000),
+    # Mungojerrie 1.0's defaults: 20,000 episodes of 30 steps counted since the last
+    # acceptance, discount 0.99999.
     "zeta-reach": QLearning(reward="zeta-reach", zeta=0.99, gamma_f=0.99999, epsilon=0.1,
-                            alpha=0.1, q_init=0.0, counterfactual=False,
-                            reset_on_accept=True),
+                            alpha=0.1, q_init=0.0, counterfactual=False, steps=30,
+                            reset_on_accept=True, episodes=20_000, target=None),
+    # Episodes end after 300 steps without acceptance; Q_0 = 2U.
     "kc": QLearning(reward="k-counter", kc_u=0.1, kc_k=10, gamma_f=0.99, q_init=0.2,
                     epsilon=0.1, alpha=0.1, counterfactual=True, steps=300,
-                    reset_on_accept=True),
+                    reset_on_accept=True, episodes=10_000, target=None),
 }
 
 
