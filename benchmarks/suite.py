@@ -460,6 +460,33 @@ def print_table(recipe: str, table: dict, runs: Sequence[dict], max_failures: in
             print(f"  ... and {len(failed) - max_failures} more tasks")
 
 
+def comparison(runs: Sequence[dict]) -> None:
+    """One line per recipe: the numbers the issue compares recipes by."""
+    print(f"\n{'recipe':<14}{'runs':>6}{'tasks':>7}{'success':>9}{'steps med':>12}"
+          f"{'p90':>12}{'s med':>8}{'p90':>8}{'|U-p|<=.05':>11}")
+    for recipe in dict.fromkeys(r["recipe"] for r in runs):
+        mine = [r for r in runs if r["recipe"] == recipe]
+        s = summarise(mine)
+        print(f"{recipe:<14}{s['runs']:>6}{len({r['task'] for r in mine}):>7}"
+              f"{_fmt(s['success_rate'], '.1%'):>9}{_fmt(s['steps_median'], ',.0f'):>12}"
+              f"{_fmt(s['steps_p90'], ',.0f'):>12}{_fmt(s['seconds_median'], '.2f'):>8}"
+              f"{_fmt(s['seconds_p90'], '.2f'):>8}{_fmt(s['value_within'], '.0%'):>11}")
+
+
+def report(paths: Sequence[str]) -> int:
+    """Print the tables of saved result files (runs of the same recipe merged)."""
+    import json
+
+    runs: list[dict] = []
+    for path in paths:
+        runs += json.loads(Path(path).read_text())["runs"]
+    tables = summary_tables(runs)
+    for recipe, table in tables.items():
+        print_table(recipe, table, runs, max_failures=10)
+    comparison(runs)
+    return 0
+
+
 def _task_info(t: Task) -> dict:
     return {"name": t.name, "family": t.family, "origin": t.origin, "task": t.task,
             "pmax": t.pmax, "states": t.model.num_states, "product_states": t.product_states,
@@ -500,7 +527,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--suite-seed", type=int, default=0, help="seed of the generator")
     ap.add_argument("--list", action="store_true", help="print the tasks and exit")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "suite.json"))
+    ap.add_argument("--report", nargs="+", metavar="JSON",
+                    help="print the tables of saved results (merged) and exit")
     args = ap.parse_args(argv)
+    if args.report:
+        return report(args.report)
     recipes = [r.strip() for r in args.recipes.split(",") if r.strip()]
     for r in recipes:
         try:

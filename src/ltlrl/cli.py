@@ -175,15 +175,35 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _settings_classes() -> tuple:
+    from ltlrl.learning.settings import ModelBased, QLearning
+
+    return (QLearning, ModelBased)
+
+
 def _cmd_learn(args: argparse.Namespace) -> int:
     from ltlrl.learning import settings as learning_settings
     from ltlrl.verify import learn
 
     model = _load_model(args.model, args.const)
     task = _task_of(model, args.ltl, args.model)
+    recipe_name = args.recipe
+    if args.learner is not None:
+        implied = {"q-learning": "robust", "model-based": "model-based"}[args.learner]
+        if recipe_name is None:
+            recipe_name = implied
+        elif (recipe_name == "model-based") != (args.learner == "model-based"):
+            raise UsageError(f"--recipe {recipe_name} is not a recipe of the "
+                             f"{args.learner} learner")
+    recipe_name = recipe_name or "robust"
+    cls = type(learning_settings.RECIPES[recipe_name])
+    foreign = learning_settings.foreign_flags(args, cls, _settings_classes())
+    if foreign:
+        raise UsageError(f"{', '.join(foreign)} {'does' if len(foreign) == 1 else 'do'} "
+                         f"not apply to recipe {recipe_name} ({cls.__name__} settings)")
     try:
-        options = learning_settings.overrides_from(args)
-        recipe = learning_settings.resolve(args.recipe, **options)
+        options = learning_settings.overrides_from(args, cls)
+        recipe = learning_settings.resolve(recipe_name, **options)
     except (ValueError, TypeError) as exc:
         raise UsageError(str(exc)) from None
     if recipe.steps is None and model.horizon is None:
@@ -240,7 +260,7 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         "episodes": int(result.episodes), "steps": int(result.steps),
         "steps_per_second": float(result.steps_per_second),
         "seconds": round(float(result.seconds), 6), "stop_reason": result.stop_reason,
-        "seed": args.seed, "recipe": args.recipe, "learner": result.learner,
+        "seed": args.seed, "recipe": recipe_name, "learner": result.learner,
         "ldba": bool(args.ldba), "frontier": bool(result.spec.frontier),
         "verified": not args.no_verify, "acceptance_sets": int(result.spec.acceptance_sets),
     }
@@ -329,21 +349,26 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=_cmd_check)
     lp = sub.add_parser("learn", help="Q-learning of a task (the paper's Algorithm 2), verified",
                         description="Learn a policy for an LTL task on MODEL by Q-learning over "
-                        "the EP-MDP; when the model is known, report the exact probability of "
-                        "the learned policy beside Pmax.")
+                        "the EP-MDP (or, with --recipe model-based, by exploring and planning "
+                        "on the learner's own estimate); when the model is known, report the "
+                        "exact probability of the learned policy beside Pmax.")
     lp.add_argument("model", metavar="MODEL")
     lp.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
-    from ltlrl.learning.settings import RECIPES, add_arguments
+    from ltlrl.learning.settings import RECIPES, ModelBased, QLearning, add_arguments
     lp.add_argument("--seed", type=int, default=0)
     lp.add_argument("--out", metavar="DIR", help="write result.json, policy.csv, q.npz, "
                     "curves.csv and a checkpoint here")
     lp.add_argument("--resume", metavar="DIR", help="continue the run saved in DIR")
     lp.add_argument("--json", action="store_true", help="machine-readable summary")
-    lp.add_argument("--recipe", choices=list(RECIPES), default="robust",
+    lp.add_argument("--recipe", choices=list(RECIPES), default=None,
                     help="named settings, each flag below overriding one of them: robust "
                     "(default), paper (Algorithm 2 as published: r_F 0.99, γ_F 0.9999, ε "
                     "1/episode, α 1/Count, Q 0, 2000 episodes), zeta-reach (Hahn et al. "
-                    "2019), kc (Shao & Kwiatkowska 2023)")
+                    "2019), kc (Shao & Kwiatkowska 2023), model-based (explore, then plan "
+                    "exactly on the learner's own estimate)")
+    lp.add_argument("--learner", choices=["q-learning", "model-based"], default=None,
+                    help="the learner: q-learning (recipes robust, paper, zeta-reach, kc) or "
+                    "model-based (same as --recipe model-based)")
     lp.add_argument("--ldba", action="store_true",
                     help="learn with the degeneralised LDBA (one accepting set) instead of "
                     "the E-LDGBA, for the reward-density comparison")
@@ -351,7 +376,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="treat the model as a simulator only: no exact probabilities, no "
                     "verified stop; the policy returned is the learner's own choice")
     settings_group = lp.add_argument_group("learning settings (default: the recipe's)")
-    add_arguments(settings_group)
+    shared = add_arguments(settings_group, QLearning)
+    mb_group = lp.add_argument_group("model-based learner settings (--recipe model-based)")
+    add_arguments(mb_group, ModelBased, skip=shared)
     lp.add_argument("--const", metavar="N=V,...", help="PRISM constants")
     lp.add_argument("--quiet", action="store_true", help="no progress bar")
     lp.set_defaults(func=_cmd_learn)

@@ -4,7 +4,9 @@ The learning layer never reads a model's probabilities; this module does, throug
 exact analysis: :class:`ExactVerifier` scores a learner's greedy policy (row entries per
 key) on the EP-MDP, :func:`learn` is :func:`ltlrl.learning.learn` with that verifier
 (``ltlrl.learn``), and :func:`policy_probability_of_rows` scores a saved policy, e.g. one
-read back from a run directory.
+read back from a run directory. :func:`exact_plan` is the planner of the model-based
+learner: the exact optimal strategy of the learner's *own estimate* (it reads nothing of
+the true model, so :func:`learn` passes it with ``verify=False`` too).
 """
 
 from __future__ import annotations
@@ -41,11 +43,31 @@ def policy_probability_of_rows(spec: LearnerSpec, product: EPMDP, rows: np.ndarr
     return float(policy_probability_product(product, spec.product_policy(product, rows)))
 
 
+def exact_plan(estimate: PLMDP, spec: LearnerSpec) -> tuple[np.ndarray, float]:
+    """The optimal memoryless strategy of ``estimate``'s EP-MDP as row entries per key of
+    ``spec`` (0 for keys the product does not reach), and the estimate's Pmax from x0:
+    the :data:`~ltlrl.learning.model_based.Planner` contract."""
+    product = build_product(estimate, spec.automaton, frontier=spec.frontier)
+    res = max_probability_product(product)
+    real = product.state_key >= 0
+    if np.array_equal(product.embedded.labels, spec.labels):
+        keys = product.state_key[real]
+    else:  # the estimate lacks labels never observed: same keys, other numbering
+        li = np.searchsorted(spec.labels, product.state_label[real])
+        keys = spec.encode(product.state_s[real], li, product.state_q[real],
+                           product.state_T[real])
+    rows = np.zeros(spec.num_keys, dtype=np.int32)
+    rows[keys] = (res.strategy - product.choice_ptr[:-1])[real]
+    return rows, float(res.pmax)
+
+
 def learn(model: PLMDP, task=None, recipe=None, *, verify: bool = True,
           **kwargs: Any) -> LearningResult:
     """:func:`ltlrl.learning.learn`; with ``verify`` (the default) the model is also used
     to compute Pmax and the exact probability of the greedy policy at checkpoints, and
-    ``target`` may stop the run. ``verify=False``: the model is a simulator only."""
+    ``target`` may stop the run. ``verify=False``: the model is a simulator only. The
+    planner of the model-based learner is :func:`exact_plan` unless ``plan`` is given."""
+    kwargs.setdefault("plan", exact_plan)
     if verify:
         truth = kwargs["simulator"].model if kwargs.get("simulator") is not None else model
         kwargs["verify"] = lambda spec: ExactVerifier(truth, spec)

@@ -8,6 +8,9 @@
   Ctrl-C, resume), and the :class:`Learner` / :class:`Verifier` interfaces.
 * :mod:`.qlearning` – :class:`QLearner`, the paper's Algorithm 2 and its variants, over
   the numba kernel :mod:`.kernel`.
+* :mod:`.model_based` – :class:`ModelBasedLearner` (settings :class:`ModelBased`, recipe
+  ``"model-based"``): directed exploration, then a plan on its own estimate by an
+  injected planner (``learn(..., plan=...)``).
 * :class:`Simulator` – samples s' ~ p_S and l' ~ p_L; the only reader of probabilities.
 * :class:`LearnerSpec` – what the learner knows: MDP structure, its embedded automaton
   (:mod:`ltlrl.embedded`), the keys (s, l, q, T) of its dense Q-table.
@@ -24,16 +27,18 @@ to ``spec.jump_to[spec.jump_ptr[q] + u - A(s)]``.
 
 from ltlrl.learning.api import LEARNERS, learn
 from ltlrl.learning.loop import STOP_REASONS, Learner, Progress, Verifier, train
+from ltlrl.learning.model_based import ModelBasedLearner, Planner
 from ltlrl.learning.qlearning import QLearner
 from ltlrl.learning.result import LearningResult
 from ltlrl.learning.schedules import Alpha, Epsilon, as_alpha, as_epsilon
-from ltlrl.learning.settings import RECIPES, Loop, QLearning, resolve
+from ltlrl.learning.settings import RECIPES, Loop, ModelBased, QLearning, resolve
 from ltlrl.learning.simulator import Simulator
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.learning.state import LearningState
 
 __all__ = [
     "LEARNERS", "RECIPES", "STOP_REASONS", "Alpha", "Epsilon", "Learner", "LearnerSpec",
-    "LearningResult", "LearningState", "Loop", "Progress", "QLearner", "QLearning",
-    "Simulator", "Verifier", "as_alpha", "as_epsilon", "learn", "resolve", "train",
+    "LearningResult", "LearningState", "Loop", "ModelBased", "ModelBasedLearner", "Planner",
+    "Progress", "QLearner", "QLearning", "Simulator", "Verifier", "as_alpha", "as_epsilon",
+    "learn", "resolve", "train",
 ]

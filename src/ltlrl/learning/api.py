@@ -68,16 +68,18 @@ from typing import Any
 from ltlrl.automata import task_automaton
 from ltlrl.automata.ldgba import LDGBA
 from ltlrl.learning.loop import Progress, Verifier, train
+from ltlrl.learning.model_based import ModelBasedLearner, Planner
 from ltlrl.learning.qlearning import QLearner
 from ltlrl.learning.result import LearningResult
-from ltlrl.learning.settings import Loop, QLearning, resolve
+from ltlrl.learning.settings import Loop, ModelBased, QLearning, resolve
 from ltlrl.learning.simulator import Simulator
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.learning.state import LearningState
 from ltlrl.models.plmdp import PLMDP
 
 #: The learners, by the settings class that configures them.
-LEARNERS: dict[type[Loop], Callable[..., Any]] = {QLearning: QLearner}
+LEARNERS: dict[type[Loop], Callable[..., Any]] = {QLearning: QLearner,
+                                                   ModelBased: ModelBasedLearner}
 
 
 def _task_id(task, aut: LDGBA) -> str:
@@ -102,7 +104,8 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
           verify: Callable[[LearnerSpec], Verifier] | None = None,
           chunk: int | None = None, callback: Callable[[Progress], object] | None = None,
           resume: LearningState | LearningResult | str | os.PathLike[str] | None = None,
-          simulator: Simulator | None = None, **overrides: Any) -> LearningResult:
+          simulator: Simulator | None = None, plan: Planner | None = None,
+          **overrides: Any) -> LearningResult:
     """Learn a policy for ``task`` on ``model`` from samples.
 
     Parameters
@@ -128,6 +131,10 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
         to continue (the learning settings must agree; ValueError otherwise).
     simulator: a custom :class:`Simulator` (e.g. of another model with the same
         structure).
+    plan: the planner of a model-based learner (:data:`~.model_based.Planner`: the
+        estimate's optimal rows and Pmax; :func:`ltlrl.verify.exact_plan`, which
+        ``ltlrl.learn`` passes); it sees only the learner's own estimate. Other learners
+        ignore it; the model-based learner raises ValueError without it.
     """
     cfg = resolve(recipe, **overrides)
     if task is None:
@@ -155,7 +162,7 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
     make = LEARNERS.get(type(cfg))
     if make is None:
         raise TypeError(f"no learner for settings of type {type(cfg).__name__}")
-    learner = make(spec, sim, cfg, int(tau), identity, _resolve_state(resume))
+    learner = make(spec, sim, cfg, int(tau), identity, _resolve_state(resume), plan=plan)
     verifier = verify(spec) if verify is not None else None
     state = learner.state
     return train(learner, cfg, budget=cfg.episodes, verifier=verifier, chunk=chunk,

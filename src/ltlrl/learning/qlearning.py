@@ -34,13 +34,15 @@ class QLearner:
     """Tabular Q-learning over the keys of ``spec`` with samples from ``simulator``.
 
     ``tau`` is the episode length τ (``settings.steps`` or the model's horizon),
-    ``identity`` what else a resumed state must agree on (task, model, seed).
+    ``identity`` what else a resumed state must agree on (task, model, seed); ``plan``
+    (the planner a model-based learner takes) is ignored.
     """
 
     name = "q-learning"
 
     def __init__(self, spec: LearnerSpec, simulator: Simulator, settings: QLearning,
-                 tau: int, identity: dict, state: LearningState | None = None):
+                 tau: int, identity: dict, state: LearningState | None = None,
+                 plan: object = None):
         self.spec, self.sim, self.settings, self.tau = spec, simulator, settings, int(tau)
         self.eps = as_epsilon(settings.epsilon)
         self.alp = as_alpha(settings.alpha)

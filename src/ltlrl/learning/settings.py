@@ -11,12 +11,16 @@ process itself: a resumed run must agree on them.
 * :class:`QLearning`: the tabular Q-learner over the EP-MDP (:mod:`.qlearning`), with the
   reward schemes of the paper, of Hahn et al. (ζ-reach) and of Shao & Kwiatkowska
   (K-counter).
+* :class:`ModelBased`: the model-based learner (:mod:`.model_based`): directed
+  exploration until every relevant choice has enough samples, then an exact plan on its
+  own estimate of the model.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+from collections.abc import Collection, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -144,10 +148,65 @@ class QLearning(Loop):
         as_alpha(self.alpha)
 
 
+@dataclass(frozen=True)
+class ModelBased(Loop):
+    """The model-based learner (:mod:`.model_based`): explore with a count-optimistic
+    table Qx until every choice it needs has ``m`` samples, plan exactly on its own
+    estimate, escalate to ``m2`` samples everywhere if the estimate's Pmax is below 1,
+    top up the plan's choices to ``m2`` samples, re-plan; stop when nothing is short.
+
+    Its own stop (``converged``) ends a run; the loop's ``episodes`` budget is only a cap.
+    """
+
+    m: int = setting(50, "samples of an MDP choice before it counts as known (first "
+                     "exploration)", symbol="m", learning=True)
+    m2: int = setting(200, "samples of each choice the plan uses (top-up), and of every "
+                      "choice after an escalation", symbol="m2", learning=True)
+    escalate: bool = setting(True, "once, if the estimate's Pmax is below 1, require m2 "
+                             "samples of every choice and explore again", learning=True)
+    xcap: int = setting(3, "Gauss-Seidel sweeps of Qx before an episode that follows a "
+                        "choice becoming known", learning=True)
+    xtol: float = setting(1e-6, "those sweeps stop early once no entry moves by more",
+                          learning=True)
+    quiet_episodes: int = setting(30, "episodes in a row without an unknown choice that end an "
+                         "exploration phase (after a full solve of Qx)", learning=True)
+    solve_tol: float = setting(1e-9, "a full solve of Qx sweeps until no entry moves by "
+                               "more", learning=True)
+    solve_sweeps: int = setting(5000, "at most this many sweeps in a full solve",
+                                learning=True)
+    gamma_x: float = setting(0.95, "discount of the exploration table Qx", symbol="γ_x",
+                             learning=True)
+    max_rounds: int = setting(20, "at most this many plan rounds", learning=True)
+    max_outcomes: int = setting(64, "distinct outcomes (s', l') stored per choice",
+                                learning=True)
+    steps: int | None = setting(None, "episode length τ (default: the model's horizon)",
+                                symbol="τ", learning=True, flag_type=_optional_int)
+    step_budget: int = setting(5_000_000, "total simulator steps of a run; the phase "
+                               "running when it is spent ends with a last plan",
+                               learning=True)
+
+    def validate(self) -> None:
+        super().validate()
+        if self.m < 1 or self.m2 < self.m:
+            raise ValueError(f"need 1 <= m <= m2, not m={self.m}, m2={self.m2}")
+        if self.xcap < 0 or self.solve_sweeps < 1 or self.quiet_episodes < 1:
+            raise ValueError("need xcap >= 0, solve_sweeps >= 1 and quiet_episodes >= 1")
+        if not (self.xtol >= 0.0 and self.solve_tol >= 0.0):
+            raise ValueError("need xtol >= 0 and solve_tol >= 0")
+        if not 0.0 < self.gamma_x < 1.0:
+            raise ValueError(f"need 0 < γ_x < 1, not {self.gamma_x}")
+        if self.max_rounds < 1 or self.max_outcomes < 1 or self.step_budget < 1:
+            raise ValueError("need max_rounds, max_outcomes and step_budget >= 1")
+        if self.steps is not None and self.steps < 1:
+            raise ValueError(f"the episode length τ (steps) must be at least 1, not "
+                             f"{self.steps}")
+
+
 #: Named settings. ``robust`` is the default; ``paper`` Algorithm 2 as published;
 #: ``zeta-reach`` Mungojerrie's default learner (Hahn et al., TACAS 2019); ``kc`` the
-#: K-counter learner of Shao & Kwiatkowska (IJCAI 2023).
-RECIPES: dict[str, QLearning] = {
+#: K-counter learner of Shao & Kwiatkowska (IJCAI 2023); ``model-based`` the model-based
+#: learner (its own stop ends it: no target, no checkpoints, a large episode cap).
+RECIPES: dict[str, Loop] = {
     "robust": QLearning(),
     "paper": QLearning(r_f=PAPER_R_F, gamma_f=PAPER_GAMMA_F, epsilon="inverse", alpha="inverse",
                        q_init=0.0, counterfactual=False, target=None, tolerance=1e-3,
@@ -161,6 +220,7 @@ RECIPES: dict[str, QLearning] = {
     "kc": QLearning(reward="k-counter", kc_u=0.1, kc_k=10, gamma_f=0.99, q_init=0.2,
                     epsilon=0.1, alpha=0.1, counterfactual=True, steps=300,
                     reset_on_accept=True, episodes=10_000, target=None),
+    "model-based": ModelBased(episodes=500_000, check_every=0, target=None),
 }
 
 
@@ -200,11 +260,17 @@ def learning_fields(settings: Loop) -> dict[str, Any]:
 
 
 # -- the command line --------------------------------------------------------------------
-def add_arguments(parser: argparse.ArgumentParser, cls: type[Loop] = QLearning) -> None:
+def add_arguments(parser: argparse.ArgumentParser, cls: type[Loop] = QLearning, *,
+                  skip: Collection[str] = ()) -> set[str]:
     """One ``--flag`` per field of ``cls`` (default None: the recipe's value applies),
-    with the field's help, symbol and the default recipe's value."""
+    with the field's help, symbol and the default recipe's value. Fields named in
+    ``skip`` (flags another class already added) are left out; returns the names added."""
     defaults = cls()
+    added = set()
     for f in dataclasses.fields(cls):
+        if f.name in skip:
+            continue
+        added.add(f.name)
         flag = "--" + f.name.replace("_", "-")
         meta = f.metadata
         default = getattr(defaults, f.name)
@@ -217,6 +283,7 @@ def add_arguments(parser: argparse.ArgumentParser, cls: type[Loop] = QLearning) 
         kind = meta.get("flag_type") or type(default)
         parser.add_argument(flag, dest=f.name, type=kind, default=None,
                             choices=meta.get("choices"), help=help_, metavar=f.name.upper())
+    return added
 
 
 def overrides_from(args: argparse.Namespace, cls: type[Loop] = QLearning) -> dict[str, Any]:
@@ -228,4 +295,18 @@ def overrides_from(args: argparse.Namespace, cls: type[Loop] = QLearning) -> dic
             out[f.name] = value
     if out.get("target") == 0:
         out["target"] = None
+    return out
+
+
+def foreign_flags(args: argparse.Namespace, cls: type[Loop],
+                  classes: Iterable[type[Loop]]) -> list[str]:
+    """The flags given on the command line that belong to one of ``classes`` but not to
+    ``cls`` (the chosen recipe's class), as ``--flag`` names."""
+    own = {f.name for f in dataclasses.fields(cls)}
+    out = []
+    for other in classes:
+        for f in dataclasses.fields(other):
+            if (f.name not in own and getattr(args, f.name, None) is not None
+                    and "--" + f.name.replace("_", "-") not in out):
+                out.append("--" + f.name.replace("_", "-"))
     return out

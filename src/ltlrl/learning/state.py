@@ -2,7 +2,8 @@
 
 A :class:`LearningState` holds the Q-table, the visit counts, the initial-label counts, the
 generator state, the progress counters, all per-episode curves, the exact-probability
-checkpoints and the settings that shaped the learning. :meth:`LearningState.save` writes
+checkpoints, the settings that shaped the learning, and a learner's own further arrays
+(``extra``, e.g. the model-based learner's sample tables). :meth:`LearningState.save` writes
 it as one ``.npz`` file (atomically: a temporary file, then a rename);
 :meth:`LearningState.load` reads it back. ``learn(..., resume=state_or_path)`` continues
 it exactly as if the run had never stopped.
@@ -54,6 +55,9 @@ class LearningState:
     last_check: int = -1
     kernel_seconds: float = 0.0  # summed over all runs (for steps per second)
     stop_reason: str = ""
+    # A learner's own arrays beyond the Q-table (e.g. the model-based learner's sample
+    # counts); saved as ``extra_NAME`` in the same file. Empty for the Q-learner.
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
 
     @classmethod
     def fresh(cls, num_entries: int, num_labels: int, rng: np.ndarray,
@@ -110,7 +114,8 @@ class LearningState:
         return LearningState(settings=json.loads(json.dumps(self.settings)),
                              kernel_seconds=self.kernel_seconds,
                              stop_reason=self.stop_reason, settled_checks=self.settled_checks,
-                             last_check=self.last_check, **arrays)
+                             last_check=self.last_check,
+                             extra={k: v.copy() for k, v in self.extra.items()}, **arrays)
 
     # -- files -------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -123,6 +128,7 @@ class LearningState:
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         for name in _CURVES:
             arrays["curve_" + name] = self.curve(name)
+        arrays.update({_EXTRA + k: v for k, v in self.extra.items()})
         meta = {"format": FORMAT, "settings": self.settings,
                 "kernel_seconds": self.kernel_seconds, "stop_reason": self.stop_reason,
                 "settled_checks": self.settled_checks, "last_check": self.last_check}
@@ -139,12 +145,14 @@ class LearningState:
                 if meta.get("format") != FORMAT:
                     raise ValueError(f"{path}: not an ltlrl learning state")
                 arrays = {k: z[k].copy() for k in _ARRAYS if k in z}
+                extra = {k[len(_EXTRA):]: z[k].copy() for k in z.files
+                         if k.startswith(_EXTRA)}
         except (OSError, KeyError, json.JSONDecodeError) as e:
             raise ValueError(f"{path}: cannot read a learning state ({e})") from None
         return cls(settings=meta["settings"], kernel_seconds=float(meta["kernel_seconds"]),
                    stop_reason=meta.get("stop_reason", ""),
                    settled_checks=int(meta.get("settled_checks", 0)),
-                   last_check=int(meta.get("last_check", -1)), **arrays)
+                   last_check=int(meta.get("last_check", -1)), extra=extra, **arrays)
 
     def mismatches(self, settings: dict) -> list[str]:
         """Learning settings in which ``settings`` differs from this state's."""
@@ -157,6 +165,7 @@ class LearningState:
         return out
 
 
+_EXTRA = "extra_"  # prefix of a learner's own arrays in the saved file
 _ARRAYS = ("q", "counts", "init_count", "rng", "progress", "curve_value", "curve_reward",
            "curve_accepting", "curve_steps", "check_episode", "check_steps",
            "check_probability", "best_policy", "last_policy")

@@ -1,0 +1,196 @@
+"""The model-based learner: exact quality on every bundled example without verification,
+determinism, bit-for-bit resume, its own estimate, the injected planner, the CLI."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ltlrl
+from ltlrl.analysis import max_probability_product
+from ltlrl.cli import main
+from ltlrl.learning import RECIPES, LearningState, ModelBased
+from ltlrl.learning import learn as learn_from_samples
+from ltlrl.models import load_model
+from ltlrl.product import build_product
+from ltlrl.verify import exact_plan, policy_probability_of_rows
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+BUNDLED = sorted(p.name for p in EXAMPLES.iterdir() if p.suffix in (".toml", ".json"))
+
+
+def _learn(model, **kw):
+    return ltlrl.learn(model, recipe="model-based", verify=False, seed=0, **kw)
+
+
+def _exact(model, result):
+    """(exact probability of the result's policy, Pmax) on the true model."""
+    product = build_product(model, result.spec.automaton, frontier=result.spec.frontier)
+    return (policy_probability_of_rows(result.spec, product, result.policy),
+            max_probability_product(product).pmax)
+
+
+def _same_state(a: LearningState, b: LearningState) -> None:
+    for name in ("q", "counts", "init_count", "rng", "progress"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    for name in ("value", "reward", "accepting", "steps"):
+        assert np.array_equal(a.curve(name), b.curve(name)), name
+    assert set(a.extra) == set(b.extra)
+    for name in a.extra:
+        assert a.extra[name].dtype == b.extra[name].dtype, name
+        assert np.array_equal(a.extra[name], b.extra[name]), name
+
+
+@pytest.fixture(scope="module")
+def case1():
+    return load_model(EXAMPLES / "case1.toml")
+
+
+@pytest.fixture(scope="module")
+def case2():
+    return load_model(EXAMPLES / "case2.toml")
+
+
+def test_recipe_is_the_model_based_settings():
+    r = RECIPES["model-based"]
+    assert isinstance(r, ModelBased)
+    assert (r.m, r.m2, r.escalate, r.xcap, r.quiet_episodes, r.gamma_x, r.max_rounds,
+            r.steps, r.step_budget) == (50, 200, True, 3, 30, 0.95, 20, None, 5_000_000)
+    assert r.target is None and r.check_every == 0
+    with pytest.raises(ValueError, match="m <= m2"):
+        ltlrl.learning.resolve("model-based", m=300)
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_reaches_pmax_on_every_bundled_example_without_verification(name):
+    model = load_model(EXAMPLES / name)
+    r = _learn(model)
+    p, pmax = _exact(model, r)
+    assert r.learner == "model-based" and r.stop_reason == "converged"
+    assert r.pmax is None and r.policy_probability is None  # nothing read the model
+    assert pmax == pytest.approx(1.0, abs=1e-9)
+    assert p >= 0.99 * pmax
+    assert r.state.extra["phase"][4] >= 1  # at least one plan round
+    assert r.steps <= RECIPES["model-based"].step_budget + model.horizon
+
+
+@pytest.mark.parametrize("name", ["example1.json", "case1.toml"])
+def test_value_is_the_estimates_pmax_close_to_the_exact_probability(name):
+    model = load_model(EXAMPLES / name)
+    r = _learn(model)
+    p, _ = _exact(model, r)
+    assert abs(r.value - p) <= 0.05
+    # value() is the planner's Pmax of the learner's own estimate.
+    assert r.state.curve("value")[-1] == r.value
+
+
+def test_same_seed_same_result_other_seed_other_samples(case1):
+    a, b = _learn(case1), _learn(case1)
+    assert np.array_equal(a.policy, b.policy)
+    _same_state(a.state, b.state)
+    c = ltlrl.learn(case1, recipe="model-based", verify=False, seed=1)
+    assert not np.array_equal(a.state.extra["out_n"], c.state.extra["out_n"])
+
+
+@pytest.mark.parametrize("split", [1, 100, 400])
+def test_resume_equals_uninterrupted(case2, tmp_path, split):
+    full = _learn(case2)
+    assert full.episodes > 400
+    part = _learn(case2, episodes=split)
+    assert part.stop_reason == "budget" and part.episodes == split
+    path = part.state.save(tmp_path / "state")
+    rest = ltlrl.learn(case2, recipe="model-based", verify=False, resume=path)
+    assert rest.stop_reason == "converged" and rest.episodes == full.episodes
+    assert np.array_equal(rest.policy, full.policy)
+    assert rest.value == full.value
+    _same_state(rest.state, full.state)
+
+
+def test_results_do_not_depend_on_the_chunk_size(case2):
+    full = _learn(case2)
+    small = _learn(case2, chunk=7)
+    assert np.array_equal(small.policy, full.policy)
+    _same_state(small.state, full.state)
+
+
+def test_state_file_round_trip_keeps_the_learners_tables(case2, tmp_path):
+    r = _learn(case2, episodes=50)
+    back = LearningState.load(r.state.save(tmp_path / "s.npz"))
+    _same_state(back, r.state)
+    assert back.extra["N"].sum() == r.state.extra["N"].sum() > 0
+    copy = r.state.copy()
+    copy.extra["N"][0] += 1  # a copy owns its arrays
+    assert copy.extra["N"][0] != r.state.extra["N"][0]
+
+
+def test_resume_refuses_other_settings_and_a_q_learning_state(case2):
+    part = _learn(case2, episodes=20)
+    with pytest.raises(ValueError, match="m2"):
+        ltlrl.learn(case2, recipe="model-based", verify=False, resume=part.state, m2=300)
+    q = ltlrl.learn(case2, episodes=5, verify=False)
+    with pytest.raises(ValueError, match="learner"):
+        ltlrl.learn(case2, recipe="model-based", verify=False, resume=q.state)
+
+
+def test_needs_a_planner(case2):
+    with pytest.raises(ValueError, match="planner"):
+        learn_from_samples(case2, recipe="model-based")
+
+
+def test_planner_is_injected_and_sees_only_the_estimate(case2):
+    seen = []
+
+    def plan(estimate, spec):
+        seen.append(estimate)
+        return exact_plan(estimate, spec)
+
+    r = learn_from_samples(case2, recipe="model-based", plan=plan)
+    assert len(seen) == r.state.extra["phase"][4] >= 1
+    est = seen[-1]
+    assert est.name == "estimate" and est is not case2
+    assert np.array_equal(est.choice_ptr, case2.choice_ptr)
+    # Its transition frequencies are the learner's own counts.
+    N = r.state.extra["N"]
+    c = int(np.argmax(N))
+    nxt, p = est.successors(c)
+    assert p.sum() == pytest.approx(1.0)
+    out_s, out_n = r.state.extra["out_s"][c], r.state.extra["out_n"][c]
+    k = int(r.state.extra["n_out"][c])
+    for t, pt in zip(nxt, p):
+        assert pt == pytest.approx(out_n[:k][out_s[:k] == t].sum() / N[c])
+
+
+def test_with_verification_reports_the_exact_probability(case2):
+    r = ltlrl.learn(case2, recipe="model-based", seed=0)
+    assert r.stop_reason == "converged"
+    assert r.pmax == pytest.approx(1.0) and r.policy_probability >= 0.99
+
+
+def test_cli_learn_and_check(tmp_path, capsys):
+    out = tmp_path / "run"
+    ex = str(EXAMPLES / "case2.toml")
+    assert main(["learn", ex, "--recipe", "model-based", "--no-verify", "--json", "--quiet",
+                 "--out", str(out)]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["learner"] == "model-based" and data["recipe"] == "model-based"
+    assert data["stop_reason"] == "converged" and data["policy_probability"] is None
+    assert main(["check", ex, "--policy", str(out), "--json"]) == 0
+    check = json.loads(capsys.readouterr().out)
+    assert check["policy_probability"] >= 0.99 * check["pmax"]
+    # --learner model-based is the same recipe.
+    assert main(["learn", ex, "--learner", "model-based", "--no-verify", "--json",
+                 "--quiet"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["recipe"] == "model-based" and again["steps"] == data["steps"]
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["--m2", "300"], "--m2 does not apply to recipe robust"),
+    (["--recipe", "model-based", "--r-f", "0.9"], "--r-f does not apply to recipe model"),
+    (["--recipe", "paper", "--learner", "model-based"], "not a recipe of the model-based"),
+])
+def test_cli_flags_of_another_learner_are_usage_errors(argv, match, capsys):
+    assert main(["learn", str(EXAMPLES / "case2.toml"), "--quiet", *argv]) == 2
+    err = capsys.readouterr().err
+    assert match in err and err.count("\n") == 1
