@@ -72,8 +72,9 @@ def test_ctrl_c_keeps_a_checkpoint_that_resumes(tmp_path):
     out = tmp_path / "run"
     env = {"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"}
     proc = subprocess.Popen([sys.executable, "-m", "ltlrl", "learn",
-                             str(ROOT / "examples" / "case3.toml"), "--episodes", "10000000",
-                             "--target", "0", "--out", str(out), "--quiet"], cwd=ROOT, env=env,
+                             str(ROOT / "examples" / "case3.toml"), "--recipe", "robust",
+                             "--episodes", "10000000", "--target", "0", "--out", str(out),
+                             "--quiet"], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(6)
     proc.send_signal(signal.SIGINT)
@@ -100,8 +101,16 @@ def test_ldba_mode_learns_with_one_accepting_set(capsys):
 @pytest.mark.parametrize("name", ["example1.json", "case1.toml", "case2.toml", "case3.toml",
                                   "office.json"])
 def test_default_learn_is_within_one_percent_of_pmax(name, capsys):
-    """``ltlrl learn MODEL`` with nothing else: verified within 1 % of Pmax."""
-    assert main(["learn", str(ROOT / "examples" / name), "--json", "--quiet"]) == 0
+    """``ltlrl learn MODEL`` with nothing else: the model-based learner stops by itself
+    within 1 % of Pmax; so does ``--no-verify``, scored afterwards by ``check --policy``;
+    ``--recipe robust`` stops verified."""
+    model = str(ROOT / "examples" / name)
+    assert main(["learn", model, "--json", "--quiet"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["recipe"] == "model-based" and data["stop_reason"] == "converged"
+    assert data["policy_probability"] >= 0.99 * data["pmax"] - 1e-9
+    assert abs(data["estimated_probability"] - data["policy_probability"]) <= 0.05
+    assert main(["learn", model, "--recipe", "robust", "--json", "--quiet"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["recipe"] == "robust" and data["stop_reason"] == "verified"
     assert data["policy_probability"] >= 0.99 * data["pmax"] - 1e-9

@@ -188,6 +188,13 @@ def _cmd_learn(args: argparse.Namespace) -> int:
     model = _load_model(args.model, args.const)
     task = _task_of(model, args.ltl, args.model)
     recipe_name = args.recipe
+    if recipe_name is None and args.learner is None and args.resume:
+        try:  # a resumed run keeps its recipe
+            recorded = json.loads((Path(args.resume) / "result.json").read_text())["recipe"]
+        except (OSError, ValueError, KeyError, TypeError):
+            recorded = None
+        if recorded in learning_settings.RECIPES:
+            recipe_name = recorded
     if args.learner is not None:
         implied = {"q-learning": "robust", "model-based": "model-based"}[args.learner]
         if recipe_name is None:
@@ -195,7 +202,7 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         elif (recipe_name == "model-based") != (args.learner == "model-based"):
             raise UsageError(f"--recipe {recipe_name} is not a recipe of the "
                              f"{args.learner} learner")
-    recipe_name = recipe_name or "robust"
+    recipe_name = recipe_name or learning_settings.DEFAULT_RECIPE
     cls = type(learning_settings.RECIPES[recipe_name])
     foreign = learning_settings.foreign_flags(args, cls, _settings_classes())
     if foreign:
@@ -361,11 +368,12 @@ def build_parser() -> argparse.ArgumentParser:
     lp.add_argument("--resume", metavar="DIR", help="continue the run saved in DIR")
     lp.add_argument("--json", action="store_true", help="machine-readable summary")
     lp.add_argument("--recipe", choices=list(RECIPES), default=None,
-                    help="named settings, each flag below overriding one of them: robust "
-                    "(default), paper (Algorithm 2 as published: r_F 0.99, γ_F 0.9999, ε "
-                    "1/episode, α 1/Count, Q 0, 2000 episodes), zeta-reach (Hahn et al. "
-                    "2019), kc (Shao & Kwiatkowska 2023), model-based (explore, then plan "
-                    "exactly on the learner's own estimate)")
+                    help="named settings, each flag below overriding one of them: "
+                    "model-based (the default: explore, then plan exactly on the learner's "
+                    "own estimate), robust (the best Q-learning), paper (Algorithm 2 as "
+                    "published: r_F 0.99, γ_F 0.9999, ε 1/episode, α 1/Count, Q 0, 2000 "
+                    "episodes), zeta-reach (Hahn et al. 2019), kc (Shao & Kwiatkowska "
+                    "2023); a resumed run keeps its own")
     lp.add_argument("--learner", choices=["q-learning", "model-based"], default=None,
                     help="the learner: q-learning (recipes robust, paper, zeta-reach, kc) or "
                     "model-based (same as --recipe model-based)")

@@ -215,19 +215,21 @@ def test_recipes_run(example1, name):
 
 @pytest.mark.parametrize("name", ["example1.json", "case1.toml", "case2.toml", "case3.toml",
                                   "office.json"])
-def test_defaults_reach_one_percent_of_pmax_on_every_bundled_example(name):
-    """The issue's promise: the defaults (budget, τ from the file) give a policy within 1 %
-    of Pmax; the reported probability is the policy's exact one, recomputed here."""
+@pytest.mark.parametrize("recipe", ["robust", None])
+def test_defaults_reach_one_percent_of_pmax_on_every_bundled_example(name, recipe):
+    """The robust Q-learner stops verified within 1 % of Pmax; the default (model-based)
+    learner gets there by its own stop; the reported probability is the policy's exact
+    one, recomputed here."""
     model = load_model(EXAMPLES / name)
-    r = learn(model, seed=0)
-    assert r.stop_reason == "verified"
+    r = learn(model, recipe=recipe, seed=0)
+    assert r.stop_reason == ("verified" if recipe else "converged")
     assert r.policy_probability >= 0.99 * r.pmax - 1e-9
     assert policy_probability_product(r.product, r.product_policy) == pytest.approx(
         r.policy_probability, abs=1e-12)
 
 
 def test_default_discounting_is_maximum_probability_on_case3():
-    """r_F, γ_F of the defaults are slow enough that the exact discounted optimum is itself
+    """r_F, γ_F of the robust recipe are slow enough that the exact discounted optimum is itself
     a maximum-probability policy on case 3 (the paper's r_F = 0.99, γ_F = 0.9999 is not)."""
     from ltlrl.analysis import reward_optimal
     from ltlrl.automata import translate

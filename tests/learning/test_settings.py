@@ -9,9 +9,11 @@ from ltlrl.learning import RECIPES, QLearning, resolve
 from ltlrl.learning.settings import add_arguments, learning_fields, overrides_from
 
 
-def test_default_recipe_is_the_class_defaults():
-    assert RECIPES["robust"] == QLearning()
-    assert resolve() == QLearning() and resolve(None, episodes=7).episodes == 7
+def test_robust_recipe_is_the_class_defaults_and_model_based_the_default():
+    from ltlrl.learning import DEFAULT_RECIPE, ModelBased
+
+    assert RECIPES["robust"] == QLearning() and DEFAULT_RECIPE == "model-based"
+    assert isinstance(resolve(), ModelBased) and resolve(None, episodes=7).episodes == 7
 
 
 def test_paper_recipe_is_algorithm_2_as_published():

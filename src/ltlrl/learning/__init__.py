@@ -31,13 +31,14 @@ from ltlrl.learning.model_based import ModelBasedLearner, Planner
 from ltlrl.learning.qlearning import QLearner
 from ltlrl.learning.result import LearningResult
 from ltlrl.learning.schedules import Alpha, Epsilon, as_alpha, as_epsilon
-from ltlrl.learning.settings import RECIPES, Loop, ModelBased, QLearning, resolve
+from ltlrl.learning.settings import DEFAULT_RECIPE, RECIPES, Loop, ModelBased, QLearning, resolve
 from ltlrl.learning.simulator import Simulator
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.learning.state import LearningState
 
 __all__ = [
-    "LEARNERS", "RECIPES", "STOP_REASONS", "Alpha", "Epsilon", "Learner", "LearnerSpec",
+    "DEFAULT_RECIPE", "LEARNERS", "RECIPES", "STOP_REASONS", "Alpha", "Epsilon", "Learner",
+    "LearnerSpec",
     "LearningResult", "LearningState", "Loop", "ModelBased", "ModelBasedLearner", "Planner",
     "Progress", "QLearner", "QLearning", "Simulator", "Verifier", "as_alpha", "as_epsilon",
     "learn", "resolve", "train",

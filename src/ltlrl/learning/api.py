@@ -17,45 +17,27 @@ Stop reasons (``LearningResult.stop_reason``): :mod:`.loop`. ``"converged"`` is 
 Q-learner's rule: U(x0) = max_u Q(x0, u) changed by less than ``tolerance`` · U(x0) over
 the last ``window`` episodes (:mod:`.kernel`; never while U(x0) = 0).
 
-Defaults: the ``"robust"`` recipe (:data:`~.settings.RECIPES`), because the paper's own settings
-cannot keep the promise that ``learn(model)`` gives a policy within 1 % of Pmax:
-r_F = 0.9999, γ_F = 1 - 1e-8, Q = 0.5, ε = 0.1, α annealed from 0.1 by 0.9998 per
-episode down to 0.001, counterfactual updates, τ from the model file, checkpoints every
-50 episodes, stop once a checkpoint's exact probability reaches 0.99 · Pmax (needs the
-model; otherwise the budget), budget :data:`DEFAULT_EPISODES` = 50,000 episodes per call.
-``recipe="paper"`` is the paper's Algorithm 2 as published: r_F = 0.99,
-γ_F = 0.9999, ε = 1/episode, α = 1/Count(x, u), Q = 0, 2000 episodes, convergence when
-U(x0) moved by less than 0.1 % over the last 1000 episodes. (With γ_F = 0.9999 and
-α = 1/Count, U(x0) creeps up for tens of thousands of episodes, so an absolute tolerance
-over a short window would fire long before anything has converged.)
+Learners (:data:`LEARNERS`, chosen by the settings' class; recipes in
+:data:`~.settings.RECIPES`):
 
-Why not the paper's settings (``benchmarks/learning.py``, 10 seeds, checkpoints every 10
-episodes, cap 20,000 episodes for the paper's, 50,000 for robust; "rew-opt P": exact
-satisfaction probability of the exact optimum of the discounted objective,
-:func:`ltlrl.analysis.reward_optimal`; episodes median / worst over the seeds that
-reached 0.99 · Pmax):
+* :class:`~.qlearning.QLearner` (:class:`~.settings.QLearning`): the paper's Algorithm 2
+  and its variants. ``recipe="robust"`` (the default) keeps the paper's reward scheme with
+  slower discounting (r_F = 0.9999, γ_F = 1 - 1e-8, at which the exact discounted optimum
+  is a maximum-probability policy on every bundled example; at the paper's r_F = 0.99,
+  γ_F = 0.9999 it has probability 0 on case 3), Q = 0.5, ε = 0.1, α annealed from 0.1
+  by 0.9998 per episode down to 0.001, counterfactual updates, 50,000 episodes, and the
+  verified stop at 0.99 · Pmax when a verifier is given. ``recipe="paper"`` is
+  Algorithm 2 as published (r_F = 0.99, γ_F = 0.9999, ε = 1/episode, α = 1/Count, Q = 0,
+  2000 episodes, convergence when U(x0) moved by less than 0.1 % over 1000 episodes);
+  ``"zeta-reach"`` and ``"kc"`` are the learners of Hahn et al. and Shao & Kwiatkowska.
+* :class:`~.model_based.ModelBasedLearner` (:class:`~.settings.ModelBased`,
+  ``recipe="model-based"``): explores towards under-sampled choices, estimates the
+  PL-MDP from its own samples and plans on the estimate with a planner the caller
+  passes (``plan``; ``ltlrl.learn`` passes the exact analysis,
+  :func:`ltlrl.verify.exact_plan`); it stops by itself.
 
-=========  ====  ==========  ============  ==========  ============  ==========  ========
-model      Pmax  paper:      paper:        paper + cf  paper + cf    robust:     robust:
-                 rew-opt P   reached, ep.  reached     episodes      rew-opt P   episodes
-=========  ====  ==========  ============  ==========  ============  ==========  ========
-example1   1     1           10/10, 10/10  10/10       10/10         1           10/10
-case1      1     1           4/10, 325/730 6/10        170/240       1           55/140
-case2      1     1           0/10          0/10        –             1           530/15240
-case3      1     **0**       0/10          0/10        –             1           2170/4230
-office     1     1           5/10, 60/150  10/10       10/100        1           10/20
-=========  ====  ==========  ============  ==========  ============  ==========  ========
-
-ε = 1/episode stops exploring after a few dozen episodes and the greedy policy keeps the
-first rewarding route, which on case 2 and case 3 passes cells that may carry Obs (exact
-probability 0), on case 1 and office often a suboptimal one. On case 3 no budget can
-help: with r_F = 0.99, γ_F = 0.9999 the exact optimum of the discounted objective has
-satisfaction probability 0 (it takes a small risk per round); it still has at r_F =
-0.999, γ_F = 1 - 1e-7 and is 1 from r_F = 0.9999, γ_F = 1 - 1e-8 on, the robust values.
-Counterfactual updates are what make case 2 and case 3 learnable within the budget. The
-verified stop picks the first good checkpoint; without a model (``verify=False``) the run
-uses its whole budget and the annealed α settles the greedy policy (at 20,000 episodes,
-6 seeds: exact probability ≥ 0.99 on every seed of case 1 and case 2, 4 of 6 on case 3).
+How they compare with the model as a simulator only, on tasks nobody tuned them for:
+``benchmarks/suite.py`` (the numbers are in ``benchmarks/results/`` and the README).
 """
 
 from __future__ import annotations

@@ -82,7 +82,7 @@ class Loop:
 class QLearning(Loop):
     """Q-learning over the EP-MDP (the paper's Algorithm 2 and its variants).
 
-    The defaults are the ``"robust"`` recipe; ``RECIPES["paper"]`` is Algorithm 2 as
+    The class defaults are the ``"robust"`` recipe; ``RECIPES["paper"]`` is Algorithm 2 as
     published. Reward schemes (``reward``): ``discount``, the paper's eqs. 6-7 (an
     accepting step earns 1 - r_F and is discounted by r_F, every other step by γ_F);
     ``zeta-reach``, Hahn et al. (an accepting step ends the episode with reward 1 with
@@ -202,7 +202,8 @@ class ModelBased(Loop):
                              f"{self.steps}")
 
 
-#: Named settings. ``robust`` is the default; ``paper`` Algorithm 2 as published;
+#: Named settings (the default: :data:`DEFAULT_RECIPE`). ``robust``: the best Q-learning
+#: with the paper's reward scheme; ``paper`` Algorithm 2 as published;
 #: ``zeta-reach`` Mungojerrie's default learner (Hahn et al., TACAS 2019); ``kc`` the
 #: K-counter learner of Shao & Kwiatkowska (IJCAI 2023); ``model-based`` the model-based
 #: learner (its own stop ends it: no target, no checkpoints, a large episode cap).
@@ -224,11 +225,17 @@ RECIPES: dict[str, Loop] = {
 }
 
 
+#: The recipe of ``ltlrl learn`` and ``ltlrl.learn`` when none is named: the learner
+#: that does best on ``benchmarks/suite.py`` with the model as a simulator only.
+DEFAULT_RECIPE = "model-based"
+
+
 def resolve(recipe: str | Loop | None = None, **overrides: Any) -> Loop:
-    """A settings object: a recipe (its name, an instance, or None for the default
-    ``robust``) with ``overrides`` applied (field names; TypeError for unknown ones)."""
+    """A settings object: a recipe (its name, an instance, or None for
+    :data:`DEFAULT_RECIPE`) with ``overrides`` applied (field names; TypeError for
+    unknown ones)."""
     if recipe is None:
-        base: Loop = RECIPES["robust"]
+        base: Loop = RECIPES[DEFAULT_RECIPE]
     elif isinstance(recipe, str):
         if recipe not in RECIPES:
             raise ValueError(f"no recipe {recipe!r} (have: {', '.join(RECIPES)})")

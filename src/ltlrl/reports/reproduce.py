@@ -231,7 +231,7 @@ def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
 
     model = load_model(_example("office.json"))
     aut = translate(model.task)
-    res = learn(model, aut, seed=seed, episodes=episodes, check_every=10)
+    res = learn(model, aut, "robust", seed=seed, episodes=episodes, check_every=10)
     policy = res.best_product_policy if res.best_product_policy is not None \
         else res.product_policy
     s6 = model.state_names.index("S6")
