@@ -347,9 +347,15 @@ def score(task: Task, result) -> float:
     return policy_probability_of_rows(result.spec, product, result.policy)
 
 
+#: Wall-time cap of one run in seconds (``--max-seconds``; None: only the recipe's budget).
+MAX_SECONDS: list[float | None] = [None]
+
+
 def run_one(task: Task, recipe: str, seed: int) -> dict:
     """Learn ``task`` model-free with ``recipe`` and ``seed``; the run record
-    (``seconds``: wall time of ``learn()`` without numba compilation/cache loading)."""
+    (``seconds``: wall time of ``learn()`` without numba compilation/cache loading). With
+    a wall cap the run is stopped between chunks (stop reason "callback") and its policy
+    at that point is scored."""
     import ltlrl
 
     rec: dict[str, Any] = {"task": task.name, "family": task.family, "origin": task.origin,
@@ -362,7 +368,9 @@ def run_one(task: Task, recipe: str, seed: int) -> dict:
     try:
         # Model-free: the model is a simulator only (no verified stop, no checkpoints
         # that read it); the returned policy is the learner's own choice.
-        result = ltlrl.learn(task.model, task.task, recipe, seed=seed, verify=False)
+        cap = MAX_SECONDS[0]
+        result = ltlrl.learn(task.model, task.task, recipe, seed=seed, verify=False,
+                             callback=None if cap is None else (lambda p: p.seconds > cap))
         p = score(task, result)
         compile_s = float(getattr(result, "compile_seconds", 0.0) or 0.0)
         rec.update(probability=p, value=float(result.value),
@@ -379,9 +387,10 @@ def run_one(task: Task, recipe: str, seed: int) -> dict:
 _WORKER_TASKS: list[Task] = []
 
 
-def _init_worker(tasks: list[Task]) -> None:
+def _init_worker(tasks: list[Task], cap: float | None = None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     _WORKER_TASKS[:] = tasks
+    MAX_SECONDS[0] = cap
 
 
 def _run_index(index: int, recipe: str, seed: int) -> dict:
@@ -527,11 +536,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--suite-seed", type=int, default=0, help="seed of the generator")
     ap.add_argument("--list", action="store_true", help="print the tasks and exit")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "suite.json"))
+    ap.add_argument("--max-seconds", type=float, default=None,
+                    help="wall-time cap per run (stopped between chunks; default none)")
+    ap.add_argument("--skip-done", metavar="JSON", nargs="+", default=None,
+                    help="skip the (task, recipe, seed) runs already in these result files")
     ap.add_argument("--report", nargs="+", metavar="JSON",
                     help="print the tables of saved results (merged) and exit")
     args = ap.parse_args(argv)
     if args.report:
         return report(args.report)
+    MAX_SECONDS[0] = args.max_seconds
     recipes = [r.strip() for r in args.recipes.split(",") if r.strip()]
     for r in recipes:
         try:
@@ -575,6 +589,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         "tasks": [_task_info(t) for t in tasks], "complete": False,
     }
     index = {t.name: i for i, t in enumerate(tasks)}
+    skip: set[tuple[str, str, int]] = set()
+    for path in args.skip_done or ():
+        import json
+
+        skip |= {(r["task"], r["recipe"], r["seed"])
+                 for r in json.loads(Path(path).read_text())["runs"]}
     last_write = [0.0]
 
     def write(force: bool = False) -> None:
@@ -594,12 +614,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                   f"{ok} successes", flush=True)
         write()
 
-    pool = (ProcessPoolExecutor(args.jobs, initializer=_init_worker, initargs=(tasks,))
+    pool = (ProcessPoolExecutor(args.jobs, initializer=_init_worker,
+                                initargs=(tasks, args.max_seconds))
             if args.jobs > 1 else None)
     interrupted = False
     try:
         for recipe in recipes:
-            jobs = [(i, seed) for i in range(len(tasks)) for seed in range(args.seeds)]
+            jobs = [(i, seed) for i in range(len(tasks)) for seed in range(args.seeds)
+                    if (tasks[i].name, recipe, seed) not in skip]
             if pool is None:
                 for i, seed in jobs:
                     rec = run_one(tasks[i], recipe, seed)

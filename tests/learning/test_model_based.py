@@ -128,7 +128,7 @@ def test_resume_refuses_other_settings_and_a_q_learning_state(case2):
     part = _learn(case2, episodes=20)
     with pytest.raises(ValueError, match="m2"):
         ltlrl.learn(case2, recipe="model-based", verify=False, resume=part.state, m2=300)
-    q = ltlrl.learn(case2, episodes=5, verify=False)
+    q = ltlrl.learn(case2, recipe="robust", episodes=5, verify=False)
     with pytest.raises(ValueError, match="learner"):
         ltlrl.learn(case2, recipe="model-based", verify=False, resume=q.state)
 
@@ -186,7 +186,7 @@ def test_cli_learn_and_check(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv,match", [
-    (["--m2", "300"], "--m2 does not apply to recipe robust"),
+    (["--recipe", "robust", "--m2", "300"], "--m2 does not apply to recipe robust"),
     (["--recipe", "model-based", "--r-f", "0.9"], "--r-f does not apply to recipe model"),
     (["--recipe", "paper", "--learner", "model-based"], "not a recipe of the model-based"),
 ])
