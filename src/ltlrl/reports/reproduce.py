@@ -97,7 +97,7 @@ def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
     first = None
     for s in range(model.num_states):
         start = dataclasses.replace(model, initial=s)
-        res = learn(start, aut, seed=seed, **options)
+        res = learn(start, aut, "robust", seed=seed, **options)
         learned_u[s] = res.value
         learned_p[s] = res.policy_probability
         sets, probs = model.labels(s)
