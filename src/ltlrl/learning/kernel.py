@@ -134,6 +134,18 @@ def _update(Q, cnt, i, target, alpha_kind, alpha_a):
     Q[i] += alpha * (target - Q[i])
 
 
+@njit(cache=True, inline="always")
+def _accepting(scheme, acc_reward, r_f, gamma_f, kc_u, kc_k, n_acc):
+    """(R, γ) of an accepting step under the reward scheme (module docstring); ``n_acc``
+    the episode's accepting steps so far."""
+    if scheme == SCHEME_COUNTER:
+        R = kc_u * (min(n_acc, kc_k) + 1) / (kc_k + 1)
+        return R, 1.0 - R
+    if scheme == SCHEME_ZETA:
+        return 0.0, gamma_f
+    return acc_reward, r_f
+
+
 @njit(cache=True)
 def value_x0(Q, init_count, state_actions, qt_jump_ptr, L, QNT, W, s0, qt0):
     """U(x0) as described in the module docstring (0 before the first episode)."""
@@ -228,18 +240,9 @@ def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, 
                 continue
             k = qt * L + li
             nqt = qt_next[k]
-            # The accepting step's reward R and discount g (module docstring).
-            if scheme == SCHEME_COUNTER:
-                R = kc_u * (min(n_acc, kc_k) + 1) / (kc_k + 1)
-                g = 1.0 - R
-            elif scheme == SCHEME_ZETA:
-                R = 0.0
-                g = gamma_f
-            else:
-                R = acc_reward
-                g = r_f
+            acc = nqt >= 0 and qt_accepting[k]
             stop = False
-            if nqt >= 0 and qt_accepting[k] and scheme == SCHEME_ZETA:
+            if acc and scheme == SCHEME_ZETA:
                 z, st = uniform_t(st)
                 stop = z >= zeta  # with probability 1 - ζ: target 1, the episode ends
             if not counterfactual:
@@ -254,18 +257,20 @@ def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, 
                     n_acc += 1
                     break
                 s2, li2, st = sample_step(sim, choice_ptr[s] + u, st)
-                if qt_accepting[k]:
+                n2 = state_actions[s2] + qt_jump_ptr[nqt + 1] - qt_jump_ptr[nqt]
+                m = _row_max(Q, ((s2 * L + li2) * QNT + nqt) * W, n2)
+                if acc:
+                    R, g = _accepting(scheme, acc_reward, r_f, gamma_f, kc_u, kc_k, n_acc)
                     ret += R
                     n_acc += 1
+                    target = R + g * m
                 else:
-                    R = 0.0
-                    g = gamma_f
-                n2 = state_actions[s2] + qt_jump_ptr[nqt + 1] - qt_jump_ptr[nqt]
-                target = R + g * _row_max(Q, ((s2 * L + li2) * QNT + nqt) * W, n2)
+                    target = gamma_f * m
                 _update(Q, cnt, row + u, target, alpha_kind, alpha_a)
                 updates += 1
             else:
                 s2, li2, st = sample_step(sim, choice_ptr[s] + u, st)
+                R, g = _accepting(scheme, acc_reward, r_f, gamma_f, kc_u, kc_k, n_acc)
                 base2 = (s2 * L + li2) * QNT
                 nA2 = state_actions[s2]
                 for j in range(n_cf):
