@@ -354,11 +354,13 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--policy", metavar="RUN_DIR", help="also the exact probability of the "
                    "policy saved by 'ltlrl learn --out RUN_DIR' (its task, unless --ltl)")
     c.set_defaults(func=_cmd_check)
-    lp = sub.add_parser("learn", help="Q-learning of a task (the paper's Algorithm 2), verified",
-                        description="Learn a policy for an LTL task on MODEL by Q-learning over "
-                        "the EP-MDP (or, with --recipe model-based, by exploring and planning "
-                        "on the learner's own estimate); when the model is known, report the "
-                        "exact probability of the learned policy beside Pmax.")
+    lp = sub.add_parser("learn", help="learn a policy for a task from samples, then check it",
+                        description="Learn a policy for an LTL task on MODEL from samples, "
+                        "over the EP-MDP: by default by exploring and planning on the "
+                        "learner's own estimate (--recipe model-based), or by Q-learning (the "
+                        "paper's Algorithm 2 and its peers: --recipe robust, paper, "
+                        "zeta-reach, kc). Unless --no-verify, the model is also used to report "
+                        "the exact probability of the learned policy beside Pmax.")
     lp.add_argument("model", metavar="MODEL")
     lp.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
     from ltlrl.learning.settings import RECIPES, ModelBased, QLearning, add_arguments
