@@ -217,7 +217,9 @@ def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, 
         n_steps = 0
         updates = 0
         since = 0  # steps since the episode's start or (reset_on_accept) last acceptance
-        while since < tau and n_steps < max_steps:
+        for _ in range(max_steps):
+            if since == tau:
+                break
             since += 1
             nA = state_actions[s]
             jlo = qt_jump_ptr[qt]
