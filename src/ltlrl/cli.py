@@ -124,7 +124,6 @@ def _cmd_check(args: argparse.Namespace) -> int:
     policy_p = None
     try:
         if run is not None:
-            from ltlrl.learning.run_dir import RunDirError
             from ltlrl.verify import ExactVerifier
 
             try:
@@ -175,10 +174,12 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
-def _settings_classes() -> tuple:
-    from ltlrl.learning.settings import ModelBased, QLearning
+def _learners() -> dict:
+    """Learner name -> its settings class, from the one registry
+    (:data:`ltlrl.learning.LEARNERS`)."""
+    from ltlrl.learning import LEARNERS
 
-    return (QLearning, ModelBased)
+    return {make.name: cls for cls, make in LEARNERS.items()}
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
@@ -195,16 +196,18 @@ def _cmd_learn(args: argparse.Namespace) -> int:
             recorded = None
         if recorded in learning_settings.RECIPES:
             recipe_name = recorded
+    learners = _learners()
     if args.learner is not None:
-        implied = {"q-learning": "robust", "model-based": "model-based"}[args.learner]
-        if recipe_name is None:
-            recipe_name = implied
-        elif (recipe_name == "model-based") != (args.learner == "model-based"):
+        wanted = learners[args.learner]
+        if recipe_name is None:  # the learner's first recipe
+            recipe_name = next(n for n, r in learning_settings.RECIPES.items()
+                               if type(r) is wanted)
+        elif type(learning_settings.RECIPES[recipe_name]) is not wanted:
             raise UsageError(f"--recipe {recipe_name} is not a recipe of the "
                              f"{args.learner} learner")
     recipe_name = recipe_name or learning_settings.DEFAULT_RECIPE
     cls = type(learning_settings.RECIPES[recipe_name])
-    foreign = learning_settings.foreign_flags(args, cls, _settings_classes())
+    foreign = learning_settings.foreign_flags(args, cls, tuple(learners.values()))
     if foreign:
         raise UsageError(f"{', '.join(foreign)} {'does' if len(foreign) == 1 else 'do'} "
                          f"not apply to recipe {recipe_name} ({cls.__name__} settings)")
@@ -363,7 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "the exact probability of the learned policy beside Pmax.")
     lp.add_argument("model", metavar="MODEL")
     lp.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
-    from ltlrl.learning.settings import RECIPES, ModelBased, QLearning, add_arguments
+    from ltlrl.learning.settings import RECIPES, add_arguments
     lp.add_argument("--seed", type=int, default=0)
     lp.add_argument("--out", metavar="DIR", help="write result.json, policy.csv, q.npz, "
                     "curves.csv and a checkpoint here")
@@ -376,19 +379,21 @@ def build_parser() -> argparse.ArgumentParser:
                     "published: r_F 0.99, γ_F 0.9999, ε 1/episode, α 1/Count, Q 0, 2000 "
                     "episodes), zeta-reach (Hahn et al. 2019), kc (Shao & Kwiatkowska "
                     "2023); a resumed run keeps its own")
-    lp.add_argument("--learner", choices=["q-learning", "model-based"], default=None,
-                    help="the learner: q-learning (recipes robust, paper, zeta-reach, kc) or "
-                    "model-based (same as --recipe model-based)")
+    recipes_of = {name: ", ".join(n for n, r in RECIPES.items() if type(r) is cls)
+                  for name, cls in _learners().items()}
+    lp.add_argument("--learner", choices=list(recipes_of), default=None,
+                    help="the learner (its first recipe unless --recipe names one): "
+                    + "; ".join(f"{name}: {rs}" for name, rs in recipes_of.items()))
     lp.add_argument("--ldba", action="store_true",
                     help="learn with the degeneralised LDBA (one accepting set) instead of "
                     "the E-LDGBA, for the reward-density comparison")
     lp.add_argument("--no-verify", action="store_true",
                     help="treat the model as a simulator only: no exact probabilities, no "
                     "verified stop; the policy returned is the learner's own choice")
-    settings_group = lp.add_argument_group("learning settings (default: the recipe's)")
-    shared = add_arguments(settings_group, QLearning)
-    mb_group = lp.add_argument_group("model-based learner settings (--recipe model-based)")
-    add_arguments(mb_group, ModelBased, skip=shared)
+    shared: set[str] = set()
+    for name, cls in _learners().items():  # one group per learner, shared fields once
+        group = lp.add_argument_group(f"{name} settings (default: the recipe's)")
+        shared |= set(add_arguments(group, cls, skip=shared))
     lp.add_argument("--const", metavar="N=V,...", help="PRISM constants")
     lp.add_argument("--quiet", action="store_true", help="no progress bar")
     lp.set_defaults(func=_cmd_learn)
