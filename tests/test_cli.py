@@ -104,7 +104,7 @@ def test_check_with_explicit_task(capsys):
 
 @pytest.mark.parametrize("argv,needle", [
     (["check", "nothere.toml"], "no such model file"),
-    (["check", "examples/case1.toml", "--ltl", "G F nowhere"], "never labels"),
+    (["check", "examples/case1.toml", "--ltl", "G F nowhere"], "does not declare"),
     (["check", "examples/case1.toml", "--ltl", "G F ("], "cannot parse"),
 ])
 def test_check_bad_input(argv, needle):

@@ -54,7 +54,7 @@ def test_resume_equals_uninterrupted(tmp_path, capsys):
 
 @pytest.mark.parametrize("argv,needle", [
     (["learn", "missing.json"], "no such model file"),
-    (["learn", EX1, "--ltl", "G F nowhere"], "never labels"),
+    (["learn", EX1, "--ltl", "G F nowhere"], "does not declare"),
     (["learn", EX1, "--resume", "/nonexistent-run"], "no checkpoint"),
 ])
 def test_learn_bad_input(argv, needle):

@@ -1,25 +1,29 @@
 """The ``ltlrl`` command line.
 
-Every verb takes ``--json`` for a machine-readable summary on stdout. Bad input exits
-with status 2 and one line on stderr naming the problem; there is never a traceback.
+Every verb takes ``--json`` for a machine-readable summary on stdout. Bad input (any
+:class:`~ltlrl.errors.LtlrlError`) and system errors (``OSError``: a full disk, a file
+that cannot be written) exit with status 2 and one line on stderr naming the problem; a
+closed pipe exits quietly with 141, like other Unix tools. Anything else is a bug in
+ltlrl: its traceback is shown, with how to report it.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
 from ltlrl import __version__
-from ltlrl.automata.translation import TranslationLimitError, translate
+from ltlrl.errors import LtlrlError
 from ltlrl.logic.formula import Formula
 from ltlrl.logic.parser import LTLSyntaxError, parse
 
 
-class UsageError(Exception):
+class UsageError(LtlrlError):
     """Bad input from the user: reported on one line, exit status 2."""
 
 
@@ -46,12 +50,11 @@ def read_formula(text: str) -> Formula:
 
 
 def _cmd_translate(args: argparse.Namespace) -> int:
+    from ltlrl.automata.translation import translate
+
     formula = read_formula(args.formula)
     t0 = time.perf_counter()
-    try:
-        aut = translate(formula, selector=not args.no_selector)
-    except TranslationLimitError as exc:
-        raise UsageError(str(exc)) from None
+    aut = translate(formula, selector=not args.no_selector)
     seconds = time.perf_counter() - t0
     fmt = "json" if args.json else args.format
     if fmt == "json":
@@ -68,12 +71,13 @@ def _cmd_translate(args: argparse.Namespace) -> int:
 
 
 def _load_model(path: str, constants: str | None):
-    from ltlrl.models import ModelError, load_model
+    from ltlrl.models import MissingConstantsError, load_model
 
     try:
         return load_model(path, constants=constants)
-    except ModelError as exc:
-        raise UsageError(str(exc)) from None
+    except MissingConstantsError as exc:  # the command line's syntax, not Python's
+        raise UsageError(f"{exc.where}: {exc.what()}: give {exc.pronoun()} a value with "
+                         f"--const {exc.example()}") from None
 
 
 def _task_of(model, ltl: str | None, path: str) -> Formula:
@@ -88,7 +92,7 @@ def _task_of(model, ltl: str | None, path: str) -> Formula:
     if unknown:
         known = ", ".join(model.props) or "none"
         raise UsageError(f"the task mentions {', '.join(map(repr, unknown))}, which "
-                         f"{path} never labels (its propositions: {known})")
+                         f"{path} does not declare (its propositions: {known})")
     return formula
 
 
@@ -112,32 +116,22 @@ def _cmd_check(args: argparse.Namespace) -> int:
     model = _load_model(args.model, args.const)
     run = None
     if args.policy is not None:
-        from ltlrl.learning.run_dir import RunDirError, read_run
+        from ltlrl.learning.run_dir import read_run
 
-        try:
-            run = read_run(args.policy)
-        except RunDirError as exc:
-            raise UsageError(str(exc)) from None
+        run = read_run(args.policy)
         if args.ltl is None:  # the run's own task
             args.ltl = run.task
     task = _task_of(model, args.ltl, args.model)
     policy_p = None
-    try:
-        if run is not None:
-            from ltlrl.verify import ExactVerifier
+    if run is not None:
+        from ltlrl.verify import ExactVerifier
 
-            try:
-                spec = run.spec_for(model, task)
-            except RunDirError as exc:
-                raise UsageError(str(exc)) from None
-            verifier = ExactVerifier(model, spec)
-            result = verifier.result
-            policy_p = verifier(run.policy)
-        else:
-            result = max_probability(model, task)
-        each = max_probability_each_state(model, task) if args.each_state else None
-    except TranslationLimitError as exc:
-        raise UsageError(str(exc)) from None
+        verifier = ExactVerifier(model, run.spec_for(model, task))
+        result = verifier.result
+        policy_p = verifier(run.policy)
+    else:
+        result = max_probability(model, task)
+    each = max_probability_each_state(model, task) if args.each_state else None
     seconds = time.perf_counter() - t0
     prod = result.product
     out = {
@@ -211,11 +205,9 @@ def _cmd_learn(args: argparse.Namespace) -> int:
     if foreign:
         raise UsageError(f"{', '.join(foreign)} {'does' if len(foreign) == 1 else 'do'} "
                          f"not apply to recipe {recipe_name} ({cls.__name__} settings)")
-    try:
-        options = learning_settings.overrides_from(args, cls)
-        recipe = learning_settings.resolve(recipe_name, **options)
-    except (ValueError, TypeError) as exc:
-        raise UsageError(str(exc)) from None
+    options = learning_settings.overrides_from(args, cls)
+    budget = {"episodes": options.pop("episodes")} if "episodes" in options else {}
+    recipe = learning_settings.resolve(recipe_name, **options, **budget)
     if recipe.steps is None and model.horizon is None:
         raise UsageError(f"{args.model} records no episode length; give one with --steps")
     resume = None
@@ -248,13 +240,12 @@ def _cmd_learn(args: argparse.Namespace) -> int:
     target_task = task
     if args.ldba:  # the paper's Fig. 4 baseline: one accepting set (round counter)
         from ltlrl.automata.degeneralize import degeneralize
+        from ltlrl.automata.translation import translate
 
         target_task = degeneralize(translate(task))
-    try:
+    try:  # --episodes given: this call's budget; else a resume finishes its own
         result = learn(model, target_task, recipe, seed=args.seed, callback=progress,
-                       resume=resume, verify=not args.no_verify)
-    except (ValueError, TypeError) as exc:
-        raise UsageError(str(exc)) from None
+                       resume=resume, verify=not args.no_verify, **budget)
     finally:
         if bar is not None:
             bar.close()
@@ -301,16 +292,12 @@ def _cmd_learn(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from ltlrl.models import ModelError
     from ltlrl.reports.run_figures import plot_run
 
     run = Path(args.run)
     if not (run / "result.json").is_file() or not (run / "q.npz").is_file():
         raise UsageError(f"{args.run} holds no ltlrl learn result (result.json, q.npz)")
-    try:
-        written = plot_run(run, model_path=args.model, steps=args.steps, seed=args.seed)
-    except (ModelError, ValueError) as exc:
-        raise UsageError(str(exc)) from None
+    written = plot_run(run, model_path=args.model, steps=args.steps, seed=args.seed)
     for path in written:
         sys.stdout.write(f"wrote {path}\n")
     return 0
@@ -420,24 +407,61 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _drop_stdout() -> None:
+    """Point standard output at /dev/null, so that the interpreter's last flush of what
+    could not be written (a closed pipe, a full disk) stays silent."""
+    try:
+        fd = sys.stdout.fileno()
+        devnull = os.open(os.devnull, os.O_WRONLY)
+    except (AttributeError, OSError, ValueError):
+        return
+    os.dup2(devnull, fd)
+    os.close(devnull)
+
+
+def _stdout_broken() -> bool:
+    try:
+        sys.stdout.flush()
+    except OSError:
+        return True
+    return False
+
+
+REPORT = ("ltlrl: internal error: this is a bug in ltlrl {version}, not a problem with "
+          "your input; please report it with the command line and the traceback above")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
-    except UsageError as exc:
+        status = args.func(args)
+        sys.stdout.flush()  # a write error shows here, not at interpreter exit
+        return status
+    except LtlrlError as exc:  # the user's input or data (UsageError included)
         sys.stderr.write(f"ltlrl: error: {exc}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write("ltlrl: interrupted\n")
         return 130
-    except (FileNotFoundError, FileExistsError, PermissionError, NotADirectoryError,
-            IsADirectoryError) as exc:  # e.g. an --out that cannot be a directory
-        where = f" {exc.filename}" if exc.filename else ""
-        sys.stderr.write(f"ltlrl: error: cannot use{where}: {exc.strerror or exc}\n")
+    except BrokenPipeError:  # e.g. `ltlrl translate ... | head -1`
+        _drop_stdout()
+        return 141
+    except OSError as exc:  # the system's: a full disk, an unwritable --out, ...
+        if exc.filename:
+            what = f"cannot use {exc.filename}: {exc.strerror or exc}"
+        else:  # no file named: standard output (a full disk, a closed terminal)
+            _stdout_broken()
+            _drop_stdout()
+            what = f"cannot write the output: {exc.strerror or exc}"
+        sys.stderr.write(f"ltlrl: error: {what}\n")
         return 2
-    except BrokenPipeError:
-        return 0
+    except Exception:
+        import traceback
+
+        traceback.print_exc()
+        sys.stderr.write(REPORT.format(version=__version__) + "\n")
+        return 1
 
 
 if __name__ == "__main__":

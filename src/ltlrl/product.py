@@ -26,6 +26,7 @@ import numpy as np
 
 from ltlrl.automata.ldgba import LDGBA
 from ltlrl.embedded import EmbeddedAutomaton, label_table
+from ltlrl.errors import check_propositions
 from ltlrl.models.plmdp import PLMDP
 
 EPSILON = -1  # choice_action of an ε-action (an automaton jump)
@@ -164,7 +165,12 @@ class _Index:
 
 
 def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True) -> EPMDP:
-    """The reachable EP-MDP of ``model`` and ``aut`` (see the module docstring)."""
+    """The reachable EP-MDP of ``model`` and ``aut`` (see the module docstring).
+
+    :class:`~ltlrl.errors.UnknownPropositionError` if ``aut`` reads a proposition that
+    ``model`` does not declare (most likely a typo: it would silently be always false);
+    a declared proposition that no state ever labels is fine."""
+    check_propositions(aut.aps, model)
     emb = EmbeddedAutomaton.build(model, aut, frontier=frontier)
     labels = emb.labels
     L = emb.num_labels

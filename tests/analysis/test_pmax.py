@@ -138,3 +138,23 @@ def test_trivial_and_simple_tasks_are_probabilities(task):
         assert res.pmax == 1.0
     if task == "false":
         assert res.pmax == 0.0
+
+
+def test_an_unknown_proposition_raises_and_a_declared_never_true_one_does_not():
+    """``max_probability(model, "G F T")`` on a model labelled t, u used to answer 0 as
+    if ``T`` were merely false; the API now raises as the command line does."""
+    from ltlrl.analysis import policy_probability
+    from ltlrl.errors import UnknownPropositionError
+
+    m = case1()
+    for call in (lambda: max_probability(m, "G F T"),
+                 lambda: max_probability_each_state(m, "G F T & G !u"),
+                 lambda: task_product(m, "F zzz"),
+                 lambda: policy_probability(m, "G F T", np.zeros(1, dtype=np.int64))):
+        with pytest.raises(UnknownPropositionError, match=r"mentions 'T'|mentions 'zzz'"):
+            call()
+    # A declared proposition that no state ever carries is allowed: it is just false.
+    never = dataclasses.replace(m, props=(*m.props, "never"))
+    assert max_probability(never, "G F never").pmax == 0.0
+    assert max_probability(never, "G !never & " + CASE1_TASK).pmax == pytest.approx(
+        max_probability(m, CASE1_TASK).pmax)

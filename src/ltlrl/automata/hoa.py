@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 from ltlrl.automata.ldgba import LDGBA, Cube, Edge, Guard
+from ltlrl.errors import LtlrlError
 
 EPSILON = "epsilon"
 """The reserved AP name whose edges are ε-jumps."""
@@ -27,7 +28,7 @@ _MAX_STATES = 10_000_000
 _MAX_CUBES = 1 << 12  # per label and step of the disjunctive normal form
 
 
-class HOAError(ValueError):
+class HOAError(LtlrlError, ValueError):
     """Malformed or unsupported HOA text; ``line`` is the 1-based line, when known."""
 
     def __init__(self, message: str, line: int | None = None):
@@ -85,7 +86,8 @@ def write_hoa(aut: LDGBA) -> str:
     the name is reserved, and the text would not read back as the same automaton.
     """
     if EPSILON in aut.aps:
-        raise HOAError(f'the AP name "{EPSILON}" is reserved for ε-jumps in HOA output')
+        raise HOAError(f'the proposition name "{EPSILON}" is reserved for ε-jumps in HOA '
+                       'output; rename the proposition (or use another --format)')
     k = len(aut.aps)
     K = aut.acceptance_sets
     has_jumps = aut.jump_count > 0

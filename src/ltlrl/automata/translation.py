@@ -18,6 +18,7 @@ from scipy.sparse.csgraph import connected_components
 
 from ltlrl.automata.ldgba import LDGBA, Edge, cubes_of_assignments
 from ltlrl.automata.propositional import FALSE, TRUE, Propositional
+from ltlrl.errors import LtlrlError
 from ltlrl.logic import formula as fm
 from ltlrl.logic.formula import Formula
 from ltlrl.logic.nnf import is_cosafety, is_safety, nnf
@@ -31,7 +32,7 @@ AccState = tuple[frozenset, tuple[Formula, ...], tuple[frozenset, ...]]
 MAX_STATE_APS = 16
 
 
-class TranslationLimitError(ValueError):
+class TranslationLimitError(LtlrlError, ValueError):
     """The formula is beyond what the translator handles (reported, never a hang)."""
 
 

@@ -49,6 +49,7 @@ from typing import Any
 
 from ltlrl.automata import task_automaton
 from ltlrl.automata.ldgba import LDGBA
+from ltlrl.errors import SettingsError, TaskError, check_propositions
 from ltlrl.learning.loop import Progress, Verifier, train
 from ltlrl.learning.model_based import ModelBasedLearner, Planner
 from ltlrl.learning.qlearning import QLearner
@@ -99,7 +100,9 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
     recipe: a settings object (:class:`~.settings.QLearning`), a recipe's name
         (:data:`~.settings.RECIPES`), or None for the default recipe ``"robust"``;
         ``overrides`` (field names, e.g. ``episodes=5000, r_f=0.99``) change fields of it.
-        ``episodes`` is the budget of this call: on resume, further episodes.
+        ``episodes`` is the budget of this call: on resume, ``episodes=N`` runs N
+        further episodes, and without it the run finishes its own recorded budget
+        (the episode it was to reach when it stopped, e.g. on Ctrl-C).
     seed: seeds the generator (xoshiro256**) of a fresh run; ignored on resume (the
         saved generator state continues).
     verify: builds a scorer of greedy policies for the learner's structure
@@ -110,7 +113,8 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
     callback: called with a :class:`~.loop.Progress` after every chunk; a true return
         value stops the run (reason "callback").
     resume: a :class:`LearningState`, a :class:`LearningResult` or a saved state's path
-        to continue (the learning settings must agree; ValueError otherwise).
+        to continue (the learning settings must agree;
+        :class:`~ltlrl.errors.CheckpointError` otherwise).
     simulator: a custom :class:`Simulator` (e.g. of another model with the same
         structure).
     plan: the planner of a model-based learner (:data:`~.model_based.Planner`: the
@@ -122,17 +126,16 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
     if task is None:
         task = model.task
         if task is None:
-            raise ValueError(f"model {model.name!r} records no task; pass task=...")
-    tau = cfg.steps if getattr(cfg, "steps", None) is not None else model.horizon
+            raise TaskError(f"model {model.name!r} records no task; pass task=...")
+    steps = getattr(cfg, "steps", None)
+    if steps is not None and int(steps) < 1:
+        raise SettingsError(f"the episode length τ (steps) must be at least 1, not {steps}")
+    tau = steps if steps is not None else model.horizon
     if not tau or int(tau) < 1:
-        raise ValueError("the episode length τ (steps) must be a positive integer; "
-                         f"model {model.name!r} records no horizon")
+        raise TaskError(f"model {model.name!r} records no episode length (horizon); "
+                        "pass steps=...")
     aut = task_automaton(task)
-    unknown = [a for a in aut.aps if a not in model.props]
-    if unknown:
-        raise ValueError(f"the task mentions {', '.join(map(repr, unknown))}, which model "
-                         f"{model.name!r} never labels (its propositions: "
-                         f"{', '.join(model.props) or 'none'})")
+    check_propositions(aut.aps, model)
     spec = LearnerSpec.build(model, aut, frontier=getattr(cfg, "frontier", True))
     sim = simulator if simulator is not None else Simulator(model, spec.labels)
     if (sim.num_states != spec.num_states
@@ -147,5 +150,8 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
     learner = make(spec, sim, cfg, int(tau), identity, _resolve_state(resume), plan=plan)
     verifier = verify(spec) if verify is not None else None
     state = learner.state
-    return train(learner, cfg, budget=cfg.episodes, verifier=verifier, chunk=chunk,
+    budget = cfg.episodes
+    if resume is not None and "episodes" not in overrides and state.episodes_target:
+        budget = max(0, state.episodes_target - state.episodes)  # finish its own budget
+    return train(learner, cfg, budget=budget, verifier=verifier, chunk=chunk,
                  callback=callback, prepare=lambda: learner.run(state.episodes))

@@ -152,14 +152,9 @@ class ModelBasedLearner:
                 "rows": np.zeros(spec.num_keys, dtype=np.int32),
             }
         else:
-            bad = state.mismatches(record)
             missing = [k for k in _TABLES if k not in state.extra]
-            if missing:
-                bad.append("the state holds no model-based tables ("
-                           + ", ".join(missing) + ")")
-            if bad:
-                raise ValueError("cannot resume with different learning settings: "
-                                 + "; ".join(bad))
+            state.require_compatible(record, ["it holds no model-based learner's sample "
+                                              "tables"] if missing else [])
         self.state = state
         # Qx is swept over every key whose (q, T) is reachable from (q0, F).
         ks, kl, kq = np.meshgrid(np.arange(spec.num_states, dtype=np.int64),

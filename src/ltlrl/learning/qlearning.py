@@ -57,10 +57,7 @@ class QLearner:
                                         seed_state(int(identity.get("seed", 0))), record)
             state.q[:] = settings.q_init
         else:
-            bad = state.mismatches(record)
-            if bad:
-                raise ValueError("cannot resume with different learning settings: "
-                                 + "; ".join(bad))
+            state.require_compatible(record)
         self.state = state
         self._widths = spec.row_widths()
 

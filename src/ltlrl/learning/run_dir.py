@@ -28,12 +28,13 @@ import numpy as np
 from ltlrl.atomic import atomic_write
 from ltlrl.automata.degeneralize import degeneralize
 from ltlrl.automata.translation import task_automaton
+from ltlrl.errors import LtlrlError
 from ltlrl.learning.result import LearningResult
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.models.plmdp import PLMDP
 
 
-class RunDirError(ValueError):
+class RunDirError(LtlrlError, ValueError):
     """A run directory that cannot be read, or does not fit the model it is used with."""
 
 

@@ -30,6 +30,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ltlrl.errors import SettingsError
+
 # Kernel codes.
 EPS_CONSTANT, EPS_INVERSE, EPS_EXPONENTIAL = 0, 1, 2
 ALPHA_INVERSE, ALPHA_CONSTANT, ALPHA_POWER, ALPHA_EPISODE = 0, 1, 2, 3
@@ -48,13 +50,13 @@ class Epsilon:
     def inverse(cls, scale: float = 1.0) -> Epsilon:
         """ε = min(1, scale / episode) (scale 1: the paper's ε = 1/episode)."""
         if scale <= 0:
-            raise ValueError("the scale of ε = scale/episode must be positive")
+            raise SettingsError("the scale of ε = scale/episode must be positive")
         return cls("inverse", float(scale))
 
     @classmethod
     def constant(cls, value: float) -> Epsilon:
         if not 0.0 <= value <= 1.0:
-            raise ValueError(f"ε must lie in [0, 1], not {value}")
+            raise SettingsError(f"ε must lie in [0, 1], not {value}")
         return cls("constant", float(value))
 
     @classmethod
@@ -62,7 +64,7 @@ class Epsilon:
                     minimum: float = 0.0) -> Epsilon:
         """ε = max(minimum, start · decay^(episode-1))."""
         if not (0.0 <= start <= 1.0 and 0.0 < decay <= 1.0 and 0.0 <= minimum <= 1.0):
-            raise ValueError("exponential ε needs start, minimum in [0, 1], decay in (0, 1]")
+            raise SettingsError("exponential ε needs start, minimum in [0, 1], decay in (0, 1]")
         return cls("exponential", float(start), float(decay), float(minimum))
 
     def code(self) -> tuple[int, float, float, float]:
@@ -103,14 +105,14 @@ class Alpha:
     @classmethod
     def constant(cls, value: float) -> Alpha:
         if not 0.0 < value <= 1.0:
-            raise ValueError(f"a constant α must lie in (0, 1], not {value}")
+            raise SettingsError(f"a constant α must lie in (0, 1], not {value}")
         return cls("constant", float(value))
 
     @classmethod
     def power(cls, omega: float) -> Alpha:
         """α = 1/Count(x, u)^ω."""
         if not 0.0 < omega <= 1.0:
-            raise ValueError(f"ω must lie in (0, 1], not {omega}")
+            raise SettingsError(f"ω must lie in (0, 1], not {omega}")
         return cls("power", float(omega))
 
     @classmethod
@@ -118,7 +120,7 @@ class Alpha:
                     minimum: float = 0.0) -> Alpha:
         """α = max(minimum, start · decay^(episode-1)) for every pair in that episode."""
         if not (0.0 < start <= 1.0 and 0.0 < decay <= 1.0 and 0.0 <= minimum <= 1.0):
-            raise ValueError("exponential α needs start in (0, 1], decay in (0, 1], "
+            raise SettingsError("exponential α needs start in (0, 1], decay in (0, 1], "
                              "minimum in [0, 1]")
         return cls("exponential", float(start), float(decay), float(minimum))
 
@@ -150,7 +152,7 @@ def _numbers(text: str, where: str) -> list[float]:
     try:
         return [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise ValueError(f"bad numbers in {where!r}") from None
+        raise SettingsError(f"bad numbers in {where!r}") from None
 
 
 def _is_number(text: str) -> bool:
@@ -179,7 +181,7 @@ def as_epsilon(spec: Epsilon | str | float | int) -> Epsilon:
             return Epsilon.constant(nums[0])
         if name == "exponential":
             return Epsilon.exponential(*nums)
-    raise ValueError(f"unknown ε schedule {spec!r} (use inverse, constant:X, "
+    raise SettingsError(f"unknown ε schedule {spec!r} (use inverse, constant:X, "
                      "exponential:START,DECAY,MIN or a number)")
 
 
@@ -203,5 +205,5 @@ def as_alpha(spec: Alpha | str | float | int) -> Alpha:
             return Alpha.power(nums[0])
         if name == "exponential":
             return Alpha.exponential(*nums)
-    raise ValueError(f"unknown α schedule {spec!r} (use inverse, constant:X, power:OMEGA, "
+    raise SettingsError(f"unknown α schedule {spec!r} (use inverse, constant:X, power:OMEGA, "
                      "exponential:START,DECAY,MIN or a number)")

@@ -24,6 +24,7 @@ from collections.abc import Collection, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+from ltlrl.errors import SettingsError, UnknownSettingError
 from ltlrl.learning.schedules import as_alpha, as_epsilon
 from ltlrl.product import PAPER_GAMMA_F, PAPER_R_F
 
@@ -69,13 +70,13 @@ class Loop:
     def validate(self) -> None:
         """ValueError on settings that cannot work."""
         if self.episodes < 0:
-            raise ValueError("episodes must be >= 0")
+            raise SettingsError("episodes must be >= 0")
         if self.check_every is not None and self.check_every < 0:
-            raise ValueError("check_every must be >= 0 (0 or None: only at the end)")
+            raise SettingsError("check_every must be >= 0 (0 or None: only at the end)")
         if self.target is not None and not 0.0 < self.target <= 1.0:
-            raise ValueError(f"target must lie in (0, 1] (0 or None: never), not {self.target}")
+            raise SettingsError(f"target must lie in (0, 1] (0 or None: never), not {self.target}")
         if self.settle < 0:
-            raise ValueError("settle must be >= 0")
+            raise SettingsError("settle must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -130,20 +131,20 @@ class QLearning(Loop):
     def validate(self) -> None:
         super().validate()
         if not (0.0 < self.r_f < 1.0 and 0.0 < self.gamma_f <= 1.0):
-            raise ValueError("need 0 < r_F < 1 and 0 < γ_F <= 1")
+            raise SettingsError("need 0 < r_F < 1 and 0 < γ_F <= 1")
         if self.reward not in ("discount", "zeta-reach", "k-counter"):
-            raise ValueError(f"unknown reward scheme {self.reward!r}")
+            raise SettingsError(f"unknown reward scheme {self.reward!r}")
         if not 0.0 <= self.zeta < 1.0:
-            raise ValueError("need 0 <= ζ < 1")
+            raise SettingsError("need 0 <= ζ < 1")
         if not (0.0 < self.kc_u < 1.0 and self.kc_k >= 0):
-            raise ValueError("need 0 < U < 1 and K >= 0")
+            raise SettingsError("need 0 < U < 1 and K >= 0")
         if self.window < 1:
-            raise ValueError("window must be >= 1")
+            raise SettingsError("window must be >= 1")
         if self.steps is not None and self.steps < 1:
-            raise ValueError(f"the episode length τ (steps) must be at least 1, not "
+            raise SettingsError(f"the episode length τ (steps) must be at least 1, not "
                              f"{self.steps}")
         if self.max_steps_factor < 1:
-            raise ValueError("max_steps_factor must be >= 1")
+            raise SettingsError("max_steps_factor must be >= 1")
         as_epsilon(self.epsilon)
         as_alpha(self.alpha)
 
@@ -188,17 +189,17 @@ class ModelBased(Loop):
     def validate(self) -> None:
         super().validate()
         if self.m < 1 or self.m2 < self.m:
-            raise ValueError(f"need 1 <= m <= m2, not m={self.m}, m2={self.m2}")
+            raise SettingsError(f"need 1 <= m <= m2, not m={self.m}, m2={self.m2}")
         if self.xcap < 0 or self.solve_sweeps < 1 or self.quiet_episodes < 1:
-            raise ValueError("need xcap >= 0, solve_sweeps >= 1 and quiet_episodes >= 1")
+            raise SettingsError("need xcap >= 0, solve_sweeps >= 1 and quiet_episodes >= 1")
         if not (self.xtol >= 0.0 and self.solve_tol >= 0.0):
-            raise ValueError("need xtol >= 0 and solve_tol >= 0")
+            raise SettingsError("need xtol >= 0 and solve_tol >= 0")
         if not 0.0 < self.gamma_x < 1.0:
-            raise ValueError(f"need 0 < γ_x < 1, not {self.gamma_x}")
+            raise SettingsError(f"need 0 < γ_x < 1, not {self.gamma_x}")
         if self.max_rounds < 1 or self.max_outcomes < 1 or self.step_budget < 1:
-            raise ValueError("need max_rounds, max_outcomes and step_budget >= 1")
+            raise SettingsError("need max_rounds, max_outcomes and step_budget >= 1")
         if self.steps is not None and self.steps < 1:
-            raise ValueError(f"the episode length τ (steps) must be at least 1, not "
+            raise SettingsError(f"the episode length τ (steps) must be at least 1, not "
                              f"{self.steps}")
 
 
@@ -238,14 +239,14 @@ def resolve(recipe: str | Loop | None = None, **overrides: Any) -> Loop:
         base: Loop = RECIPES[DEFAULT_RECIPE]
     elif isinstance(recipe, str):
         if recipe not in RECIPES:
-            raise ValueError(f"no recipe {recipe!r} (have: {', '.join(RECIPES)})")
+            raise SettingsError(f"no recipe {recipe!r} (have: {', '.join(RECIPES)})")
         base = RECIPES[recipe]
     else:
         base = recipe
     names = {f.name for f in dataclasses.fields(base)}
     unknown = sorted(set(overrides) - names)
     if unknown:
-        raise TypeError(f"unknown learning setting(s) {', '.join(unknown)} for "
+        raise UnknownSettingError(f"unknown learning setting(s) {', '.join(unknown)} for "
                         f"{type(base).__name__} (have: {', '.join(sorted(names))})")
     out = dataclasses.replace(base, **overrides)
     out.validate()

@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ltlrl.atomic import atomic_write
+from ltlrl.errors import CheckpointError
 from ltlrl.learning.kernel import P_CONVERGED, P_EPISODES, P_STEPS, P_UPDATES
 
 FORMAT = "ltlrl-learning-state/1"
@@ -55,9 +57,12 @@ class LearningState:
     last_check: int = -1
     kernel_seconds: float = 0.0  # summed over all runs (for steps per second)
     stop_reason: str = ""
+    # The episode the run's budget ends at (0: not recorded); a resume finishes it.
+    episodes_target: int = 0
     # A learner's own arrays beyond the Q-table (e.g. the model-based learner's sample
     # counts); saved as ``extra_NAME`` in the same file. Empty for the Q-learner.
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+    origin: str = field(default="", repr=False)  # the file it was loaded from, if any
 
     @classmethod
     def fresh(cls, num_entries: int, num_labels: int, rng: np.ndarray,
@@ -115,13 +120,19 @@ class LearningState:
                              kernel_seconds=self.kernel_seconds,
                              stop_reason=self.stop_reason, settled_checks=self.settled_checks,
                              last_check=self.last_check,
+                             episodes_target=self.episodes_target, origin=self.origin,
                              extra={k: v.copy() for k, v in self.extra.items()}, **arrays)
 
     # -- files -------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the state to ``path`` (``.npz``; written to a temporary file first, then
         renamed, so an existing checkpoint is never left half-written). Returns the
-        path written (numpy adds ``.npz`` if missing)."""
+        path written (numpy adds ``.npz`` if missing).
+
+        The file is compressed, and every array is stored in the smallest dtype that
+        holds its values exactly (e.g. visit counts below 256 as ``uint8``, a float64
+        array whose values are all float32 numbers as float32); :meth:`load` casts each
+        back to its recorded dtype, so a resumed run continues bit for bit."""
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_name(path.name + ".npz")
@@ -129,42 +140,116 @@ class LearningState:
         for name in _CURVES:
             arrays["curve_" + name] = self.curve(name)
         arrays.update({_EXTRA + k: v for k, v in self.extra.items()})
+        arrays = {k: np.asarray(v) for k, v in arrays.items()}
         meta = {"format": FORMAT, "settings": self.settings,
                 "kernel_seconds": self.kernel_seconds, "stop_reason": self.stop_reason,
-                "settled_checks": self.settled_checks, "last_check": self.last_check}
-        return atomic_write(path, lambda fh: np.savez(fh, meta=np.array(json.dumps(meta)),
-                                                      **arrays))
+                "settled_checks": self.settled_checks, "last_check": self.last_check,
+                "episodes_target": self.episodes_target,
+                "dtypes": {k: v.dtype.str for k, v in arrays.items()}}
+        packed = {k: _compact(v) for k, v in arrays.items()}
+        return atomic_write(path, lambda fh: np.savez_compressed(
+            fh, meta=np.array(json.dumps(meta)), **packed))
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> LearningState:
-        """Read a state written by :meth:`save` (ValueError if it is not one)."""
+        """Read a state written by :meth:`save` (:class:`~ltlrl.errors.CheckpointError`
+        if the file is missing, damaged or not an ltlrl checkpoint)."""
         path = Path(path)
+        if not path.is_file():
+            raise CheckpointError(f"no checkpoint at {path}")
+        damaged = (f"{path} is damaged or not an ltlrl checkpoint (it is written by "
+                   "'ltlrl learn --out DIR' as DIR/checkpoint.npz); start a new run")
         try:
             with np.load(path, allow_pickle=False) as z:
                 meta = json.loads(str(z["meta"]))
-                if meta.get("format") != FORMAT:
-                    raise ValueError(f"{path}: not an ltlrl learning state")
-                arrays = {k: z[k].copy() for k in _ARRAYS if k in z}
-                extra = {k[len(_EXTRA):]: z[k].copy() for k in z.files
-                         if k.startswith(_EXTRA)}
-        except (OSError, KeyError, json.JSONDecodeError) as e:
-            raise ValueError(f"{path}: cannot read a learning state ({e})") from None
-        return cls(settings=meta["settings"], kernel_seconds=float(meta["kernel_seconds"]),
-                   stop_reason=meta.get("stop_reason", ""),
-                   settled_checks=int(meta.get("settled_checks", 0)),
-                   last_check=int(meta.get("last_check", -1)), extra=extra, **arrays)
+                if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+                    raise CheckpointError(damaged)
+                dtypes = meta.get("dtypes", {})
+                files = set(z.files)
+
+                def read(name: str) -> np.ndarray:
+                    arr = z[name]
+                    return arr.astype(np.dtype(dtypes[name])) if name in dtypes else arr.copy()
+
+                arrays = {k: read(k) for k in _ARRAYS if k in files}
+                extra = {k[len(_EXTRA):]: read(k) for k in z.files if k.startswith(_EXTRA)}
+            state = cls(settings=meta["settings"],
+                        kernel_seconds=float(meta["kernel_seconds"]),
+                        stop_reason=meta.get("stop_reason", ""),
+                        settled_checks=int(meta.get("settled_checks", 0)),
+                        last_check=int(meta.get("last_check", -1)),
+                        episodes_target=int(meta.get("episodes_target", 0)),
+                        extra=extra, **arrays)
+        except CheckpointError:
+            raise
+        except (OSError, EOFError, KeyError, TypeError, ValueError, zipfile.BadZipFile):
+            raise CheckpointError(damaged) from None
+        state.origin = str(path)
+        return state
 
     def mismatches(self, settings: dict) -> list[str]:
-        """Learning settings in which ``settings`` differs from this state's."""
+        """What differs between this state's settings and ``settings`` (those of the run
+        that would resume it), in the user's terms: the model or task it was learned
+        on, the learner, the episode length, or a learning setting by its flag."""
         out = []
+        shape = [k for k in _STRUCTURE if k in self.settings
+                 and self.settings.get(k) != settings.get(k)]
+        if shape:
+            def size(s: dict) -> str:
+                return (f"{s.get('num_states', 0):,} MDP states, "
+                        f"{len(s.get('labels') or ()):,} distinct labels, "
+                        f"{s.get('num_keys', 0):,} learning states (with the task's "
+                        f"automaton) of up to {s.get('width', 0)} actions")
+            out.append(f"it was learned on another model or task ({size(self.settings)}; "
+                       f"this model and task: {size(settings)}); resume it with the "
+                       "model and task it was learned on")
         for k in sorted(set(self.settings) | set(settings)):
-            if k in FREE_SETTINGS or k not in self.settings:  # older states lack new fields
-                continue
-            if self.settings.get(k) != settings.get(k):
-                out.append(f"{k}: {self.settings.get(k)!r} (state) vs {settings.get(k)!r}")
+            if (k in FREE_SETTINGS or k in _STRUCTURE or k not in self.settings
+                    or self.settings.get(k) == settings.get(k)):
+                continue  # older states lack new fields
+            was, now = self.settings.get(k), settings.get(k)
+            if k == "task":
+                out.append(f"it was learned for the task {was!r}, not {now!r}")
+            elif k == "learner":
+                out.append(f"it was made by the {was} learner, not {now}")
+            elif k == "tau":
+                out.append(f"its episode length (--steps) is {was}, not {now}")
+            else:
+                out.append(f"{k} (--{k.replace('_', '-')}) was {was!r} in it, not {now!r}")
         return out
 
+    def require_compatible(self, settings: dict, missing: list[str] = ()) -> None:
+        """Raise :class:`~ltlrl.errors.CheckpointError` unless a run with ``settings``
+        may resume this state (``missing``: further problems the caller found)."""
+        bad = self.mismatches(settings) + list(missing)
+        if bad:
+            where = f" {self.origin}" if self.origin else ""
+            raise CheckpointError(f"cannot resume the checkpoint{where}: " + "; ".join(bad))
 
+
+def _compact(arr: np.ndarray) -> np.ndarray:
+    """``arr`` in the smallest dtype that holds every value exactly (cast back on load)."""
+    if arr.size == 0 or arr.dtype.kind not in "iuf":
+        return arr
+    if arr.dtype.kind == "f":
+        for dt in (np.float16, np.float32):
+            if np.dtype(dt).itemsize >= arr.dtype.itemsize:
+                break
+            small = arr.astype(dt)
+            if np.array_equal(small.astype(arr.dtype), arr, equal_nan=True):
+                return small
+        return arr
+    lo, hi = int(arr.min()), int(arr.max())
+    for dt in ((np.uint8, np.uint16, np.uint32, np.uint64) if lo >= 0
+               else (np.int8, np.int16, np.int32, np.int64)):
+        info = np.iinfo(dt)
+        if info.min <= lo and hi <= info.max:
+            return arr.astype(dt) if np.dtype(dt).itemsize < arr.dtype.itemsize else arr
+    return arr
+
+
+#: Settings that fix the shape of the tables: another model or task.
+_STRUCTURE = ("num_keys", "width", "labels", "num_states")
 _EXTRA = "extra_"  # prefix of a learner's own arrays in the saved file
 _ARRAYS = ("q", "counts", "init_count", "rng", "progress", "curve_value", "curve_reward",
            "curve_accepting", "curve_steps", "check_episode", "check_steps",

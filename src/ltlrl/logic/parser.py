@@ -10,11 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ltlrl.errors import LtlrlError
 from ltlrl.logic import formula as fm
 from ltlrl.logic.formula import Formula
 
 
-class LTLSyntaxError(ValueError):
+class LTLSyntaxError(LtlrlError, ValueError):
     """A formula that does not parse; ``position`` is a 0-based character offset."""
 
     def __init__(self, text: str, position: int, message: str):

@@ -6,7 +6,7 @@ import os
 from collections.abc import Mapping
 from pathlib import Path
 
-from ltlrl.models.errors import ModelError
+from ltlrl.models.errors import MissingConstantsError, ModelError
 from ltlrl.models.grid import build_grid, load_grid_toml
 from ltlrl.models.json_format import load_plmdp_json, plmdp_to_dict
 from ltlrl.models.plmdp import PLMDP, GridInfo
@@ -50,6 +50,7 @@ def load_model(path: str | os.PathLike[str],
 __all__ = [
     "PLMDP",
     "GridInfo",
+    "MissingConstantsError",
     "ModelError",
     "build_grid",
     "load_grid_toml",

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ltlrl.models.errors import ModelError
+from ltlrl.models.errors import MissingConstantsError, ModelError
 from ltlrl.models.plmdp import PLMDP
 
 __all__ = ["load_prism"]
@@ -214,11 +214,7 @@ def _parse(stormpy, p: Path, where: str, definitions: dict[str, str]):
             detail = _storm_message(e, where)[len(where) + 2:]
             raise ModelError(f"{where}: constants: {detail}") from None
     if program.has_undefined_constants:
-        names = [c.name for c in program.get_undefined_constants()]
-        example = ",".join(f"{n}=..." for n in names)
-        raise ModelError(f"{where}: undefined constant{'s' * (len(names) > 1)} "
-                         f"{', '.join(names)}: give {'them' if len(names) > 1 else 'it'} "
-                         f"a value (constants='{example}')")
+        raise MissingConstantsError(where, [c.name for c in program.get_undefined_constants()])
     model_type = str(program.model_type).rsplit(".", 1)[-1]
     if model_type not in ("MDP", "DTMC"):
         raise ModelError(f"{where}: {model_type.lower()} models are not supported "

@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ltlrl.atomic import atomic_write  # noqa: E402
+from ltlrl.errors import ReportError  # noqa: E402
 from ltlrl.models.plmdp import PLMDP  # noqa: E402
 
 _ARROWS = {"N": (0, -0.3), "S": (0, 0.3), "E": (0.3, 0), "W": (-0.3, 0)}
@@ -29,7 +30,7 @@ def cell_grid(model: PLMDP, values) -> np.ndarray:
     """Per-state values as a rows × cols array (NaN on obstacles)."""
     g = model.grid
     if g is None:
-        raise ValueError("this model is not a grid world")
+        raise ReportError("this model is not a grid world")
     out = np.full((g.rows, g.cols), np.nan)
     out[g.cell_row, g.cell_col] = np.asarray(values, dtype=float)
     return out

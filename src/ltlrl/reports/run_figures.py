@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ltlrl.atomic import write_text
+from ltlrl.errors import ReportError
 from ltlrl.reports import plots
 
 
@@ -76,11 +77,11 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
     if model_path is None:
         model_path = record.model_path()
         if model_path is None:
-            raise ValueError(f"the model file {summary['model']!r} recorded in "
+            raise ReportError(f"the model file {summary['model']!r} recorded in "
                              f"{run / 'result.json'} is not here; give it with --model")
     model = load_model(model_path)
     if model.grid is None:
-        raise ValueError(f"{summary['model']} is not a grid world; ltlrl plot draws grid worlds")
+        raise ReportError(f"{summary['model']} is not a grid world; ltlrl plot draws grid worlds")
     spec = record.spec_for(model)
     aut = spec.automaton
     q, policy = record.q, record.policy
