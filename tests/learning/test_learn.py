@@ -280,5 +280,57 @@ def test_model_free_run_reads_nothing_of_the_model_and_settles(case1):
 
 
 def test_unknown_proposition_is_an_error_not_probability_zero(example1):
-    with pytest.raises(ValueError, match="never labels"):
+    with pytest.raises(ValueError, match="does not declare"):
         learn(example1, "G F zzz", episodes=1)
+
+
+def test_resume_without_episodes_finishes_the_runs_own_budget(case1, tmp_path):
+    """After Ctrl-C, resuming with no episode count finishes the interrupted run's budget
+    (it used to start a fresh budget of the recipe's default); ``episodes=N`` adds N."""
+    calls = []
+
+    def boom(progress):
+        calls.append(progress)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+
+    kw = dict(seed=1, epsilon=0.1, alpha=0.1, verify=False, tolerance=0)
+    cut = learn_paper(case1, episodes=100, chunk=10, callback=boom, **kw)
+    assert cut.stop_reason == "interrupted" and cut.episodes == 30
+    assert cut.state.episodes_target == 100
+    path = cut.save(tmp_path / "cut")
+    rest = learn_paper(case1, resume=path, **kw)
+    assert rest.stop_reason == "budget" and rest.episodes == 100 and rest.episodes_run == 70
+    _same(rest, learn_paper(case1, episodes=100, **kw))
+    more = learn_paper(case1, resume=path, episodes=20, **kw)
+    assert more.episodes == 50 and more.state.episodes_target == 50
+    # A finished run resumed without a count has nothing left to do.
+    assert learn_paper(case1, resume=rest, **kw).episodes_run == 0
+
+
+def test_checkpoint_is_compact_and_resumes_bit_for_bit(tmp_path):
+    """The checkpoint is compressed with each array in its smallest exact dtype (a 300 x
+    300 grid's was 302 MB); loading restores every dtype and value."""
+    import io
+
+    case2 = load_model(EXAMPLES / "case2.toml")
+    kw = dict(seed=2, verify=False)
+    half = learn(case2, recipe="model-based", episodes=40, **kw)
+    path = half.save(tmp_path / "half")
+    state = half.state
+    arrays = {k: getattr(state, k) for k in ("q", "counts", "init_count", "rng", "progress")}
+    arrays.update({"extra_" + k: v for k, v in state.extra.items()})
+    plain = io.BytesIO()
+    np.savez(plain, **arrays)  # the former format: every array as it is in memory
+    assert path.stat().st_size * 5 < len(plain.getvalue())
+    with np.load(path) as z:
+        assert z["counts"].dtype.itemsize < 8 and z["extra_out_s"].dtype.itemsize < 8
+    loaded = LearningState.load(path)
+    for name, arr in arrays.items():
+        got = loaded.extra[name[6:]] if name.startswith("extra_") else getattr(loaded, name)
+        assert got.dtype == arr.dtype and np.array_equal(got, arr), name
+    whole = learn(case2, recipe="model-based", episodes=80, **kw)
+    again = learn(case2, recipe="model-based", episodes=40, resume=path, **kw)
+    _same(whole, again)
+    for name, arr in whole.state.extra.items():
+        assert np.array_equal(arr, again.state.extra[name]), name

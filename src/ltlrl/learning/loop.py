@@ -110,6 +110,7 @@ def train(learner: Learner, settings: Loop, *, budget: int,
     pmax = None if verifier is None else float(verifier.pmax)
     start_episode, start_steps = state.episodes, state.steps
     end_episode = start_episode + int(budget)
+    state.episodes_target = end_episode  # what a resume without a new budget finishes
     state.reserve(end_episode)
     t0 = time.perf_counter()
     if prepare is not None:
