@@ -218,7 +218,8 @@ def _cmd_learn(args: argparse.Namespace) -> int:
             raise UsageError(f"no checkpoint to resume in {args.resume} (expected {resume})")
         out = out or Path(args.resume)
     if out is not None:  # fail now, not after the learning
-        out.mkdir(parents=True, exist_ok=True)
+        _check_out(out, force=args.force,
+                   resuming=args.resume is not None and _same_dir(out, Path(args.resume)))
     bar = None
     if not args.quiet:
         from tqdm import tqdm
@@ -265,10 +266,9 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         "ldba": bool(args.ldba), "frontier": bool(result.spec.frontier),
         "verified": not args.no_verify, "acceptance_sets": int(result.spec.acceptance_sets),
     }
+    status = 0
     if out is not None:
-        from ltlrl.learning.run_dir import write_run
-
-        write_run(out, result, model, summary)
+        out, status = _write_run_somewhere(out, result, model, summary)
     if args.json:
         sys.stdout.write(json.dumps(summary) + "\n")
     else:
@@ -288,7 +288,47 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         where = f"; resume with --resume {out}" if out is not None else ""
         sys.stderr.write(f"ltlrl: interrupted{where}\n")
         return 130
-    return 0
+    return status
+
+
+def _same_dir(a: Path, b: Path) -> bool:
+    return a.resolve() == b.resolve()
+
+
+def _check_out(out: Path, *, force: bool, resuming: bool) -> None:
+    """Refuse to replace a run unless --force (or it is the run being resumed), and make
+    sure ``out`` can be written before any learning starts."""
+    from ltlrl.atomic import check_writable
+
+    if not force and not resuming and any(
+            (out / name).exists() for name in ("result.json", "checkpoint.npz")):
+        raise UsageError(f"{out} already holds a run; --force replaces it, --resume {out} "
+                         "continues it")
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} is a file, not a folder")
+    try:
+        check_writable(out)
+    except OSError as exc:
+        raise UsageError(f"cannot write to {out}: {exc.strerror or exc}") from None
+
+
+def _write_run_somewhere(out: Path, result, model, summary) -> tuple[Path, int]:
+    """Write the run into ``out``; if that fails after all (a full disk, a folder that
+    became read-only), into a fresh temporary folder, and say where on one line.
+    Returns the folder written and the exit status (2 when it is the fallback)."""
+    import tempfile
+
+    from ltlrl.learning.run_dir import write_run
+
+    try:
+        write_run(out, result, model, summary)
+        return out, 0
+    except OSError as exc:
+        fallback = Path(tempfile.mkdtemp(prefix="ltlrl-run-"))
+        write_run(fallback, result, model, summary)
+        sys.stderr.write(f"ltlrl: error: cannot write the run to {out} "
+                         f"({exc.strerror or exc}); saved it in {fallback} instead\n")
+        return fallback, 2
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -311,6 +351,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         raise UsageError("--jobs must be at least 1")
     if args.episodes is not None and args.episodes < 1:
         raise UsageError("--episodes must be at least 1")
+    from ltlrl.atomic import check_writable
+
+    try:  # before any work, not after a minute of it
+        check_writable(args.out)
+    except OSError as exc:
+        raise UsageError(f"cannot write to {args.out}: {exc.strerror or exc}") from None
     report = reproduce(cases, args.out, seed=args.seed, episodes=args.episodes, jobs=args.jobs)
     sys.stdout.write(f"wrote {report} and its figures\n")
     return 0
@@ -357,7 +403,11 @@ def build_parser() -> argparse.ArgumentParser:
     lp.add_argument("--seed", type=int, default=0)
     lp.add_argument("--out", metavar="DIR", help="write result.json, policy.csv, q.npz, "
                     "curves.csv and a checkpoint here")
-    lp.add_argument("--resume", metavar="DIR", help="continue the run saved in DIR")
+    lp.add_argument("--resume", metavar="DIR", help="continue the run saved in DIR (and "
+                    "save it there unless --out): without --episodes it finishes the run's "
+                    "own budget (e.g. after Ctrl-C), with --episodes N it runs N more")
+    lp.add_argument("--force", action="store_true",
+                    help="replace the run already in --out (refused otherwise)")
     lp.add_argument("--json", action="store_true", help="machine-readable summary")
     lp.add_argument("--recipe", choices=list(RECIPES), default=None,
                     help="named settings, each flag below overriding one of them: "
