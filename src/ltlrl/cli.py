@@ -80,6 +80,39 @@ def _load_model(path: str, constants: str | None):
                          f"--const {exc.example()}") from None
 
 
+def _model_file(arg: str) -> str:
+    """The absolute path of the model file ``arg`` names (a bundled example's file for
+    its name)."""
+    if not Path(arg).is_file():
+        from ltlrl.models import bundled
+
+        found = bundled.model_path(arg)
+        if found is not None:
+            return str(found.resolve())
+    return str(Path(arg).resolve())
+
+
+def _cmd_examples(args: argparse.Namespace) -> int:
+    from ltlrl.models import bundled, load_model
+
+    rows = []
+    for name in bundled.names():
+        path = bundled.model_path(name)
+        model = load_model(path)
+        rows.append({"name": name, "file": str(path), "states": int(model.num_states),
+                     "task": model.task, "horizon": model.horizon})
+    if args.json:
+        sys.stdout.write(json.dumps(rows) + "\n")
+        return 0
+    width = max((len(r["name"]) for r in rows), default=4)
+    for r in rows:
+        sys.stdout.write(f"{r['name']:<{width}}  {r['states']:>3} states  task {r['task']}\n")
+    sys.stdout.write(f"(use a name wherever a model file goes, e.g. 'ltlrl learn "
+                     f"{rows[0]['name'] if rows else 'case1'}'; the files are in "
+                     f"{Path(rows[0]['file']).parent if rows else 'the package'})\n")
+    return 0
+
+
 def _task_of(model, ltl: str | None, path: str) -> Formula:
     """The task: --ltl, else the one recorded in the model file; its propositions must
     be ones the model labels."""
@@ -251,7 +284,7 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     summary = {
-        "model": args.model, "model_file": str(Path(args.model).resolve()), "task": str(task),
+        "model": args.model, "model_file": _model_file(args.model), "task": str(task),
         "estimated_probability": float(result.estimated_probability),
         "policy_probability": None if result.policy_probability is None
         else float(result.policy_probability),
@@ -362,6 +395,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+MODEL_HELP = ("a model file (.json PL-MDP, .toml grid world, .prism) or a bundled "
+              "example's name (case1, ...; 'ltlrl examples' lists them)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="ltlrl", description="LTL control with maximum probabilistic "
                 "satisfaction: translate, check, learn.")
@@ -381,7 +418,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="exact maximum satisfaction probability of a task",
                        description="Exact analysis of MODEL (.json PL-MDP, .toml grid world, "
                        ".prism) against an LTL task: Pmax, product and automaton sizes.")
-    c.add_argument("model", metavar="MODEL")
+    c.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     c.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
     c.add_argument("--json", action="store_true", help="machine-readable summary")
     c.add_argument("--each-state", action="store_true",
@@ -397,7 +434,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "paper's Algorithm 2 and its peers: --recipe robust, paper, "
                         "zeta-reach, kc). Unless --no-verify, the model is also used to report "
                         "the exact probability of the learned policy beside Pmax.")
-    lp.add_argument("model", metavar="MODEL")
+    lp.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     lp.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
     from ltlrl.learning.settings import RECIPES, add_arguments
     lp.add_argument("--seed", type=int, default=0)
@@ -439,7 +476,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "a trajectory, the learning curve and the automaton (DOT), written to "
                         "RESULT_DIR/figures/.")
     pl.add_argument("run", metavar="RESULT_DIR")
-    pl.add_argument("--model", help="the model file (default: the one recorded in result.json)")
+    pl.add_argument("--model", help="the model file or bundled example's name (default: the "
+                    "one recorded in result.json)")
     pl.add_argument("--steps", type=int, default=25, help="trajectory length (default 25)")
     pl.add_argument("--seed", type=int, default=0)
     pl.set_defaults(func=_cmd_plot)
@@ -454,6 +492,12 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--seed", type=int, default=0)
     rp.add_argument("--episodes", type=int, help="learning budget per run")
     rp.set_defaults(func=_cmd_reproduce)
+    ex = sub.add_parser("examples", help="list the bundled example models",
+                        description="The bundled models (the paper's example 1, cases 1-3 "
+                        "and the office), shipped inside the package: give a name wherever "
+                        "a model file goes, e.g. 'ltlrl learn case1'.")
+    ex.add_argument("--json", action="store_true", help="machine-readable list")
+    ex.set_defaults(func=_cmd_examples)
     return p
 
 

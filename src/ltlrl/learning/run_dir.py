@@ -106,11 +106,14 @@ class Run:
 
     def model_path(self) -> str | None:
         """The recorded model file, as given to ``ltlrl learn`` or in absolute form,
-        whichever exists here (None if neither does)."""
+        whichever exists here, else the bundled example of that name (None if none)."""
         for p in (self.summary.get("model"), self.summary.get("model_file")):
             if p and Path(p).is_file():
                 return p
-        return None
+        from ltlrl.models import bundled  # a bundled example, by name
+
+        found = bundled.model_path(str(self.summary.get("model")))
+        return None if found is None else str(found)
 
     def automaton(self, task=None):
         """The automaton the run learned with (the recorded task, degeneralised if the

@@ -17,13 +17,21 @@ SUFFIXES = (".json", ".toml") + PRISM_SUFFIXES
 
 def load_model(path: str | os.PathLike[str],
                constants: Mapping[str, object] | str | None = None) -> PLMDP:
-    """Load a model file, choosing the loader by suffix (.json, .toml, .prism/.pm/.nm).
+    """Load a model file, choosing the loader by suffix (.json, .toml, .prism/.pm/.nm),
+    or a bundled example by name (``"case1"``; :func:`ltlrl.models.bundled.names`).
 
     ``constants`` (values for undefined PRISM constants) only applies to PRISM files.
     """
     p = Path(path)
     if not p.is_file():
-        raise ModelError(f"no such model file: {p}")
+        from ltlrl.models import bundled
+
+        found = bundled.model_path(str(path)) if not p.suffix and p.name == str(path) else None
+        if found is None:
+            listing = ", ".join(bundled.names())
+            raise ModelError(f"no such model file: {p}"
+                             + (f" (bundled examples: {listing})" if listing else ""))
+        p = found
     suffix = p.suffix.lower()
     if suffix not in SUFFIXES:
         raise ModelError(f"{p}: unknown model file type {p.suffix or '(no suffix)'!r} "

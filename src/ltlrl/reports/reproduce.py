@@ -20,17 +20,16 @@ import numpy as np
 from ltlrl.atomic import write_text
 from ltlrl.reports import plots
 
-ROOT = Path(__file__).resolve().parents[3]
 CASE1_PUBLISHED = [[1, 1, 0, 1], [1, 1, 0.9, 1], [1, 1, 0, 1], [1, 1, 1, 1], [1, 0, 0.9, 0]]
 CASES = ("example1", "case1", "case2", "case3", "office", "reward-density",
          "scalability")
 
 
 def _example(name: str) -> Path:
-    for base in (ROOT / "examples", Path.cwd() / "examples"):
-        if (base / name).is_file():
-            return base / name
-    raise FileNotFoundError(f"bundled example {name} not found")
+    """A bundled example's file (shipped in the package: works outside a checkout)."""
+    from ltlrl.models import bundled
+
+    return bundled.path(name)
 
 
 def _best_memoryless(product) -> float:
