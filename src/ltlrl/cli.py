@@ -399,41 +399,7 @@ MODEL_HELP = ("a model file (.json PL-MDP, .toml grid world, .prism) or a bundle
               "example's name (case1, ...; 'ltlrl examples' lists them)")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="ltlrl", description="LTL control with maximum probabilistic "
-                "satisfaction: translate, check, learn.")
-    p.add_argument("--version", action="version", version=f"ltlrl {__version__}")
-    sub = p.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
-    sub.required = True
-    t = sub.add_parser("translate", help="LTL formula -> LDGBA (text, HOA, DOT or JSON)",
-                       description="Translate an LTL formula (Spot syntax) to a "
-                       "limit-deterministic generalized Büchi automaton.")
-    t.add_argument("formula", metavar="FORMULA",
-                   help='e.g. "G F Base1 & G F Base2 & G !Obs", or a .ltl file holding one')
-    t.add_argument("--format", choices=["text", "hoa", "dot", "json"], default="text")
-    t.add_argument("--json", action="store_true", help="same as --format json")
-    t.add_argument("--no-selector", action="store_true",
-                   help="guess every fixpoint at each jump (plain Master-Theorem construction)")
-    t.set_defaults(func=_cmd_translate)
-    c = sub.add_parser("check", help="exact maximum satisfaction probability of a task",
-                       description="Exact analysis of MODEL (.json PL-MDP, .toml grid world, "
-                       ".prism) against an LTL task: Pmax, product and automaton sizes.")
-    c.add_argument("model", metavar="MODEL", help=MODEL_HELP)
-    c.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
-    c.add_argument("--json", action="store_true", help="machine-readable summary")
-    c.add_argument("--each-state", action="store_true",
-                   help="Pmax from every MDP state (a grid for grid worlds)")
-    c.add_argument("--const", metavar="N=V,...", help="PRISM constants")
-    c.add_argument("--policy", metavar="RUN_DIR", help="also the exact probability of the "
-                   "policy saved by 'ltlrl learn --out RUN_DIR' (its task, unless --ltl)")
-    c.set_defaults(func=_cmd_check)
-    lp = sub.add_parser("learn", help="learn a policy for a task from samples, then check it",
-                        description="Learn a policy for an LTL task on MODEL from samples, "
-                        "over the EP-MDP: by default by exploring and planning on the "
-                        "learner's own estimate (--recipe model-based), or by Q-learning (the "
-                        "paper's Algorithm 2 and its peers: --recipe robust, paper, "
-                        "zeta-reach, kc). Unless --no-verify, the model is also used to report "
-                        "the exact probability of the learned policy beside Pmax.")
+def _add_learn_arguments(lp: argparse.ArgumentParser) -> None:
     lp.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     lp.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
     from ltlrl.learning.settings import RECIPES, add_arguments
@@ -470,6 +436,52 @@ def build_parser() -> argparse.ArgumentParser:
         shared |= set(add_arguments(group, cls, skip=shared))
     lp.add_argument("--const", metavar="N=V,...", help="PRISM constants")
     lp.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _verb(argv: Sequence[str]) -> str:
+    """The verb of a command line ('' if none): the first word not an option."""
+    return next((a for a in argv if not a.startswith("-")), "")
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every verb; with ``only``, the other verbs' own arguments are left
+    out (they are not needed to parse that verb, and ``learn``'s are slow to build)."""
+    p = _Parser(prog="ltlrl", description="LTL control with maximum probabilistic "
+                "satisfaction: translate, check, learn.")
+    p.add_argument("--version", action="version", version=f"ltlrl {__version__}")
+    sub = p.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
+    sub.required = True
+    t = sub.add_parser("translate", help="LTL formula -> LDGBA (text, HOA, DOT or JSON)",
+                       description="Translate an LTL formula (Spot syntax) to a "
+                       "limit-deterministic generalized Büchi automaton.")
+    t.add_argument("formula", metavar="FORMULA",
+                   help='e.g. "G F Base1 & G F Base2 & G !Obs", or a .ltl file holding one')
+    t.add_argument("--format", choices=["text", "hoa", "dot", "json"], default="text")
+    t.add_argument("--json", action="store_true", help="same as --format json")
+    t.add_argument("--no-selector", action="store_true",
+                   help="guess every fixpoint at each jump (plain Master-Theorem construction)")
+    t.set_defaults(func=_cmd_translate)
+    c = sub.add_parser("check", help="exact maximum satisfaction probability of a task",
+                       description="Exact analysis of MODEL (.json PL-MDP, .toml grid world, "
+                       ".prism) against an LTL task: Pmax, product and automaton sizes.")
+    c.add_argument("model", metavar="MODEL", help=MODEL_HELP)
+    c.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
+    c.add_argument("--json", action="store_true", help="machine-readable summary")
+    c.add_argument("--each-state", action="store_true",
+                   help="Pmax from every MDP state (a grid for grid worlds)")
+    c.add_argument("--const", metavar="N=V,...", help="PRISM constants")
+    c.add_argument("--policy", metavar="RUN_DIR", help="also the exact probability of the "
+                   "policy saved by 'ltlrl learn --out RUN_DIR' (its task, unless --ltl)")
+    c.set_defaults(func=_cmd_check)
+    lp = sub.add_parser("learn", help="learn a policy for a task from samples, then check it",
+                        description="Learn a policy for an LTL task on MODEL from samples, "
+                        "over the EP-MDP: by default by exploring and planning on the "
+                        "learner's own estimate (--recipe model-based), or by Q-learning (the "
+                        "paper's Algorithm 2 and its peers: --recipe robust, paper, "
+                        "zeta-reach, kc). Unless --no-verify, the model is also used to report "
+                        "the exact probability of the learned policy beside Pmax.")
+    if only in (None, "learn"):  # its flags come from the learners' settings (slow import)
+        _add_learn_arguments(lp)
     lp.set_defaults(func=_cmd_learn)
     pl = sub.add_parser("plot", help="figures of an ltlrl learn --out result on a grid world",
                         description="Heat maps of exact Pmax and learned U with policy arrows, "
@@ -526,7 +538,8 @@ REPORT = ("ltlrl: internal error: this is a bug in ltlrl {version}, not a proble
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(only=_verb(argv))
     args = parser.parse_args(argv)
     try:
         status = args.func(args)

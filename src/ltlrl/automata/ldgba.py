@@ -16,10 +16,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
-import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
-
+from ltlrl.automata.scc import strong_components
 from ltlrl.logic.formula import Formula
 
 Cube = tuple[int, int]
@@ -227,18 +224,18 @@ class LDGBA:
             for t in self._succ_states(q):
                 rows.append(q)
                 cols.append(t)
-        g = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-        _, labels = connected_components(g, directed=True, connection="strong")
+        labels = strong_components(n, rows, cols)
         full = (1 << self.acceptance_sets) - 1
-        cover = np.zeros(labels.max() + 1, dtype=np.int64)
-        has_edge = np.zeros(labels.max() + 1, dtype=bool)
+        k = max(labels, default=-1) + 1
+        cover = [0] * k
+        has_edge = [False] * k
         for q in self.states:
             for e in self.edges[q]:
                 if labels[q] == labels[e.target]:
                     has_edge[labels[q]] = True
                     for m in e.marks:
                         cover[labels[q]] |= 1 << m
-        ok = has_edge & (cover == full)
+        ok = [h and c == full for h, c in zip(has_edge, cover)]
         return labels, ok
 
     # -- words ------------------------------------------------------------------------
@@ -285,8 +282,7 @@ class LDGBA:
                 letter_edge.append(False)
             i += 1
         n = len(nodes)
-        g = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-        _, labels = connected_components(g, directed=True, connection="strong")
+        labels = strong_components(n, rows, cols)
         full = (1 << self.acceptance_sets) - 1
         cover: dict[int, int] = {}
         for r, c, mk, le in zip(rows, cols, marks, letter_edge):

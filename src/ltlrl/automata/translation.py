@@ -10,14 +10,12 @@ shape safety ∧ ⋀ GF(co-safety) skip the initial component (deterministic sho
 
 from __future__ import annotations
 
+from collections import Counter
 from itertools import combinations
-
-import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
 from ltlrl.automata.ldgba import LDGBA, Edge, cubes_of_assignments
 from ltlrl.automata.propositional import FALSE, TRUE, Propositional
+from ltlrl.automata.scc import strong_components
 from ltlrl.errors import LtlrlError
 from ltlrl.logic import formula as fm
 from ltlrl.logic.formula import Formula
@@ -488,9 +486,8 @@ class _Translator:
                     cols.append(j)
                     if i == j:
                         selfloop[i] = True
-        g = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-        _, labels = connected_components(g, directed=True, connection="strong")
-        sizes = np.bincount(labels, minlength=labels.max() + 1)
+        labels = strong_components(n, rows, cols)
+        sizes = Counter(labels)
         return [bool(selfloop[i] or sizes[labels[i]] > 1) for i in range(n)]
 
 
@@ -548,8 +545,7 @@ def _live_states(n, succ_rows, jump_rows, k) -> list[bool]:
         for t in jump_rows[s]:
             rows.append(s)
             cols.append(t)
-    g = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
-    _, labels = connected_components(g, directed=True, connection="strong")
+    labels = strong_components(n, rows, cols)
     cover = {}
     full = (1 << k) - 1
     for s in range(n):

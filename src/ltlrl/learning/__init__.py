@@ -25,16 +25,22 @@ or None (the sink), then ``s, li = sim.step(choice, rs)``; an ε-action u >= A(s
 to ``spec.jump_to[spec.jump_ptr[q] + u - A(s)]``.
 """
 
-from ltlrl.learning.api import LEARNERS, learn
-from ltlrl.learning.loop import STOP_REASONS, Learner, Progress, Verifier, train
-from ltlrl.learning.model_based import ModelBasedLearner, Planner
-from ltlrl.learning.qlearning import QLearner
-from ltlrl.learning.result import LearningResult
-from ltlrl.learning.schedules import Alpha, Epsilon, as_alpha, as_epsilon
-from ltlrl.learning.settings import DEFAULT_RECIPE, RECIPES, Loop, ModelBased, QLearning, resolve
-from ltlrl.learning.simulator import Simulator
-from ltlrl.learning.spec import LearnerSpec
-from ltlrl.learning.state import LearningState
+import importlib
+
+#: Public name -> the submodule that defines it, imported on first use (PEP 562), so
+#: that reading the settings (e.g. for the command line's flags) does not load numba.
+_EXPORTS = {
+    "LEARNERS": "api", "learn": "api",
+    "STOP_REASONS": "loop", "Learner": "loop", "Progress": "loop", "Verifier": "loop",
+    "train": "loop",
+    "ModelBasedLearner": "model_based", "Planner": "model_based",
+    "QLearner": "qlearning", "LearningResult": "result",
+    "Alpha": "schedules", "Epsilon": "schedules", "as_alpha": "schedules",
+    "as_epsilon": "schedules",
+    "DEFAULT_RECIPE": "settings", "RECIPES": "settings", "Loop": "settings",
+    "ModelBased": "settings", "QLearning": "settings", "resolve": "settings",
+    "Simulator": "simulator", "LearnerSpec": "spec", "LearningState": "state",
+}
 
 __all__ = [
     "DEFAULT_RECIPE", "LEARNERS", "RECIPES", "STOP_REASONS", "Alpha", "Epsilon", "Learner",
@@ -43,3 +49,16 @@ __all__ = [
     "Progress", "QLearner", "QLearning", "Simulator", "Verifier", "as_alpha", "as_epsilon",
     "learn", "resolve", "train",
 ]
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'ltlrl.learning' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"ltlrl.learning.{_EXPORTS[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_EXPORTS})
+
