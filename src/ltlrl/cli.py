@@ -143,9 +143,19 @@ def _grid_text(model, values) -> str:
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
-    from ltlrl.analysis import max_probability, max_probability_each_state
+    from ltlrl.progress import Status
+
+    with Status(enabled=not args.quiet) as status:
+        return _check(args, status)
+
+
+def _check(args: argparse.Namespace, status) -> int:
+    from ltlrl.analysis import max_probability_each_state, max_probability_product
+    from ltlrl.automata import task_automaton
+    from ltlrl.product import build_product
 
     t0 = time.perf_counter()
+    status.phase(f"loading {args.model}")
     model = _load_model(args.model, args.const)
     run = None
     if args.policy is not None:
@@ -156,15 +166,31 @@ def _cmd_check(args: argparse.Namespace) -> int:
             args.ltl = run.task
     task = _task_of(model, args.ltl, args.model)
     policy_p = None
+    status.phase("translating the task")
     if run is not None:
         from ltlrl.verify import ExactVerifier
 
-        verifier = ExactVerifier(model, run.spec_for(model, task))
+        spec = run.spec_for(model, task)
+        aut, frontier = spec.automaton, spec.frontier
+    else:
+        aut, frontier = task_automaton(task), True
+    status.phase(f"building the product ({model.num_states:,} states x "
+                 f"{aut.num_states} automaton states)")
+    product = build_product(model, aut, frontier=frontier)
+    status.phase(f"exact Pmax on {product.num_states:,} product states (end components, "
+                 "value and policy iteration)")
+    if run is not None:
+        verifier = ExactVerifier(model, spec, product=product)
         result = verifier.result
+        status.phase("exact probability of the saved policy")
         policy_p = verifier(run.policy)
     else:
-        result = max_probability(model, task)
-    each = max_probability_each_state(model, task) if args.each_state else None
+        result = max_probability_product(product)
+    each = None
+    if args.each_state:
+        status.phase("Pmax from every state")
+        each = max_probability_each_state(model, task)
+    status.clear()
     seconds = time.perf_counter() - t0
     prod = result.product
     out = {
@@ -210,10 +236,19 @@ def _learners() -> dict:
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
+    from ltlrl.progress import Status
+
+    with Status(enabled=not args.quiet) as status:  # only on a terminal, never in a log
+        return _learn(args, status)
+
+
+def _learn(args: argparse.Namespace, status) -> int:
     from ltlrl.learning import settings as learning_settings
     from ltlrl.verify import learn
 
+    status.phase(f"loading {args.model}")
     model = _load_model(args.model, args.const)
+    status.clear()
     task = _task_of(model, args.ltl, args.model)
     recipe_name = args.recipe
     if recipe_name is None and args.learner is None and args.resume:
@@ -254,15 +289,17 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         _check_out(out, force=args.force,
                    resuming=args.resume is not None and _same_dir(out, Path(args.resume)))
     bar = None
-    if not args.quiet:
-        from tqdm import tqdm
-
-        bar = tqdm(total=recipe.episodes, unit="ep", file=sys.stderr,
-                   dynamic_ncols=True, leave=True)
 
     def progress(p) -> None:
-        if bar is None:
+        nonlocal bar
+        if not status.enabled:
             return
+        if bar is None:  # the first chunk ran: the preparation is over
+            from tqdm import tqdm
+
+            status.clear()
+            bar = tqdm(total=p.episodes_target, unit="ep", file=sys.stderr,
+                       dynamic_ncols=True, leave=True)
         bar.total = p.episodes_target
         bar.n = p.episode
         best = "" if p.best_probability is None else f" best P={p.best_probability:.4f}"
@@ -277,10 +314,14 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         from ltlrl.automata.translation import translate
 
         target_task = degeneralize(translate(task))
+    status.phase(f"preparing the learner on {model.num_states:,} states"
+                 + ("" if args.no_verify else ", the exact Pmax for checking")
+                 + " and the compiled kernels")
     try:  # --episodes given: this call's budget; else a resume finishes its own
         result = learn(model, target_task, recipe, seed=args.seed, callback=progress,
                        resume=resume, verify=not args.no_verify, **budget)
     finally:
+        status.clear()
         if bar is not None:
             bar.close()
     summary = {
@@ -390,7 +431,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         check_writable(args.out)
     except OSError as exc:
         raise UsageError(f"cannot write to {args.out}: {exc.strerror or exc}") from None
-    report = reproduce(cases, args.out, seed=args.seed, episodes=args.episodes, jobs=args.jobs)
+    from ltlrl.progress import Status
+
+    with Status(enabled=not args.quiet) as status:
+        report = reproduce(cases, args.out, seed=args.seed, episodes=args.episodes,
+                           jobs=args.jobs, status=status)
     sys.stdout.write(f"wrote {report} and its figures\n")
     return 0
 
@@ -435,7 +480,8 @@ def _add_learn_arguments(lp: argparse.ArgumentParser) -> None:
         group = lp.add_argument_group(f"{name} settings (default: the recipe's)")
         shared |= set(add_arguments(group, cls, skip=shared))
     lp.add_argument("--const", metavar="N=V,...", help="PRISM constants")
-    lp.add_argument("--quiet", action="store_true", help="no progress bar")
+    lp.add_argument("--quiet", action="store_true", help="no progress bar (there is none "
+                    "when stderr is not a terminal)")
 
 
 def _verb(argv: Sequence[str]) -> str:
@@ -472,6 +518,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     c.add_argument("--const", metavar="N=V,...", help="PRISM constants")
     c.add_argument("--policy", metavar="RUN_DIR", help="also the exact probability of the "
                    "policy saved by 'ltlrl learn --out RUN_DIR' (its task, unless --ltl)")
+    c.add_argument("--quiet", action="store_true",
+                   help="no progress line on stderr (there is none when it is not a terminal)")
     c.set_defaults(func=_cmd_check)
     lp = sub.add_parser("learn", help="learn a policy for a task from samples, then check it",
                         description="Learn a policy for an LTL task on MODEL from samples, "
@@ -499,7 +547,11 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
                         "page of learning curves; 'all' runs them all).")
     rp.add_argument("case", choices=["all", "example1", "case1", "case2", "case3", "office",
                                      "reward-density", "scalability"])
-    rp.add_argument("--jobs", type=int, default=1, help="processes for the reward-density runs")
+    rp.add_argument("--jobs", type=int, default=1, help="processes: every independent part "
+                    "(each case, each row of the scalability table) runs in one of them; the "
+                    "report does not depend on it")
+    rp.add_argument("--quiet", action="store_true",
+                    help="no progress line on stderr (there is none when it is not a terminal)")
     rp.add_argument("--out", required=True, metavar="DIR")
     rp.add_argument("--seed", type=int, default=0)
     rp.add_argument("--episodes", type=int, help="learning budget per run")

@@ -91,3 +91,54 @@ def test_reproduce_adds_learning_curves_and_run_times(tmp_path):
     _real_png(tmp_path / "learning_curves.png")
     assert "## Learning curves" in report and "learning_curves.png" in report
     assert "| example1 |" in report and "| office |" in report and "| total |" in report
+
+
+class _Terminal:
+    """A stderr stand-in that says it is a terminal and keeps what is written."""
+
+    def __init__(self):
+        self.text = ""
+
+    def isatty(self):
+        return True
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+
+def test_jobs_run_the_independent_parts_side_by_side_with_the_same_report(tmp_path):
+    """--jobs used to parallelise the reward-density runs only; now every case (and every
+    row of the scalability table) is a part of its own, and the report is unchanged."""
+    from ltlrl.progress import Status
+    from ltlrl.reports.reproduce import reproduce
+
+    cases = ["example1", "office", "reward-density"]
+    one = reproduce(cases, tmp_path / "one", episodes=60).read_text()
+    term = _Terminal()
+    two = reproduce(cases, tmp_path / "two", episodes=60, jobs=2,
+                    status=Status(stream=term)).read_text()
+
+    def results(report):
+        return report.split("## Run time")[0]
+
+    assert results(one) == results(two)
+    assert "| wall clock, 2 processes |" in two and "wall clock" not in one
+    assert "reproduce: 3 parts on 2 processes" in term.text
+    assert "reproduce: 3 of 3 parts done" in term.text
+
+
+def test_scalability_rows_are_parts_of_their_own(tmp_path, monkeypatch):
+    import ltlrl.reports.reproduce as rep
+
+    monkeypatch.setattr(rep, "SCALABILITY_SIDES", (15, 25))
+    term = _Terminal()
+    from ltlrl.progress import Status
+
+    report = rep.reproduce(["scalability"], tmp_path, episodes=5,
+                           status=Status(stream=term)).read_text()
+    assert "| 15 × 15 | 225 (225) |" in report and "| 25 × 25 | 625 (625) |" in report
+    assert "reproduce: scalability 15 x 15 (1 of 2)" in term.text
+    assert "reproduce: scalability 25 x 25 (2 of 2)" in term.text

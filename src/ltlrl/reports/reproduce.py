@@ -380,20 +380,63 @@ def reproduce_reward_density(out: Path, seed: int = 0, episodes: int = 1000, run
 PAPER_SCALABILITY = {15: (225, 800), 25: (625, 2000), 40: (1600, 5000)}
 
 
-def reproduce_scalability(out: Path, seed: int = 0, episodes: int = 20_000,
-                          sides=(15, 25, 40, 100)) -> dict:
-    """Table I: case 2's task on refined maps; episodes, steps and seconds until the greedy
-    policy reaches 0.99·Pmax (robust recipe), beside the paper's numbers; and, to tell
-    learning from the objective apart, the exact probability of the exact optimum of the
-    same discounted objective and how likely the learned policy walks into a cell that
-    may carry Obs."""
+SCALABILITY_SIDES = (15, 25, 40, 100)
+
+
+def scalability_side(side: int, seed: int = 0, episodes: int = 20_000) -> dict:
+    """One row of Table I (the map refined to ``side`` × ``side``): independent of the
+    other rows, so ``reproduce --jobs`` runs the rows side by side."""
     from ltlrl import learn
     from ltlrl.analysis import policy_reach_probability, policy_visit_probability, reward_optimal
     from ltlrl.automata import translate
     from ltlrl.models import load_grid_toml
 
-    rows = []
-    curves = []
+    model = load_grid_toml(_example("case2.toml"), refine=side // 5)
+    aut = translate(model.task)
+    tau = model.horizon * (side // 5)  # episodes long enough to cross the refined map
+    res = learn(model, aut, "robust", seed=seed,
+                **{"episodes": episodes, "check_every": 100, "steps": tau})
+    optimum = reward_optimal(res.product, res.settings.r_f, res.settings.gamma_f).probability
+    obs = model.props.index("Obs")
+    risky = [s for s in range(model.num_states)
+             if any(m >> obs & 1 for m in model.labels(s)[0].tolist())]
+    p_obs = policy_visit_probability(res.product, res.product_policy, risky)
+    p_sink = policy_reach_probability(res.product, res.product_policy,
+                                      [res.product.sink])
+    p_loop = max(0.0, 1.0 - p_sink - res.policy_probability)
+    curve = (f"case 2 on {side} × {side}", res.check_episode, res.check_probability,
+             res.pmax, res.curve_value)
+    paper = PAPER_SCALABILITY.get(side)
+    best = res.best_probability or 0.0
+    row = {"side": side, "tau": tau, "mdp_states": model.num_states,
+           "product_states": res.product.num_states, "pmax": res.pmax,
+           "episodes": res.episodes, "steps": res.steps, "seconds": res.seconds,
+           "best_probability": best, "stop_reason": res.stop_reason,
+           "discounted_optimum_probability": optimum, "p_obs_cell": p_obs,
+           "p_violated": p_sink, "p_loop": p_loop}
+    line = (f"| {side} × {side} | {model.num_states} ({paper[0] if paper else '–'}) | "
+              f"{res.product.num_states} | {res.pmax:.4g} | {paper[1] if paper else '–'} | "
+              f"{tau} | {res.episodes} | {res.steps:,} | {res.seconds:.2f} | {best:.4g} | "
+              f"{res.stop_reason} | {optimum:.4g} | {p_obs:.4g} | {p_sink:.4g} | "
+              f"{p_loop:.4g} |")
+    return {"row": row, "line": line, "curve": curve}
+
+
+def reproduce_scalability(out: Path, seed: int = 0, episodes: int = 20_000,
+                          sides=SCALABILITY_SIDES) -> dict:
+    """Table I: case 2's task on refined maps; episodes, steps and seconds until the greedy
+    policy reaches 0.99·Pmax (robust recipe), beside the paper's numbers; and, to tell
+    learning from the objective apart, the exact probability of the exact optimum of the
+    same discounted objective and how likely the learned policy walks into a cell that
+    may carry Obs."""
+    return scalability_report([scalability_side(s, seed, episodes) for s in sides], seed,
+                              episodes)
+
+
+def scalability_report(parts: list[dict], seed: int, episodes: int) -> dict:
+    """The Table I section from its rows (:func:`scalability_side`), in order."""
+    rows = [p["row"] for p in parts]
+    curves = [p["curve"] for p in parts]
     md = ["## Scalability (Table I): refined case-2 maps", "",
           f"Default (robust) recipe, seed {seed}, budget {episodes} episodes, stop at "
           "0.99·Pmax; episode length τ = 100 × the refinement factor (the paper does not "
@@ -407,35 +450,7 @@ def reproduce_scalability(out: Path, seed: int = 0, episodes: int = 20_000,
           "| τ | episodes | steps | seconds | exact P reached | stop | discounted optimum P "
           "| P(Obs cell) | P(violated) | P(loop) |",
           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
-    for side in sides:
-        model = load_grid_toml(_example("case2.toml"), refine=side // 5)
-        aut = translate(model.task)
-        tau = model.horizon * (side // 5)  # episodes long enough to cross the refined map
-        res = learn(model, aut, "robust", seed=seed, **{"episodes": episodes,
-                                              "check_every": 100, "steps": tau})
-        optimum = reward_optimal(res.product, res.settings.r_f, res.settings.gamma_f).probability
-        obs = model.props.index("Obs")
-        risky = [s for s in range(model.num_states)
-                 if any(m >> obs & 1 for m in model.labels(s)[0].tolist())]
-        p_obs = policy_visit_probability(res.product, res.product_policy, risky)
-        p_sink = policy_reach_probability(res.product, res.product_policy,
-                                          [res.product.sink])
-        p_loop = max(0.0, 1.0 - p_sink - res.policy_probability)
-        curves.append((f"case 2 on {side} × {side}", res.check_episode,
-                       res.check_probability, res.pmax, res.curve_value))
-        paper = PAPER_SCALABILITY.get(side)
-        best = res.best_probability or 0.0
-        rows.append({"side": side, "tau": tau, "mdp_states": model.num_states,
-                     "product_states": res.product.num_states, "pmax": res.pmax,
-                     "episodes": res.episodes, "steps": res.steps, "seconds": res.seconds,
-                     "best_probability": best, "stop_reason": res.stop_reason,
-                     "discounted_optimum_probability": optimum, "p_obs_cell": p_obs,
-                     "p_violated": p_sink, "p_loop": p_loop})
-        md.append(f"| {side} × {side} | {model.num_states} ({paper[0] if paper else '–'}) | "
-                  f"{res.product.num_states} | {res.pmax:.4g} | {paper[1] if paper else '–'} | "
-                  f"{tau} | {res.episodes} | {res.steps:,} | {res.seconds:.2f} | {best:.4g} | "
-                  f"{res.stop_reason} | {optimum:.4g} | {p_obs:.4g} | {p_sink:.4g} | "
-                  f"{p_loop:.4g} |")
+    md += [p["line"] for p in parts]
     if any(r["best_probability"] < 0.99 * r["pmax"] for r in rows):
         md += ["", "Where the learned policy falls short, the objective is not to blame: its "
                "exact optimum satisfies the task with the probability shown. Either the "
@@ -449,27 +464,88 @@ def reproduce_scalability(out: Path, seed: int = 0, episodes: int = 20_000,
     return {"markdown": "\n".join(md), "rows": rows, "curves": curves}
 
 
+def _run_part(name: str, side: int | None, out: Path, kwargs: dict) -> tuple[dict, float]:
+    """One independent part of :func:`reproduce` (module level: picklable for --jobs):
+    a case, or one row of the scalability table. Returns its result and seconds."""
+    t0 = time.perf_counter()
+    if side is not None:
+        result = scalability_side(side, **kwargs)
+    elif name == "example1":
+        result = reproduce_example1(out, **kwargs)
+    elif name == "case1":
+        result = reproduce_case1(out, **kwargs)
+    elif name in ("case2", "case3"):
+        result = reproduce_label_case(name, out, **kwargs)
+    elif name == "office":
+        result = reproduce_office(out, **kwargs)
+    elif name == "reward-density":
+        result = reproduce_reward_density(out, **kwargs)
+    else:
+        raise ValueError(f"no case {name!r}")
+    return result, time.perf_counter() - t0
+
+
 def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = None,
-              jobs: int = 1) -> Path:
-    """Run the named cases, write figures and ``report.md`` into ``out``; return the report."""
+              jobs: int = 1, status=None) -> Path:
+    """Run the named cases, write figures and ``report.md`` into ``out``; return the report.
+
+    Every independent part (each case, each row of the scalability table) runs in one of
+    ``jobs`` processes; the report is the same whatever ``jobs`` is. ``status`` (a
+    :class:`ltlrl.progress.Status`) is told what runs."""
+    from ltlrl.progress import Status
+
+    status = status if status is not None else Status(enabled=False)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    runners = {"example1": reproduce_example1, "case1": reproduce_case1,
-               "case2": lambda o, **k: reproduce_label_case("case2", o, **k),
-               "case3": lambda o, **k: reproduce_label_case("case3", o, **k),
-               "office": reproduce_office,
-               "reward-density": lambda o, **k: reproduce_reward_density(o, jobs=jobs, **k),
-               "scalability": reproduce_scalability}
-    sections = ["# ltlrl: the paper's results, reproduced", ""]
-    curves = []
-    timing = []
+    parts: list[tuple[str, int | None, dict]] = []
     for name in cases:
         kwargs = {"seed": seed}
         if episodes is not None:
             kwargs["episodes"] = episodes
-        t0 = time.perf_counter()
-        result = runners[name](out, **kwargs)
-        timing.append((name, time.perf_counter() - t0))
+        if name == "scalability":
+            parts += [(name, side, kwargs) for side in SCALABILITY_SIDES]
+        else:
+            parts.append((name, None, kwargs))
+    if len(parts) == 1 and parts[0][0] == "reward-density":
+        parts[0][2]["jobs"] = jobs  # its 200 runs are the only parallel work
+
+    def label(part) -> str:
+        name, side, _ = part
+        return name if side is None else f"{name} {side} x {side}"
+
+    results: list = [None] * len(parts)
+    t_start = time.perf_counter()
+    if jobs > 1 and len(parts) > 1:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = {pool.submit(_run_part, n, s, out, k): i
+                       for i, (n, s, k) in enumerate(parts)}
+            status.phase(f"reproduce: {len(parts)} parts on {jobs} processes")
+            for done, future in enumerate(as_completed(futures), start=1):
+                results[futures[future]] = future.result()
+                running = [label(parts[futures[f]]) for f in futures if not f.done()]
+                status.phase(f"reproduce: {done} of {len(parts)} parts done"
+                             + (f", running {', '.join(running[:3])}"
+                                + (" ..." if len(running) > 3 else "") if running else ""))
+    else:
+        for i, part in enumerate(parts):
+            status.phase(f"reproduce: {label(part)} ({i + 1} of {len(parts)})")
+            results[i] = _run_part(part[0], part[1], out, part[2])
+    wall = time.perf_counter() - t_start
+    status.phase("reproduce: figures and report")
+    sections = ["# ltlrl: the paper's results, reproduced", ""]
+    curves = []
+    timing: dict[str, float] = {}
+    for name in cases:
+        mine = [i for i, p in enumerate(parts) if p[0] == name]
+        timing[name] = sum(results[i][1] for i in mine)
+        if name == "scalability":
+            kwargs = parts[mine[0]][2]
+            result = scalability_report([results[i][0] for i in mine], kwargs["seed"],
+                                        kwargs.get("episodes", 20_000))
+        else:
+            result = results[mine[0]][0]
         sections.append(result["markdown"])
         curves += result.get("curves", [])
     if curves:
@@ -481,6 +557,11 @@ def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = N
                      "(the learning curve against Pmax), for every case above.", "",
                      "![learning curves](learning_curves.png)", ""]
     sections += ["## Run time", "", "| case | seconds |", "|---|---:|"]
-    sections += [f"| {name} | {sec:.1f} |" for name, sec in timing]
-    sections += [f"| total | {sum(sec for _, sec in timing):.1f} |", ""]
-    return write_text(out / "report.md", "\n".join(sections) + "\n")
+    sections += [f"| {name} | {sec:.1f} |" for name, sec in timing.items()]
+    sections += [f"| total | {sum(timing.values()):.1f} |"]
+    if jobs > 1 and len(parts) > 1:
+        sections += [f"| wall clock, {jobs} processes | {wall:.1f} |"]
+    sections.append("")
+    report = write_text(out / "report.md", "\n".join(sections) + "\n")
+    status.clear()
+    return report
