@@ -164,8 +164,13 @@ class _Index:
         return np.array([self.table[k] for k in keys.tolist()], dtype=np.int64)
 
 
-def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True) -> EPMDP:
+def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True,
+                  starts=None) -> EPMDP:
     """The reachable EP-MDP of ``model`` and ``aut`` (see the module docstring).
+
+    ``starts`` (MDP states, optional): the product also holds what is reachable from each
+    one's fresh start (s, l, q0, T0) for every label l of p_L(s), beside x0, so that one
+    product answers "from every start state" (x0's distribution is unchanged).
 
     :class:`~ltlrl.errors.UnknownPropositionError` if ``aut`` reads a proposition that
     ``model`` does not declare (most likely a typo: it would silently be always false);
@@ -199,7 +204,13 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True) -> EPMDP:
 
     ukeys, inv = np.unique(init_keys, return_inverse=True)
     init_probs_u = np.bincount(inv, weights=init_p)
-    frontier_keys = index.add(ukeys)
+    seeds = ukeys
+    if starts is not None and len(starts):
+        lowner, lab = _ranges(model.label_ptr, np.asarray(starts, dtype=np.int64))
+        extra = ((np.asarray(starts, dtype=np.int64)[lowner] * L + lab_index[lab]) * QNT
+                 + emb.initial_qt)
+        seeds = np.unique(np.concatenate([ukeys, extra]))
+    frontier_keys = index.add(seeds)
     while len(frontier_keys):
         s, li, q, T = decode(frontier_keys)
         base = s * L + li  # key = base · QNT + qt

@@ -17,6 +17,7 @@ from ltlrl.analysis import (
 )
 from ltlrl.automata import translate
 from ltlrl.logic import formula as fm
+from ltlrl.product import build_product
 from tests.analysis.models import CASE1_PMAX, CASE1_TASK, case1
 from tests.random_models import random_chain, random_plmdp, random_task
 
@@ -158,3 +159,31 @@ def test_an_unknown_proposition_raises_and_a_declared_never_true_one_does_not():
     assert max_probability(never, "G F never").pmax == 0.0
     assert max_probability(never, "G !never & " + CASE1_TASK).pmax == pytest.approx(
         max_probability(m, CASE1_TASK).pmax)
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_each_state_from_one_product_equals_one_product_per_start(seed):
+    """max_probability_each_state builds one product holding every start (it used to
+    build one per uncovered start: 148 products, 54 s on a 40 x 40 grid)."""
+    rng = np.random.default_rng(7000 + seed)
+    m = random_plmdp(rng)
+    task = random_task(rng)
+    each = max_probability_each_state(m, task)
+    for s in range(m.num_states):
+        alone = max_probability(dataclasses.replace(m, initial=s, initial_label=None), task)
+        assert each[s] == pytest.approx(alone.pmax, abs=1e-8)
+
+
+def test_product_with_starts_keeps_x0_and_holds_every_start():
+    m = case1()
+    aut = translate(CASE1_TASK)
+    plain = task_product(m, aut)
+    wide = build_product(m, aut, starts=np.arange(m.num_states))
+    assert wide.num_states >= plain.num_states
+    x0 = wide.init_states
+    assert np.array_equal(wide.state_s[x0], plain.state_s[plain.init_states])
+    assert np.array_equal(wide.init_probs, plain.init_probs)
+    assert max_probability_product(wide).pmax == pytest.approx(
+        max_probability_product(plain).pmax, abs=1e-12)
+    fresh = (wide.state_q == aut.initial) & (wide.state_T == (1 << aut.acceptance_sets) - 1)
+    assert set(wide.state_s[fresh & (wide.state_s >= 0)].tolist()) == set(range(m.num_states))

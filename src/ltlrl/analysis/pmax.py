@@ -174,21 +174,10 @@ def max_probability_each_state(model: PLMDP, task: Task, *, frontier: bool = Tru
     """Pmax when starting in each MDP state s (label drawn from p_L(s, ·); a fixed
     ``initial_label`` of the model is ignored), as an array over MDP states.
 
-    One product is built from the model's initial state; each MDP state whose fresh
-    start states (s, l, q0, T0) it does not contain gets a product built from s (a copy
-    of the model with ``initial = s``), which usually covers many other states too.
+    One product holds every state's fresh start states (s, l, q0, T0) beside x0
+    (``build_product(..., starts=...)``), and one analysis answers for all of them.
     """
     aut = task_automaton(task)
-    out = np.full(model.num_states, np.nan)
-    start = model.initial
-    while True:
-        m = dataclasses.replace(model, initial=start, initial_label=None)
-        res = max_probability_product(build_product(m, aut, frontier=frontier), tol=tol,
-                                      fast=False)
-        vals = res.per_mdp_state()
-        fill = np.isnan(out) & ~np.isnan(vals)
-        out[fill] = vals[fill]
-        missing = np.nonzero(np.isnan(out))[0]
-        if not len(missing):
-            return out
-        start = int(missing[0])
+    product = build_product(model, aut, frontier=frontier,
+                            starts=np.arange(model.num_states))
+    return max_probability_product(product, tol=tol, fast=False).per_mdp_state()
