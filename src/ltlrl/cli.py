@@ -411,7 +411,11 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     run = Path(args.run)
     if not (run / "result.json").is_file() or not (run / "q.npz").is_file():
         raise UsageError(f"{args.run} holds no ltlrl learn result (result.json, q.npz)")
-    written = plot_run(run, model_path=args.model, steps=args.steps, seed=args.seed)
+    from ltlrl.progress import Status
+
+    with Status(enabled=not args.quiet) as status:
+        written = plot_run(run, model_path=args.model, steps=args.steps, seed=args.seed,
+                           exact=args.exact, status=status)
     for path in written:
         sys.stdout.write(f"wrote {path}\n")
     return 0
@@ -540,6 +544,12 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
                     "one recorded in result.json)")
     pl.add_argument("--steps", type=int, default=25, help="trajectory length (default 25)")
     pl.add_argument("--seed", type=int, default=0)
+    pl.add_argument("--exact", action=argparse.BooleanOptionalAction, default=True,
+                    help="the exact panels: Pmax and the learned policy's probability per "
+                    "start cell (default; --no-exact skips the exact analysis, most of the "
+                    "time on a big grid)")
+    pl.add_argument("--quiet", action="store_true",
+                    help="no progress line on stderr (there is none when it is not a terminal)")
     pl.set_defaults(func=_cmd_plot)
     rp = sub.add_parser("reproduce", help="the paper's results beside the published values",
                         description="Reproduce the paper's results with figures and a "

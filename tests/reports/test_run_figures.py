@@ -110,3 +110,82 @@ def test_plot_bad_results_are_one_line_errors(tmp_path, capsys):
     (run / "result.json").write_text("{")
     bad = plot()
     assert bad.returncode == 2 and "cannot read" in bad.stderr and "result.json" in bad.stderr
+
+
+def test_a_damaged_q_table_is_named_without_numpy_advice(tmp_path):
+    run = tmp_path / "run"
+    assert main(["learn", "case1", "--episodes", "20", "--recipe", "paper", "--out", str(run),
+                 "--quiet"]) == 0
+    (run / "q.npz").write_text("not an archive")
+    proc = subprocess.run([sys.executable, "-m", "ltlrl", "plot", str(run)],
+                          capture_output=True, text=True, cwd=tmp_path,
+                          env={"PYTHONPATH": str(ROOT / "src")})
+    assert proc.returncode == 2 and "q.npz: it is damaged or not written by ltlrl learn" \
+        in proc.stderr and "pickle" not in proc.stderr
+
+
+def _refined(tmp_path, k: int) -> Path:
+    text = (ROOT / "examples" / "case2.toml").read_text()
+    path = tmp_path / f"case2x{k}.toml"
+    path.write_text(text.replace('name = "case2"', f'name = "case2x{k}"\nrefine = {k}'))
+    return path
+
+
+def test_a_big_grid_is_one_image_with_block_arrows_and_no_cell_text(tmp_path):
+    """A 300 x 300 panel used to be a patch per obstacle, an arrow object and two texts per
+    cell, and a figure 3.3 inches per column wide (13,828 pixels at 40 x 40)."""
+    import matplotlib.pyplot as plt
+
+    from ltlrl.models import load_model
+    from ltlrl.reports import plots
+
+    model = load_model(_refined(tmp_path, 60))
+    assert (model.grid.rows, model.grid.cols) == (300, 300)
+    values = np.linspace(0, 1, model.num_states)
+    actions = ["N", "E", "S", "W", "R"] * (model.num_states // 5)
+    fig = plots.grid_figure(model, values, actions, title="big")
+    ax = fig.axes[0]
+    assert max(fig.get_size_inches()) <= plots.MAX_PANEL_INCHES + 1.5
+    assert len(ax.texts) == 0 and len(ax.patches) == 0
+    (quiver,) = ax.collections[:1]
+    assert 0 < len(quiver.U) <= plots.MAX_ARROWS_PER_SIDE ** 2
+    assert "majority action per 8 x 8 cells" in ax.get_title()
+    plt.close(fig)
+
+
+def test_cell_text_reads_on_its_cell():
+    """White text on viridis' yellow was hard to read: the colour follows the cell's."""
+    import matplotlib.pyplot as plt
+
+    from ltlrl.models import load_model
+    from ltlrl.reports import plots
+
+    viridis = plt.get_cmap("viridis")
+    assert plots.text_colours(viridis(1.0)) == "black"
+    assert plots.text_colours(viridis(0.0)) == "white"
+    model = load_model("case1")
+    values = np.where(np.arange(model.num_states) % 2 == 0, 1.0, 0.0)
+    fig = plots.grid_figure(model, values)
+    ax = fig.axes[0]
+    by_value = {t.get_text(): t.get_color() for t in ax.texts if t.get_text() in ("1.00", "0.00")}
+    assert by_value == {"1.00": "black", "0.00": "white"}
+    plt.close(fig)
+
+
+def test_plot_marks_unlearned_cells_and_caps_the_image(tmp_path, capsys, monkeypatch):
+    import matplotlib
+
+    monkeypatch.setitem(matplotlib.rcParams, "svg.fonttype", "none")  # titles as text
+    run = tmp_path / "run"
+    assert main(["learn", str(_refined(tmp_path, 8)), "--recipe", "paper", "--episodes",
+                 "30", "--no-verify", "--out", str(run), "--quiet"]) == 0
+    assert main(["plot", str(run)]) == 0
+    figures = run / "figures"
+    img = mpimg.imread(figures / "values.png")
+    assert img.shape[1] <= 3600 and img.shape[0] <= 1300  # was 13,828 pixels wide
+    svg = (figures / "values.svg").read_text()
+    assert "grey: start cells the run never learned from" in svg
+    assert main(["plot", str(run), "--no-exact"]) == 0
+    svg = (figures / "values.svg").read_text()
+    assert "exact Pmax per start cell" not in svg and "learned U per start cell" in svg
+    capsys.readouterr()

@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -99,6 +100,7 @@ class Run:
     q: np.ndarray        # (keys, width)
     policy: np.ndarray   # greedy row entry per key
     best_policy: np.ndarray | None
+    counts: np.ndarray | None = None  # visits per (key, row entry), when saved
 
     @property
     def task(self) -> str:
@@ -153,6 +155,9 @@ def read_run(path: str | Path) -> Run:
         with np.load(path / "q.npz", allow_pickle=False) as z:
             q, policy = z["q"], z["policy"]
             best = z["best_policy"] if "best_policy" in z else None
-    except (OSError, ValueError, KeyError) as exc:
-        raise RunDirError(f"cannot read {path / 'q.npz'}: {exc}") from None
-    return Run(path=path, summary=summary, q=q, policy=policy, best_policy=best)
+            counts = z["counts"] if "counts" in z else None
+    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile):
+        raise RunDirError(f"cannot read {path / 'q.npz'}: it is damaged or not written by "
+                          "ltlrl learn") from None
+    return Run(path=path, summary=summary, q=q, policy=policy, best_policy=best,
+               counts=counts)

@@ -53,46 +53,146 @@ def _cell_labels(model: PLMDP) -> dict[tuple[int, int], str]:
     return text
 
 
+#: Largest side of one grid panel, in inches (a 300 x 300 grid stays a readable figure).
+MAX_PANEL_INCHES = 8.0
+#: Cells per side above which arrows are drawn for blocks of cells (majority action).
+MAX_ARROWS_PER_SIDE = 40
+#: Cells in the grid up to which each cell gets its text (propositions, value).
+MAX_TEXT_CELLS = 100
+
+
+def cell_inches(model: PLMDP) -> float:
+    """The side of one cell in inches: 1.1 for small grids, smaller for big ones so that
+    a panel is at most :data:`MAX_PANEL_INCHES` wide and high."""
+    g = model.grid
+    return min(1.1, MAX_PANEL_INCHES / max(g.rows, g.cols, 1))
+
+
+def panel_size(model: PLMDP) -> tuple[float, float]:
+    """(width, height) in inches of one grid panel, axes and colour bar included."""
+    c = cell_inches(model)
+    return c * model.grid.cols + 1.5, c * model.grid.rows + 0.8
+
+
+def text_colours(rgba: np.ndarray) -> np.ndarray:
+    """Black or white per colour, whichever reads better on it (relative luminance)."""
+    rgb = np.asarray(rgba, dtype=float)[..., :3]
+    lum = 0.2126 * rgb[..., 0] + 0.7152 * rgb[..., 1] + 0.0722 * rgb[..., 2]
+    return np.where(lum > 0.45, "black", "white")
+
+
+def _block_actions(model: PLMDP, actions, block: int):
+    """Majority action of every ``block`` x ``block`` block of cells: (rows, cols, names)
+    at the blocks' centres. Cells without an action (``""``) do not vote; a block with
+    no action gets none."""
+    g = model.grid
+    acts = np.array([str(a) for a in actions], dtype=object)
+    has = acts != ""
+    br = np.asarray(g.cell_row)[has] // block
+    bc = np.asarray(g.cell_col)[has] // block
+    names = sorted(set(acts[has].tolist()))
+    if not names:
+        return np.zeros(0), np.zeros(0), []
+    code = {n: i for i, n in enumerate(names)}
+    nb_c = -(-g.cols // block)
+    cell = br * nb_c + bc
+    votes = np.zeros((int(cell.max()) + 1, len(names)), dtype=np.int64)
+    np.add.at(votes, (cell, np.array([code[a] for a in acts[has]])), 1)
+    used = np.nonzero(votes.sum(axis=1))[0]
+    rows = (used // nb_c) * block + (block - 1) / 2
+    cols = (used % nb_c) * block + (block - 1) / 2
+    return rows, cols, [names[i] for i in votes[used].argmax(axis=1)]
+
+
+def _draw_actions(ax, model: PLMDP, actions) -> int:
+    """Arrows (one collection), R as dots, automaton jumps as ε; for a big grid one
+    arrow per block of cells (its majority action). Returns the block side."""
+    g = model.grid
+    block = max(1, -(-max(g.rows, g.cols) // MAX_ARROWS_PER_SIDE))
+    if block == 1:
+        rows, cols = np.asarray(g.cell_row, float), np.asarray(g.cell_col, float)
+        names = [str(a) for a in actions]
+    else:
+        rows, cols, names = _block_actions(model, actions, block)
+    names = np.array(names, dtype=object)
+    move = np.array([n in _ARROWS for n in names], dtype=bool)
+    if move.any():
+        d = np.array([_ARROWS[n] for n in names[move]], dtype=float) / 0.3 * 0.7 * block
+        ax.quiver(cols[move] - d[:, 0] / 2, rows[move] - d[:, 1] / 2, d[:, 0], d[:, 1],
+                  angles="xy", scale_units="xy", scale=1, color="red",
+                  width=min(0.006, max(0.0025, 0.03 / max(g.rows, g.cols))),
+                  headwidth=3.5, headlength=3.5, headaxislength=3, zorder=3)
+    rest = names == "R"
+    if rest.any():
+        ax.scatter(cols[rest], rows[rest], s=12 if block == 1 else 6, color="red", zorder=3)
+    jump = np.array([n.startswith("eps") for n in names], dtype=bool)
+    if jump.any():
+        if block == 1 and jump.sum() <= MAX_TEXT_CELLS:
+            for r, c in zip(rows[jump], cols[jump]):
+                ax.text(c, r, "ε", color="red", fontsize=14, ha="center", va="center")
+        else:
+            ax.scatter(cols[jump], rows[jump], marker="x", s=10, color="red", zorder=3)
+    return block
+
+
 def grid_figure(model: PLMDP, values, actions=None, *, title: str = "",
                 vmin: float = 0.0, vmax: float = 1.0, ax=None, colorbar: bool = True,
-                show_values: bool = True, cmap: str = "viridis", text_color: str = "white"):
+                show_values: bool = True, cmap: str = "viridis", text_color: str | None = None,
+                missing: str = "", missing_color: str = "0.82"):
     """Heat map of ``values`` per state; ``actions`` (one name per state) as arrows,
-    R as a dot, an automaton jump as ε; the cells' propositions written in."""
+    R as a dot, an automaton jump as ε; on small grids the cells' propositions and
+    values written in (black or white, whichever reads on the cell; ``text_color``
+    forces one). NaN values are drawn in ``missing_color``, and ``missing`` (e.g. "never
+    learned from") says in the title what they are. Fast at any size: one image, one
+    arrow collection (per block of cells on big grids), no per-cell text beyond
+    :data:`MAX_TEXT_CELLS` cells, and panels capped at :data:`MAX_PANEL_INCHES`."""
     own = ax is None
     if own:
-        fig, ax = plt.subplots(figsize=(1.1 * model.grid.cols + 1.5, 1.1 * model.grid.rows + 0.8))
+        fig, ax = plt.subplots(figsize=panel_size(model))
     else:
         fig = ax.figure
     grid = cell_grid(model, values)
-    img = ax.imshow(grid, cmap=cmap, vmin=vmin, vmax=vmax, origin="upper")
     g = model.grid
-    for r, c in g.obstacles:
-        ax.add_patch(plt.Rectangle((c - 0.5, r - 0.5), 1, 1, color="0.3", hatch="//"))
-    small = g.rows * g.cols <= 100
+    colormap = plt.get_cmap(cmap).with_extremes(bad=missing_color)
+    shown = np.ma.masked_invalid(grid)
+    img = ax.imshow(shown, cmap=colormap, vmin=vmin, vmax=vmax, origin="upper",
+                    interpolation="nearest")
+    if len(g.obstacles):  # one image layer, not a patch per cell
+        walls = np.zeros((g.rows, g.cols, 4))
+        rr, cc = np.asarray(g.obstacles, dtype=np.int64).T
+        walls[rr, cc] = (0.3, 0.3, 0.3, 1.0)
+        ax.imshow(walls, origin="upper", interpolation="nearest")
+    small = g.rows * g.cols <= MAX_TEXT_CELLS
     if small:
+        norm = plt.Normalize(vmin, vmax)
+        colours = text_colours(colormap(norm(np.nan_to_num(grid, nan=vmin))))
+        colours[np.isnan(grid)] = "black"
+
+        def colour(r, c):
+            return text_color or colours[r, c]
+
         for (r, c), text in _cell_labels(model).items():
-            ax.text(c - 0.45, r - 0.45, text, fontsize=7, color=text_color, va="top",
+            ax.text(c - 0.45, r - 0.45, text, fontsize=7, color=colour(r, c), va="top",
                     ha="left")
         for s in range(model.num_states if show_values else 0):
             r, c = int(g.cell_row[s]), int(g.cell_col[s])
-            ax.text(c + 0.45, r + 0.45, f"{grid[r, c]:.2f}", fontsize=7, color=text_color,
-                    ha="right", va="bottom")
+            ax.text(c + 0.45, r + 0.45, "–" if np.isnan(grid[r, c]) else f"{grid[r, c]:.2f}",
+                    fontsize=7, color=colour(r, c), ha="right", va="bottom")
+    block = 1
     if actions is not None:
-        for s, a in enumerate(actions):
-            r, c = int(g.cell_row[s]), int(g.cell_col[s])
-            if a in _ARROWS:
-                dx, dy = _ARROWS[a]
-                ax.arrow(c - dx / 2, r - dy / 2, dx, dy, head_width=0.15, head_length=0.12,
-                         length_includes_head=True, color="red")
-            elif a == "R":
-                ax.plot(c, r, "o", color="red", markersize=5)
-            elif str(a).startswith("eps"):  # an automaton jump (ε-action)
-                ax.text(c, r, "ε", color="red", fontsize=14, ha="center", va="center")
-    ax.set_xticks(range(g.cols))
-    ax.set_yticks(range(g.rows))
+        block = _draw_actions(ax, model, actions)
+    step = max(1, -(-max(g.rows, g.cols) // 20))  # at most about 20 ticks per axis
+    ax.set_xticks(range(0, g.cols, step))
+    ax.set_yticks(range(0, g.rows, step))
     ax.set_xlabel("col")
     ax.set_ylabel("row (row 0 at the top)")
-    ax.set_title(title)
+    notes = []
+    if block > 1:
+        notes.append(f"arrows: majority action per {block} x {block} cells")
+    if missing and np.isnan(grid[g.cell_row, g.cell_col]).any():
+        notes.append(f"grey: {missing}")
+    ax.set_title(title + "".join(f"\n({n})" for n in notes),
+                 fontsize=10 if notes else None)
     if colorbar:
         fig.colorbar(img, ax=ax, fraction=0.046, pad=0.04)
     return fig
@@ -102,13 +202,14 @@ def trajectory_figure(model: PLMDP, states, *, title: str = "", ax=None):
     """A path of MDP states drawn over the map of propositions."""
     own = ax is None
     if own:
-        fig, ax = plt.subplots(figsize=(1.1 * model.grid.cols + 1.5, 1.1 * model.grid.rows + 0.8))
+        fig, ax = plt.subplots(figsize=panel_size(model))
     else:
         fig = ax.figure
     grid_figure(model, np.zeros(model.num_states), title=title, ax=ax, colorbar=False,
                 show_values=False, cmap="Greys", text_color="black")
-    ax.grid(True, color="0.85", linewidth=0.5)
     g = model.grid
+    if max(g.rows, g.cols) <= MAX_ARROWS_PER_SIDE:
+        ax.grid(True, color="0.85", linewidth=0.5)
     rows = g.cell_row[np.asarray(states)]
     cols = g.cell_col[np.asarray(states)]
     jitter = np.linspace(-0.15, 0.15, len(rows)) if len(rows) > 1 else np.zeros(1)

@@ -38,6 +38,40 @@ def greedy_trajectory(product, choice, steps: int, seed: int = 0) -> list[int]:
     return path
 
 
+def greedy_trajectory_on_model(model, spec, rows, steps: int, seed: int = 0) -> list[int]:
+    """As :func:`greedy_trajectory`, sampled on the PL-MDP itself with the learner's keys
+    (``rows``: a row entry per key), without building the product: ``ltlrl plot
+    --no-exact`` on a big grid."""
+    rng = np.random.default_rng(seed)
+
+    def label_index(s: int) -> int:
+        sets, probs = model.labels(s)
+        return spec.label_index(int(sets[rng.choice(len(sets), p=probs)]))
+
+    s = int(model.initial)
+    li = (spec.label_index(int(model.initial_label)) if model.initial_label is not None
+          else label_index(s))
+    q, T = spec.q0, spec.full_frontier
+    path = [s]
+    for _ in range(steps * 4 + 8):  # ε-steps do not count; a bound all the same
+        if len(path) > steps:
+            break
+        u = int(rows[int(spec.encode(s, li, q, T))])
+        a, _ = spec.num_actions(s, q)
+        if u >= a:  # an automaton jump
+            q = int(spec.jump_to[spec.jump_ptr[q] + u - a])
+            continue
+        step = spec.automaton_step(q, T, li)
+        if step is None:  # the sink: the task is lost
+            break
+        q, T = int(step[0]), int(step[1])
+        succ, probs = model.successors(int(spec.choice_ptr[s] + u))
+        s = int(succ[rng.choice(len(succ), p=probs)])
+        li = label_index(s)
+        path.append(s)
+    return path
+
+
 def start_cell_probabilities(model, product, choice) -> np.ndarray:
     """Exact probability that the memoryless ``choice`` (global choice per product state)
     satisfies the task when the run starts in MDP state s instead of the model's initial
@@ -63,11 +97,18 @@ def start_cell_probabilities(model, product, choice) -> np.ndarray:
 
 
 def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int = 25,
-             seed: int = 0) -> list[Path]:
+             seed: int = 0, exact: bool = True, status=None) -> list[Path]:
     """Heat maps (exact Pmax and learned U per start cell, greedy policy arrows), a
     ``steps``-step trajectory of the greedy policy, the learning curve and the automaton
-    (DOT), written to ``run_dir/figures/``. Returns the files written."""
-    from ltlrl.analysis import max_probability_each_state
+    (DOT), written to ``run_dir/figures/``. Returns the files written.
+
+    ``exact=False`` leaves out the two exact panels (Pmax and the learned policy's
+    probability per start cell): on a big grid the exact analysis is most of the time
+    (about a minute at 300 x 300; the drawing takes seconds). ``status`` (a
+    :class:`ltlrl.progress.Status`) is told each phase."""
+    from ltlrl.progress import Status
+
+    status = status if status is not None else Status(enabled=False)
     from ltlrl.learning.run_dir import read_run
     from ltlrl.models import load_model
     from ltlrl.product import build_product
@@ -79,6 +120,7 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
         if model_path is None:
             raise ReportError(f"the model file {summary['model']!r} recorded in "
                              f"{run / 'result.json'} is not here; give it with --model")
+    status.phase(f"loading {model_path}")
     model = load_model(model_path)
     if model.grid is None:
         raise ReportError(f"{summary['model']} is not a grid world; ltlrl plot draws grid worlds")
@@ -87,35 +129,67 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
     q, policy = record.q, record.policy
     out = run / "figures"
     written: list[Path] = []
-    # Learned U and greedy action per start cell, at (s, l, q0, F) weighted by p_L(s, ·).
-    u = np.zeros(model.num_states)
-    actions = []
-    for s in range(model.num_states):
-        sets, probs = model.labels(s)
-        best_label = int(sets[np.argmax(probs)])
-        for m, p in zip(sets.tolist(), probs.tolist()):
-            key = int(spec.encode(s, spec.label_index(m), aut.initial, spec.full_frontier))
-            a, j = spec.num_actions(s, aut.initial)
-            u[s] += p * float(q[key, :a + j].max())
-        key = int(spec.encode(s, spec.label_index(best_label), aut.initial, spec.full_frontier))
-        actions.append(spec.action_name(s, aut.initial, int(policy[key])))
-    exact = max_probability_each_state(model, aut)
-    product = build_product(model, aut, frontier=spec.frontier)
-    choice = spec.product_policy(product, policy)
-    learned = start_cell_probabilities(model, product, choice)
+    # Learned U and greedy action per start cell, at (s, l, q0, F) weighted by p_L(s, ·);
+    # a start cell none of whose start keys the run ever tried is "never learned from".
+    counts = record.counts
+    n_lab = np.diff(model.label_ptr)
+    cell_of_entry = np.repeat(np.arange(model.num_states), n_lab)
+    li = np.searchsorted(spec.labels, model.label_set)
+    keys = spec.encode(cell_of_entry, li, aut.initial, spec.full_frontier).astype(np.int64)
+    width = (np.diff(spec.choice_ptr)[cell_of_entry]
+             + int(spec.jump_ptr[aut.initial + 1] - spec.jump_ptr[aut.initial]))
+    masked = np.where(np.arange(q.shape[1])[None, :] < width[:, None], q[keys], -np.inf)
+    u = np.bincount(cell_of_entry, weights=model.label_prob * masked.max(axis=1),
+                    minlength=model.num_states)
+    tried = (np.bincount(cell_of_entry, weights=counts[keys].sum(axis=1),
+                         minlength=model.num_states) > 0) if counts is not None else None
+    best_entry = np.zeros(model.num_states, dtype=np.int64)  # the likeliest label's entry
+    order = np.lexsort((-model.label_prob, cell_of_entry))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = cell_of_entry[order][1:] != cell_of_entry[order][:-1]
+    best_entry[cell_of_entry[order][first]] = order[first]
+    actions = [spec.action_name(s, aut.initial, int(policy[keys[best_entry[s]]]))
+               for s in range(model.num_states)]
+    never = "start cells the run never learned from (its policy there is untrained)"
+    if tried is not None:
+        u = np.where(tried, u, np.nan)
+        actions = [a if t else "" for a, t in zip(actions, tried)]  # no untrained arrows
+    # One product holding every start cell: the exact Pmax and the exact probability of
+    # the learned policy from each.
+    from ltlrl.analysis import max_probability_product
+
+    if exact:
+        status.phase(f"building the product ({model.num_states:,} states x "
+                     f"{aut.num_states} automaton states)")
+        product = build_product(model, aut, frontier=spec.frontier,
+                                starts=np.arange(model.num_states))
+        choice = spec.product_policy(product, policy)
+        status.phase(f"exact Pmax per start cell on {product.num_states:,} product states")
+        pmax = max_probability_product(product, fast=False).per_mdp_state()
+        status.phase("exact probability of the learned policy per start cell")
+        learned = start_cell_probabilities(model, product, choice)
+        if tried is not None:
+            learned = np.where(tried, learned, np.nan)
     import matplotlib.pyplot as plt
 
-    g = model.grid
-    fig, axes = plt.subplots(1, 3, figsize=(3.3 * g.cols + 4, 1.1 * g.rows + 1))
-    plots.grid_figure(model, exact, title="exact Pmax per start cell", ax=axes[0])
-    hi = max(1e-9, float(np.nanmax(u)))
+    status.phase("drawing")
+    w, h = plots.panel_size(model)
+    fig, axes = plt.subplots(1, 3 if exact else 1, figsize=((3 if exact else 1) * w, h),
+                             squeeze=False)
+    axes = axes[0]
+    hi = max(1e-9, float(np.nanmax(u))) if np.isfinite(u).any() else 1.0
     plots.grid_figure(model, u, actions, title="learned U per start cell (estimate), "
-                      "greedy policy", ax=axes[1], vmax=hi)
-    plots.grid_figure(model, learned, ax=axes[2],
-                      title="exact P of the learned policy per start cell")
+                      "greedy policy", ax=axes[1 if exact else 0], vmax=hi, missing=never)
+    if exact:
+        plots.grid_figure(model, pmax, title="exact Pmax per start cell", ax=axes[0])
+        plots.grid_figure(model, learned, ax=axes[2], missing=never,
+                          title="exact P of the learned policy per start cell")
     written += plots.save(fig, out / "values")
     # A trajectory of the greedy policy on the exact EP-MDP.
-    path = greedy_trajectory(product, choice, steps, seed)
+    if exact:
+        path = greedy_trajectory(product, choice, steps, seed)
+    else:
+        path = greedy_trajectory_on_model(model, spec, policy, steps, seed)
     fig = plots.trajectory_figure(model, path, title=f"{len(path) - 1}-step trajectory of the "
                                   "greedy policy")
     written += plots.save(fig, out / "trajectory")
@@ -129,4 +203,5 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
                                           title=summary["task"])
         written += plots.save(fig, out / "learning_curve")
     written.append(write_text(out / "automaton.dot", aut.to_dot()))
+    status.clear()
     return written
