@@ -100,7 +100,10 @@ def test_resume_equals_uninterrupted(case2, tmp_path, split):
     part = _learn(case2, episodes=split)
     assert part.stop_reason == "budget" and part.episodes == split
     path = part.state.save(tmp_path / "state")
-    rest = ltlrl.learn(case2, recipe="model-based", verify=False, resume=path)
+    # The part's own budget is spent: give the rest of the full run's (a resume without
+    # episodes= would only finish the part's budget).
+    rest = ltlrl.learn(case2, recipe="model-based", verify=False, resume=path,
+                       episodes=RECIPES["model-based"].episodes - split)
     assert rest.stop_reason == "converged" and rest.episodes == full.episodes
     assert np.array_equal(rest.policy, full.policy)
     assert rest.value == full.value

@@ -26,9 +26,10 @@ def load_model(path: str | os.PathLike[str],
     if not p.is_file():
         from ltlrl.models import bundled
 
-        found = bundled.model_path(str(path)) if not p.suffix and p.name == str(path) else None
+        a_name = not p.suffix and p.name == str(path)  # "case1", not "runs/x.toml"
+        found = bundled.model_path(str(path)) if a_name else None
         if found is None:
-            listing = ", ".join(bundled.names())
+            listing = ", ".join(bundled.names()) if a_name else ""
             raise ModelError(f"no such model file: {p}"
                              + (f" (bundled examples: {listing})" if listing else ""))
         p = found
