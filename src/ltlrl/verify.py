@@ -43,10 +43,11 @@ def policy_probability_of_rows(spec: LearnerSpec, product: EPMDP, rows: np.ndarr
     return float(policy_probability_product(product, spec.product_policy(product, rows)))
 
 
-def exact_plan(estimate: PLMDP, spec: LearnerSpec) -> tuple[np.ndarray, float]:
+def exact_plan(estimate: PLMDP, spec: LearnerSpec) -> tuple[np.ndarray, np.ndarray, float]:
     """The optimal memoryless strategy of ``estimate``'s EP-MDP as row entries per key of
-    ``spec`` (0 for keys the product does not reach), and the estimate's Pmax from x0:
-    the :data:`~ltlrl.learning.model_based.Planner` contract."""
+    ``spec`` (0 for keys the product does not reach), its optimal probability per key
+    (0 there too) and the estimate's Pmax from x0: the
+    :data:`~ltlrl.learning.model_based.Planner` contract."""
     product = build_product(estimate, spec.automaton, frontier=spec.frontier)
     res = max_probability_product(product)
     real = product.state_key >= 0
@@ -58,7 +59,9 @@ def exact_plan(estimate: PLMDP, spec: LearnerSpec) -> tuple[np.ndarray, float]:
                            product.state_T[real])
     rows = np.zeros(spec.num_keys, dtype=np.int32)
     rows[keys] = (res.strategy - product.choice_ptr[:-1])[real]
-    return rows, float(res.pmax)
+    values = np.zeros(spec.num_keys)
+    values[keys] = res.values[real]
+    return rows, values, float(res.pmax)
 
 
 def learn(model: PLMDP, task=None, recipe=None, *, verify: bool = True,

@@ -12,6 +12,7 @@ from ltlrl.analysis import max_probability_product
 from ltlrl.cli import main
 from ltlrl.learning import RECIPES, LearningState, ModelBased
 from ltlrl.learning import learn as learn_from_samples
+from ltlrl.learning.model_based_kernel import PH_ROUNDS
 from ltlrl.models import load_model
 from ltlrl.product import build_product
 from ltlrl.verify import exact_plan, policy_probability_of_rows
@@ -55,11 +56,13 @@ def case2():
 def test_recipe_is_the_model_based_settings():
     r = RECIPES["model-based"]
     assert isinstance(r, ModelBased)
-    assert (r.m, r.m2, r.escalate, r.xcap, r.quiet_episodes, r.gamma_x, r.max_rounds,
-            r.steps, r.step_budget) == (50, 200, True, 3, 30, 0.95, 20, None, 5_000_000)
+    assert (r.m, r.m2, r.escalate, r.top_up, r.xcap, r.sweep_gap, r.gamma_x, r.max_rounds,
+            r.steps, r.step_budget) == (200, 1000, True, "states", 1, 1.0, 0.95, 20, None,
+                                        None)
+    assert r.budget(10) == 5_000_000 and r.budget(10_000) == 20_000_000
     assert r.target is None and r.check_every == 0
     with pytest.raises(ValueError, match="m <= m2"):
-        ltlrl.learning.resolve("model-based", m=300)
+        ltlrl.learning.resolve("model-based", m=2000)
 
 
 @pytest.mark.parametrize("name", BUNDLED)
@@ -71,8 +74,8 @@ def test_reaches_pmax_on_every_bundled_example_without_verification(name):
     assert r.pmax is None and r.policy_probability is None  # nothing read the model
     assert pmax == pytest.approx(1.0, abs=1e-9)
     assert p >= 0.99 * pmax
-    assert r.state.extra["phase"][4] >= 1  # at least one plan round
-    assert r.steps <= RECIPES["model-based"].step_budget + model.horizon
+    assert r.state.extra["phase"][PH_ROUNDS] >= 1
+    assert r.steps <= RECIPES["model-based"].budget(model.num_choices) + model.horizon
 
 
 @pytest.mark.parametrize("name", ["example1.json", "case1.toml"])
@@ -118,10 +121,10 @@ def test_state_file_round_trip_keeps_the_learners_tables(case2, tmp_path):
     r = _learn(case2, episodes=50)
     back = LearningState.load(r.state.save(tmp_path / "s.npz"))
     _same_state(back, r.state)
-    assert back.extra["N"].sum() == r.state.extra["N"].sum() > 0
+    assert back.counts.sum() == r.state.counts.sum() > 0
     copy = r.state.copy()
-    copy.extra["N"][0] += 1  # a copy owns its arrays
-    assert copy.extra["N"][0] != r.state.extra["N"][0]
+    copy.extra["out_n"][0, 0] += 1  # a copy owns its arrays
+    assert copy.extra["out_n"][0, 0] != r.state.extra["out_n"][0, 0]
 
 
 def test_resume_refuses_other_settings_and_a_q_learning_state(case2):
@@ -146,12 +149,12 @@ def test_planner_is_injected_and_sees_only_the_estimate(case2):
         return exact_plan(estimate, spec)
 
     r = learn_from_samples(case2, recipe="model-based", plan=plan)
-    assert len(seen) == r.state.extra["phase"][4] >= 1
+    assert len(seen) == r.state.extra["phase"][PH_ROUNDS] >= 1
     est = seen[-1]
     assert est.name == "estimate" and est is not case2
     assert np.array_equal(est.choice_ptr, case2.choice_ptr)
     # Its transition frequencies are the learner's own counts.
-    N = r.state.extra["N"]
+    N = r.state.counts
     c = int(np.argmax(N))
     nxt, p = est.successors(c)
     assert p.sum() == pytest.approx(1.0)

@@ -114,7 +114,7 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
     simulator: a custom :class:`Simulator` (e.g. of another model with the same
         structure).
     plan: the planner of a model-based learner (:data:`~.model_based.Planner`: the
-        estimate's optimal rows and Pmax; :func:`ltlrl.verify.exact_plan`, which
+        estimate's optimal rows, values and Pmax; :func:`ltlrl.verify.exact_plan`, which
         ``ltlrl.learn`` passes); it sees only the learner's own estimate. Other learners
         ignore it; the model-based learner raises ValueError without it.
     """

@@ -58,6 +58,10 @@ class Learner(Protocol):
     def value(self) -> float:
         """The learner's estimate U(x0) of its policy's satisfaction probability."""
 
+    def tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """(values, visit counts) per key and row entry, (num_keys, width) each: what the
+        run directory saves and the figures draw."""
+
 
 class Verifier(Protocol):
     """Scores a greedy policy (row entries per key) exactly; ``pmax`` the optimum."""
@@ -134,7 +138,7 @@ def train(learner: Learner, settings: Loop, *, budget: int,
             state.add_checkpoint(verifier(rows), rows)
             fired = verified()
         if settle:
-            keys = reached_keys(learner.spec, state.counts, rows)
+            keys = reached_keys(learner.spec, learner.tables()[1], rows)
             same = (len(state.last_policy) == len(rows)
                     and np.array_equal(state.last_policy[keys], rows[keys]))
             state.settled_checks = state.settled_checks + 1 if same else 0
@@ -208,10 +212,10 @@ def train(learner: Learner, settings: Loop, *, budget: int,
     if product is not None:
         product_policy = learner.spec.product_policy(product, policy)
     steps_run = state.steps - start_steps
-    W = learner.spec.width
+    q, counts = learner.tables()
     return LearningResult(
         spec=learner.spec, state=state, learner=learner.name, settings=settings,
-        q=state.q.reshape(-1, W), counts=state.counts.reshape(-1, W),
+        q=q, counts=counts,
         policy=policy, value=learner.value(), stop_reason=reason, episodes=state.episodes,
         steps=state.steps, episodes_run=state.episodes - start_episode, steps_run=steps_run,
         seconds=time.perf_counter() - t_start, kernel_seconds=learn_seconds,

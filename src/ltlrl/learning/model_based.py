@@ -1,23 +1,22 @@
 """The model-based learner: directed exploration, then an exact plan on its own estimate.
 
 Read top to bottom. The learner stores, per MDP choice c = (s, a), its sample count N[c]
-and the multiset of observed outcomes (s', l') (at most ``max_outcomes`` distinct ones);
-c is *unknown* while N[c] < mreq[c], mreq[c] = m at first.
+(the state's ``counts``) and the multiset of observed outcomes (s', l') (at most
+``max_outcomes`` distinct ones); c is *unknown* while N[c] < mreq[c], mreq[c] = m at first.
 
-1. **Explore** (:func:`.model_based_kernel.explore_episodes`): episodes of τ steps from
-   x0 through the simulator, greedy on the count-optimistic exploration table Qx (an
-   unknown choice is worth 1, a known one γ_x times the expected best value of its
-   observed outcomes, the sink 0; Gauss–Seidel sweeps, :func:`~.model_based_kernel.
-   explore_sweep`). Before an episode that follows a choice becoming known, at most
-   ``xcap`` sweeps. After ``quiet_episodes`` episodes in a row without an unknown choice, Qx is
-   solved fully (if it was not since the last change) and exploring goes on; a second
-   quiet streak on a solved Qx ends the phase, as does the step budget.
+1. **Explore** (:func:`.model_based_kernel.explore_episodes`): episodes of at most τ
+   steps from s0 through the simulator, on the MDP alone, greedy on the count-optimistic
+   exploration table X over choices (the state's ``q``: an unknown choice is worth 1, a
+   known one γ_x times the expected V of its observed outcomes; Gauss–Seidel sweeps
+   after a choice becomes known, a backup of every choice taken). An episode ends early
+   in a state from which no unknown choice can be reached in the graph of observed
+   outcomes; the phase ends when that is so at s0 (or with the step budget spent).
 2. **Plan**: the estimated PL-MDP (:func:`estimate_model`: p̂(s'|c) from c's outcomes
    pooled over labels, p̂(l|s') from every label seen on entering s' — and at s0 the
    initial labels —, a never-tried choice a self-loop) goes to the injected planner
-   ``plan(estimate, spec) -> (rows, value)``; ``value`` is the estimate's Pmax U(x0).
-   The learner cannot compute it itself (the exact analysis is not part of this layer);
-   :func:`ltlrl.verify.exact_plan` is the planner ``ltlrl.learn`` passes.
+   ``plan(estimate, spec) -> (rows, values, value)``; ``value`` is the estimate's Pmax
+   U(x0). The learner cannot compute it itself (the exact analysis is not part of this
+   layer); :func:`ltlrl.verify.exact_plan` is the planner ``ltlrl.learn`` passes.
 3. **Escalate** (once): if U(x0) < 1 - 1e-9, mreq[c] = max(mreq[c], m2) everywhere and
    back to 1.
 4. **Top up**: the MDP choices the plan takes from x0 in the estimate
@@ -25,9 +24,9 @@ c is *unknown* while N[c] < mreq[c], mreq[c] = m at first.
    back to 1; when none is short (or after ``max_rounds`` plans, or with the step
    budget spent) the learner is done (``converged``) and its policy is the last plan.
 
-Everything that continues a run (Qx as the state's ``q``, visit counts, generator, the
-sample tables, mreq, phase counters, the last plan) lives in the
-:class:`~.state.LearningState` (``extra``), so a run resumes bit for bit.
+Everything that continues a run (X as the state's ``q``, N as its ``counts``, the
+generator, the sample tables, mreq, the live states, phase counters, the last plan) lives
+in the :class:`~.state.LearningState` (``extra``), so a run resumes bit for bit.
 """
 
 from __future__ import annotations
@@ -36,16 +35,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ltlrl.learning.kernel import P_CONVERGED, P_STEPS, greedy_rows
+from ltlrl.learning.kernel import P_CONVERGED, P_STEPS
 from ltlrl.learning.model_based_kernel import (
     PH_CHANGED,
     PH_DONE,
     PH_ESCALATED,
     PH_FINISHED,
-    PH_QUIET,
     PH_ROUNDS,
     PH_SIZE,
-    PH_SOLVED,
     explore_episodes,
     plan_choices,
 )
@@ -54,19 +51,21 @@ from ltlrl.learning.settings import ModelBased, learning_fields
 from ltlrl.learning.simulator import Simulator
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.learning.state import LearningState
-from ltlrl.models.builder import build_plmdp
+from ltlrl.models.builder import plmdp_from_counts
 from ltlrl.models.plmdp import PLMDP
 
-#: The planner's contract: ``plan(estimate, spec) -> (rows, value)``, ``rows`` a row
-#: entry (int) for every key of ``spec`` (the optimal memoryless strategy of the
-#: estimate's EP-MDP; any entry where the estimate's product does not reach), ``value``
-#: the estimate's Pmax from x0.
-Planner = Callable[[PLMDP, LearnerSpec], tuple[np.ndarray, float]]
+#: The planner's contract: ``plan(estimate, spec) -> (rows, values, value)``: ``rows`` a
+#: row entry (int) for every key of ``spec`` (the optimal memoryless strategy of the
+#: estimate's EP-MDP; any entry where the estimate's product does not reach), ``values``
+#: the estimate's optimal probability per key (0 where not reached), ``value`` the
+#: estimate's Pmax from x0.
+Planner = Callable[[PLMDP, LearnerSpec], tuple[np.ndarray, np.ndarray, float]]
 
 #: Escalate when the estimate's Pmax is below this.
 ESCALATE_BELOW = 1.0 - 1e-9
 
-_TABLES = ("N", "mreq", "out_s", "out_l", "out_n", "n_out", "phase", "value", "rows")
+_TABLES = ("mreq", "out_s", "out_l", "out_n", "n_out", "live", "phase", "value", "rows",
+           "values")
 
 
 def label_counts(spec: LearnerSpec, out_s: np.ndarray, out_l: np.ndarray,
@@ -86,31 +85,35 @@ def estimate_model(spec: LearnerSpec, N: np.ndarray, out_s: np.ndarray, out_l: n
     """The learner's own estimate of the PL-MDP, with the model's structure (states,
     choices, initial state and label): sample frequencies as probabilities (module
     docstring, step 2)."""
+    nc = len(N)
+    owner = np.repeat(np.arange(spec.num_states), np.diff(spec.choice_ptr))
+    used = (np.arange(out_s.shape[1])[None, :] < n_out[:, None]) & (N > 0)[:, None]
+    cc, jj = np.nonzero(used)
+    tried = np.zeros(nc, dtype=bool)
+    tried[cc] = True
+    # Never tried (or nothing stored): a self-loop of probability 1.
+    loops = np.nonzero(~tried)[0]
+    cc = np.concatenate([cc, loops])
+    ss = np.concatenate([out_s[cc[:len(jj)], jj], owner[loops]]).astype(np.int64)
+    nn = np.concatenate([out_n[cc[:len(jj)], jj], np.ones(len(loops), dtype=np.int64)])
+    # Pool the outcomes of a choice over labels: one entry per (c, s').
+    pair = cc.astype(np.int64) * spec.num_states + ss
+    uniq, inv = np.unique(pair, return_inverse=True)
+    counts = np.bincount(inv, weights=nn)
+    tc = uniq // spec.num_states
+    trans_ptr = np.zeros(nc + 1, dtype=np.int64)
+    trans_ptr[1:] = np.cumsum(np.bincount(tc, minlength=nc))
     lab = label_counts(spec, out_s, out_l, out_n, n_out, init_count)
-    choices = []
-    for s in range(spec.num_states):
-        per_state = []
-        for c in range(int(spec.choice_ptr[s]), int(spec.choice_ptr[s + 1])):
-            succ: dict[int, int] = {}
-            for j in range(int(n_out[c])):
-                succ[int(out_s[c, j])] = succ.get(int(out_s[c, j]), 0) + int(out_n[c, j])
-            if not succ or N[c] == 0:  # never tried: a self-loop
-                succ = {s: 1}
-            total = sum(succ.values())
-            per_state.append((int(spec.choice_action[c]),
-                              {t: n / total for t, n in succ.items()}))
-        choices.append(per_state)
-    labels = []
-    for s in range(spec.num_states):
-        total = int(lab[s].sum())
-        if total == 0:  # never entered: the first label (unreachable in the estimate)
-            labels.append({int(spec.labels[0]): 1.0})
-        else:
-            labels.append({int(spec.labels[li]): int(lab[s, li]) / total
-                           for li in np.nonzero(lab[s])[0]})
+    lab[lab.sum(axis=1) == 0, 0] = 1  # never entered: the first label (unreachable)
+    ls, li = np.nonzero(lab)
+    label_ptr = np.zeros(spec.num_states + 1, dtype=np.int64)
+    label_ptr[1:] = np.cumsum(np.bincount(ls, minlength=spec.num_states))
     init_label = None if spec.initial_label < 0 else int(spec.labels[spec.initial_label])
-    return build_plmdp(spec.state_names, spec.action_names, spec.initial_state, choices,
-                       spec.props, labels, initial_label=init_label, name="estimate")
+    return plmdp_from_counts(
+        spec.state_names, spec.action_names, spec.initial_state, spec.choice_ptr,
+        spec.choice_action, trans_ptr, uniq % spec.num_states, counts, spec.props,
+        label_ptr, np.asarray(spec.labels, dtype=np.int64)[li], lab[ls, li],
+        initial_label=init_label, name="estimate")
 
 
 class ModelBasedLearner:
@@ -129,27 +132,29 @@ class ModelBasedLearner:
         self.plan = plan
         fields = learning_fields(settings)
         fields.pop("steps")
-        record = {**fields, "tau": self.tau, "learner": self.name,
+        record = {**fields, "tau": self.tau, "learner": self.name, "explore": "mdp/1",
                   "num_keys": spec.num_keys, "width": spec.width,
                   "labels": [int(x) for x in spec.labels], "num_states": spec.num_states,
                   **identity}
         nc = len(spec.choice_action)
         if state is None:
-            state = LearningState.fresh(spec.num_keys * spec.width, spec.num_labels,
+            state = LearningState.fresh(nc, spec.num_labels,
                                         seed_state(int(identity.get("seed", 0))), record)
+            state.q[:] = 1.0  # every choice unknown
             K = settings.max_outcomes
             phase = np.zeros(PH_SIZE, dtype=np.int64)
             phase[PH_CHANGED] = 1
             state.extra = {
-                "N": np.zeros(nc, dtype=np.int64),
                 "mreq": np.full(nc, settings.m, dtype=np.int64),
                 "out_s": np.zeros((nc, K), dtype=np.int64),
                 "out_l": np.zeros((nc, K), dtype=np.int64),
                 "out_n": np.zeros((nc, K), dtype=np.int64),
                 "n_out": np.zeros(nc, dtype=np.int64),
+                "live": np.ones(spec.num_states, dtype=np.int8),
                 "phase": phase,
                 "value": np.zeros(1),
                 "rows": np.zeros(spec.num_keys, dtype=np.int32),
+                "values": np.zeros(spec.num_keys),
             }
         else:
             bad = state.mismatches(record)
@@ -161,12 +166,7 @@ class ModelBasedLearner:
                 raise ValueError("cannot resume with different learning settings: "
                                  + "; ".join(bad))
         self.state = state
-        # Qx is swept over every key whose (q, T) is reachable from (q0, F).
-        ks, kl, kq = np.meshgrid(np.arange(spec.num_states, dtype=np.int64),
-                                 np.arange(spec.num_labels, dtype=np.int64),
-                                 spec.reachable_qt.astype(np.int64), indexing="ij")
-        self._keys = (ks.ravel().copy(), kl.ravel().copy(), kq.ravel().copy())
-        self._widths = spec.row_widths()
+        self.budget = settings.budget(nc)
 
     # -- the loop's questions -------------------------------------------------------
     def run(self, stop_episode: int) -> int:
@@ -189,44 +189,69 @@ class ModelBasedLearner:
         return self.state.converged
 
     def greedy(self) -> np.ndarray:
-        """The last plan's rows (before the first plan: greedy on Qx, lowest on ties)."""
+        """The last plan's rows (before the first plan: each key's most promising
+        exploration choice, lowest on ties)."""
         if self.state.extra["phase"][PH_ROUNDS] == 0:
-            return greedy_rows(self.state.q.reshape(-1, self.spec.width), self._widths)
+            spec, X = self.spec, self.state.q
+            best = np.zeros(spec.num_states, dtype=np.int32)
+            for s in range(spec.num_states):
+                lo, hi = int(spec.choice_ptr[s]), int(spec.choice_ptr[s + 1])
+                best[s] = int(np.argmax(X[lo:hi])) if hi > lo else 0
+            return best[spec.decode(np.arange(spec.num_keys))[0]]
         return self.state.extra["rows"].copy()
 
     def value(self) -> float:
         """U(x0): the last estimate's Pmax (0 before the first plan)."""
         return float(self.state.extra["value"][0])
 
+    def tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """(values, counts) per key and row entry for the run directory: at each key the
+        last plan reaches from x0 in the estimate, its entry holds the estimate's optimal
+        probability and the samples of its MDP choice (1 for an ε-jump); 0 elsewhere."""
+        spec, x = self.spec, self.state.extra
+        W = spec.width
+        q = np.zeros((spec.num_keys, W))
+        counts = np.zeros((spec.num_keys, W), dtype=np.int64)
+        if x["phase"][PH_ROUNDS] == 0:
+            return q, counts
+        rows = x["rows"]
+        _, reached = self._plan_choices(rows)
+        keys = np.nonzero(reached)[0]
+        u = rows[keys].astype(np.int64)
+        q[keys, u] = x["values"][keys]
+        s = spec.decode(keys)[0]
+        mdp = u < spec.state_actions[s]
+        n = np.ones(len(keys), dtype=np.int64)
+        n[mdp] = self.state.counts[spec.choice_ptr[s[mdp]] + u[mdp]]
+        counts[keys, u] = n
+        return q, counts
+
     # -- the two steps ----------------------------------------------------------------
     def _explore(self, stop_episode: int) -> int:
         st, spec, cfg, x = self.state, self.spec, self.settings, self.state.extra
-        e = spec.embedded
         return explore_episodes(
-            self.sim.data, spec.choice_ptr, spec.state_actions, e.qt_jump_ptr, e.qt_jump,
-            e.qt_next, e.qt_accepting, *self._keys, spec.num_labels,
-            spec.num_q * spec.num_frontiers, spec.width, spec.initial_qt,
-            st.q, st.counts, x["N"], x["mreq"], x["out_s"], x["out_l"], x["out_n"],
-            x["n_out"], st.init_count, st.rng, st.progress, x["phase"], x["value"],
-            st.curve_value, st.curve_reward, st.curve_accepting, st.curve_steps,
-            stop_episode, self.tau, cfg.step_budget, cfg.quiet_episodes, cfg.gamma_x, cfg.xcap,
-            cfg.xtol, cfg.solve_tol, cfg.solve_sweeps)
+            self.sim.data, spec.choice_ptr, spec.initial_state, st.q, st.counts, x["mreq"],
+            x["out_s"], x["out_l"], x["out_n"], x["n_out"], x["live"], st.init_count,
+            st.rng, st.progress, x["phase"], x["value"], st.curve_value, st.curve_reward,
+            st.curve_accepting, st.curve_steps, stop_episode, self.tau, self.budget,
+            cfg.gamma_x, cfg.xcap, cfg.xtol, int(cfg.sweep_gap * len(st.counts)))
 
     def _plan_round(self) -> None:
         """Plan on the estimate, then escalate, top up or finish (module docstring)."""
         st, spec, cfg, x = self.state, self.spec, self.settings, self.state.extra
-        phase, N, mreq = x["phase"], x["N"], x["mreq"]
+        phase, N, mreq = x["phase"], st.counts, x["mreq"]
         estimate = estimate_model(spec, N, x["out_s"], x["out_l"], x["out_n"], x["n_out"],
                                   st.init_count)
-        rows, value = self.plan(estimate, spec)
+        rows, values, value = self.plan(estimate, spec)
         rows = np.asarray(rows, dtype=np.int32)
-        if rows.shape != (spec.num_keys,):
-            raise ValueError(f"the planner returned {rows.shape} rows, not "
-                             f"({spec.num_keys},)")
+        if rows.shape != (spec.num_keys,) or np.shape(values) != (spec.num_keys,):
+            raise ValueError(f"the planner returned {rows.shape} rows and "
+                             f"{np.shape(values)} values, not ({spec.num_keys},)")
         x["rows"][:] = rows
+        x["values"][:] = values
         x["value"][0] = float(value)
         phase[PH_ROUNDS] += 1
-        out_of_budget = (int(st.progress[P_STEPS]) >= cfg.step_budget
+        out_of_budget = (int(st.progress[P_STEPS]) >= self.budget
                          or phase[PH_ROUNDS] >= cfg.max_rounds)
         explore_again = False
         if cfg.escalate and not phase[PH_ESCALATED] and value < ESCALATE_BELOW:
@@ -234,19 +259,24 @@ class ModelBasedLearner:
             np.maximum(mreq, cfg.m2, out=mreq)
             explore_again = not out_of_budget
         if not explore_again:
-            short = self._plan_choices(rows) & (N < cfg.m2)
+            used = self._plan_choices(rows)[0]
+            if cfg.top_up == "states":  # every choice of a state the plan passes
+                owner = np.repeat(np.arange(spec.num_states), np.diff(spec.choice_ptr))
+                used = (np.bincount(owner, weights=used, minlength=spec.num_states)
+                        > 0)[owner]
+            short = used & (N < cfg.m2)
             if short.any() and not out_of_budget:
                 mreq[short] = np.maximum(mreq[short], cfg.m2)
                 explore_again = True
         if explore_again:
-            phase[PH_QUIET], phase[PH_CHANGED], phase[PH_SOLVED] = 0, 1, 0
-            phase[PH_DONE] = 0
+            phase[PH_CHANGED], phase[PH_DONE] = 1, 0
         else:
             phase[PH_FINISHED] = 1
             st.progress[P_CONVERGED] = 1
 
-    def _plan_choices(self, rows: np.ndarray) -> np.ndarray:
-        """Whether each MDP choice is used by ``rows`` from x0 in the estimate."""
+    def _plan_choices(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Whether each MDP choice is used by ``rows`` from x0 in the estimate, and
+        whether each key is reached."""
         spec, x = self.spec, self.state.extra
         seen = label_counts(spec, x["out_s"], x["out_l"], x["out_n"], x["n_out"],
                             self.state.init_count) > 0
@@ -261,4 +291,4 @@ class ModelBasedLearner:
         return plan_choices(rows, seen, spec.choice_ptr, spec.state_actions, e.qt_jump_ptr,
                             e.qt_jump, e.qt_next, spec.num_labels,
                             spec.num_q * spec.num_frontiers, s0, start, spec.initial_qt,
-                            x["N"], x["out_s"], x["n_out"])
+                            self.state.counts, x["out_s"], x["n_out"])

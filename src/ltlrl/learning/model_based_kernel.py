@@ -1,15 +1,26 @@
 """The numba parts of the model-based learner (:mod:`.model_based`).
 
-* :func:`explore_sweep`: one Gauss–Seidel sweep of the exploration table Qx over every
-  key (s, l, q, T) with (q, T) reachable from (q0, F). An MDP entry u of choice c is 0
-  where the automaton has no edge (the sink), 1 while c is *unknown* (fewer than
-  ``mreq[c]`` samples), else γ_x · Σ_o (n_o / N[c]) · max_u' Qx(s'_o, l'_o, q', T') over
-  c's stored outcomes o; an ε-jump entry to q₂ is γ_x · max Qx(s, l, q₂, T). Entries are
-  overwritten (α = 1).
-* :func:`explore_episodes`: episodes from x0 that act greedily on Qx (exact ties
-  uniform, ε = 0) and record every MDP step's outcome; the quiet stop of the module
-  docstring of :mod:`.model_based`. Everything it changes lives in arrays passed in, so
-  a run can be split into any number of calls without changing a bit.
+Exploration works on the MDP alone: which samples are worth taking does not depend on
+the automaton, and an episode does not end when the task's automaton would block (the
+simulator goes on, and so do its samples).
+
+* :func:`explore_sweep`: one Gauss–Seidel sweep of the exploration table X over the MDP
+  choices: X[c] = 1 while c is *unknown* (fewer than ``mreq[c]`` samples), else
+  γ_x · Σ_o (n_o / N[c]) · V(s'_o) over c's stored outcomes o, V(s) = max_c X[c] over
+  the choices of s (kept in ``V``). Sweeps alternate their direction. A sweep costs
+  about as much as one step per stored outcome, so after a choice becomes known the
+  sweeps (and the search below) wait until ``sweep_gap`` steps have passed since the
+  last ones, unless the last episode took no unknown choice (stale guidance, or
+  nothing left).
+* :func:`live_states`: the states from which some unknown choice is reachable in the
+  graph of observed outcomes (a backward search). An episode ends in a state that is not
+  live (nothing left to learn from there), and the exploration phase ends when x0 is not
+  live: an exact rule, not a guess from quiet episodes.
+* :func:`explore_episodes`: episodes of at most τ steps from s0, greedy on X (exact ties
+  uniform), each step recording its outcome and backing up the choice taken
+  (real-time dynamic programming, so stale values cannot hold the walk in a loop).
+  Everything it changes lives in arrays passed in, so a run can be split into any number
+  of calls without changing a bit.
 * :func:`plan_choices`: the MDP choices a plan's rows can reach from x0 in the learner's
   own estimate (its support: stored outcomes, labels seen on entry).
 
@@ -23,87 +34,130 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ltlrl.learning.kernel import P_EPISODES, P_STEPS, P_UPDATES, greedy
-from ltlrl.learning.rng import load, store
+from ltlrl.learning.kernel import P_EPISODES, P_STEPS, P_UPDATES
+from ltlrl.learning.rng import below_t, load, store
 from ltlrl.learning.simulator import sample_reset, sample_step
 
 # Layout of the learner's phase counters (``phase``).
-PH_QUIET = 0      # episodes in a row that took no unknown choice
-PH_CHANGED = 1    # some choice became known since the last sweeps
-PH_SOLVED = 2     # Qx fully solved since the last change
-PH_DONE = 3       # the exploration phase ended: 0 no, 1 quiet stop, 2 step budget
-PH_ROUNDS = 4     # plan rounds done
-PH_ESCALATED = 5  # the escalation has happened
-PH_FINISHED = 6   # the learner is done (the last plan is final)
-PH_SIZE = 7
+PH_CHANGED = 0    # some choice became known since the last sweeps
+PH_DONE = 1       # the exploration phase ended: 0 no, 1 nothing unknown reachable, 2 budget
+PH_ROUNDS = 2     # plan rounds done
+PH_ESCALATED = 3  # the escalation has happened
+PH_FINISHED = 4   # the learner is done (the last plan is final)
+PH_SWEEPS = 5     # sweeps done so far (their direction alternates)
+PH_SWEPT = 6      # the step count at the last sweeps
+PH_IDLE = 7       # the last episode took no unknown choice
+PH_SIZE = 8
 
-DONE_QUIET, DONE_BUDGET = 1, 2
+DONE_EXHAUSTED, DONE_BUDGET = 1, 2
 
 
 @njit(cache=True, inline="always")
-def _row_max(Q, row, n):
-    best = Q[row]
-    for i in range(1, n):
-        if Q[row + i] > best:
-            best = Q[row + i]
+def _backup(V, c, N, mreq, out_s, out_n, n_out, gx):
+    """The value X[c] from c's samples (1 while c is unknown)."""
+    if N[c] < mreq[c]:
+        return 1.0
+    t = 0.0
+    for j in range(n_out[c]):
+        t += out_n[c, j] * V[out_s[c, j]]
+    return gx * t / N[c]
+
+
+@njit(cache=True, inline="always")
+def _state_max(X, choice_ptr, s):
+    best = X[choice_ptr[s]]
+    for c in range(choice_ptr[s] + 1, choice_ptr[s + 1]):
+        if X[c] > best:
+            best = X[c]
     return best
 
 
 @njit(cache=True)
-def explore_sweep(Qx, keys_s, keys_li, keys_qt, choice_ptr, state_actions, qt_jump_ptr,
-                  qt_jump, qt_next, L, QNT, W, N, mreq, out_s, out_l, out_n, n_out, gx):
-    """One sweep (module docstring); returns the largest change of an MDP entry."""
+def state_values(X, choice_ptr):
+    """V(s) = max over the choices of s of X (a function of X, never saved)."""
+    S = len(choice_ptr) - 1
+    V = np.empty(S)
+    for s in range(S):
+        V[s] = _state_max(X, choice_ptr, s)
+    return V
+
+
+@njit(cache=True)
+def explore_sweep(X, V, choice_ptr, N, mreq, out_s, out_n, n_out, gx, backward):
+    """One sweep (module docstring), states in increasing order or, with ``backward``,
+    decreasing; returns the largest change of an entry."""
+    S = len(choice_ptr) - 1
     delta = 0.0
-    for kk in range(len(keys_s)):
-        s = keys_s[kk]
-        li = keys_li[kk]
-        qt = keys_qt[kk]
-        base = (s * L + li) * QNT
-        row = (base + qt) * W
-        nA = state_actions[s]
-        nqt = qt_next[qt * L + li]
-        for u in range(nA):
-            if nqt < 0:
-                t = 0.0
-            else:
-                c = choice_ptr[s] + u
-                if N[c] < mreq[c]:
-                    t = 1.0
-                else:
-                    t = 0.0
-                    inv = 1.0 / N[c]
-                    n2 = qt_jump_ptr[nqt + 1] - qt_jump_ptr[nqt]
-                    for j in range(n_out[c]):
-                        s2 = out_s[c, j]
-                        r2 = ((s2 * L + out_l[c, j]) * QNT + nqt) * W
-                        t += out_n[c, j] * inv * _row_max(Qx, r2, state_actions[s2] + n2)
-                    t *= gx
-            d = abs(t - Qx[row + u])
+    for i in range(S):
+        s = S - 1 - i if backward else i
+        for c in range(choice_ptr[s], choice_ptr[s + 1]):
+            t = _backup(V, c, N, mreq, out_s, out_n, n_out, gx)
+            d = abs(t - X[c])
             if d > delta:
                 delta = d
-            Qx[row + u] = t
-        jlo = qt_jump_ptr[qt]
-        for j in range(qt_jump_ptr[qt + 1] - jlo):
-            q2 = qt_jump[jlo + j]
-            n2 = nA + qt_jump_ptr[q2 + 1] - qt_jump_ptr[q2]
-            Qx[row + nA + j] = gx * _row_max(Qx, (base + q2) * W, n2)
+            X[c] = t
+        V[s] = _state_max(X, choice_ptr, s)
     return delta
 
 
 @njit(cache=True)
-def explore_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next,
-                     qt_accepting, keys_s, keys_li, keys_qt, L, QNT, W, qt0,
-                     Qx, cnt, N, mreq, out_s, out_l, out_n, n_out, init_count, rs, progress,
-                     phase, value, curve_value, curve_reward, curve_accepting, curve_steps,
-                     stop_episode, tau, step_budget, quiet_need, gx, xcap, xtol, solve_tol,
-                     solve_max):
-    """Run exploration episodes until episode ``stop_episode`` or the end of the phase
-    (``phase[PH_DONE]`` set: quiet stop or step budget). Returns the episodes run.
+def live_states(choice_ptr, N, mreq, out_s, n_out, live):
+    """Set ``live[s]`` (module docstring): a choice never tried or short of samples is
+    unknown; edges are the stored outcomes of every choice."""
+    S = len(choice_ptr) - 1
+    owner = np.empty(choice_ptr[S], dtype=np.int64)
+    for s in range(S):
+        for c in range(choice_ptr[s], choice_ptr[s + 1]):
+            owner[c] = s
+    # Reverse adjacency (successor -> choices leading to it), by counting.
+    deg = np.zeros(S + 1, dtype=np.int64)
+    for c in range(choice_ptr[S]):
+        for j in range(n_out[c]):
+            deg[out_s[c, j] + 1] += 1
+    for s in range(S):
+        deg[s + 1] += deg[s]
+    fill = deg[:S].copy()
+    rev = np.empty(deg[S], dtype=np.int64)
+    for c in range(choice_ptr[S]):
+        for j in range(n_out[c]):
+            t = out_s[c, j]
+            rev[fill[t]] = c
+            fill[t] += 1
+    stack = np.empty(S, dtype=np.int64)
+    top = 0
+    for s in range(S):
+        live[s] = 0
+    for c in range(choice_ptr[S]):
+        s = owner[c]
+        if N[c] < mreq[c] and live[s] == 0:
+            live[s] = 1
+            stack[top] = s
+            top += 1
+    while top > 0:
+        top -= 1
+        t = stack[top]
+        for k in range(deg[t], deg[t + 1]):
+            s = owner[rev[k]]
+            if live[s] == 0:
+                live[s] = 1
+                stack[top] = s
+                top += 1
 
-    Arrays changed in place: Qx, cnt (visits per key entry), N, out_* (outcome tables),
-    init_count, rs, progress (episodes, steps, -, sweeps), phase, the curves (value: the
-    last plan's U(x0); reward 0; accepting steps; steps).
+
+@njit(cache=True)
+def explore_episodes(sim, choice_ptr, s0, X, N, mreq, out_s, out_l, out_n, n_out, live,
+                     init_count, rs, progress, phase, value, curve_value, curve_reward,
+                     curve_accepting, curve_steps, stop_episode, tau, step_budget, gx,
+                     xcap, xtol, sweep_gap):
+    """Run exploration episodes until episode ``stop_episode`` or the end of the phase
+    (``phase[PH_DONE]`` set: nothing unknown reachable from s0, or the step budget).
+    Returns the episodes run.
+
+    Arrays changed in place: X, N, out_* (outcome tables), live, init_count, rs, progress
+    (episodes, steps, -, sweeps), phase, the curves (value: the last plan's U(x0); reward
+    and accepting steps 0: exploration does not follow the automaton; steps).
     """
+    V = state_values(X, choice_ptr)
     e = progress[P_EPISODES]
     ran = 0
     st = load(rs)
@@ -112,82 +166,81 @@ def explore_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_ne
         if progress[P_STEPS] >= step_budget:
             phase[PH_DONE] = DONE_BUDGET
             break
-        if phase[PH_CHANGED]:
+        if phase[PH_CHANGED] and (phase[PH_IDLE] or
+                                  progress[P_STEPS] - phase[PH_SWEPT] >= sweep_gap):
+            phase[PH_SWEPT] = progress[P_STEPS]
             for _ in range(xcap):
                 progress[P_UPDATES] += 1
-                if explore_sweep(Qx, keys_s, keys_li, keys_qt, choice_ptr, state_actions,
-                                 qt_jump_ptr, qt_jump, qt_next, L, QNT, W, N, mreq, out_s,
-                                 out_l, out_n, n_out, gx) < xtol:
+                phase[PH_SWEEPS] += 1
+                if explore_sweep(X, V, choice_ptr, N, mreq, out_s, out_n, n_out, gx,
+                                 phase[PH_SWEEPS] % 2 == 0) < xtol:
                     break
+            live_states(choice_ptr, N, mreq, out_s, n_out, live)
             phase[PH_CHANGED] = 0
-            phase[PH_SOLVED] = 0
+            if live[s0] == 0:
+                phase[PH_DONE] = DONE_EXHAUSTED
+                break
         s, li, st = sample_reset(sim, st)
         init_count[li] += 1
-        qt = qt0
-        unknown = 0
-        n_acc = 0
         n_steps = 0
+        unknown = 0
         for _ in range(tau):
-            nA = state_actions[s]
-            jlo = qt_jump_ptr[qt]
-            n = nA + qt_jump_ptr[qt + 1] - jlo
-            row = ((s * L + li) * QNT + qt) * W
-            u, st = greedy(Qx, row, n, st)
-            cnt[row + u] += 1
+            if live[s] == 0:
+                break
+            lo = choice_ptr[s]
+            n = choice_ptr[s + 1] - lo
+            # greedy on X, exact ties uniform (one draw only on a tie)
+            best = X[lo]
+            ties = 1
+            for i in range(1, n):
+                v = X[lo + i]
+                if v > best:
+                    best = v
+                    ties = 1
+                elif v == best:
+                    ties += 1
+            k = 0
+            if ties > 1:
+                k, st = below_t(st, ties)
+            c = lo
+            for i in range(n):
+                if X[lo + i] == best:
+                    if k == 0:
+                        c = lo + i
+                        break
+                    k -= 1
+            s2, li2, st = sample_step(sim, c, st)
             n_steps += 1
-            if u >= nA:  # ε-jump: q only
-                qt = qt_jump[jlo + u - nA]
-                continue
-            c = choice_ptr[s] + u
             if N[c] < mreq[c]:
                 unknown += 1
-            s2, li2, st = sample_step(sim, c, st)
             N[c] += 1
             if N[c] == mreq[c]:
                 phase[PH_CHANGED] = 1
-            k = n_out[c]
+            m = n_out[c]
             found = False
-            for j in range(k):
+            for j in range(m):
                 if out_s[c, j] == s2 and out_l[c, j] == li2:
                     out_n[c, j] += 1
                     found = True
                     break
-            if not found and k < cap:
-                out_s[c, k] = s2
-                out_l[c, k] = li2
-                out_n[c, k] = 1
-                n_out[c] = k + 1
-            kk = qt * L + li
-            nqt = qt_next[kk]
-            if nqt < 0:  # the sink: the sample is recorded, the episode ends
-                break
-            if qt_accepting[kk]:
-                n_acc += 1
+            if not found and m < cap:
+                out_s[c, m] = s2
+                out_l[c, m] = li2
+                out_n[c, m] = 1
+                n_out[c] = m + 1
+            X[c] = _backup(V, c, N, mreq, out_s, out_n, n_out, gx)
+            V[s] = _state_max(X, choice_ptr, s)
             s = s2
-            li = li2
-            qt = nqt
         store(st, rs)
         e += 1
         ran += 1
         curve_value[e - 1] = value[0]
         curve_reward[e - 1] = 0.0
-        curve_accepting[e - 1] = n_acc
+        curve_accepting[e - 1] = 0
         curve_steps[e - 1] = n_steps
         progress[P_EPISODES] = e
         progress[P_STEPS] += n_steps
-        phase[PH_QUIET] = phase[PH_QUIET] + 1 if unknown == 0 else 0
-        if phase[PH_QUIET] >= quiet_need:
-            if phase[PH_SOLVED]:
-                phase[PH_DONE] = DONE_QUIET
-            else:  # solve Qx fully before trusting the quiet stop
-                for _ in range(solve_max):
-                    progress[P_UPDATES] += 1
-                    if explore_sweep(Qx, keys_s, keys_li, keys_qt, choice_ptr, state_actions,
-                                     qt_jump_ptr, qt_jump, qt_next, L, QNT, W, N, mreq,
-                                     out_s, out_l, out_n, n_out, gx) < solve_tol:
-                        break
-                phase[PH_SOLVED] = 1
-                phase[PH_QUIET] = 0
+        phase[PH_IDLE] = unknown == 0
     return ran
 
 
@@ -195,9 +248,9 @@ def explore_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_ne
 def plan_choices(rows, seen_label, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next,
                  L, QNT, s0, start_labels, qt0, N, out_s, n_out):
     """Whether each MDP choice is taken by ``rows`` somewhere reachable from x0 in the
-    estimate: successors s' of choice c are its stored outcomes (c itself if never
-    tried: a self-loop), labels of s' those with ``seen_label[s', l]`` (label 0 if
-    none), the sink ends a path."""
+    estimate, and whether each key is reached: successors s' of choice c are its stored
+    outcomes (c itself if never tried: a self-loop), labels of s' those with
+    ``seen_label[s', l]`` (label 0 if none), the sink ends a path."""
     used = np.zeros(choice_ptr[len(choice_ptr) - 1], dtype=np.bool_)
     seen = np.zeros(len(rows), dtype=np.bool_)
     stack = np.empty(len(rows), dtype=np.int64)
@@ -247,4 +300,4 @@ def plan_choices(rows, seen_label, choice_ptr, state_actions, qt_jump_ptr, qt_ju
                     seen[k2] = True
                     stack[top] = k2
                     top += 1
-    return used
+    return used, seen

@@ -89,6 +89,11 @@ class QLearner:
         """The greedy row entry of every key (lowest on ties)."""
         return greedy_rows(self.state.q.reshape(-1, self.spec.width), self._widths)
 
+    def tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Q, visit counts) as (num_keys, width) tables."""
+        W = self.spec.width
+        return self.state.q.reshape(-1, W), self.state.counts.reshape(-1, W)
+
     def value(self) -> float:
         """U(x0) after the last episode (0 before the first)."""
         e = self.state.episodes

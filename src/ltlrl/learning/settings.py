@@ -158,44 +158,50 @@ class ModelBased(Loop):
     Its own stop (``converged``) ends a run; the loop's ``episodes`` budget is only a cap.
     """
 
-    m: int = setting(50, "samples of an MDP choice before it counts as known (first "
+    m: int = setting(200, "samples of an MDP choice before it counts as known (first "
                      "exploration)", symbol="m", learning=True)
-    m2: int = setting(200, "samples of each choice the plan uses (top-up), and of every "
+    m2: int = setting(1000, "samples of each choice the plan uses (top-up), and of every "
                       "choice after an escalation", symbol="m2", learning=True)
     escalate: bool = setting(True, "once, if the estimate's Pmax is below 1, require m2 "
                              "samples of every choice and explore again", learning=True)
-    xcap: int = setting(3, "Gauss-Seidel sweeps of Qx before an episode that follows a "
-                        "choice becoming known", learning=True)
+    top_up: str = setting("states", "what the top-up tops up: the plan's choices "
+                          "('choices') or every choice of the states the plan passes "
+                          "('states')", learning=True, choices=("choices", "states"))
+    xcap: int = setting(1, "Gauss-Seidel sweeps of the exploration table X before an "
+                        "episode that follows a choice becoming known", learning=True)
     xtol: float = setting(1e-6, "those sweeps stop early once no entry moves by more",
                           learning=True)
-    quiet_episodes: int = setting(30, "episodes in a row without an unknown choice that end an "
-                         "exploration phase (after a full solve of Qx)", learning=True)
-    solve_tol: float = setting(1e-9, "a full solve of Qx sweeps until no entry moves by "
-                               "more", learning=True)
-    solve_sweeps: int = setting(5000, "at most this many sweeps in a full solve",
-                                learning=True)
-    gamma_x: float = setting(0.95, "discount of the exploration table Qx", symbol="γ_x",
+    sweep_gap: float = setting(1.0, "those sweeps wait for this many steps per MDP choice "
+                               "since the last ones (unless an episode found nothing "
+                               "unknown)", learning=True)
+    gamma_x: float = setting(0.95, "discount of the exploration table X", symbol="γ_x",
                              learning=True)
     max_rounds: int = setting(20, "at most this many plan rounds", learning=True)
     max_outcomes: int = setting(64, "distinct outcomes (s', l') stored per choice",
                                 learning=True)
     steps: int | None = setting(None, "episode length τ (default: the model's horizon)",
                                 symbol="τ", learning=True, flag_type=_optional_int)
-    step_budget: int = setting(5_000_000, "total simulator steps of a run; the phase "
-                               "running when it is spent ends with a last plan",
-                               learning=True)
+    step_budget: int | None = setting(None, "total simulator steps of a run (default: "
+                                      "2,000 per MDP choice, at least 5,000,000); the "
+                                      "phase running when it is spent ends with a last plan",
+                                      learning=True, flag_type=_optional_int)
+
+    def budget(self, num_choices: int) -> int:
+        """The run's step budget for a model with ``num_choices`` MDP choices."""
+        if self.step_budget is not None:
+            return self.step_budget
+        return max(5_000_000, 2_000 * num_choices)
 
     def validate(self) -> None:
         super().validate()
         if self.m < 1 or self.m2 < self.m:
             raise ValueError(f"need 1 <= m <= m2, not m={self.m}, m2={self.m2}")
-        if self.xcap < 0 or self.solve_sweeps < 1 or self.quiet_episodes < 1:
-            raise ValueError("need xcap >= 0, solve_sweeps >= 1 and quiet_episodes >= 1")
-        if not (self.xtol >= 0.0 and self.solve_tol >= 0.0):
-            raise ValueError("need xtol >= 0 and solve_tol >= 0")
+        if self.xcap < 0 or not self.xtol >= 0.0:
+            raise ValueError("need xcap >= 0 and xtol >= 0")
         if not 0.0 < self.gamma_x < 1.0:
             raise ValueError(f"need 0 < γ_x < 1, not {self.gamma_x}")
-        if self.max_rounds < 1 or self.max_outcomes < 1 or self.step_budget < 1:
+        if (self.max_rounds < 1 or self.max_outcomes < 1
+                or (self.step_budget is not None and self.step_budget < 1)):
             raise ValueError("need max_rounds, max_outcomes and step_budget >= 1")
         if self.steps is not None and self.steps < 1:
             raise ValueError(f"the episode length τ (steps) must be at least 1, not "

@@ -121,3 +121,41 @@ def build_plmdp(
         name=name,
         grid=grid,
     )
+
+
+def plmdp_from_counts(
+    state_names: Sequence[str],
+    action_names: Sequence[str],
+    initial: int,
+    choice_ptr: np.ndarray,
+    choice_action: np.ndarray,
+    trans_ptr: np.ndarray,
+    trans_next: np.ndarray,
+    trans_count: np.ndarray,
+    props: Sequence[str],
+    label_ptr: np.ndarray,
+    label_set: np.ndarray,
+    label_count: np.ndarray,
+    *,
+    initial_label: int | None = None,
+    name: str = "",
+) -> PLMDP:
+    """A PLMDP whose probabilities are the relative frequencies of positive counts, given
+    as CSR arrays (a learner's estimate; not validated: call ``validate()``). Rows must
+    be non-empty, successors and labels sorted within a row."""
+    trans_count = np.asarray(trans_count, dtype=np.float64)
+    label_count = np.asarray(label_count, dtype=np.float64)
+    t_owner = np.repeat(np.arange(len(trans_ptr) - 1), np.diff(trans_ptr))
+    l_owner = np.repeat(np.arange(len(label_ptr) - 1), np.diff(label_ptr))
+    t_total = np.bincount(t_owner, weights=trans_count, minlength=len(trans_ptr) - 1)
+    l_total = np.bincount(l_owner, weights=label_count, minlength=len(label_ptr) - 1)
+    return PLMDP(
+        state_names=tuple(state_names), action_names=tuple(action_names),
+        initial=int(initial), choice_ptr=np.asarray(choice_ptr, dtype=np.int64),
+        choice_action=np.asarray(choice_action, dtype=np.int32),
+        trans_ptr=np.asarray(trans_ptr, dtype=np.int64),
+        trans_next=np.asarray(trans_next, dtype=np.int32),
+        trans_prob=trans_count / t_total[t_owner], props=tuple(props),
+        label_ptr=np.asarray(label_ptr, dtype=np.int64),
+        label_set=np.asarray(label_set, dtype=np.int64),
+        label_prob=label_count / l_total[l_owner], initial_label=initial_label, name=name)
