@@ -1,8 +1,10 @@
 """The model-based learner: directed exploration, then an exact plan on its own estimate.
 
-Read top to bottom. The learner stores, per MDP choice c = (s, a), its sample count N[c]
-(the state's ``counts``) and the multiset of observed outcomes (s', l') (at most
-``max_outcomes`` distinct ones); c is *unknown* while N[c] < mreq[c], mreq[c] = m at first.
+Read top to bottom. The learner records, per MDP choice c = (s, a), samples of its
+outcome (s', l') while it has fewer than mreq[c] (mreq[c] = m at first): their number
+N[c] (the state's ``counts``) and their multiset (at most ``max_outcomes`` distinct
+ones). c is *unknown* while N[c] < mreq[c]; a known choice's table holds exactly its
+first mreq[c] recorded draws (what :mod:`ltlrl.certificate` needs).
 
 1. **Explore** (:func:`.model_based_kernel.explore_episodes`): episodes of at most τ
    steps from s0 through the simulator, on the MDP alone, greedy on the count-optimistic
@@ -41,6 +43,7 @@ from ltlrl.learning.model_based_kernel import (
     PH_DONE,
     PH_ESCALATED,
     PH_FINISHED,
+    PH_IDLE,
     PH_ROUNDS,
     PH_SIZE,
     explore_episodes,
@@ -132,7 +135,7 @@ class ModelBasedLearner:
         self.plan = plan
         fields = learning_fields(settings)
         fields.pop("steps")
-        record = {**fields, "tau": self.tau, "learner": self.name, "explore": "mdp/1",
+        record = {**fields, "tau": self.tau, "learner": self.name, "explore": "mdp/2",
                   "num_keys": spec.num_keys, "width": spec.width,
                   "labels": [int(x) for x in spec.labels], "num_states": spec.num_states,
                   **identity}
@@ -167,6 +170,7 @@ class ModelBasedLearner:
                                  + "; ".join(bad))
         self.state = state
         self.budget = settings.budget(nc)
+        self._early: tuple[int, np.ndarray, float] | None = None
 
     # -- the loop's questions -------------------------------------------------------
     def run(self, stop_episode: int) -> int:
@@ -189,16 +193,18 @@ class ModelBasedLearner:
         return self.state.converged
 
     def greedy(self) -> np.ndarray:
-        """The last plan's rows (before the first plan: each key's most promising
-        exploration choice, lowest on ties)."""
-        if self.state.extra["phase"][PH_ROUNDS] == 0:
-            spec, X = self.spec, self.state.q
-            best = np.zeros(spec.num_states, dtype=np.int32)
-            for s in range(spec.num_states):
-                lo, hi = int(spec.choice_ptr[s]), int(spec.choice_ptr[s + 1])
-                best[s] = int(np.argmax(X[lo:hi])) if hi > lo else 0
-            return best[spec.decode(np.arange(spec.num_keys))[0]]
-        return self.state.extra["rows"].copy()
+        """The last plan's rows; before the first plan (a run stopped early), a plan on
+        the samples so far (not recorded in the state: resuming is unaffected)."""
+        x = self.state.extra
+        if x["phase"][PH_ROUNDS] == 0:
+            if self._early is None or self._early[0] != self.state.steps:
+                st = self.state
+                estimate = estimate_model(self.spec, st.counts, x["out_s"], x["out_l"],
+                                          x["out_n"], x["n_out"], st.init_count)
+                rows, _, value = self.plan(estimate, self.spec)
+                self._early = (st.steps, np.asarray(rows, dtype=np.int32), float(value))
+            return self._early[1].copy()
+        return x["rows"].copy()
 
     def value(self) -> float:
         """U(x0): the last estimate's Pmax (0 before the first plan)."""
@@ -268,8 +274,8 @@ class ModelBasedLearner:
             if short.any() and not out_of_budget:
                 mreq[short] = np.maximum(mreq[short], cfg.m2)
                 explore_again = True
-        if explore_again:
-            phase[PH_CHANGED], phase[PH_DONE] = 1, 0
+        if explore_again:  # sweep before the next episode
+            phase[PH_CHANGED], phase[PH_DONE], phase[PH_IDLE] = 1, 0, 1
         else:
             phase[PH_FINISHED] = 1
             st.progress[P_CONVERGED] = 1

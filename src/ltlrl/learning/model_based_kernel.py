@@ -14,11 +14,16 @@ simulator goes on, and so do its samples).
   nothing left).
 * :func:`live_states`: the states from which some unknown choice is reachable in the
   graph of observed outcomes (a backward search). An episode ends in a state that is not
-  live (nothing left to learn from there), and the exploration phase ends when x0 is not
-  live: an exact rule, not a guess from quiet episodes.
+  live (nothing left to learn from there; its X entries are set to 0, their exact value),
+  and the exploration phase ends when x0 is not live: an exact rule, not a guess from
+  quiet episodes.
 * :func:`explore_episodes`: episodes of at most τ steps from s0, greedy on X (exact ties
-  uniform), each step recording its outcome and backing up the choice taken
+  uniform), each step backing up the choice taken
   (real-time dynamic programming, so stale values cannot hold the walk in a loop).
+  A step's outcome (s', l') is recorded only while its choice c has fewer than
+  ``mreq[c]`` recorded samples (N[c], then N[c] += 1), so once c is known its table
+  holds exactly its first mreq[c] recorded draws: which draw is recorded is decided
+  before it is drawn, and never by a label (:mod:`ltlrl.certificate` needs both).
   Everything it changes lives in arrays passed in, so a run can be split into any number
   of calls without changing a bit.
 * :func:`plan_choices`: the MDP choices a plan's rows can reach from x0 in the learner's
@@ -166,8 +171,8 @@ def explore_episodes(sim, choice_ptr, s0, X, N, mreq, out_s, out_l, out_n, n_out
         if progress[P_STEPS] >= step_budget:
             phase[PH_DONE] = DONE_BUDGET
             break
-        if phase[PH_CHANGED] and (phase[PH_IDLE] or
-                                  progress[P_STEPS] - phase[PH_SWEPT] >= sweep_gap):
+        due = progress[P_STEPS] - phase[PH_SWEPT] >= sweep_gap
+        if (phase[PH_CHANGED] and (phase[PH_IDLE] or due)) or (phase[PH_IDLE] and due):
             phase[PH_SWEPT] = progress[P_STEPS]
             for _ in range(xcap):
                 progress[P_UPDATES] += 1
@@ -176,6 +181,11 @@ def explore_episodes(sim, choice_ptr, s0, X, N, mreq, out_s, out_l, out_n, n_out
                                  phase[PH_SWEEPS] % 2 == 0) < xtol:
                     break
             live_states(choice_ptr, N, mreq, out_s, n_out, live)
+            for s in range(len(live)):
+                if live[s] == 0:  # nothing to learn from s: exactly 0
+                    for c in range(choice_ptr[s], choice_ptr[s + 1]):
+                        X[c] = 0.0
+                    V[s] = 0.0
             phase[PH_CHANGED] = 0
             if live[s0] == 0:
                 phase[PH_DONE] = DONE_EXHAUSTED
@@ -211,33 +221,34 @@ def explore_episodes(sim, choice_ptr, s0, X, N, mreq, out_s, out_l, out_n, n_out
                     k -= 1
             s2, li2, st = sample_step(sim, c, st)
             n_steps += 1
-            if N[c] < mreq[c]:
+            if N[c] < mreq[c]:  # recorded only while c is short of samples
                 unknown += 1
-            N[c] += 1
-            if N[c] == mreq[c]:
-                phase[PH_CHANGED] = 1
-            m = n_out[c]
-            found = False
-            for j in range(m):
-                if out_s[c, j] == s2 and out_l[c, j] == li2:
-                    out_n[c, j] += 1
-                    found = True
-                    break
-            if not found and m < cap:
-                out_s[c, m] = s2
-                out_l[c, m] = li2
-                out_n[c, m] = 1
-                n_out[c] = m + 1
+                N[c] += 1
+                if N[c] == mreq[c]:
+                    phase[PH_CHANGED] = 1
+                m = n_out[c]
+                found = False
+                for j in range(m):
+                    if out_s[c, j] == s2 and out_l[c, j] == li2:
+                        out_n[c, j] += 1
+                        found = True
+                        break
+                if not found and m < cap:
+                    out_s[c, m] = s2
+                    out_l[c, m] = li2
+                    out_n[c, m] = 1
+                    n_out[c] = m + 1
             X[c] = _backup(V, c, N, mreq, out_s, out_n, n_out, gx)
             V[s] = _state_max(X, choice_ptr, s)
             s = s2
         store(st, rs)
         e += 1
         ran += 1
-        curve_value[e - 1] = value[0]
-        curve_reward[e - 1] = 0.0
-        curve_accepting[e - 1] = 0
-        curve_steps[e - 1] = n_steps
+        if e - 1 < len(curve_value):  # curves may be left out (zero length)
+            curve_value[e - 1] = value[0]
+            curve_reward[e - 1] = 0.0
+            curve_accepting[e - 1] = 0
+            curve_steps[e - 1] = n_steps
         progress[P_EPISODES] = e
         progress[P_STEPS] += n_steps
         phase[PH_IDLE] = unknown == 0

@@ -1,0 +1,501 @@
+"""Certificates from samples alone: a lower bound on a policy's satisfaction probability
+and an upper bound on Pmax, holding together with probability at least 1 - δ.
+
+Nothing here reads the model's probabilities; the only inputs are sample tables of the
+kind the model-based learner keeps (:mod:`ltlrl.learning.model_based`), the structure
+(states, choices, labels, automaton) and two numbers: ``p_min``, a lower bound on every
+non-zero transition and label probability (the user's assumption), and ``δ``.
+
+The argument
+------------
+1. *The samples.* Every MDP choice c has a distribution p_S(·|c) over successors, every
+   state s one p_L(·|s) over labels, drawn afresh each time s is entered: D = C + S
+   distributions. Think of each as an infinite iid sequence of draws fixed in advance,
+   handed out in order. The collector records a draw of c only while c has fewer than
+   ``mreq[c]`` recorded ones, decided before the draw; by Doob's optional skipping a
+   predictable selection of an iid sequence is iid, so a *known* choice (N[c] =
+   mreq[c]) holds n = mreq[c] iid draws, with n one of a fixed set of ``levels``
+   (the learner's m and m2). Choices with fewer are not used. Exploration never looks at
+   a label, so given the sequence of states the labels seen on entering s are
+   n_L(s) iid draws of p_L(·|s) with n_L(s) fixed by that sequence.
+2. *Supports.* Under the assumption, the support of a distribution has at most
+   K = min(⌊1/p_min⌋, possible outcomes) elements, each of probability >= p_min; the
+   chance that n draws miss one is at most K (1 - p_min)^n. A distribution is
+   *certified* when that is <= its share δ_d / 2 of δ (below); its support is then the
+   observed one.
+3. *Probabilities.* For each outcome i of a certified distribution with k_i of n draws,
+   a Clopper–Pearson interval at level (δ_d / 2) / |support| holds p_i; intersected
+   with [p_min, 1]. A product transition (s, l, q, T) → (s', l', q', T') under action a
+   has probability p_S(s'|c) p_L(l'|s'); it lies in [lo_S lo_L, hi_S hi_L].
+4. *Union bound.* δ is split: δ/2 over the C choices and their ``levels`` (δ_d =
+   δ / (2 C |levels|) each), δ/2 over the S label distributions (δ_d = δ / (2 S)). With
+   probability >= 1 - δ every certified support is exact and every interval holds: the
+   *good event*. Everything below is exact on it.
+5. *Lower bound.* On the product (of the estimate, whose graph equals the true one where
+   certified), a product choice is *unknown* if its MDP choice or the labels of one of its
+   successor states are not certified. In the chain the policy induces from x0, unknown
+   states are made absorbing and rejecting; a bottom SCC not holding one is closed in the
+   true chain too, so its acceptance (the marks of its steps cover every acceptance set)
+   is exact. The policy's probability is at least the probability of reaching an accepting
+   bottom SCC without passing an unknown state. States that cannot reach a rejecting or
+   unknown state get 1, those that cannot reach an accepting one 0 (graph facts); the rest
+   by interval value iteration from 0, nature choosing the worst distribution in the box
+   (a superset of the true ones): every iterate is below the least fixed point, which is
+   below the true probability.
+6. *Upper bound on Pmax.* Unknown choices lead to a winning state. The MECs of the graph
+   (exact where certified) give the accepting ones (value 1). Collapsing every other MEC
+   into one node leaves a quotient whose only end components are the targets and the
+   bottom rejecting MECs (each transition of a certified distribution has probability >=
+   p_min > 0, so leaving mass never vanishes), where the max-reachability fixed point is
+   unique; interval value iteration from 1, nature choosing the best distribution in the
+   box, stays above it at every iterate.
+
+If p_min is wrong (some true probability is positive but below it), nothing holds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+from scipy.sparse import csr_matrix, vstack
+from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+from ltlrl.analysis.mec import mec_decomposition
+from ltlrl.learning.confidence import clopper_pearson, support_error, support_samples
+from ltlrl.learning.kernel import P_STEPS
+from ltlrl.learning.model_based import estimate_model, label_counts
+from ltlrl.learning.model_based_kernel import PH_CHANGED, PH_SIZE, explore_episodes
+from ltlrl.learning.rng import seed_state
+from ltlrl.learning.simulator import Simulator
+from ltlrl.learning.spec import LearnerSpec
+from ltlrl.product import EPMDP, build_product
+
+#: The documented default of the assumption, and the default confidence.
+DEFAULT_P_MIN = 0.01
+DEFAULT_DELTA = 0.05
+#: Value-iteration stops once no entry moves by more (every iterate is sound).
+VI_TOL = 1e-10
+VI_MAX_SWEEPS = 100_000
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Sample tables of the model-based learner's kind (:mod:`.learning.model_based`):
+    per MDP choice the recorded count ``N`` and required ``mreq``, the outcome tables,
+    the initial-label counts; ``levels`` the fixed values ``mreq`` can take; ``steps``
+    the simulator steps taken to collect them."""
+
+    N: np.ndarray
+    mreq: np.ndarray
+    out_s: np.ndarray
+    out_l: np.ndarray
+    out_n: np.ndarray
+    n_out: np.ndarray
+    init_count: np.ndarray
+    levels: tuple[int, ...]
+    steps: int
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """With probability >= 1 - ``delta`` (if every non-zero probability is >= ``p_min``):
+    the policy satisfies the task with probability >= ``lower_bound`` and Pmax <=
+    ``upper_bound``."""
+
+    lower_bound: float
+    upper_bound: float
+    delta: float
+    p_min: float
+    samples: int             # simulator steps behind the samples
+    certified_choices: int   # MDP choices whose distribution is certified
+    unknown_policy_states: int  # product states the policy reaches with an unknown step
+    seconds: float
+
+    def summary(self) -> dict:
+        return {"lower_bound": self.lower_bound, "upper_bound": self.upper_bound,
+                "delta": self.delta, "p_min": self.p_min, "samples": self.samples,
+                "certified_choices": self.certified_choices,
+                "unknown_policy_states": self.unknown_policy_states,
+                "seconds": self.seconds}
+
+
+def product_keys(product: EPMDP, spec: LearnerSpec) -> np.ndarray:
+    """The learner's key of every product state (-1 for the sink), also when the product
+    was built from an estimate that lacks labels never observed."""
+    real = product.state_key >= 0
+    keys = np.full(product.num_states, -1, dtype=np.int64)
+    if np.array_equal(product.embedded.labels, spec.labels):
+        keys[real] = product.state_key[real]
+    else:
+        li = np.searchsorted(spec.labels, product.state_label[real])
+        keys[real] = spec.encode(product.state_s[real], li, product.state_q[real],
+                                 product.state_T[real])
+    return keys
+
+
+def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
+                    p_min: float = DEFAULT_P_MIN,
+                    delta: float = DEFAULT_DELTA) -> Certificate:
+    """The certificate of the policy ``rows`` (a row entry per key of ``spec``) from
+    ``samples`` (the module docstring's argument)."""
+    if not (0.0 < p_min < 1.0 and 0.0 < delta < 1.0):
+        raise ValueError(f"need 0 < p_min < 1 and 0 < delta < 1, not p_min={p_min}, "
+                         f"delta={delta}")
+    t0 = time.perf_counter()
+    x = samples
+    S, L, C = spec.num_states, spec.num_labels, len(x.N)
+    full = x.n_out >= x.out_s.shape[1]
+    if full.any():  # an outcome may have been dropped: refuse rather than guess
+        return Certificate(0.0, 1.0, delta, p_min, x.steps, 0, -1,
+                           time.perf_counter() - t0)
+    # Transition distributions: certified supports and intervals per (c, s').
+    d_t = delta / (2 * C * max(1, len(x.levels)))
+    known = (x.N >= x.mreq) & (x.N > 0) & np.isin(x.mreq, x.levels)
+    used = (np.arange(x.out_s.shape[1])[None, :] < x.n_out[:, None])
+    cc, jj = np.nonzero(used)
+    pair = cc.astype(np.int64) * S + x.out_s[cc, jj]
+    tkeys, inv = np.unique(pair, return_inverse=True)
+    tk = np.bincount(inv, weights=x.out_n[cc, jj]).astype(np.int64)
+    tchoice = tkeys // S
+    tsupport = np.bincount(tchoice, minlength=C)
+    cert_c = known & (support_error(p_min, x.N, S) <= d_t / 2)
+    t_lo, t_hi = clopper_pearson(tk, x.N[tchoice], (d_t / 2) / tsupport[tchoice])
+    t_lo = np.maximum(t_lo, p_min)
+    lo_sum = np.bincount(tchoice, weights=t_lo, minlength=C)
+    hi_sum = np.bincount(tchoice, weights=t_hi, minlength=C)
+    cert_c &= (lo_sum <= 1.0 + 1e-12) & (hi_sum >= 1.0 - 1e-12)  # else: not the good event
+    # Label distributions, per state.
+    d_l = delta / (2 * S)
+    lab = label_counts(spec, x.out_s, x.out_l, x.out_n, x.n_out, x.init_count)
+    n_l = lab.sum(axis=1)
+    lsupport = (lab > 0).sum(axis=1)
+    cert_s = (n_l > 0) & (support_error(p_min, n_l, L) <= d_l / 2)
+    ls, li = np.nonzero(lab)
+    l_lo, l_hi = clopper_pearson(lab[ls, li], n_l[ls], (d_l / 2) / lsupport[ls])
+    l_lo = np.maximum(l_lo, p_min)
+    lo_tab = np.zeros((S, L))
+    hi_tab = np.zeros((S, L))
+    lo_tab[ls, li], hi_tab[ls, li] = l_lo, l_hi
+    cert_s &= (lo_tab.sum(axis=1) <= 1.0 + 1e-12) & (hi_tab.sum(axis=1) >= 1.0 - 1e-12)
+    # The product of the estimate, and per product transition its interval.
+    estimate = estimate_model(spec, x.N, x.out_s, x.out_l, x.out_n, x.n_out, x.init_count)
+    product = build_product(estimate, spec.automaton, frontier=spec.frontier)
+    owner = product.choice_state()
+    t_owner = product.trans_choice()
+    succ = product.trans_next.astype(np.int64)
+    sink = product.sink
+    lo = np.ones(len(succ))
+    hi = np.ones(len(succ))
+    mdp = product.choice_action >= 0
+    to_sink = np.zeros(product.num_choices, dtype=bool)
+    if sink >= 0:
+        to_sink[t_owner[succ == sink]] = True
+    step = mdp & ~to_sink                      # choices that draw (s', l')
+    x_s = product.state_s[owner].astype(np.int64)
+    local = np.arange(product.num_choices) - product.choice_ptr[owner]
+    mdp_choice = np.where(step, spec.choice_ptr[np.maximum(x_s, 0)] + local, 0)
+    ts = step[t_owner]
+    y = succ[ts]
+    y_s = product.state_s[y].astype(np.int64)
+    y_l = np.searchsorted(spec.labels, product.state_label[y])
+    c_of = mdp_choice[t_owner[ts]]
+    want = c_of * S + y_s
+    where = np.minimum(np.searchsorted(tkeys, want), max(len(tkeys) - 1, 0))
+    found = (tkeys[where] == want) if len(tkeys) else np.zeros(len(want), dtype=bool)
+    lo[ts] = np.where(found, t_lo[where] if len(tkeys) else 0.0, 0.0) * lo_tab[y_s, y_l]
+    hi[ts] = np.minimum(1.0, np.where(found, t_hi[where] if len(tkeys) else 1.0, 1.0)
+                        * hi_tab[y_s, y_l])
+    bad_t = np.zeros(len(succ), dtype=bool)
+    bad_t[np.nonzero(ts)[0]] = ~cert_s[y_s] | ~found  # a never-tried choice's self-loop
+    unknown = step & ~cert_c[mdp_choice]
+    unknown[t_owner[bad_t]] = True
+    # The initial distribution over x0's labels.
+    init_lo = np.ones(len(product.init_states))
+    init_hi = np.ones(len(product.init_states))
+    init_ok = True
+    if spec.initial_label < 0 and len(product.init_states) >= 1:
+        s0 = spec.initial_state
+        il = np.searchsorted(spec.labels, product.state_label[product.init_states])
+        init_lo, init_hi = lo_tab[s0, il], hi_tab[s0, il]
+        init_ok = bool(cert_s[s0])
+    keys = product_keys(product, spec)
+    local_rows = np.where(keys >= 0, np.asarray(rows)[np.maximum(keys, 0)], 0)
+    policy = product.choice_ptr[:-1] + local_rows
+    lower, n_unknown = _lower_bound(product, policy, unknown, lo, hi, init_lo, init_hi)
+    upper = _upper_bound(product, unknown, lo, hi, init_lo, init_hi)
+    if not init_ok:
+        lower = 0.0
+        upper = 1.0
+    # Value iteration's round-off, outward; 0 and 1 from the graph are exact.
+    lower = lower if lower in (0.0, 1.0) else max(0.0, lower - 1e-12)
+    upper = upper if upper in (0.0, 1.0) else min(1.0, upper + 1e-12)
+    return Certificate(lower_bound=lower, upper_bound=upper,
+                       delta=delta, p_min=p_min, samples=int(x.steps),
+                       certified_choices=int(cert_c.sum()),
+                       unknown_policy_states=int(n_unknown), seconds=time.perf_counter() - t0)
+
+
+def collect(simulator: Simulator, spec: LearnerSpec, per_choice: int, *, seed: int = 0,
+            tau: int = 1000, budget: int | None = None) -> Samples:
+    """Sample the simulator, as the model-based learner explores, until every choice
+    reachable from s0 through observed outcomes has ``per_choice`` recorded samples (or
+    ``budget`` steps, default 20 · per_choice per choice, are spent)."""
+    nc, S = len(spec.choice_action), spec.num_states
+    K = 64
+    if budget is None:
+        budget = 20 * per_choice * nc
+    N = np.zeros(nc, dtype=np.int64)
+    mreq = np.full(nc, int(per_choice), dtype=np.int64)
+    out_s = np.zeros((nc, K), dtype=np.int64)
+    out_l = np.zeros((nc, K), dtype=np.int64)
+    out_n = np.zeros((nc, K), dtype=np.int64)
+    n_out = np.zeros(nc, dtype=np.int64)
+    init_count = np.zeros(spec.num_labels, dtype=np.int64)
+    progress = np.zeros(4, dtype=np.int64)
+    phase = np.zeros(PH_SIZE, dtype=np.int64)
+    phase[PH_CHANGED] = 1
+    none_f, none_i = np.zeros(0), np.zeros(0, dtype=np.int64)
+    explore_episodes(simulator.data, spec.choice_ptr, spec.initial_state, np.ones(nc), N,
+                     mreq, out_s, out_l, out_n, n_out, np.ones(S, dtype=np.int8),
+                     init_count, seed_state(seed), progress, phase, np.zeros(1), none_f,
+                     none_f, none_i, none_i, np.iinfo(np.int64).max, int(tau), int(budget),
+                     0.95, 1, 1e-6, nc)
+    return Samples(N=N, mreq=mreq, out_s=out_s, out_l=out_l, out_n=out_n, n_out=n_out,
+                   init_count=init_count, levels=(int(per_choice),),
+                   steps=int(progress[P_STEPS]))
+
+
+def default_per_choice(spec: LearnerSpec, p_min: float = DEFAULT_P_MIN,
+                       delta: float = DEFAULT_DELTA, levels: int = 1) -> int:
+    """The samples per choice that certify a choice's support (step 2 and 4 of the
+    argument: δ_d / 2 with δ_d = δ / (2 C · levels))."""
+    C = len(spec.choice_action)
+    return support_samples(p_min, delta / (2 * C * levels) / 2, spec.num_states)
+
+
+def certify_policy(simulator: Simulator, spec: LearnerSpec, rows: np.ndarray, *,
+                   p_min: float = DEFAULT_P_MIN, delta: float = DEFAULT_DELTA,
+                   per_choice: int | None = None, seed: int = 0, tau: int = 1000,
+                   budget: int | None = None) -> Certificate:
+    """Certify the policy ``rows`` by sampling ``simulator`` afresh (:func:`collect`),
+    then :func:`certify_samples`; ``seconds`` covers both."""
+    t0 = time.perf_counter()
+    n = per_choice if per_choice is not None else default_per_choice(spec, p_min, delta)
+    samples = collect(simulator, spec, n, seed=seed, tau=tau, budget=budget)
+    cert = certify_samples(spec, samples, rows, p_min=p_min, delta=delta)
+    return dataclasses.replace(cert, seconds=time.perf_counter() - t0)
+
+
+# -- the lower bound of a policy --------------------------------------------------------
+def _lower_bound(product: EPMDP, policy: np.ndarray, unknown: np.ndarray, lo: np.ndarray,
+                 hi: np.ndarray, init_lo: np.ndarray,
+                 init_hi: np.ndarray) -> tuple[float, int]:
+    """Step 5 of the argument; returns (bound, unknown states the policy reaches)."""
+    n = product.num_states
+    tp = product.trans_ptr
+    c = policy
+    stuck = unknown[c]
+    counts = np.where(stuck, 0, tp[c + 1] - tp[c])
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    ptr[1:] = np.cumsum(counts)
+    idx = np.repeat(tp[c] - ptr[:-1], counts) + np.arange(ptr[-1])
+    nxt = product.trans_next[idx].astype(np.int64)
+    g = csr_matrix((np.ones(len(nxt), dtype=np.int8), nxt, ptr), shape=(n, n))
+    # States the policy visits from x0.
+    root = csr_matrix((np.ones(len(product.init_states), dtype=np.int8),
+                       product.init_states, [0, len(product.init_states)]), shape=(1, n))
+    g2 = vstack([g, root]).tocsr()
+    g2 = csr_matrix((g2.data, g2.indices, g2.indptr), shape=(n + 1, n + 1))
+    order = breadth_first_order(g2, n, directed=True, return_predecessors=False)
+    seen = np.zeros(n, dtype=bool)
+    seen[order[order < n]] = True
+    _, scc = connected_components(g, directed=True, connection="strong")
+    src = np.repeat(np.arange(n), counts)
+    leaves = scc[src] != scc[nxt]
+    ncomp = int(scc.max()) + 1 if n else 0
+    bottom = np.ones(ncomp, dtype=bool)
+    bottom[scc[src[leaves]]] = False
+    marks = np.zeros(ncomp, dtype=np.int64)
+    step_marks = np.where(stuck, 0, product.choice_marks[c])
+    np.bitwise_or.at(marks, scc, step_marks)
+    stuck_comp = np.zeros(ncomp, dtype=bool)
+    stuck_comp[scc[stuck]] = True
+    full = (1 << product.acceptance_sets) - 1
+    good = (bottom & ((marks & full) == full) & ~stuck_comp)[scc]
+    bad = (bottom & ~((marks & full) == full))[scc] | stuck
+    rev = g.T.tocsr()
+    reach_good = _backward(rev, good)
+    reach_bad = _backward(rev, bad)
+    val = np.where(good | (reach_good & ~reach_bad), 1.0, 0.0)
+    free = reach_good & reach_bad & ~good
+    if free.any():
+        _interval_vi(ptr, nxt, lo[idx], hi[idx], val, free, False)
+    init = val[product.init_states]
+    lower = _box(init, init_lo, init_hi, maximize=False) if len(init) > 1 \
+        else float(init[0]) if len(init) else 0.0
+    return lower, int((seen & stuck).sum())
+
+
+def _backward(rev: csr_matrix, target: np.ndarray) -> np.ndarray:
+    """States with a path to a ``target`` state (``rev`` the reversed graph)."""
+    n = rev.shape[0]
+    t = np.nonzero(target)[0]
+    if not len(t):
+        return np.zeros(n, dtype=bool)
+    root = csr_matrix((np.ones(len(t), dtype=np.int8), t, [0, len(t)]), shape=(1, n))
+    g = vstack([rev, root]).tocsr()
+    g = csr_matrix((g.data, g.indices, g.indptr), shape=(n + 1, n + 1))
+    order = breadth_first_order(g, n, directed=True, return_predecessors=False)
+    out = np.zeros(n, dtype=bool)
+    out[order[order < n]] = True
+    return out
+
+
+def _box(vals: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bool) -> float:
+    """min (max) of Σ p v over p in the box [lo, hi] with Σ p = 1."""
+    order = np.argsort(-vals if maximize else vals, kind="stable")
+    p = lo[order].astype(np.float64).copy()
+    rest = 1.0 - p.sum()
+    for i in range(len(p)):
+        add = min(hi[order[i]] - p[i], max(rest, 0.0))
+        p[i] += add
+        rest -= add
+    return float(np.dot(p, vals[order]))
+
+
+@njit(cache=True)
+def _box_nb(v, lo, hi, maximize):
+    k = len(v)
+    order = np.argsort(-v) if maximize else np.argsort(v)
+    rest = 1.0
+    for i in range(k):
+        rest -= lo[i]
+    total = 0.0
+    for i in range(k):
+        j = order[i]
+        p = lo[j]
+        add = hi[j] - lo[j]
+        if add > rest:
+            add = rest
+        if add < 0.0:
+            add = 0.0
+        rest -= add
+        total += (p + add) * v[j]
+    return total
+
+
+@njit(cache=True)
+def _interval_vi(ptr, nxt, lo, hi, val, free, maximize):
+    """Gauss–Seidel interval value iteration on a chain (one row per state) over the
+    ``free`` states, in place; from below (min) or above (max)."""
+    states = np.nonzero(free)[0]
+    for _ in range(VI_MAX_SWEEPS):
+        delta = 0.0
+        for s in states:
+            a, b = ptr[s], ptr[s + 1]
+            v = np.empty(b - a)
+            for t in range(a, b):
+                v[t - a] = val[nxt[t]]
+            new = _box_nb(v, lo[a:b], hi[a:b], maximize)
+            d = abs(new - val[s])
+            if d > delta:
+                delta = d
+            val[s] = new
+        if delta < VI_TOL:
+            break
+
+
+# -- the upper bound on Pmax ------------------------------------------------------------
+def _upper_bound(product: EPMDP, unknown: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                 init_lo: np.ndarray, init_hi: np.ndarray) -> float:
+    """Step 6 of the argument."""
+    n, C = product.num_states, product.num_choices
+    win = n
+    tp = product.trans_ptr
+    counts = np.where(unknown, 1, tp[1:] - tp[:-1])
+    ptr = np.zeros(C + 2, dtype=np.int64)
+    ptr[1:C + 1] = np.cumsum(counts)
+    ptr[C + 1] = ptr[C] + 1
+    keep = np.repeat(~unknown, tp[1:] - tp[:-1])
+    t_nxt = np.empty(ptr[-1], dtype=np.int64)
+    t_lo = np.ones(ptr[-1])
+    t_hi = np.ones(ptr[-1])
+    owner_t = np.repeat(np.arange(C + 1), np.diff(ptr))
+    is_known_t = np.zeros(ptr[-1], dtype=bool)
+    is_known_t[:ptr[C]] = ~unknown[owner_t[:ptr[C]]]
+    t_nxt[is_known_t] = product.trans_next[keep]
+    t_lo[is_known_t], t_hi[is_known_t] = lo[keep], hi[keep]
+    t_nxt[~is_known_t] = win
+    full = (1 << product.acceptance_sets) - 1
+    graph = dataclasses.replace(
+        product,
+        state_s=np.append(product.state_s, -1), state_label=np.append(product.state_label, 0),
+        state_q=np.append(product.state_q, -1), state_T=np.append(product.state_T, 0),
+        choice_ptr=np.append(product.choice_ptr, C + 1),
+        choice_action=np.append(product.choice_action, -2),
+        choice_jump=np.append(product.choice_jump, -1),
+        choice_accepting=np.append(product.choice_accepting, True),
+        choice_marks=np.append(product.choice_marks, full),
+        trans_ptr=ptr, trans_next=t_nxt.astype(product.trans_next.dtype),
+        trans_prob=np.ones(len(t_nxt)), state_key=np.append(product.state_key, -1))
+    mecs = mec_decomposition(graph)
+    target = mecs.accepting_states()
+    # Collapse the other MECs: a node per MEC, its choices those leaving it.
+    m = n + 1
+    node = np.arange(m)
+    inside = (mecs.state_mec >= 0) & ~target
+    node[inside] = m + mecs.state_mec[inside]
+    _, node = np.unique(node, return_inverse=True)
+    nn = int(node.max()) + 1
+    c_owner = np.repeat(np.arange(m), np.diff(graph.choice_ptr))
+    keep_c = mecs.choice_mec < 0  # internal choices stay inside their MEC
+    # Choices of the quotient, grouped by node.
+    cs = np.nonzero(keep_c)[0]
+    cs = cs[np.argsort(node[c_owner[cs]], kind="stable")]
+    node_ptr = np.zeros(nn + 1, dtype=np.int64)
+    node_ptr[1:] = np.cumsum(np.bincount(node[c_owner[cs]], minlength=nn))
+    tnode = node[t_nxt]
+    tgt_node = np.zeros(nn, dtype=bool)
+    tgt_node[node[target]] = True
+    # Nodes that can reach a target at all.
+    src = node[c_owner[owner_t]]
+    g = csr_matrix((np.ones(len(tnode), dtype=np.int8), (tnode, src)), shape=(nn, nn))
+    can = _backward(g.tocsr(), tgt_node)
+    val = np.where(tgt_node, 1.0, np.where(can, 1.0, 0.0))
+    free = can & ~tgt_node
+    if free.any():
+        _max_vi(node_ptr, cs, ptr, tnode, t_lo, t_hi, val, free)
+    init = val[node[product.init_states]]
+    if len(init) > 1:
+        return _box(init, init_lo, init_hi, maximize=True)
+    return float(init[0]) if len(init) else 0.0
+
+
+@njit(cache=True)
+def _max_vi(node_ptr, node_choices, ptr, tnode, lo, hi, val, free):
+    """Interval value iteration from above on the MEC quotient (max over choices and
+    over the box), in place, over the ``free`` nodes."""
+    nodes = np.nonzero(free)[0]
+    for _ in range(VI_MAX_SWEEPS):
+        delta = 0.0
+        for u in nodes:
+            best = 0.0
+            for k in range(node_ptr[u], node_ptr[u + 1]):
+                c = node_choices[k]
+                a, b = ptr[c], ptr[c + 1]
+                v = np.empty(b - a)
+                for t in range(a, b):
+                    v[t - a] = val[tnode[t]]
+                x = _box_nb(v, lo[a:b], hi[a:b], True)
+                if x > best:
+                    best = x
+            d = abs(best - val[u])
+            if d > delta:
+                delta = d
+            val[u] = best
+        if delta < VI_TOL:
+            break

@@ -1,0 +1,46 @@
+"""Sample sizes and confidence intervals for the certificate (:mod:`ltlrl.certificate`).
+
+Pure arithmetic over counts, in the learning layer because the model-based learner needs
+:func:`support_samples` to know how many samples a choice needs before a certificate can
+vouch for it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.stats import beta
+
+
+def support_size(p_min: float, outcomes: int) -> int:
+    """At most this many outcomes of a distribution can have probability >= p_min."""
+    return max(1, min(int(math.floor(1.0 / p_min + 1e-12)), int(outcomes)))
+
+
+def support_samples(p_min: float, delta: float, outcomes: int) -> int:
+    """The fewest samples n with K (1 - p_min)^n <= delta, K = :func:`support_size`: with
+    n samples, some outcome of probability >= p_min is missed with probability at most
+    delta (a union over the at most K such outcomes)."""
+    if not (0.0 < p_min < 1.0 and 0.0 < delta < 1.0):
+        raise ValueError(f"need 0 < p_min < 1 and 0 < delta < 1, not {p_min}, {delta}")
+    K = support_size(p_min, outcomes)
+    return max(1, math.ceil(math.log(delta / K) / math.log1p(-p_min)))
+
+
+def support_error(p_min: float, n: np.ndarray, outcomes: int) -> np.ndarray:
+    """K (1 - p_min)^n per entry of ``n``: the bound on missing an outcome."""
+    return support_size(p_min, outcomes) * np.exp(np.asarray(n, dtype=np.float64)
+                                                  * math.log1p(-p_min))
+
+
+def clopper_pearson(k: np.ndarray, n: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray,
+                                                                            np.ndarray]:
+    """Exact two-sided binomial intervals [lo, hi] for k successes in n trials, each
+    missing the true probability with probability at most ``alpha``."""
+    k = np.asarray(k, dtype=np.float64)
+    n = np.asarray(n, dtype=np.float64)
+    alpha = np.broadcast_to(np.asarray(alpha, dtype=np.float64), k.shape)
+    lo = np.where(k > 0, beta.ppf(alpha / 2, k, n - k + 1), 0.0)
+    hi = np.where(k < n, beta.ppf(1 - alpha / 2, k + 1, n - k), 1.0)
+    return np.nan_to_num(lo, nan=0.0), np.nan_to_num(hi, nan=1.0)
