@@ -77,9 +77,10 @@ from ltlrl.product import EPMDP, build_product
 #: The documented default of the assumption, and the default confidence.
 DEFAULT_P_MIN = 0.01
 DEFAULT_DELTA = 0.05
-#: Value-iteration stops once no entry moves by more (every iterate is sound).
-VI_TOL = 1e-10
-VI_MAX_SWEEPS = 100_000
+#: Value iteration stops once no entry moves by more, or after so many sweeps (every
+#: iterate is sound; stopping early only loosens the bound).
+VI_TOL = 1e-9
+VI_MAX_SWEEPS = 20_000
 
 
 @dataclass(frozen=True)
@@ -239,6 +240,15 @@ def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
                        unknown_policy_states=int(n_unknown), seconds=time.perf_counter() - t0)
 
 
+def learner_samples(state, levels: tuple[int, ...]) -> Samples:
+    """The model-based learner's own tables (a :class:`~.learning.state.LearningState`)
+    as :class:`Samples`; ``levels`` its sample levels (``ModelBasedLearner.levels``)."""
+    x = state.extra
+    return Samples(N=state.counts, mreq=x["mreq"], out_s=x["out_s"], out_l=x["out_l"],
+                   out_n=x["out_n"], n_out=x["n_out"], init_count=state.init_count,
+                   levels=tuple(int(v) for v in levels), steps=int(state.steps))
+
+
 def collect(simulator: Simulator, spec: LearnerSpec, per_choice: int, *, seed: int = 0,
             tau: int = 1000, budget: int | None = None) -> Samples:
     """Sample the simulator, as the model-based learner explores, until every choice
@@ -368,23 +378,33 @@ def _box(vals: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bool) -> fl
 
 
 @njit(cache=True)
-def _box_nb(v, lo, hi, maximize):
-    k = len(v)
-    order = np.argsort(-v) if maximize else np.argsort(v)
+def _box_nb(val, nxt, a, b, lo, hi, maximize, order):
+    """min (max) of Σ_t p_t val[nxt[t]] over t in [a, b), p in the box [lo, hi] with
+    Σ p = 1: every entry its lo, the rest to the lowest (highest) values first.
+    ``order`` is scratch space of at least b - a entries."""
+    k = b - a
     rest = 1.0
     for i in range(k):
-        rest -= lo[i]
+        order[i] = a + i
+        rest -= lo[a + i]
+    for i in range(1, k):  # insertion sort by value (rows are short)
+        t = order[i]
+        v = val[nxt[t]]
+        j = i - 1
+        while j >= 0 and ((val[nxt[order[j]]] < v) if maximize else (val[nxt[order[j]]] > v)):
+            order[j + 1] = order[j]
+            j -= 1
+        order[j + 1] = t
     total = 0.0
     for i in range(k):
-        j = order[i]
-        p = lo[j]
-        add = hi[j] - lo[j]
+        t = order[i]
+        add = hi[t] - lo[t]
         if add > rest:
             add = rest
         if add < 0.0:
             add = 0.0
         rest -= add
-        total += (p + add) * v[j]
+        total += (lo[t] + add) * val[nxt[t]]
     return total
 
 
@@ -393,14 +413,14 @@ def _interval_vi(ptr, nxt, lo, hi, val, free, maximize):
     """Gauss–Seidel interval value iteration on a chain (one row per state) over the
     ``free`` states, in place; from below (min) or above (max)."""
     states = np.nonzero(free)[0]
+    width = 1
+    for s in states:
+        width = max(width, ptr[s + 1] - ptr[s])
+    order = np.empty(width, dtype=np.int64)
     for _ in range(VI_MAX_SWEEPS):
         delta = 0.0
         for s in states:
-            a, b = ptr[s], ptr[s + 1]
-            v = np.empty(b - a)
-            for t in range(a, b):
-                v[t - a] = val[nxt[t]]
-            new = _box_nb(v, lo[a:b], hi[a:b], maximize)
+            new = _box_nb(val, nxt, ptr[s], ptr[s + 1], lo, hi, maximize, order)
             d = abs(new - val[s])
             if d > delta:
                 delta = d
@@ -480,17 +500,17 @@ def _max_vi(node_ptr, node_choices, ptr, tnode, lo, hi, val, free):
     """Interval value iteration from above on the MEC quotient (max over choices and
     over the box), in place, over the ``free`` nodes."""
     nodes = np.nonzero(free)[0]
+    width = 1
+    for c in node_choices:
+        width = max(width, ptr[c + 1] - ptr[c])
+    order = np.empty(width, dtype=np.int64)
     for _ in range(VI_MAX_SWEEPS):
         delta = 0.0
         for u in nodes:
             best = 0.0
             for k in range(node_ptr[u], node_ptr[u + 1]):
                 c = node_choices[k]
-                a, b = ptr[c], ptr[c + 1]
-                v = np.empty(b - a)
-                for t in range(a, b):
-                    v[t - a] = val[tnode[t]]
-                x = _box_nb(v, lo[a:b], hi[a:b], True)
+                x = _box_nb(val, tnode, ptr[c], ptr[c + 1], lo, hi, True, order)
                 if x > best:
                     best = x
             d = abs(best - val[u])

@@ -174,6 +174,46 @@ def _cmd_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_certify(args: argparse.Namespace) -> int:
+    from ltlrl.certificate import certify_policy, default_per_choice
+    from ltlrl.learning.run_dir import RunDirError, read_run
+    from ltlrl.learning.simulator import Simulator
+
+    model = _load_model(args.model, args.const)
+    try:
+        run = read_run(args.policy)
+        task = _task_of(model, args.ltl or run.task, args.model)
+        spec = run.spec_for(model, task)
+    except RunDirError as exc:
+        raise UsageError(str(exc)) from None
+    if not (0.0 < args.pmin < 1.0 and 0.0 < args.delta < 1.0):
+        raise UsageError(f"need 0 < --pmin < 1 and 0 < --delta < 1, not {args.pmin}, "
+                         f"{args.delta}")
+    if args.samples is not None and args.samples < 1:
+        raise UsageError(f"--samples must be at least 1, not {args.samples}")
+    per_choice = args.samples or default_per_choice(spec, args.pmin, args.delta)
+    tau = int(run.summary.get("tau") or model.horizon or 1000)
+    cert = certify_policy(Simulator(model, spec.labels), spec, run.policy, p_min=args.pmin,
+                          delta=args.delta, per_choice=per_choice, seed=args.seed, tau=tau)
+    out = {"model": args.model, "policy": str(args.policy), "task": str(task),
+           "samples_per_choice": per_choice, **cert.summary()}
+    if args.json:
+        sys.stdout.write(json.dumps(out) + "\n")
+        return 0
+    sys.stdout.write(
+        f"policy: {args.policy}\ntask: {task}\n"
+        f"with confidence {1 - cert.delta:.4g}, if every non-zero probability is >= "
+        f"{cert.p_min:g}:\n"
+        f"  P(the policy satisfies the task) >= {cert.lower_bound:.6g}\n"
+        f"  Pmax <= {cert.upper_bound:.6g}\n"
+        f"samples: {cert.samples:,} simulator steps ({per_choice} per choice needed, "
+        f"{cert.certified_choices} choices certified"
+        + (f", {cert.unknown_policy_states} product states of the policy not"
+           if cert.unknown_policy_states else "") + ")\n"
+        f"time: {cert.seconds:.2f} s\n")
+    return 0
+
+
 def _learners() -> dict:
     """Learner name -> its settings class, from the one registry
     (:data:`ltlrl.learning.LEARNERS`)."""
@@ -274,6 +314,11 @@ def _cmd_learn(args: argparse.Namespace) -> int:
         "ldba": bool(args.ldba), "frontier": bool(result.spec.frontier),
         "verified": not args.no_verify, "acceptance_sets": int(result.spec.acceptance_sets),
     }
+    if result.certificate is not None:  # the model-based learner's, from its own samples
+        cert = result.certificate
+        summary.update({k: cert[k] for k in ("lower_bound", "upper_bound", "delta",
+                                             "p_min", "samples")})
+        summary["certificate_seconds"] = cert["seconds"]
     if out is not None:
         from ltlrl.learning.run_dir import write_run
 
@@ -291,6 +336,10 @@ def _cmd_learn(args: argparse.Namespace) -> int:
             "own estimate: tends to the probability only as learning converges)\n"
             f"exact probability of the greedy policy: {fmt(summary['policy_probability'])}"
             f"   (Pmax {fmt(summary['pmax'])})\n"
+            + (f"certificate from the samples alone: P(policy) >= "
+               f"{summary['lower_bound']:.6g}, Pmax <= {summary['upper_bound']:.6g}, "
+               f"with confidence {1 - summary['delta']:.3g} if every non-zero probability "
+               f"is >= {summary['p_min']:.3g}\n" if result.certificate is not None else "")
             + (f"wrote {out}/result.json, policy.csv, q.npz, curves.csv, checkpoint.npz\n"
                if out is not None else ""))
     if result.stop_reason == "interrupted":
@@ -357,6 +406,25 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--policy", metavar="RUN_DIR", help="also the exact probability of the "
                    "policy saved by 'ltlrl learn --out RUN_DIR' (its task, unless --ltl)")
     c.set_defaults(func=_cmd_check)
+    ce = sub.add_parser("certify", help="a bound on a saved policy's probability from "
+                        "samples alone", description="Certify the policy saved by 'ltlrl "
+                        "learn --out RUN_DIR' by sampling MODEL as a simulator only: a lower "
+                        "bound on its satisfaction probability and an upper bound on Pmax, "
+                        "holding with probability >= 1 - DELTA if every non-zero transition "
+                        "and label probability is >= PMIN (ltlrl.certificate).")
+    ce.add_argument("model", metavar="MODEL")
+    ce.add_argument("--policy", metavar="RUN_DIR", required=True)
+    ce.add_argument("--ltl", metavar="FORMULA", help="the task (default: the run's)")
+    ce.add_argument("--pmin", type=float, default=0.01,
+                    help="assumed lower bound on non-zero probabilities (default 0.01)")
+    ce.add_argument("--delta", type=float, default=0.05, help="confidence 1 - DELTA "
+                    "(default 0.05)")
+    ce.add_argument("--samples", type=int, default=None, metavar="N",
+                    help="samples per choice (default: what PMIN and DELTA need)")
+    ce.add_argument("--seed", type=int, default=0)
+    ce.add_argument("--json", action="store_true", help="machine-readable summary")
+    ce.add_argument("--const", metavar="N=V,...", help="PRISM constants")
+    ce.set_defaults(func=_cmd_certify)
     lp = sub.add_parser("learn", help="learn a policy for a task from samples, then check it",
                         description="Learn a policy for an LTL task on MODEL from samples, "
                         "over the EP-MDP: by default by exploring and planning on the "

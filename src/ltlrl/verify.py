@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ltlrl.analysis import max_probability_product, policy_probability_product
+from ltlrl.certificate import product_keys
 from ltlrl.learning import LearnerSpec, LearningResult
 from ltlrl.learning import learn as learn_from_samples
 from ltlrl.models.plmdp import PLMDP
@@ -51,12 +52,7 @@ def exact_plan(estimate: PLMDP, spec: LearnerSpec) -> tuple[np.ndarray, np.ndarr
     product = build_product(estimate, spec.automaton, frontier=spec.frontier)
     res = max_probability_product(product)
     real = product.state_key >= 0
-    if np.array_equal(product.embedded.labels, spec.labels):
-        keys = product.state_key[real]
-    else:  # the estimate lacks labels never observed: same keys, other numbering
-        li = np.searchsorted(spec.labels, product.state_label[real])
-        keys = spec.encode(product.state_s[real], li, product.state_q[real],
-                           product.state_T[real])
+    keys = product_keys(product, spec)[real]
     rows = np.zeros(spec.num_keys, dtype=np.int32)
     rows[keys] = (res.strategy - product.choice_ptr[:-1])[real]
     values = np.zeros(spec.num_keys)
@@ -74,4 +70,19 @@ def learn(model: PLMDP, task=None, recipe=None, *, verify: bool = True,
     if verify:
         truth = kwargs["simulator"].model if kwargs.get("simulator") is not None else model
         kwargs["verify"] = lambda spec: ExactVerifier(truth, spec)
-    return learn_from_samples(model, task, recipe, **kwargs)
+    result = learn_from_samples(model, task, recipe, **kwargs)
+    if result.learner == "model-based" and result.stop_reason != "interrupted":
+        result.certificate = certify_learned(result).summary()
+    return result
+
+
+def certify_learned(result: LearningResult):
+    """The certificate (:mod:`ltlrl.certificate`) of a model-based learner's policy from
+    its own samples, at its settings' p_min and δ."""
+    from ltlrl.certificate import certify_samples, learner_samples
+
+    cfg = result.settings
+    nc, S = len(result.spec.choice_action), result.spec.num_states
+    levels = (cfg.m, cfg.top_up_samples(nc, S))
+    return certify_samples(result.spec, learner_samples(result.state, levels), result.policy,
+                           p_min=cfg.p_min, delta=cfg.delta)

@@ -170,6 +170,9 @@ class ModelBasedLearner:
                                  + "; ".join(bad))
         self.state = state
         self.budget = settings.budget(nc)
+        self.m2 = settings.top_up_samples(nc, spec.num_states)
+        #: The fixed sample counts a known choice can hold (the certificate's levels).
+        self.levels = (settings.m, self.m2)
         self._early: tuple[int, np.ndarray, float] | None = None
 
     # -- the loop's questions -------------------------------------------------------
@@ -262,7 +265,7 @@ class ModelBasedLearner:
         explore_again = False
         if cfg.escalate and not phase[PH_ESCALATED] and value < ESCALATE_BELOW:
             phase[PH_ESCALATED] = 1
-            np.maximum(mreq, cfg.m2, out=mreq)
+            np.maximum(mreq, self.m2, out=mreq)
             explore_again = not out_of_budget
         if not explore_again:
             used = self._plan_choices(rows)[0]
@@ -270,9 +273,9 @@ class ModelBasedLearner:
                 owner = np.repeat(np.arange(spec.num_states), np.diff(spec.choice_ptr))
                 used = (np.bincount(owner, weights=used, minlength=spec.num_states)
                         > 0)[owner]
-            short = used & (N < cfg.m2)
+            short = used & (N < self.m2)
             if short.any() and not out_of_budget:
-                mreq[short] = np.maximum(mreq[short], cfg.m2)
+                mreq[short] = np.maximum(mreq[short], self.m2)
                 explore_again = True
         if explore_again:  # sweep before the next episode
             phase[PH_CHANGED], phase[PH_DONE], phase[PH_IDLE] = 1, 0, 1

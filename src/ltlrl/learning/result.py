@@ -52,6 +52,9 @@ class LearningResult:
     product_policy: np.ndarray | None = field(default=None, repr=False)
     best_policy: np.ndarray | None = field(default=None, repr=False)  # rows, per key
     best_product_policy: np.ndarray | None = field(default=None, repr=False)
+    # The model-based learner's certificate of its policy (ltlrl.certificate.Certificate
+    # .summary(): lower_bound, upper_bound, delta, p_min, samples, ...), when computed.
+    certificate: dict | None = None
 
     @property
     def estimated_probability(self) -> float:

@@ -24,6 +24,7 @@ from collections.abc import Collection, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+from ltlrl.learning.confidence import support_samples
 from ltlrl.learning.schedules import as_alpha, as_epsilon
 from ltlrl.product import PAPER_GAMMA_F, PAPER_R_F
 
@@ -160,8 +161,15 @@ class ModelBased(Loop):
 
     m: int = setting(200, "samples of an MDP choice before it counts as known (first "
                      "exploration)", symbol="m", learning=True)
-    m2: int = setting(1000, "samples of each choice the plan uses (top-up), and of every "
-                      "choice after an escalation", symbol="m2", learning=True)
+    m2: int | None = setting(None, "samples of each choice the plan uses (top-up), and of "
+                             "every choice after an escalation (default: what a "
+                             "certificate at p_min and δ needs, at least 1000)", symbol="m2",
+                             learning=True, flag_type=_optional_int)
+    p_min: float = setting(0.01, "assumed lower bound on every non-zero transition and "
+                           "label probability (the certificate's assumption)",
+                           symbol="p_min", learning=True)
+    delta: float = setting(0.05, "the certificate holds with probability at least 1 - δ",
+                           symbol="δ", learning=True)
     escalate: bool = setting(True, "once, if the estimate's Pmax is below 1, require m2 "
                              "samples of every choice and explore again", learning=True)
     top_up: str = setting("states", "what the top-up tops up: the plan's choices "
@@ -186,6 +194,15 @@ class ModelBased(Loop):
                                       "phase running when it is spent ends with a last plan",
                                       learning=True, flag_type=_optional_int)
 
+    def top_up_samples(self, num_choices: int, num_states: int) -> int:
+        """m2 for a model of this size: the samples per choice that let a certificate
+        (:mod:`ltlrl.certificate`) vouch for a choice's support at p_min and δ, over the
+        two sample levels m and m2, at least 1000 and m (unless m2 is given)."""
+        if self.m2 is not None:
+            return self.m2
+        need = support_samples(self.p_min, self.delta / (2 * num_choices * 2) / 2, num_states)
+        return max(self.m, 1000, need)
+
     def budget(self, num_choices: int) -> int:
         """The run's step budget for a model with ``num_choices`` MDP choices."""
         if self.step_budget is not None:
@@ -194,8 +211,11 @@ class ModelBased(Loop):
 
     def validate(self) -> None:
         super().validate()
-        if self.m < 1 or self.m2 < self.m:
+        if self.m < 1 or (self.m2 is not None and self.m2 < self.m):
             raise ValueError(f"need 1 <= m <= m2, not m={self.m}, m2={self.m2}")
+        if not (0.0 < self.p_min < 1.0 and 0.0 < self.delta < 1.0):
+            raise ValueError(f"need 0 < p_min < 1 and 0 < δ < 1, not p_min={self.p_min}, "
+                             f"δ={self.delta}")
         if self.xcap < 0 or not self.xtol >= 0.0:
             raise ValueError("need xcap >= 0 and xtol >= 0")
         if not 0.0 < self.gamma_x < 1.0:

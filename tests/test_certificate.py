@@ -1,0 +1,131 @@
+"""The certificate from samples alone: sound against the exact analysis (lower bound <=
+the policy's exact probability, upper bound >= Pmax) on bundled and random models, for
+learned, bad and under-sampled policies; the confidence arithmetic; the CLI verb and the
+learner's JSON fields."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import binomtest
+
+import ltlrl
+from ltlrl.analysis import max_probability_product
+from ltlrl.certificate import certify_policy, default_per_choice
+from ltlrl.cli import main
+from ltlrl.learning.confidence import clopper_pearson, support_samples
+from ltlrl.learning.simulator import Simulator
+from ltlrl.models import load_model
+from ltlrl.product import build_product
+from ltlrl.verify import policy_probability_of_rows
+
+from .random_models import random_plmdp, random_task
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _exact(model, spec, rows):
+    product = build_product(model, spec.automaton, frontier=spec.frontier)
+    return (policy_probability_of_rows(spec, product, rows),
+            max_probability_product(product).pmax)
+
+
+def _sound(cert, p, pmax):
+    assert 0.0 <= cert["lower_bound"] <= p + 1e-9
+    assert pmax - 1e-9 <= cert["upper_bound"] <= 1.0
+
+
+def test_support_samples_is_the_smallest_sufficient_count():
+    n = support_samples(0.01, 1e-6, 1000)
+    K = 100  # at most 1/p_min outcomes of probability >= p_min
+    assert K * 0.99 ** n <= 1e-6 < K * 0.99 ** (n - 1)
+    assert support_samples(0.01, 1e-6, 2) == math.ceil(math.log(1e-6 / 2) / math.log(0.99))
+
+
+def test_clopper_pearson_matches_scipy():
+    k, n = np.array([0, 3, 50, 100]), np.array([100, 100, 100, 100])
+    lo, hi = clopper_pearson(k, n, 0.01)
+    for i in range(len(k)):
+        ci = binomtest(int(k[i]), int(n[i])).proportion_ci(0.99, method="exact")
+        assert lo[i] == pytest.approx(ci.low, abs=1e-12)
+        assert hi[i] == pytest.approx(ci.high, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", ["example1.json", "case1.toml", "case2.toml", "case3.toml"])
+def test_learned_policy_of_a_bundled_example_is_certified_at_one(name):
+    model = load_model(EXAMPLES / name)
+    r = ltlrl.learn(model, recipe="model-based", verify=False, seed=0)
+    p, pmax = _exact(model, r.spec, r.policy)
+    _sound(r.certificate, p, pmax)
+    # Pmax = 1 and the policy's chain reaches accepting components almost surely: the
+    # graph facts make both bounds exact.
+    assert r.certificate["lower_bound"] == 1.0 == r.certificate["upper_bound"]
+    assert r.certificate["samples"] == r.steps
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_bounds_are_sound_on_random_models(seed):
+    rng = np.random.default_rng(100 + seed)
+    model = random_plmdp(rng, states=(4, 12))
+    task = random_task(rng)
+    p_min = float(min(model.trans_prob.min(), model.label_prob.min()))
+    r = ltlrl.learn(model, task, recipe="model-based", verify=False, seed=seed,
+                    p_min=min(p_min, 0.05), steps=50)
+    p, pmax = _exact(model, r.spec, r.policy)
+    _sound(r.certificate, p, pmax)
+    # ... and for another, arbitrary policy, certified by fresh samples.
+    bad = np.zeros(r.spec.num_keys, dtype=np.int32)
+    cert = certify_policy(Simulator(model, r.spec.labels), r.spec, bad,
+                          p_min=min(p_min, 0.05), seed=seed, tau=50).summary()
+    q, _ = _exact(model, r.spec, bad)
+    _sound(cert, q, pmax)
+
+
+def test_bounds_are_informative_below_one():
+    rng = np.random.default_rng(7)
+    for _ in range(50):  # a random model whose Pmax lies strictly between 0 and 1
+        model = random_plmdp(rng, states=(4, 10))
+        task = random_task(rng)
+        r = ltlrl.learn(model, task, recipe="model-based", verify=False, seed=0, p_min=0.05,
+                        steps=50)
+        p, pmax = _exact(model, r.spec, r.policy)
+        if 0.05 < pmax < 0.95 and min(model.trans_prob.min(), model.label_prob.min()) >= 0.05:
+            break
+    else:
+        pytest.skip("no model with 0 < Pmax < 1")
+    cert = r.certificate
+    _sound(cert, p, pmax)
+    assert cert["lower_bound"] >= 0.5 * p and cert["upper_bound"] <= 1.0
+
+
+def test_too_few_samples_certify_nothing():
+    model = load_model(EXAMPLES / "case1.toml")
+    r = ltlrl.learn(model, recipe="model-based", verify=False, seed=0)
+    cert = certify_policy(Simulator(model, r.spec.labels), r.spec, r.policy, per_choice=20,
+                          tau=100)
+    assert cert.lower_bound == 0.0 and cert.upper_bound == 1.0
+    assert cert.certified_choices == 0 and cert.unknown_policy_states > 0
+    assert default_per_choice(r.spec) > 1000
+
+
+def test_cli_certify_and_learn_json(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["learn", str(EXAMPLES / "case2.toml"), "--no-verify", "--json",
+                 "--out", str(out)]) == 0
+    learned = json.loads(capsys.readouterr().out)
+    for k in ("lower_bound", "upper_bound", "delta", "p_min", "samples"):
+        assert k in learned
+    assert learned["lower_bound"] == 1.0 and learned["samples"] == learned["steps"]
+    assert main(["certify", str(EXAMPLES / "case2.toml"), "--policy", str(out),
+                 "--json"]) == 0
+    cert = json.loads(capsys.readouterr().out)
+    assert cert["lower_bound"] == 1.0 and cert["upper_bound"] == 1.0
+    assert cert["delta"] == 0.05 and cert["p_min"] == 0.01 and cert["samples"] > 0
+    assert cert["seconds"] >= 0 and cert["samples_per_choice"] > 1000
+    assert main(["certify", str(EXAMPLES / "case2.toml"), "--policy", str(out)]) == 0
+    assert "P(the policy satisfies the task) >= 1" in capsys.readouterr().out
+    assert main(["certify", str(EXAMPLES / "case2.toml"), "--policy", str(out),
+                 "--pmin", "0"]) == 2
+    assert "--pmin" in capsys.readouterr().err
