@@ -363,7 +363,8 @@ def run_one(task: Task, recipe: str, seed: int) -> dict:
                            "probability": None, "value": None, "value_error": None,
                            "episodes": None, "steps": None, "seconds": None,
                            "compile_seconds": None, "stop_reason": None, "success": False,
-                           "error": None}
+                           "error": None, "lower_bound": None, "upper_bound": None,
+                           "p_min": None, "true_p_min": None}
     t0 = time.perf_counter()
     try:
         # Model-free: the model is a simulator only (no verified stop, no checkpoints
@@ -372,12 +373,17 @@ def run_one(task: Task, recipe: str, seed: int) -> dict:
         result = ltlrl.learn(task.model, task.task, recipe, seed=seed, verify=False,
                              callback=None if cap is None else (lambda p: p.seconds > cap))
         p = score(task, result)
+        if getattr(result, "certificate", None) is not None:  # model-based: from samples
+            rec.update({k: result.certificate[k] for k in ("lower_bound", "upper_bound",
+                                                           "p_min")})
         compile_s = float(getattr(result, "compile_seconds", 0.0) or 0.0)
         rec.update(probability=p, value=float(result.value),
                    value_error=abs(float(result.value) - p), episodes=int(result.episodes),
                    steps=int(result.steps),
                    seconds=float(result.seconds) - compile_s, compile_seconds=compile_s,
                    stop_reason=result.stop_reason,
+                   true_p_min=float(min(task.model.trans_prob.min(),
+                                        task.model.label_prob.min())),
                    success=p >= SUCCESS_RATIO * task.pmax - 1e-9)
     except Exception as exc:  # record and go on
         rec.update(error=f"{type(exc).__name__}: {exc}", seconds=time.perf_counter() - t0)

@@ -129,3 +129,36 @@ def test_cli_certify_and_learn_json(tmp_path, capsys):
     assert main(["certify", str(EXAMPLES / "case2.toml"), "--policy", str(out),
                  "--pmin", "0"]) == 2
     assert "--pmin" in capsys.readouterr().err
+
+
+def test_certificate_rounds_double_the_samples_until_the_gap_closes():
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        model = random_plmdp(rng, states=(4, 10))
+        task = random_task(rng)
+        if min(model.trans_prob.min(), model.label_prob.min()) < 0.05:
+            continue
+        r = ltlrl.learn(model, task, recipe="model-based", verify=False, seed=0, p_min=0.05,
+                        steps=50)
+        p, pmax = _exact(model, r.spec, r.policy)
+        if 0.05 < pmax < 0.95:
+            break
+    else:
+        pytest.skip("no model with 0 < Pmax < 1")
+    x = r.state.extra
+    rounds = int(x["cert"][3])
+    assert rounds >= 1
+    lower, upper = x["cert"][:2]
+    # The reported certificate is the last round's, at the confidence of all rounds.
+    assert r.certificate["lower_bound"] == pytest.approx(lower)
+    assert r.certificate["upper_bound"] == pytest.approx(upper)
+    assert r.certificate["delta"] == 0.05
+    assert 0.0 <= lower <= p + 1e-9 and upper >= pmax - 1e-9
+    m2 = r.settings.top_up_samples(len(r.state.counts), model.num_states)
+    assert set(np.unique(x["mreq"])) <= set(r.settings.cert_levels(m2))
+    # One certificate at the end without rounds: fewer samples, a looser (or equal) gap.
+    one = ltlrl.learn(model, task, recipe="model-based", verify=False, seed=0, p_min=0.05,
+                      steps=50, gap=None)
+    assert int(one.state.extra["cert"][3]) == 0 and one.steps <= r.steps
+    q, _ = _exact(model, one.spec, one.policy)
+    _sound(one.certificate, q, pmax)

@@ -11,6 +11,7 @@ the true model, so :func:`learn` passes it with ``verify=False`` too).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -67,6 +68,7 @@ def learn(model: PLMDP, task=None, recipe=None, *, verify: bool = True,
     ``target`` may stop the run. ``verify=False``: the model is a simulator only. The
     planner of the model-based learner is :func:`exact_plan` unless ``plan`` is given."""
     kwargs.setdefault("plan", exact_plan)
+    kwargs.setdefault("certify", certify_plan)
     if verify:
         truth = kwargs["simulator"].model if kwargs.get("simulator") is not None else model
         kwargs["verify"] = lambda spec: ExactVerifier(truth, spec)
@@ -76,13 +78,26 @@ def learn(model: PLMDP, task=None, recipe=None, *, verify: bool = True,
     return result
 
 
+def certify_plan(spec: LearnerSpec, state, levels: tuple, rows: np.ndarray, p_min: float,
+                 delta: float) -> tuple[float, float]:
+    """The :data:`~ltlrl.learning.model_based.Certifier` contract: the certificate
+    (:mod:`ltlrl.certificate`) of ``rows`` from the learner's own samples."""
+    from ltlrl.certificate import certify_samples, learner_samples
+
+    c = certify_samples(spec, learner_samples(state, levels), rows, p_min=p_min, delta=delta)
+    return c.lower_bound, c.upper_bound
+
+
 def certify_learned(result: LearningResult):
-    """The certificate (:mod:`ltlrl.certificate`) of a model-based learner's policy from
-    its own samples, at its settings' p_min and δ."""
+    """The certificate of a model-based learner's policy from its own samples: that of its
+    last certificate round (at that round's share of δ), or one at δ. Its ``delta`` is
+    the settings' δ, the confidence of all rounds together."""
     from ltlrl.certificate import certify_samples, learner_samples
 
     cfg = result.settings
     nc, S = len(result.spec.choice_action), result.spec.num_states
-    levels = (cfg.m, cfg.top_up_samples(nc, S))
-    return certify_samples(result.spec, learner_samples(result.state, levels), result.policy,
-                           p_min=cfg.p_min, delta=cfg.delta)
+    levels = cfg.cert_levels(cfg.top_up_samples(nc, S))
+    rounds = int(result.state.extra["cert"][3])
+    cert = certify_samples(result.spec, learner_samples(result.state, levels), result.policy,
+                           p_min=cfg.p_min, delta=cfg.cert_delta(max(rounds - 1, 0)))
+    return dataclasses.replace(cert, delta=cfg.delta)

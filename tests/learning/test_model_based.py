@@ -56,13 +56,20 @@ def case2():
 def test_recipe_is_the_model_based_settings():
     r = RECIPES["model-based"]
     assert isinstance(r, ModelBased)
-    assert (r.m, r.m2, r.escalate, r.top_up, r.xcap, r.sweep_gap, r.gamma_x, r.max_rounds,
-            r.steps, r.step_budget) == (200, 1000, True, "states", 1, 1.0, 0.95, 20, None,
-                                        None)
+    assert (r.m, r.m2, r.p_min, r.delta, r.gap, r.cert_rounds, r.escalate, r.top_up, r.xcap,
+            r.sweep_gap, r.gamma_x, r.max_rounds, r.steps, r.step_budget) == (
+        200, None, 0.01, 0.05, 0.01, 4, True, "states", 1, 1.0, 0.95, 20, None, None)
     assert r.budget(10) == 5_000_000 and r.budget(10_000) == 20_000_000
     assert r.target is None and r.check_every == 0
     with pytest.raises(ValueError, match="m <= m2"):
-        ltlrl.learning.resolve("model-based", m=2000)
+        ltlrl.learning.resolve("model-based", m=2000, m2=1000)
+    # m2 by default: what the last certificate round needs to vouch for a support.
+    m2 = r.top_up_samples(100, 50)
+    levels = r.cert_levels(m2)
+    assert levels == (200, m2, 2 * m2, 4 * m2, 8 * m2)
+    share = r.cert_delta(3) / (2 * 100 * len(levels)) / 2
+    assert 50 ** 0 * min(100, 50) * 0.99 ** m2 <= share < 50 * 0.99 ** (m2 - 1)
+    assert sum(r.cert_delta(i) for i in range(r.cert_rounds)) <= r.delta
 
 
 @pytest.mark.parametrize("name", BUNDLED)

@@ -50,7 +50,7 @@ from typing import Any
 from ltlrl.automata import task_automaton
 from ltlrl.automata.ldgba import LDGBA
 from ltlrl.learning.loop import Progress, Verifier, train
-from ltlrl.learning.model_based import ModelBasedLearner, Planner
+from ltlrl.learning.model_based import Certifier, ModelBasedLearner, Planner
 from ltlrl.learning.qlearning import QLearner
 from ltlrl.learning.result import LearningResult
 from ltlrl.learning.settings import Loop, ModelBased, QLearning, resolve
@@ -87,7 +87,7 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
           chunk: int | None = None, callback: Callable[[Progress], object] | None = None,
           resume: LearningState | LearningResult | str | os.PathLike[str] | None = None,
           simulator: Simulator | None = None, plan: Planner | None = None,
-          **overrides: Any) -> LearningResult:
+          certify: Certifier | None = None, **overrides: Any) -> LearningResult:
     """Learn a policy for ``task`` on ``model`` from samples.
 
     Parameters
@@ -117,6 +117,9 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
         estimate's optimal rows, values and Pmax; :func:`ltlrl.verify.exact_plan`, which
         ``ltlrl.learn`` passes); it sees only the learner's own estimate. Other learners
         ignore it; the model-based learner raises ValueError without it.
+    certify: the certifier of a model-based learner's rounds (:data:`~.model_based.
+        Certifier`; :func:`ltlrl.verify.certify_plan`, which ``ltlrl.learn`` passes);
+        without it the learner makes no certificate rounds.
     """
     cfg = resolve(recipe, **overrides)
     if task is None:
@@ -144,7 +147,8 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
     make = LEARNERS.get(type(cfg))
     if make is None:
         raise TypeError(f"no learner for settings of type {type(cfg).__name__}")
-    learner = make(spec, sim, cfg, int(tau), identity, _resolve_state(resume), plan=plan)
+    learner = make(spec, sim, cfg, int(tau), identity, _resolve_state(resume), plan=plan,
+                   certify=certify)
     verifier = verify(spec) if verify is not None else None
     state = learner.state
     return train(learner, cfg, budget=cfg.episodes, verifier=verifier, chunk=chunk,

@@ -21,10 +21,20 @@ first mreq[c] recorded draws (what :mod:`ltlrl.certificate` needs).
    layer); :func:`ltlrl.verify.exact_plan` is the planner ``ltlrl.learn`` passes.
 3. **Escalate** (once): if U(x0) < 1 - 1e-9, mreq[c] = max(mreq[c], m2) everywhere and
    back to 1.
-4. **Top up**: the MDP choices the plan takes from x0 in the estimate
-   (:func:`~.model_based_kernel.plan_choices`) with fewer than m2 samples get mreq = m2,
-   back to 1; when none is short (or after ``max_rounds`` plans, or with the step
-   budget spent) the learner is done (``converged``) and its policy is the last plan.
+4. **Top up**: every choice of the states the plan passes from x0 in the estimate
+   (:func:`~.model_based_kernel.plan_choices`; ``top_up="choices"``: the plan's choices
+   only) with fewer than m2 samples gets mreq = m2, back to 1.
+5. **Certify** (with an injected certifier and ``gap``): certificate round r bounds the
+   plan's probability from below and Pmax from above at confidence share δ / 2^(r+1)
+   (:mod:`ltlrl.certificate`); unless the bounds are within ``gap``, the lower bound
+   reached ``certify_target``, ``cert_rounds`` rounds are done or the step budget has no
+   room for twice the draws, the choices of the plan's states get mreq = m2 · 2^(r+1),
+   back to 1.
+
+When nothing is short (or after ``max_rounds`` plans, or with the step budget spent)
+the learner is done (``converged``) and its policy is the last plan. m2 defaults to the
+samples the first certificate needs to vouch for a support
+(:meth:`~.settings.ModelBased.top_up_samples`).
 
 Everything that continues a run (X as the state's ``q``, N as its ``counts``, the
 generator, the sample tables, mreq, the live states, phase counters, the last plan) lives
@@ -64,11 +74,19 @@ from ltlrl.models.plmdp import PLMDP
 #: estimate's Pmax from x0.
 Planner = Callable[[PLMDP, LearnerSpec], tuple[np.ndarray, np.ndarray, float]]
 
+#: The certifier's contract: ``certify(spec, state, levels, rows, p_min, delta) -> (lower,
+#: upper)``: bounds from the learner's own sample tables in ``state`` (a known choice
+#: holds one of ``levels`` draws) on the probability of ``rows`` and on Pmax, holding with
+#: probability >= 1 - delta; :func:`ltlrl.verify.certify_plan` is the one
+#: ``ltlrl.learn`` passes.
+Certifier = Callable[[LearnerSpec, LearningState, tuple, np.ndarray, float, float],
+                     tuple[float, float]]
+
 #: Escalate when the estimate's Pmax is below this.
 ESCALATE_BELOW = 1.0 - 1e-9
 
 _TABLES = ("mreq", "out_s", "out_l", "out_n", "n_out", "live", "phase", "value", "rows",
-           "values")
+           "values", "cert")
 
 
 def label_counts(spec: LearnerSpec, out_s: np.ndarray, out_l: np.ndarray,
@@ -127,12 +145,12 @@ class ModelBasedLearner:
 
     def __init__(self, spec: LearnerSpec, simulator: Simulator, settings: ModelBased,
                  tau: int, identity: dict, state: LearningState | None = None,
-                 plan: Planner | None = None):
+                 plan: Planner | None = None, certify: Certifier | None = None):
         if plan is None:
             raise ValueError("the model-based learner needs a planner: pass "
                              "plan=ltlrl.verify.exact_plan (ltlrl.learn does)")
         self.spec, self.sim, self.settings, self.tau = spec, simulator, settings, int(tau)
-        self.plan = plan
+        self.plan, self.certify = plan, certify
         fields = learning_fields(settings)
         fields.pop("steps")
         record = {**fields, "tau": self.tau, "learner": self.name, "explore": "mdp/2",
@@ -158,6 +176,8 @@ class ModelBasedLearner:
                 "value": np.zeros(1),
                 "rows": np.zeros(spec.num_keys, dtype=np.int32),
                 "values": np.zeros(spec.num_keys),
+                # The last certificate round: lower, upper, its δ share, rounds done.
+                "cert": np.array([0.0, 1.0, 0.0, 0.0]),
             }
         else:
             bad = state.mismatches(record)
@@ -172,7 +192,7 @@ class ModelBasedLearner:
         self.budget = settings.budget(nc)
         self.m2 = settings.top_up_samples(nc, spec.num_states)
         #: The fixed sample counts a known choice can hold (the certificate's levels).
-        self.levels = (settings.m, self.m2)
+        self.levels = settings.cert_levels(self.m2)
         self._early: tuple[int, np.ndarray, float] | None = None
 
     # -- the loop's questions -------------------------------------------------------
@@ -270,18 +290,45 @@ class ModelBasedLearner:
         if not explore_again:
             used = self._plan_choices(rows)[0]
             if cfg.top_up == "states":  # every choice of a state the plan passes
-                owner = np.repeat(np.arange(spec.num_states), np.diff(spec.choice_ptr))
-                used = (np.bincount(owner, weights=used, minlength=spec.num_states)
-                        > 0)[owner]
+                used = self._states_of(used)
             short = used & (N < self.m2)
             if short.any() and not out_of_budget:
                 mreq[short] = np.maximum(mreq[short], self.m2)
                 explore_again = True
+        if not explore_again and not out_of_budget:
+            explore_again = self._certificate_round(rows)
         if explore_again:  # sweep before the next episode
             phase[PH_CHANGED], phase[PH_DONE], phase[PH_IDLE] = 1, 0, 1
         else:
             phase[PH_FINISHED] = 1
             st.progress[P_CONVERGED] = 1
+
+    def _certificate_round(self, rows: np.ndarray) -> bool:
+        """Certify the plan (step 5 of the module docstring); True to explore again with
+        the samples of the plan's states doubled."""
+        cfg, x = self.settings, self.state.extra
+        if self.certify is None or cfg.gap is None:
+            return False
+        r = int(x["cert"][3])
+        lower, upper = self.certify(self.spec, self.state, self.levels, rows, cfg.p_min,
+                                    cfg.cert_delta(r))
+        x["cert"][:] = (lower, upper, cfg.cert_delta(r), r + 1)
+        if upper - lower <= cfg.gap or r + 1 >= cfg.cert_rounds or (
+                cfg.certify_target is not None and lower >= cfg.certify_target):
+            return False
+        level = self.m2 << (r + 1)
+        want = self._states_of(self._plan_choices(rows)[0]) & (self.state.counts < level)
+        need = int((level - self.state.counts[want]).sum())
+        if not want.any() or self.state.steps + 2 * need > self.budget:
+            return False  # (twice the draws needed: room to walk between them)
+        x["mreq"][want] = np.maximum(x["mreq"][want], level)
+        return True
+
+    def _states_of(self, used: np.ndarray) -> np.ndarray:
+        """Every choice of a state owning some ``used`` choice."""
+        spec = self.spec
+        owner = np.repeat(np.arange(spec.num_states), np.diff(spec.choice_ptr))
+        return (np.bincount(owner, weights=used, minlength=spec.num_states) > 0)[owner]
 
     def _plan_choices(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Whether each MDP choice is used by ``rows`` from x0 in the estimate, and

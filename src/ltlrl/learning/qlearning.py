@@ -42,7 +42,7 @@ class QLearner:
 
     def __init__(self, spec: LearnerSpec, simulator: Simulator, settings: QLearning,
                  tau: int, identity: dict, state: LearningState | None = None,
-                 plan: object = None):
+                 plan: object = None, certify: object = None):
         self.spec, self.sim, self.settings, self.tau = spec, simulator, settings, int(tau)
         self.eps = as_epsilon(settings.epsilon)
         self.alp = as_alpha(settings.alpha)

@@ -48,6 +48,10 @@ def _optional_int(text: str) -> int | None:
     return None if text.lower() in ("none", "model") else int(text)
 
 
+def _optional_float(text: str) -> float | None:
+    return None if text.lower() == "none" else float(text)
+
+
 @dataclass(frozen=True)
 class Loop:
     """Settings of the shared training loop (:func:`ltlrl.learning.loop.train`)."""
@@ -170,6 +174,15 @@ class ModelBased(Loop):
                            symbol="p_min", learning=True)
     delta: float = setting(0.05, "the certificate holds with probability at least 1 - δ",
                            symbol="δ", learning=True)
+    gap: float | None = setting(0.01, "certificate rounds: stop once the certified lower "
+                                "bound of the plan is within this of the upper bound on "
+                                "Pmax, else double the samples of the plan's states "
+                                "('none': one certificate at the end, no rounds)",
+                                learning=True, flag_type=_optional_float)
+    cert_rounds: int = setting(4, "at most this many certificate rounds", learning=True)
+    certify_target: float | None = setting(None, "also stop once the certified lower "
+                                           "bound reaches this", learning=True,
+                                           flag_type=_optional_float)
     escalate: bool = setting(True, "once, if the estimate's Pmax is below 1, require m2 "
                              "samples of every choice and explore again", learning=True)
     top_up: str = setting("states", "what the top-up tops up: the plan's choices "
@@ -194,13 +207,27 @@ class ModelBased(Loop):
                                       "phase running when it is spent ends with a last plan",
                                       learning=True, flag_type=_optional_int)
 
+    def cert_delta(self, r: int) -> float:
+        """The confidence share of certificate round r (δ / 2^(r+1): all rounds together
+        fail with probability at most δ); δ itself without rounds."""
+        return self.delta if self.gap is None else self.delta / 2 ** (r + 1)
+
+    def cert_levels(self, m2: int) -> tuple[int, ...]:
+        """The fixed sample counts a known choice can hold: m, m2 and, with rounds,
+        m2 doubled once per further round."""
+        if self.gap is None:
+            return (self.m, m2)
+        return (self.m,) + tuple(m2 << r for r in range(self.cert_rounds))
+
     def top_up_samples(self, num_choices: int, num_states: int) -> int:
-        """m2 for a model of this size: the samples per choice that let a certificate
-        (:mod:`ltlrl.certificate`) vouch for a choice's support at p_min and δ, over the
-        two sample levels m and m2, at least 1000 and m (unless m2 is given)."""
+        """m2 for a model of this size: the samples per choice that let every
+        certificate round (:mod:`ltlrl.certificate`) vouch for a choice's support at p_min
+        and the round's share of δ, at least 1000 and m (unless m2 is given)."""
         if self.m2 is not None:
             return self.m2
-        need = support_samples(self.p_min, self.delta / (2 * num_choices * 2) / 2, num_states)
+        levels = len(self.cert_levels(1))
+        last = self.cert_delta(self.cert_rounds - 1)
+        need = support_samples(self.p_min, last / (2 * num_choices * levels) / 2, num_states)
         return max(self.m, 1000, need)
 
     def budget(self, num_choices: int) -> int:
@@ -213,6 +240,12 @@ class ModelBased(Loop):
         super().validate()
         if self.m < 1 or (self.m2 is not None and self.m2 < self.m):
             raise ValueError(f"need 1 <= m <= m2, not m={self.m}, m2={self.m2}")
+        if self.gap is not None and not 0.0 <= self.gap < 1.0:
+            raise ValueError(f"need 0 <= gap < 1, not {self.gap}")
+        if self.cert_rounds < 1:
+            raise ValueError(f"need cert_rounds >= 1, not {self.cert_rounds}")
+        if self.certify_target is not None and not 0.0 < self.certify_target <= 1.0:
+            raise ValueError(f"need 0 < certify_target <= 1, not {self.certify_target}")
         if not (0.0 < self.p_min < 1.0 and 0.0 < self.delta < 1.0):
             raise ValueError(f"need 0 < p_min < 1 and 0 < δ < 1, not p_min={self.p_min}, "
                              f"δ={self.delta}")
