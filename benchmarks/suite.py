@@ -488,6 +488,36 @@ def comparison(runs: Sequence[dict]) -> None:
               f"{_fmt(s['seconds_p90'], '.2f'):>8}{_fmt(s['value_within'], '.0%'):>11}")
 
 
+def certificates(runs: Sequence[dict]) -> dict | None:
+    """Soundness and tightness of the certificates the runs carry (model-based): a
+    violation is a lower bound above the policy's exact probability or an upper bound
+    below Pmax; split by whether the assumption p_min held on the task's model."""
+    mine = [r for r in runs if r.get("lower_bound") is not None and r["probability"] is not None]
+    if not mine:
+        return None
+    out = {}
+    for name, group in (("assumption holds", [r for r in mine if r["true_p_min"] >= r["p_min"]]),
+                        ("assumption fails", [r for r in mine if r["true_p_min"] < r["p_min"]])):
+        low = [r for r in group if r["lower_bound"] > r["probability"] + 1e-9]
+        up = [r for r in group if r["upper_bound"] < r["pmax"] - 1e-9]
+        ratios = [r["lower_bound"] / r["probability"] for r in group if r["probability"] > 0]
+        out[name] = {"runs": len(group), "lower_violations": len(low),
+                     "upper_violations": len(up),
+                     "median_lower_over_p": float(np.median(ratios)) if ratios else None,
+                     "share_lower_ge_095p": (sum(x >= 0.95 for x in ratios) / len(ratios)
+                                             if ratios else None),
+                     "median_gap": float(np.median([r["upper_bound"] - r["lower_bound"]
+                                                    for r in group])) if group else None}
+    print(f"\ncertificates (delta {mine[0].get('delta', 0.05)}, p_min {mine[0]['p_min']}):")
+    print(f"{'':<18}{'runs':>6}{'LB > p':>8}{'UB < Pmax':>10}{'med LB/p':>10}"
+          f"{'LB>=.95p':>10}{'med gap':>9}")
+    for name, c in out.items():
+        print(f"{name:<18}{c['runs']:>6}{c['lower_violations']:>8}{c['upper_violations']:>10}"
+              f"{_fmt(c['median_lower_over_p'], '.3f'):>10}"
+              f"{_fmt(c['share_lower_ge_095p'], '.0%'):>10}{_fmt(c['median_gap'], '.3f'):>9}")
+    return out
+
+
 def report(paths: Sequence[str]) -> int:
     """Print the tables of saved result files (runs of the same recipe merged)."""
     import json
@@ -499,6 +529,7 @@ def report(paths: Sequence[str]) -> int:
     for recipe, table in tables.items():
         print_table(recipe, table, runs, max_failures=10)
     comparison(runs)
+    certificates(runs)
     return 0
 
 
@@ -661,6 +692,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     tables = summary_tables(order)
     for recipe, table in tables.items():
         print_table(recipe, table, order)
+    certificates(order)
     print(f"\ntotal {time.perf_counter() - t0:.1f} s; wrote {args.out}")
     return 130 if interrupted else 0
 

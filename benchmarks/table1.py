@@ -3,7 +3,9 @@
 For each size (15 × 15, 25 × 25, 40 × 40 and, with ``--sizes``, 100 × 100) and each
 recipe, learn with the model as a simulator only (``verify=False``, τ = 100 · k / 5 as the
 issue asks, a wall-time cap per run enforced through the progress callback), then score
-the returned greedy policy exactly. Prints a table and writes JSON.
+the returned greedy policy exactly; the model-based learner's certificate from its own
+samples (lower bound on the policy's probability, upper bound on Pmax) beside it. Prints
+a table and writes JSON.
 
     python3 benchmarks/table1.py [--recipes robust] [--sizes 15,25,40] [--seconds 60]
         [--seeds 1] [--out benchmarks/results/table1.json]
@@ -40,10 +42,13 @@ def run(side: int, recipe: str, seed: int, seconds: float) -> dict:
     wall = time.perf_counter() - t0
     product = build_product(model, result.spec.automaton, frontier=result.spec.frontier)
     p = policy_probability_of_rows(result.spec, product, result.policy)
+    cert = result.certificate or {}
     return {"side": side, "states": model.num_states, "tau": tau, "recipe": recipe,
             "seed": seed, "pmax": pmax, "probability": p, "success": p >= 0.99 * pmax - 1e-9,
             "value": result.value, "episodes": result.episodes, "steps": result.steps,
-            "seconds": wall, "stop_reason": result.stop_reason}
+            "seconds": wall, "stop_reason": result.stop_reason,
+            "lower_bound": cert.get("lower_bound"), "upper_bound": cert.get("upper_bound"),
+            "certificate_seconds": cert.get("seconds")}
 
 
 def main(argv=None) -> int:
@@ -56,7 +61,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rows = []
     print(f"{'grid':>8} {'states':>7} {'tau':>5} {'recipe':<12} {'seed':>4} {'Pmax':>6} "
-          f"{'P(policy)':>9} {'U(x0)':>7} {'steps':>12} {'s':>7}  stop")
+          f"{'P(policy)':>9} {'U(x0)':>7} {'steps':>12} {'s':>7} {'LB':>7} {'UB':>7}  stop")
     for side in (int(x) for x in args.sizes.split(",")):
         for recipe in args.recipes.split(","):
             for seed in range(args.seeds):
@@ -64,7 +69,9 @@ def main(argv=None) -> int:
                 rows.append(r)
                 print(f"{side:>3} x {side:<3} {r['states']:>7} {r['tau']:>5} {recipe:<12} "
                       f"{seed:>4} {r['pmax']:>6.3f} {r['probability']:>9.4f} "
-                      f"{r['value']:>7.4f} {r['steps']:>12,} {r['seconds']:>7.1f}  "
+                      f"{r['value']:>7.4f} {r['steps']:>12,} {r['seconds']:>7.1f} "
+                      f"{'-' if r['lower_bound'] is None else format(r['lower_bound'], '.4f'):>7} "
+                      f"{'-' if r['upper_bound'] is None else format(r['upper_bound'], '.4f'):>7}  "
                       f"{r['stop_reason']}", flush=True)
                 atomic.write_text(Path(args.out), json.dumps(
                     {"benchmark": "table1", "command": sys.argv, "runs": rows}, indent=1))

@@ -15,9 +15,10 @@ The argument
    ``mreq[c]`` recorded ones, decided before the draw; by Doob's optional skipping a
    predictable selection of an iid sequence is iid, so a *known* choice (N[c] =
    mreq[c]) holds n = mreq[c] iid draws, with n one of a fixed set of ``levels``
-   (the learner's m and m2). Choices with fewer are not used. Exploration never looks at
-   a label, so given the sequence of states the labels seen on entering s are
-   n_L(s) iid draws of p_L(·|s) with n_L(s) fixed by that sequence.
+   (the learner's m and m2). Choices with fewer are not used. The labels seen on
+   entering s are draws of p_L(·|s) too, but how many there are may depend on earlier
+   labels (the learner's plans steer its sampling), so their count n_L(s) is a random
+   time: each possible count n gets its own share of the error (below).
 2. *Supports.* Under the assumption, the support of a distribution has at most
    K = min(⌊1/p_min⌋, possible outcomes) elements, each of probability >= p_min; the
    chance that n draws miss one is at most K (1 - p_min)^n. A distribution is
@@ -28,7 +29,8 @@ The argument
    with [p_min, 1]. A product transition (s, l, q, T) → (s', l', q', T') under action a
    has probability p_S(s'|c) p_L(l'|s'); it lies in [lo_S lo_L, hi_S hi_L].
 4. *Union bound.* δ is split: δ/2 over the C choices and their ``levels`` (δ_d =
-   δ / (2 C |levels|) each), δ/2 over the S label distributions (δ_d = δ / (2 S)). With
+   δ / (2 C |levels|) each), δ/2 over the S label distributions (δ_d = δ / (2 S) for
+   each, of which a count n gets δ_d / (n (n + 1)): the shares over all n sum to δ_d). With
    probability >= 1 - δ every certified support is exact and every interval holds: the
    *good event*. Everything below is exact on it.
 5. *Lower bound.* On the product (of the estimate, whose graph equals the true one where
@@ -174,9 +176,12 @@ def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
     lab = label_counts(spec, x.out_s, x.out_l, x.out_n, x.n_out, x.init_count)
     n_l = lab.sum(axis=1)
     lsupport = (lab > 0).sum(axis=1)
-    cert_s = (n_l > 0) & (support_error(p_min, n_l, L) <= d_l / 2)
+    # The number of label draws of s may depend on earlier labels (plans steer the
+    # sampling), so every count n gets its own share d_l / (n (n + 1)) (they sum to d_l).
+    w_l = d_l / np.maximum(n_l * (n_l + 1.0), 1.0)
+    cert_s = (n_l > 0) & (support_error(p_min, n_l, L) <= w_l / 2)
     ls, li = np.nonzero(lab)
-    l_lo, l_hi = clopper_pearson(lab[ls, li], n_l[ls], (d_l / 2) / lsupport[ls])
+    l_lo, l_hi = clopper_pearson(lab[ls, li], n_l[ls], (w_l[ls] / 2) / lsupport[ls])
     l_lo = np.maximum(l_lo, p_min)
     lo_tab = np.zeros((S, L))
     hi_tab = np.zeros((S, L))
