@@ -376,6 +376,7 @@ def run_one(task: Task, recipe: str, seed: int) -> dict:
         if getattr(result, "certificate", None) is not None:  # model-based: from samples
             rec.update({k: result.certificate[k] for k in ("lower_bound", "upper_bound",
                                                            "p_min")})
+            rec["missed_support"] = missed_support(task.model, result.state)
         compile_s = float(getattr(result, "compile_seconds", 0.0) or 0.0)
         rec.update(probability=p, value=float(result.value),
                    value_error=abs(float(result.value) - p), episodes=int(result.episodes),
@@ -488,6 +489,19 @@ def comparison(runs: Sequence[dict]) -> None:
               f"{_fmt(s['seconds_p90'], '.2f'):>8}{_fmt(s['value_within'], '.0%'):>11}")
 
 
+def missed_support(model: PLMDP, state) -> int:
+    """The trap of issue 10: MDP choices the model-based learner knows (all required
+    samples taken) whose observed successors miss a true successor."""
+    x = state.extra
+    known = np.nonzero((state.counts >= x["mreq"]) & (state.counts > 0))[0]
+    missed = 0
+    for c in known.tolist():
+        true = set(model.trans_next[model.trans_ptr[c]:model.trans_ptr[c + 1]].tolist())
+        seen = set(x["out_s"][c, :x["n_out"][c]].tolist())
+        missed += seen != true
+    return missed
+
+
 def certificates(runs: Sequence[dict]) -> dict | None:
     """Soundness and tightness of the certificates the runs carry (model-based): a
     violation is a lower bound above the policy's exact probability or an upper bound
@@ -508,6 +522,10 @@ def certificates(runs: Sequence[dict]) -> dict | None:
                                              if ratios else None),
                      "median_gap": float(np.median([r["upper_bound"] - r["lower_bound"]
                                                     for r in group])) if group else None}
+    trap = [r for r in mine if r.get("missed_support")]
+    print(f"\nknown choices whose samples missed a true successor: in {len(trap)} of "
+          f"{len(mine)} runs ({sum(r['missed_support'] for r in trap)} choices); of those "
+          f"runs {sum(not r['success'] for r in trap)} failed")
     print(f"\ncertificates (delta {mine[0].get('delta', 0.05)}, p_min {mine[0]['p_min']}):")
     print(f"{'':<18}{'runs':>6}{'LB > p':>8}{'UB < Pmax':>10}{'med LB/p':>10}"
           f"{'LB>=.95p':>10}{'med gap':>9}")
