@@ -363,7 +363,8 @@ def run_one(task: Task, recipe: str, seed: int) -> dict:
                            "probability": None, "value": None, "value_error": None,
                            "episodes": None, "steps": None, "seconds": None,
                            "compile_seconds": None, "stop_reason": None, "success": False,
-                           "error": None}
+                           "error": None, "lower_bound": None, "upper_bound": None,
+                           "p_min": None, "true_p_min": None}
     t0 = time.perf_counter()
     try:
         # Model-free: the model is a simulator only (no verified stop, no checkpoints
@@ -372,12 +373,18 @@ def run_one(task: Task, recipe: str, seed: int) -> dict:
         result = ltlrl.learn(task.model, task.task, recipe, seed=seed, verify=False,
                              callback=None if cap is None else (lambda p: p.seconds > cap))
         p = score(task, result)
+        if getattr(result, "certificate", None) is not None:  # model-based: from samples
+            rec.update({k: result.certificate[k] for k in ("lower_bound", "upper_bound",
+                                                           "p_min")})
+            rec["missed_support"] = missed_support(task.model, result.state)
         compile_s = float(getattr(result, "compile_seconds", 0.0) or 0.0)
         rec.update(probability=p, value=float(result.value),
                    value_error=abs(float(result.value) - p), episodes=int(result.episodes),
                    steps=int(result.steps),
                    seconds=float(result.seconds) - compile_s, compile_seconds=compile_s,
                    stop_reason=result.stop_reason,
+                   true_p_min=float(min(task.model.trans_prob.min(),
+                                        task.model.label_prob.min())),
                    success=p >= SUCCESS_RATIO * task.pmax - 1e-9)
     except Exception as exc:  # record and go on
         rec.update(error=f"{type(exc).__name__}: {exc}", seconds=time.perf_counter() - t0)
@@ -482,6 +489,53 @@ def comparison(runs: Sequence[dict]) -> None:
               f"{_fmt(s['seconds_p90'], '.2f'):>8}{_fmt(s['value_within'], '.0%'):>11}")
 
 
+def missed_support(model: PLMDP, state) -> int:
+    """The trap of issue 10: MDP choices the model-based learner knows (all required
+    samples taken) whose observed successors miss a true successor."""
+    x = state.extra
+    known = np.nonzero((state.counts >= x["mreq"]) & (state.counts > 0))[0]
+    missed = 0
+    for c in known.tolist():
+        true = set(model.trans_next[model.trans_ptr[c]:model.trans_ptr[c + 1]].tolist())
+        seen = set(x["out_s"][c, :x["n_out"][c]].tolist())
+        missed += seen != true
+    return missed
+
+
+def certificates(runs: Sequence[dict]) -> dict | None:
+    """Soundness and tightness of the certificates the runs carry (model-based): a
+    violation is a lower bound above the policy's exact probability or an upper bound
+    below Pmax; split by whether the assumption p_min held on the task's model."""
+    mine = [r for r in runs if r.get("lower_bound") is not None and r["probability"] is not None]
+    if not mine:
+        return None
+    out = {}
+    for name, group in (("assumption holds", [r for r in mine if r["true_p_min"] >= r["p_min"]]),
+                        ("assumption fails", [r for r in mine if r["true_p_min"] < r["p_min"]])):
+        low = [r for r in group if r["lower_bound"] > r["probability"] + 1e-9]
+        up = [r for r in group if r["upper_bound"] < r["pmax"] - 1e-9]
+        ratios = [r["lower_bound"] / r["probability"] for r in group if r["probability"] > 0]
+        out[name] = {"runs": len(group), "lower_violations": len(low),
+                     "upper_violations": len(up),
+                     "median_lower_over_p": float(np.median(ratios)) if ratios else None,
+                     "share_lower_ge_095p": (sum(x >= 0.95 for x in ratios) / len(ratios)
+                                             if ratios else None),
+                     "median_gap": float(np.median([r["upper_bound"] - r["lower_bound"]
+                                                    for r in group])) if group else None}
+    trap = [r for r in mine if r.get("missed_support")]
+    print(f"\nknown choices whose samples missed a true successor: in {len(trap)} of "
+          f"{len(mine)} runs ({sum(r['missed_support'] for r in trap)} choices); of those "
+          f"runs {sum(not r['success'] for r in trap)} failed")
+    print(f"\ncertificates (delta {mine[0].get('delta', 0.05)}, p_min {mine[0]['p_min']}):")
+    print(f"{'':<18}{'runs':>6}{'LB > p':>8}{'UB < Pmax':>10}{'med LB/p':>10}"
+          f"{'LB>=.95p':>10}{'med gap':>9}")
+    for name, c in out.items():
+        print(f"{name:<18}{c['runs']:>6}{c['lower_violations']:>8}{c['upper_violations']:>10}"
+              f"{_fmt(c['median_lower_over_p'], '.3f'):>10}"
+              f"{_fmt(c['share_lower_ge_095p'], '.0%'):>10}{_fmt(c['median_gap'], '.3f'):>9}")
+    return out
+
+
 def report(paths: Sequence[str]) -> int:
     """Print the tables of saved result files (runs of the same recipe merged)."""
     import json
@@ -493,6 +547,7 @@ def report(paths: Sequence[str]) -> int:
     for recipe, table in tables.items():
         print_table(recipe, table, runs, max_failures=10)
     comparison(runs)
+    certificates(runs)
     return 0
 
 
@@ -655,6 +710,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     tables = summary_tables(order)
     for recipe, table in tables.items():
         print_table(recipe, table, order)
+    certificates(order)
     print(f"\ntotal {time.perf_counter() - t0:.1f} s; wrote {args.out}")
     return 130 if interrupted else 0
 

@@ -11,11 +11,13 @@ the true model, so :func:`learn` passes it with ``verify=False`` too).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 
 from ltlrl.analysis import max_probability_product, policy_probability_product
+from ltlrl.certificate import product_keys
 from ltlrl.learning import LearnerSpec, LearningResult
 from ltlrl.learning import learn as learn_from_samples
 from ltlrl.models.plmdp import PLMDP
@@ -43,22 +45,20 @@ def policy_probability_of_rows(spec: LearnerSpec, product: EPMDP, rows: np.ndarr
     return float(policy_probability_product(product, spec.product_policy(product, rows)))
 
 
-def exact_plan(estimate: PLMDP, spec: LearnerSpec) -> tuple[np.ndarray, float]:
+def exact_plan(estimate: PLMDP, spec: LearnerSpec) -> tuple[np.ndarray, np.ndarray, float]:
     """The optimal memoryless strategy of ``estimate``'s EP-MDP as row entries per key of
-    ``spec`` (0 for keys the product does not reach), and the estimate's Pmax from x0:
-    the :data:`~ltlrl.learning.model_based.Planner` contract."""
+    ``spec`` (0 for keys the product does not reach), its optimal probability per key
+    (0 there too) and the estimate's Pmax from x0: the
+    :data:`~ltlrl.learning.model_based.Planner` contract."""
     product = build_product(estimate, spec.automaton, frontier=spec.frontier)
     res = max_probability_product(product)
     real = product.state_key >= 0
-    if np.array_equal(product.embedded.labels, spec.labels):
-        keys = product.state_key[real]
-    else:  # the estimate lacks labels never observed: same keys, other numbering
-        li = np.searchsorted(spec.labels, product.state_label[real])
-        keys = spec.encode(product.state_s[real], li, product.state_q[real],
-                           product.state_T[real])
+    keys = product_keys(product, spec)[real]
     rows = np.zeros(spec.num_keys, dtype=np.int32)
     rows[keys] = (res.strategy - product.choice_ptr[:-1])[real]
-    return rows, float(res.pmax)
+    values = np.zeros(spec.num_keys)
+    values[keys] = res.values[real]
+    return rows, values, float(res.pmax)
 
 
 def learn(model: PLMDP, task=None, recipe=None, *, verify: bool = True,
@@ -68,7 +68,36 @@ def learn(model: PLMDP, task=None, recipe=None, *, verify: bool = True,
     ``target`` may stop the run. ``verify=False``: the model is a simulator only. The
     planner of the model-based learner is :func:`exact_plan` unless ``plan`` is given."""
     kwargs.setdefault("plan", exact_plan)
+    kwargs.setdefault("certify", certify_plan)
     if verify:
         truth = kwargs["simulator"].model if kwargs.get("simulator") is not None else model
         kwargs["verify"] = lambda spec: ExactVerifier(truth, spec)
-    return learn_from_samples(model, task, recipe, **kwargs)
+    result = learn_from_samples(model, task, recipe, **kwargs)
+    if result.learner == "model-based" and result.stop_reason != "interrupted":
+        result.certificate = certify_learned(result).summary()
+    return result
+
+
+def certify_plan(spec: LearnerSpec, state, levels: tuple, rows: np.ndarray, p_min: float,
+                 delta: float) -> tuple[float, float]:
+    """The :data:`~ltlrl.learning.model_based.Certifier` contract: the certificate
+    (:mod:`ltlrl.certificate`) of ``rows`` from the learner's own samples."""
+    from ltlrl.certificate import certify_samples, learner_samples
+
+    c = certify_samples(spec, learner_samples(state, levels), rows, p_min=p_min, delta=delta)
+    return c.lower_bound, c.upper_bound
+
+
+def certify_learned(result: LearningResult):
+    """The certificate of a model-based learner's policy from its own samples: that of its
+    last certificate round (at that round's share of δ), or one at δ. Its ``delta`` is
+    the settings' δ, the confidence of all rounds together."""
+    from ltlrl.certificate import certify_samples, learner_samples
+
+    cfg = result.settings
+    nc, S = len(result.spec.choice_action), result.spec.num_states
+    levels = cfg.cert_levels(cfg.top_up_samples(nc, S))
+    rounds = int(result.state.extra["cert"][3])
+    cert = certify_samples(result.spec, learner_samples(result.state, levels), result.policy,
+                           p_min=cfg.p_min, delta=cfg.cert_delta(max(rounds - 1, 0)))
+    return dataclasses.replace(cert, delta=cfg.delta)

@@ -1,33 +1,44 @@
 """The model-based learner: directed exploration, then an exact plan on its own estimate.
 
-Read top to bottom. The learner stores, per MDP choice c = (s, a), its sample count N[c]
-and the multiset of observed outcomes (s', l') (at most ``max_outcomes`` distinct ones);
-c is *unknown* while N[c] < mreq[c], mreq[c] = m at first.
+Read top to bottom. The learner records, per MDP choice c = (s, a), samples of its
+outcome (s', l') while it has fewer than mreq[c] (mreq[c] = m at first): their number
+N[c] (the state's ``counts``) and their multiset (at most ``max_outcomes`` distinct
+ones). c is *unknown* while N[c] < mreq[c]; a known choice's table holds exactly its
+first mreq[c] recorded draws (what :mod:`ltlrl.certificate` needs).
 
-1. **Explore** (:func:`.model_based_kernel.explore_episodes`): episodes of τ steps from
-   x0 through the simulator, greedy on the count-optimistic exploration table Qx (an
-   unknown choice is worth 1, a known one γ_x times the expected best value of its
-   observed outcomes, the sink 0; Gauss–Seidel sweeps, :func:`~.model_based_kernel.
-   explore_sweep`). Before an episode that follows a choice becoming known, at most
-   ``xcap`` sweeps. After ``quiet_episodes`` episodes in a row without an unknown choice, Qx is
-   solved fully (if it was not since the last change) and exploring goes on; a second
-   quiet streak on a solved Qx ends the phase, as does the step budget.
+1. **Explore** (:func:`.model_based_kernel.explore_episodes`): episodes of at most τ
+   steps from s0 through the simulator, on the MDP alone, greedy on the count-optimistic
+   exploration table X over choices (the state's ``q``: an unknown choice is worth 1, a
+   known one γ_x times the expected V of its observed outcomes; Gauss–Seidel sweeps
+   after a choice becomes known, a backup of every choice taken). An episode ends early
+   in a state from which no unknown choice can be reached in the graph of observed
+   outcomes; the phase ends when that is so at s0 (or with the step budget spent).
 2. **Plan**: the estimated PL-MDP (:func:`estimate_model`: p̂(s'|c) from c's outcomes
    pooled over labels, p̂(l|s') from every label seen on entering s' — and at s0 the
    initial labels —, a never-tried choice a self-loop) goes to the injected planner
-   ``plan(estimate, spec) -> (rows, value)``; ``value`` is the estimate's Pmax U(x0).
-   The learner cannot compute it itself (the exact analysis is not part of this layer);
-   :func:`ltlrl.verify.exact_plan` is the planner ``ltlrl.learn`` passes.
+   ``plan(estimate, spec) -> (rows, values, value)``; ``value`` is the estimate's Pmax
+   U(x0). The learner cannot compute it itself (the exact analysis is not part of this
+   layer); :func:`ltlrl.verify.exact_plan` is the planner ``ltlrl.learn`` passes.
 3. **Escalate** (once): if U(x0) < 1 - 1e-9, mreq[c] = max(mreq[c], m2) everywhere and
    back to 1.
-4. **Top up**: the MDP choices the plan takes from x0 in the estimate
-   (:func:`~.model_based_kernel.plan_choices`) with fewer than m2 samples get mreq = m2,
-   back to 1; when none is short (or after ``max_rounds`` plans, or with the step
-   budget spent) the learner is done (``converged``) and its policy is the last plan.
+4. **Top up**: every choice of the states the plan passes from x0 in the estimate
+   (:func:`~.model_based_kernel.plan_choices`; ``top_up="choices"``: the plan's choices
+   only) with fewer than m2 samples gets mreq = m2, back to 1.
+5. **Certify** (with an injected certifier and ``gap``): certificate round r bounds the
+   plan's probability from below and Pmax from above at confidence share δ / 2^(r+1)
+   (:mod:`ltlrl.certificate`); unless the bounds are within ``gap``, the lower bound
+   reached ``certify_target``, ``cert_rounds`` rounds are done or the step budget has no
+   room for twice the draws, the choices of the plan's states get mreq = m2 · 2^(r+1),
+   back to 1.
 
-Everything that continues a run (Qx as the state's ``q``, visit counts, generator, the
-sample tables, mreq, phase counters, the last plan) lives in the
-:class:`~.state.LearningState` (``extra``), so a run resumes bit for bit.
+When nothing is short (or after ``max_rounds`` plans, or with the step budget spent)
+the learner is done (``converged``) and its policy is the last plan. m2 defaults to the
+samples the first certificate needs to vouch for a support
+(:meth:`~.settings.ModelBased.top_up_samples`).
+
+Everything that continues a run (X as the state's ``q``, N as its ``counts``, the
+generator, the sample tables, mreq, the live states, phase counters, the last plan) lives
+in the :class:`~.state.LearningState` (``extra``), so a run resumes bit for bit.
 """
 
 from __future__ import annotations
@@ -36,16 +47,15 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ltlrl.learning.kernel import P_CONVERGED, P_STEPS, greedy_rows
+from ltlrl.learning.kernel import P_CONVERGED, P_STEPS
 from ltlrl.learning.model_based_kernel import (
     PH_CHANGED,
     PH_DONE,
     PH_ESCALATED,
     PH_FINISHED,
-    PH_QUIET,
+    PH_IDLE,
     PH_ROUNDS,
     PH_SIZE,
-    PH_SOLVED,
     explore_episodes,
     plan_choices,
 )
@@ -54,19 +64,29 @@ from ltlrl.learning.settings import ModelBased, learning_fields
 from ltlrl.learning.simulator import Simulator
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.learning.state import LearningState
-from ltlrl.models.builder import build_plmdp
+from ltlrl.models.builder import plmdp_from_counts
 from ltlrl.models.plmdp import PLMDP
 
-#: The planner's contract: ``plan(estimate, spec) -> (rows, value)``, ``rows`` a row
-#: entry (int) for every key of ``spec`` (the optimal memoryless strategy of the
-#: estimate's EP-MDP; any entry where the estimate's product does not reach), ``value``
-#: the estimate's Pmax from x0.
-Planner = Callable[[PLMDP, LearnerSpec], tuple[np.ndarray, float]]
+#: The planner's contract: ``plan(estimate, spec) -> (rows, values, value)``: ``rows`` a
+#: row entry (int) for every key of ``spec`` (the optimal memoryless strategy of the
+#: estimate's EP-MDP; any entry where the estimate's product does not reach), ``values``
+#: the estimate's optimal probability per key (0 where not reached), ``value`` the
+#: estimate's Pmax from x0.
+Planner = Callable[[PLMDP, LearnerSpec], tuple[np.ndarray, np.ndarray, float]]
+
+#: The certifier's contract: ``certify(spec, state, levels, rows, p_min, delta) -> (lower,
+#: upper)``: bounds from the learner's own sample tables in ``state`` (a known choice
+#: holds one of ``levels`` draws) on the probability of ``rows`` and on Pmax, holding with
+#: probability >= 1 - delta; :func:`ltlrl.verify.certify_plan` is the one
+#: ``ltlrl.learn`` passes.
+Certifier = Callable[[LearnerSpec, LearningState, tuple, np.ndarray, float, float],
+                     tuple[float, float]]
 
 #: Escalate when the estimate's Pmax is below this.
 ESCALATE_BELOW = 1.0 - 1e-9
 
-_TABLES = ("N", "mreq", "out_s", "out_l", "out_n", "n_out", "phase", "value", "rows")
+_TABLES = ("mreq", "out_s", "out_l", "out_n", "n_out", "live", "phase", "value", "rows",
+           "values", "cert")
 
 
 def label_counts(spec: LearnerSpec, out_s: np.ndarray, out_l: np.ndarray,
@@ -86,31 +106,35 @@ def estimate_model(spec: LearnerSpec, N: np.ndarray, out_s: np.ndarray, out_l: n
     """The learner's own estimate of the PL-MDP, with the model's structure (states,
     choices, initial state and label): sample frequencies as probabilities (module
     docstring, step 2)."""
+    nc = len(N)
+    owner = np.repeat(np.arange(spec.num_states), np.diff(spec.choice_ptr))
+    used = (np.arange(out_s.shape[1])[None, :] < n_out[:, None]) & (N > 0)[:, None]
+    cc, jj = np.nonzero(used)
+    tried = np.zeros(nc, dtype=bool)
+    tried[cc] = True
+    # Never tried (or nothing stored): a self-loop of probability 1.
+    loops = np.nonzero(~tried)[0]
+    cc = np.concatenate([cc, loops])
+    ss = np.concatenate([out_s[cc[:len(jj)], jj], owner[loops]]).astype(np.int64)
+    nn = np.concatenate([out_n[cc[:len(jj)], jj], np.ones(len(loops), dtype=np.int64)])
+    # Pool the outcomes of a choice over labels: one entry per (c, s').
+    pair = cc.astype(np.int64) * spec.num_states + ss
+    uniq, inv = np.unique(pair, return_inverse=True)
+    counts = np.bincount(inv, weights=nn)
+    tc = uniq // spec.num_states
+    trans_ptr = np.zeros(nc + 1, dtype=np.int64)
+    trans_ptr[1:] = np.cumsum(np.bincount(tc, minlength=nc))
     lab = label_counts(spec, out_s, out_l, out_n, n_out, init_count)
-    choices = []
-    for s in range(spec.num_states):
-        per_state = []
-        for c in range(int(spec.choice_ptr[s]), int(spec.choice_ptr[s + 1])):
-            succ: dict[int, int] = {}
-            for j in range(int(n_out[c])):
-                succ[int(out_s[c, j])] = succ.get(int(out_s[c, j]), 0) + int(out_n[c, j])
-            if not succ or N[c] == 0:  # never tried: a self-loop
-                succ = {s: 1}
-            total = sum(succ.values())
-            per_state.append((int(spec.choice_action[c]),
-                              {t: n / total for t, n in succ.items()}))
-        choices.append(per_state)
-    labels = []
-    for s in range(spec.num_states):
-        total = int(lab[s].sum())
-        if total == 0:  # never entered: the first label (unreachable in the estimate)
-            labels.append({int(spec.labels[0]): 1.0})
-        else:
-            labels.append({int(spec.labels[li]): int(lab[s, li]) / total
-                           for li in np.nonzero(lab[s])[0]})
+    lab[lab.sum(axis=1) == 0, 0] = 1  # never entered: the first label (unreachable)
+    ls, li = np.nonzero(lab)
+    label_ptr = np.zeros(spec.num_states + 1, dtype=np.int64)
+    label_ptr[1:] = np.cumsum(np.bincount(ls, minlength=spec.num_states))
     init_label = None if spec.initial_label < 0 else int(spec.labels[spec.initial_label])
-    return build_plmdp(spec.state_names, spec.action_names, spec.initial_state, choices,
-                       spec.props, labels, initial_label=init_label, name="estimate")
+    return plmdp_from_counts(
+        spec.state_names, spec.action_names, spec.initial_state, spec.choice_ptr,
+        spec.choice_action, trans_ptr, uniq % spec.num_states, counts, spec.props,
+        label_ptr, np.asarray(spec.labels, dtype=np.int64)[li], lab[ls, li],
+        initial_label=init_label, name="estimate")
 
 
 class ModelBasedLearner:
@@ -121,47 +145,50 @@ class ModelBasedLearner:
 
     def __init__(self, spec: LearnerSpec, simulator: Simulator, settings: ModelBased,
                  tau: int, identity: dict, state: LearningState | None = None,
-                 plan: Planner | None = None):
+                 plan: Planner | None = None, certify: Certifier | None = None):
         if plan is None:
             raise ValueError("the model-based learner needs a planner: pass "
                              "plan=ltlrl.verify.exact_plan (ltlrl.learn does)")
         self.spec, self.sim, self.settings, self.tau = spec, simulator, settings, int(tau)
-        self.plan = plan
+        self.plan, self.certify = plan, certify
         fields = learning_fields(settings)
         fields.pop("steps")
-        record = {**fields, "tau": self.tau, "learner": self.name,
+        record = {**fields, "tau": self.tau, "learner": self.name, "explore": "mdp/2",
                   "num_keys": spec.num_keys, "width": spec.width,
                   "labels": [int(x) for x in spec.labels], "num_states": spec.num_states,
                   **identity}
         nc = len(spec.choice_action)
         if state is None:
-            state = LearningState.fresh(spec.num_keys * spec.width, spec.num_labels,
+            state = LearningState.fresh(nc, spec.num_labels,
                                         seed_state(int(identity.get("seed", 0))), record)
+            state.q[:] = 1.0  # every choice unknown
             K = settings.max_outcomes
             phase = np.zeros(PH_SIZE, dtype=np.int64)
             phase[PH_CHANGED] = 1
             state.extra = {
-                "N": np.zeros(nc, dtype=np.int64),
                 "mreq": np.full(nc, settings.m, dtype=np.int64),
                 "out_s": np.zeros((nc, K), dtype=np.int64),
                 "out_l": np.zeros((nc, K), dtype=np.int64),
                 "out_n": np.zeros((nc, K), dtype=np.int64),
                 "n_out": np.zeros(nc, dtype=np.int64),
+                "live": np.ones(spec.num_states, dtype=np.int8),
                 "phase": phase,
                 "value": np.zeros(1),
                 "rows": np.zeros(spec.num_keys, dtype=np.int32),
+                "values": np.zeros(spec.num_keys),
+                # The last certificate round: lower, upper, its δ share, rounds done.
+                "cert": np.array([0.0, 1.0, 0.0, 0.0]),
             }
         else:
             missing = [k for k in _TABLES if k not in state.extra]
             state.require_compatible(record, ["it holds no model-based learner's sample "
                                               "tables"] if missing else [])
         self.state = state
-        # Qx is swept over every key whose (q, T) is reachable from (q0, F).
-        ks, kl, kq = np.meshgrid(np.arange(spec.num_states, dtype=np.int64),
-                                 np.arange(spec.num_labels, dtype=np.int64),
-                                 spec.reachable_qt.astype(np.int64), indexing="ij")
-        self._keys = (ks.ravel().copy(), kl.ravel().copy(), kq.ravel().copy())
-        self._widths = spec.row_widths()
+        self.budget = settings.budget(nc)
+        self.m2 = settings.top_up_samples(nc, spec.num_states)
+        #: The fixed sample counts a known choice can hold (the certificate's levels).
+        self.levels = settings.cert_levels(self.m2)
+        self._early: tuple[int, np.ndarray, float] | None = None
 
     # -- the loop's questions -------------------------------------------------------
     def run(self, stop_episode: int) -> int:
@@ -184,64 +211,123 @@ class ModelBasedLearner:
         return self.state.converged
 
     def greedy(self) -> np.ndarray:
-        """The last plan's rows (before the first plan: greedy on Qx, lowest on ties)."""
-        if self.state.extra["phase"][PH_ROUNDS] == 0:
-            return greedy_rows(self.state.q.reshape(-1, self.spec.width), self._widths)
-        return self.state.extra["rows"].copy()
+        """The last plan's rows; before the first plan (a run stopped early), a plan on
+        the samples so far (not recorded in the state: resuming is unaffected)."""
+        x = self.state.extra
+        if x["phase"][PH_ROUNDS] == 0:
+            if self._early is None or self._early[0] != self.state.steps:
+                st = self.state
+                estimate = estimate_model(self.spec, st.counts, x["out_s"], x["out_l"],
+                                          x["out_n"], x["n_out"], st.init_count)
+                rows, _, value = self.plan(estimate, self.spec)
+                self._early = (st.steps, np.asarray(rows, dtype=np.int32), float(value))
+            return self._early[1].copy()
+        return x["rows"].copy()
 
     def value(self) -> float:
         """U(x0): the last estimate's Pmax (0 before the first plan)."""
         return float(self.state.extra["value"][0])
 
+    def tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """(values, counts) per key and row entry for the run directory: at each key the
+        last plan reaches from x0 in the estimate, its entry holds the estimate's optimal
+        probability and the samples of its MDP choice (1 for an ε-jump); 0 elsewhere."""
+        spec, x = self.spec, self.state.extra
+        W = spec.width
+        q = np.zeros((spec.num_keys, W))
+        counts = np.zeros((spec.num_keys, W), dtype=np.int64)
+        if x["phase"][PH_ROUNDS] == 0:
+            return q, counts
+        rows = x["rows"]
+        _, reached = self._plan_choices(rows)
+        keys = np.nonzero(reached)[0]
+        u = rows[keys].astype(np.int64)
+        q[keys, u] = x["values"][keys]
+        s = spec.decode(keys)[0]
+        mdp = u < spec.state_actions[s]
+        n = np.ones(len(keys), dtype=np.int64)
+        n[mdp] = self.state.counts[spec.choice_ptr[s[mdp]] + u[mdp]]
+        counts[keys, u] = n
+        return q, counts
+
     # -- the two steps ----------------------------------------------------------------
     def _explore(self, stop_episode: int) -> int:
         st, spec, cfg, x = self.state, self.spec, self.settings, self.state.extra
-        e = spec.embedded
         return explore_episodes(
-            self.sim.data, spec.choice_ptr, spec.state_actions, e.qt_jump_ptr, e.qt_jump,
-            e.qt_next, e.qt_accepting, *self._keys, spec.num_labels,
-            spec.num_q * spec.num_frontiers, spec.width, spec.initial_qt,
-            st.q, st.counts, x["N"], x["mreq"], x["out_s"], x["out_l"], x["out_n"],
-            x["n_out"], st.init_count, st.rng, st.progress, x["phase"], x["value"],
-            st.curve_value, st.curve_reward, st.curve_accepting, st.curve_steps,
-            stop_episode, self.tau, cfg.step_budget, cfg.quiet_episodes, cfg.gamma_x, cfg.xcap,
-            cfg.xtol, cfg.solve_tol, cfg.solve_sweeps)
+            self.sim.data, spec.choice_ptr, spec.initial_state, st.q, st.counts, x["mreq"],
+            x["out_s"], x["out_l"], x["out_n"], x["n_out"], x["live"], st.init_count,
+            st.rng, st.progress, x["phase"], x["value"], st.curve_value, st.curve_reward,
+            st.curve_accepting, st.curve_steps, stop_episode, self.tau, self.budget,
+            cfg.gamma_x, cfg.xcap, cfg.xtol, int(cfg.sweep_gap * len(st.counts)))
 
     def _plan_round(self) -> None:
         """Plan on the estimate, then escalate, top up or finish (module docstring)."""
         st, spec, cfg, x = self.state, self.spec, self.settings, self.state.extra
-        phase, N, mreq = x["phase"], x["N"], x["mreq"]
+        phase, N, mreq = x["phase"], st.counts, x["mreq"]
         estimate = estimate_model(spec, N, x["out_s"], x["out_l"], x["out_n"], x["n_out"],
                                   st.init_count)
-        rows, value = self.plan(estimate, spec)
+        rows, values, value = self.plan(estimate, spec)
         rows = np.asarray(rows, dtype=np.int32)
-        if rows.shape != (spec.num_keys,):
-            raise ValueError(f"the planner returned {rows.shape} rows, not "
-                             f"({spec.num_keys},)")
+        if rows.shape != (spec.num_keys,) or np.shape(values) != (spec.num_keys,):
+            raise ValueError(f"the planner returned {rows.shape} rows and "
+                             f"{np.shape(values)} values, not ({spec.num_keys},)")
         x["rows"][:] = rows
+        x["values"][:] = values
         x["value"][0] = float(value)
         phase[PH_ROUNDS] += 1
-        out_of_budget = (int(st.progress[P_STEPS]) >= cfg.step_budget
+        out_of_budget = (int(st.progress[P_STEPS]) >= self.budget
                          or phase[PH_ROUNDS] >= cfg.max_rounds)
         explore_again = False
         if cfg.escalate and not phase[PH_ESCALATED] and value < ESCALATE_BELOW:
             phase[PH_ESCALATED] = 1
-            np.maximum(mreq, cfg.m2, out=mreq)
+            np.maximum(mreq, self.m2, out=mreq)
             explore_again = not out_of_budget
         if not explore_again:
-            short = self._plan_choices(rows) & (N < cfg.m2)
+            used = self._plan_choices(rows)[0]
+            if cfg.top_up == "states":  # every choice of a state the plan passes
+                used = self._states_of(used)
+            short = used & (N < self.m2)
             if short.any() and not out_of_budget:
-                mreq[short] = np.maximum(mreq[short], cfg.m2)
+                mreq[short] = np.maximum(mreq[short], self.m2)
                 explore_again = True
-        if explore_again:
-            phase[PH_QUIET], phase[PH_CHANGED], phase[PH_SOLVED] = 0, 1, 0
-            phase[PH_DONE] = 0
+        if not explore_again and not out_of_budget:
+            explore_again = self._certificate_round(rows)
+        if explore_again:  # sweep before the next episode
+            phase[PH_CHANGED], phase[PH_DONE], phase[PH_IDLE] = 1, 0, 1
         else:
             phase[PH_FINISHED] = 1
             st.progress[P_CONVERGED] = 1
 
-    def _plan_choices(self, rows: np.ndarray) -> np.ndarray:
-        """Whether each MDP choice is used by ``rows`` from x0 in the estimate."""
+    def _certificate_round(self, rows: np.ndarray) -> bool:
+        """Certify the plan (step 5 of the module docstring); True to explore again with
+        the samples of the plan's states doubled."""
+        cfg, x = self.settings, self.state.extra
+        if self.certify is None or cfg.gap is None:
+            return False
+        r = int(x["cert"][3])
+        lower, upper = self.certify(self.spec, self.state, self.levels, rows, cfg.p_min,
+                                    cfg.cert_delta(r))
+        x["cert"][:] = (lower, upper, cfg.cert_delta(r), r + 1)
+        if upper - lower <= cfg.gap or r + 1 >= cfg.cert_rounds or (
+                cfg.certify_target is not None and lower >= cfg.certify_target):
+            return False
+        level = self.m2 << (r + 1)
+        want = self._states_of(self._plan_choices(rows)[0]) & (self.state.counts < level)
+        need = int((level - self.state.counts[want]).sum())
+        if not want.any() or self.state.steps + 2 * need > self.budget:
+            return False  # (twice the draws needed: room to walk between them)
+        x["mreq"][want] = np.maximum(x["mreq"][want], level)
+        return True
+
+    def _states_of(self, used: np.ndarray) -> np.ndarray:
+        """Every choice of a state owning some ``used`` choice."""
+        spec = self.spec
+        owner = np.repeat(np.arange(spec.num_states), np.diff(spec.choice_ptr))
+        return (np.bincount(owner, weights=used, minlength=spec.num_states) > 0)[owner]
+
+    def _plan_choices(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Whether each MDP choice is used by ``rows`` from x0 in the estimate, and
+        whether each key is reached."""
         spec, x = self.spec, self.state.extra
         seen = label_counts(spec, x["out_s"], x["out_l"], x["out_n"], x["n_out"],
                             self.state.init_count) > 0
@@ -256,4 +342,4 @@ class ModelBasedLearner:
         return plan_choices(rows, seen, spec.choice_ptr, spec.state_actions, e.qt_jump_ptr,
                             e.qt_jump, e.qt_next, spec.num_labels,
                             spec.num_q * spec.num_frontiers, s0, start, spec.initial_qt,
-                            x["N"], x["out_s"], x["n_out"])
+                            self.state.counts, x["out_s"], x["n_out"])

@@ -42,7 +42,7 @@ class QLearner:
 
     def __init__(self, spec: LearnerSpec, simulator: Simulator, settings: QLearning,
                  tau: int, identity: dict, state: LearningState | None = None,
-                 plan: object = None):
+                 plan: object = None, certify: object = None):
         self.spec, self.sim, self.settings, self.tau = spec, simulator, settings, int(tau)
         self.eps = as_epsilon(settings.epsilon)
         self.alp = as_alpha(settings.alpha)
@@ -85,6 +85,11 @@ class QLearner:
     def greedy(self) -> np.ndarray:
         """The greedy row entry of every key (lowest on ties)."""
         return greedy_rows(self.state.q.reshape(-1, self.spec.width), self._widths)
+
+    def tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """(Q, visit counts) as (num_keys, width) tables."""
+        W = self.spec.width
+        return self.state.q.reshape(-1, W), self.state.counts.reshape(-1, W)
 
     def value(self) -> float:
         """U(x0) after the last episode (0 before the first)."""

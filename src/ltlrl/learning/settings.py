@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ltlrl.errors import SettingsError, UnknownSettingError
+from ltlrl.learning.confidence import support_samples
 from ltlrl.learning.schedules import as_alpha, as_epsilon
 from ltlrl.product import PAPER_GAMMA_F, PAPER_R_F
 
@@ -46,6 +47,10 @@ def _number_or_text(text: str) -> float | str:
 
 def _optional_int(text: str) -> int | None:
     return None if text.lower() in ("none", "model") else int(text)
+
+
+def _optional_float(text: str) -> float | None:
+    return None if text.lower() == "none" else float(text)
 
 
 @dataclass(frozen=True)
@@ -159,44 +164,98 @@ class ModelBased(Loop):
     Its own stop (``converged``) ends a run; the loop's ``episodes`` budget is only a cap.
     """
 
-    m: int = setting(50, "samples of an MDP choice before it counts as known (first "
+    m: int = setting(200, "samples of an MDP choice before it counts as known (first "
                      "exploration)", symbol="m", learning=True)
-    m2: int = setting(200, "samples of each choice the plan uses (top-up), and of every "
-                      "choice after an escalation", symbol="m2", learning=True)
+    m2: int | None = setting(None, "samples of each choice the plan uses (top-up), and of "
+                             "every choice after an escalation (default: what a "
+                             "certificate at p_min and δ needs, at least 1000)", symbol="m2",
+                             learning=True, flag_type=_optional_int)
+    p_min: float = setting(0.01, "assumed lower bound on every non-zero transition and "
+                           "label probability (the certificate's assumption)",
+                           symbol="p_min", learning=True)
+    delta: float = setting(0.05, "the certificate holds with probability at least 1 - δ",
+                           symbol="δ", learning=True)
+    gap: float | None = setting(0.01, "certificate rounds: stop once the certified lower "
+                                "bound of the plan is within this of the upper bound on "
+                                "Pmax, else double the samples of the plan's states "
+                                "('none': one certificate at the end, no rounds)",
+                                learning=True, flag_type=_optional_float)
+    cert_rounds: int = setting(4, "at most this many certificate rounds", learning=True)
+    certify_target: float | None = setting(None, "also stop once the certified lower "
+                                           "bound reaches this", learning=True,
+                                           flag_type=_optional_float)
     escalate: bool = setting(True, "once, if the estimate's Pmax is below 1, require m2 "
                              "samples of every choice and explore again", learning=True)
-    xcap: int = setting(3, "Gauss-Seidel sweeps of Qx before an episode that follows a "
-                        "choice becoming known", learning=True)
+    top_up: str = setting("states", "what the top-up tops up: the plan's choices "
+                          "('choices') or every choice of the states the plan passes "
+                          "('states')", learning=True, choices=("choices", "states"))
+    xcap: int = setting(1, "Gauss-Seidel sweeps of the exploration table X before an "
+                        "episode that follows a choice becoming known", learning=True)
     xtol: float = setting(1e-6, "those sweeps stop early once no entry moves by more",
                           learning=True)
-    quiet_episodes: int = setting(30, "episodes in a row without an unknown choice that end an "
-                         "exploration phase (after a full solve of Qx)", learning=True)
-    solve_tol: float = setting(1e-9, "a full solve of Qx sweeps until no entry moves by "
-                               "more", learning=True)
-    solve_sweeps: int = setting(5000, "at most this many sweeps in a full solve",
-                                learning=True)
-    gamma_x: float = setting(0.95, "discount of the exploration table Qx", symbol="γ_x",
+    sweep_gap: float = setting(1.0, "those sweeps wait for this many steps per MDP choice "
+                               "since the last ones (unless an episode found nothing "
+                               "unknown)", learning=True)
+    gamma_x: float = setting(0.95, "discount of the exploration table X", symbol="γ_x",
                              learning=True)
     max_rounds: int = setting(20, "at most this many plan rounds", learning=True)
     max_outcomes: int = setting(64, "distinct outcomes (s', l') stored per choice",
                                 learning=True)
     steps: int | None = setting(None, "episode length τ (default: the model's horizon)",
                                 symbol="τ", learning=True, flag_type=_optional_int)
-    step_budget: int = setting(5_000_000, "total simulator steps of a run; the phase "
-                               "running when it is spent ends with a last plan",
-                               learning=True)
+    step_budget: int | None = setting(None, "total simulator steps of a run (default: "
+                                      "2,000 per MDP choice, at least 5,000,000); the "
+                                      "phase running when it is spent ends with a last plan",
+                                      learning=True, flag_type=_optional_int)
+
+    def cert_delta(self, r: int) -> float:
+        """The confidence share of certificate round r (δ / 2^(r+1): all rounds together
+        fail with probability at most δ); δ itself without rounds."""
+        return self.delta if self.gap is None else self.delta / 2 ** (r + 1)
+
+    def cert_levels(self, m2: int) -> tuple[int, ...]:
+        """The fixed sample counts a known choice can hold: m, m2 and, with rounds,
+        m2 doubled once per further round."""
+        if self.gap is None:
+            return (self.m, m2)
+        return (self.m,) + tuple(m2 << r for r in range(self.cert_rounds))
+
+    def top_up_samples(self, num_choices: int, num_states: int) -> int:
+        """m2 for a model of this size: the samples per choice that let every
+        certificate round (:mod:`ltlrl.certificate`) vouch for a choice's support at p_min
+        and the round's share of δ, at least 1000 and m (unless m2 is given)."""
+        if self.m2 is not None:
+            return self.m2
+        levels = len(self.cert_levels(1))
+        last = self.cert_delta(self.cert_rounds - 1)
+        need = support_samples(self.p_min, last / (2 * num_choices * levels) / 2, num_states)
+        return max(self.m, 1000, need)
+
+    def budget(self, num_choices: int) -> int:
+        """The run's step budget for a model with ``num_choices`` MDP choices."""
+        if self.step_budget is not None:
+            return self.step_budget
+        return max(5_000_000, 2_000 * num_choices)
 
     def validate(self) -> None:
         super().validate()
-        if self.m < 1 or self.m2 < self.m:
+        if self.m < 1 or (self.m2 is not None and self.m2 < self.m):
             raise SettingsError(f"need 1 <= m <= m2, not m={self.m}, m2={self.m2}")
-        if self.xcap < 0 or self.solve_sweeps < 1 or self.quiet_episodes < 1:
-            raise SettingsError("need xcap >= 0, solve_sweeps >= 1 and quiet_episodes >= 1")
-        if not (self.xtol >= 0.0 and self.solve_tol >= 0.0):
-            raise SettingsError("need xtol >= 0 and solve_tol >= 0")
+        if self.gap is not None and not 0.0 <= self.gap < 1.0:
+            raise SettingsError(f"need 0 <= gap < 1, not {self.gap}")
+        if self.cert_rounds < 1:
+            raise SettingsError(f"need cert_rounds >= 1, not {self.cert_rounds}")
+        if self.certify_target is not None and not 0.0 < self.certify_target <= 1.0:
+            raise SettingsError(f"need 0 < certify_target <= 1, not {self.certify_target}")
+        if not (0.0 < self.p_min < 1.0 and 0.0 < self.delta < 1.0):
+            raise SettingsError(f"need 0 < p_min < 1 and 0 < δ < 1, not p_min={self.p_min}, "
+                             f"δ={self.delta}")
+        if self.xcap < 0 or not self.xtol >= 0.0:
+            raise SettingsError("need xcap >= 0 and xtol >= 0")
         if not 0.0 < self.gamma_x < 1.0:
             raise SettingsError(f"need 0 < γ_x < 1, not {self.gamma_x}")
-        if self.max_rounds < 1 or self.max_outcomes < 1 or self.step_budget < 1:
+        if (self.max_rounds < 1 or self.max_outcomes < 1
+                or (self.step_budget is not None and self.step_budget < 1)):
             raise SettingsError("need max_rounds, max_outcomes and step_budget >= 1")
         if self.steps is not None and self.steps < 1:
             raise SettingsError(f"the episode length τ (steps) must be at least 1, not "
