@@ -67,6 +67,11 @@ def test_reward_density_and_scalability_smoke(tmp_path):
     assert "| 15 × 15 | 225 (225) |" in res["markdown"]
     assert 0.0 <= row["p_violated"] <= 1.0 and 0.0 <= row["p_loop"] <= 1.0
     assert row["discounted_optimum_probability"] == 1.0
+    # The model-based row: learned without verification, scored exactly, certified.
+    mb = row["model_based"]
+    assert mb["probability"] >= 0.99 * row["pmax"]
+    assert mb["lower_bound"] == 1.0 == mb["upper_bound"] and mb["stop_reason"] == "converged"
+    assert "certified P >=" in res["markdown"]
 
 
 def test_office_policy_avoids_s6(tmp_path):

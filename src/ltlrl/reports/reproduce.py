@@ -414,6 +414,17 @@ def scalability_side(side: int, seed: int = 0, episodes: int = 20_000) -> dict:
            "best_probability": best, "stop_reason": res.stop_reason,
            "discounted_optimum_probability": optimum, "p_obs_cell": p_obs,
            "p_violated": p_sink, "p_loop": p_loop}
+    # The default learner beside it: online from the start state, the model a simulator
+    # only; its policy scored exactly afterwards, its certificate from its own samples.
+    from ltlrl.verify import policy_probability_of_rows
+
+    mb = learn(model, aut, "model-based", seed=seed, verify=False, steps=tau)
+    cert = mb.certificate or {}
+    row["model_based"] = {
+        "steps": mb.steps, "seconds": mb.seconds, "stop_reason": mb.stop_reason,
+        "probability": policy_probability_of_rows(mb.spec, res.product, mb.policy),
+        "lower_bound": cert.get("lower_bound"), "upper_bound": cert.get("upper_bound"),
+        "certificate_seconds": cert.get("seconds")}
     line = (f"| {side} × {side} | {model.num_states} ({paper[0] if paper else '–'}) | "
               f"{res.product.num_states} | {res.pmax:.4g} | {paper[1] if paper else '–'} | "
               f"{tau} | {res.episodes} | {res.steps:,} | {res.seconds:.2f} | {best:.4g} | "
@@ -451,6 +462,20 @@ def scalability_report(parts: list[dict], seed: int, episodes: int) -> dict:
           "| P(Obs cell) | P(violated) | P(loop) |",
           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
     md += [p["line"] for p in parts]
+    md += ["", "The default learner (`--recipe model-based`) on the same maps, online from "
+           "the start state with the model as a simulator only (no verification), its "
+           "returned policy scored exactly afterwards; the certificate is its own, from "
+           "its samples alone (confidence 0.95, every non-zero probability assumed >= "
+           "0.01; ltlrl.certificate).", "",
+           "| grid | Pmax | steps | seconds | exact P of its policy | certified P >= "
+           "| certified Pmax <= | stop |", "|---|---:|---:|---:|---:|---:|---:|---|"]
+    for r in rows:
+        m = r["model_based"]
+        md.append(f"| {r['side']} × {r['side']} | {r['pmax']:.4g} | {m['steps']:,} | "
+                  f"{m['seconds']:.2f} | {m['probability']:.4g} | "
+                  f"{'–' if m['lower_bound'] is None else format(m['lower_bound'], '.4g')} | "
+                  f"{'–' if m['upper_bound'] is None else format(m['upper_bound'], '.4g')} | "
+                  f"{m['stop_reason']} |")
     if any(r["best_probability"] < 0.99 * r["pmax"] for r in rows):
         md += ["", "Where the learned policy falls short, the objective is not to blame: its "
                "exact optimum satisfies the task with the probability shown. Either the "
