@@ -59,7 +59,8 @@ def test_recipe_is_the_model_based_settings():
     assert (r.m, r.m2, r.p_min, r.delta, r.gap, r.cert_rounds, r.escalate, r.top_up, r.xcap,
             r.sweep_gap, r.gamma_x, r.max_rounds, r.steps, r.step_budget) == (
         200, None, 0.01, 0.05, 0.01, 4, True, "states", 1, 1.0, 0.95, 20, None, None)
-    assert r.budget(10) == 5_000_000 and r.budget(10_000) == 20_000_000
+    assert r.budget(10, 5) == 5_000_000
+    assert r.budget(10_000, 2_000) == 2 * r.top_up_samples(10_000, 2_000) * 10_000
     assert r.target is None and r.check_every == 0
     with pytest.raises(ValueError, match="m <= m2"):
         ltlrl.learning.resolve("model-based", m=2000, m2=1000)
@@ -82,7 +83,8 @@ def test_reaches_pmax_on_every_bundled_example_without_verification(name):
     assert pmax == pytest.approx(1.0, abs=1e-9)
     assert p >= 0.99 * pmax
     assert r.state.extra["phase"][PH_ROUNDS] >= 1
-    assert r.steps <= RECIPES["model-based"].budget(model.num_choices) + model.horizon
+    assert r.steps <= (RECIPES["model-based"].budget(model.num_choices, model.num_states)
+                       + model.horizon)
 
 
 @pytest.mark.parametrize("name", ["example1.json", "case1.toml"])

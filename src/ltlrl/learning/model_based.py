@@ -184,7 +184,7 @@ class ModelBasedLearner:
             state.require_compatible(record, ["it holds no model-based learner's sample "
                                               "tables"] if missing else [])
         self.state = state
-        self.budget = settings.budget(nc)
+        self.budget = settings.budget(nc, spec.num_states)
         self.m2 = settings.top_up_samples(nc, spec.num_states)
         #: The fixed sample counts a known choice can hold (the certificate's levels).
         self.levels = settings.cert_levels(self.m2)

@@ -204,7 +204,7 @@ class ModelBased(Loop):
     steps: int | None = setting(None, "episode length τ (default: the model's horizon)",
                                 symbol="τ", learning=True, flag_type=_optional_int)
     step_budget: int | None = setting(None, "total simulator steps of a run (default: "
-                                      "2,000 per MDP choice, at least 5,000,000); the "
+                                      "twice m2 per MDP choice, at least 5,000,000); the "
                                       "phase running when it is spent ends with a last plan",
                                       learning=True, flag_type=_optional_int)
 
@@ -231,11 +231,12 @@ class ModelBased(Loop):
         need = support_samples(self.p_min, last / (2 * num_choices * levels) / 2, num_states)
         return max(self.m, 1000, need)
 
-    def budget(self, num_choices: int) -> int:
-        """The run's step budget for a model with ``num_choices`` MDP choices."""
+    def budget(self, num_choices: int, num_states: int) -> int:
+        """The run's step budget for a model with ``num_choices`` MDP choices and
+        ``num_states`` states."""
         if self.step_budget is not None:
             return self.step_budget
-        return max(5_000_000, 2_000 * num_choices)
+        return max(5_000_000, 2 * self.top_up_samples(num_choices, num_states) * num_choices)
 
     def validate(self) -> None:
         super().validate()
