@@ -612,10 +612,10 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
                     "one recorded in result.json)")
     pl.add_argument("--steps", type=int, default=25, help="trajectory length (default 25)")
     pl.add_argument("--seed", type=int, default=0)
-    pl.add_argument("--exact", action=argparse.BooleanOptionalAction, default=True,
+    pl.add_argument("--exact", action=argparse.BooleanOptionalAction, default=None,
                     help="the exact panels: Pmax and the learned policy's probability per "
-                    "start cell (default; --no-exact skips the exact analysis, most of the "
-                    "time on a big grid)")
+                    "start cell (default: up to 20,000 states; --no-exact skips the exact "
+                    "analysis, most of the time on a big grid)")
     pl.add_argument("--quiet", action="store_true",
                     help="no progress line on stderr (there is none when it is not a terminal)")
     pl.set_defaults(func=_cmd_plot)

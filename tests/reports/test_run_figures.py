@@ -189,3 +189,23 @@ def test_plot_marks_unlearned_cells_and_caps_the_image(tmp_path, capsys, monkeyp
     svg = (figures / "values.svg").read_text()
     assert "exact Pmax per start cell" not in svg and "learned U per start cell" in svg
     capsys.readouterr()
+
+
+def test_plot_leaves_the_exact_panels_out_by_default_only_on_big_grids(tmp_path, capsys,
+                                                                        monkeypatch):
+    import matplotlib
+
+    from ltlrl.reports import run_figures
+
+    monkeypatch.setitem(matplotlib.rcParams, "svg.fonttype", "none")  # titles as text
+    run = tmp_path / "run"
+    assert main(["learn", str(_refined(tmp_path, 2)), "--recipe", "paper", "--episodes",
+                 "10", "--no-verify", "--out", str(run), "--quiet"]) == 0
+    assert main(["plot", str(run)]) == 0  # 100 states: drawn
+    assert "exact Pmax per start cell" in (run / "figures" / "values.svg").read_text()
+    monkeypatch.setattr(run_figures, "EXACT_PANELS_UP_TO", 50)  # as if it were big
+    assert main(["plot", str(run)]) == 0
+    assert "exact Pmax per start cell" not in (run / "figures" / "values.svg").read_text()
+    assert main(["plot", str(run), "--exact"]) == 0  # asked for: drawn anyway
+    assert "exact Pmax per start cell" in (run / "figures" / "values.svg").read_text()
+    capsys.readouterr()

@@ -96,15 +96,22 @@ def start_cell_probabilities(model, product, choice) -> np.ndarray:
     return out
 
 
+#: ``exact=None`` draws the exact panels up to this many MDP states (100 x 100 takes a few
+#: seconds; 300 x 300 about a minute of exact analysis).
+EXACT_PANELS_UP_TO = 20_000
+
+
 def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int = 25,
-             seed: int = 0, exact: bool = True, status=None) -> list[Path]:
+             seed: int = 0, exact: bool | None = None, status=None) -> list[Path]:
     """Heat maps (exact Pmax and learned U per start cell, greedy policy arrows), a
     ``steps``-step trajectory of the greedy policy, the learning curve and the automaton
     (DOT), written to ``run_dir/figures/``. Returns the files written.
 
     ``exact=False`` leaves out the two exact panels (Pmax and the learned policy's
     probability per start cell): on a big grid the exact analysis is most of the time
-    (about a minute at 300 x 300; the drawing takes seconds). ``status`` (a
+    (about a minute at 300 x 300; the drawing takes seconds). ``exact=None`` (the
+    default) draws them up to :data:`EXACT_PANELS_UP_TO` MDP states and says so on the
+    status line when it leaves them out. ``status`` (a
     :class:`ltlrl.progress.Status`) is told each phase."""
     from ltlrl.progress import Status
 
@@ -158,6 +165,11 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
     # the learned policy from each.
     from ltlrl.analysis import max_probability_product
 
+    if exact is None:
+        exact = model.num_states <= EXACT_PANELS_UP_TO
+        if not exact:
+            status.phase(f"exact panels left out on {model.num_states:,} states "
+                        "(--exact draws them: about a minute of exact analysis at 300 x 300)")
     if exact:
         status.phase(f"building the product ({model.num_states:,} states x "
                      f"{aut.num_states} automaton states)")
