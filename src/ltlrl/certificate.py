@@ -32,7 +32,10 @@ The argument
    δ / (2 C |levels|) each), δ/2 over the S label distributions (δ_d = δ / (2 S) for
    each, of which a count n gets δ_d / (n (n + 1)): the shares over all n sum to δ_d). With
    probability >= 1 - δ every certified support is exact and every interval holds: the
-   *good event*. Everything below is exact on it.
+   *good event*. It is a statement about the fixed draw sequences (the first n recorded
+   draws of each distribution, for every level or count n), made before anything is
+   drawn, so it covers every certificate computed from the same tables at once: the
+   learner's certificate rounds spend no extra δ. Everything below is exact on it.
 5. *Lower bound.* On the product (of the estimate, whose graph equals the true one where
    certified), a product choice is *unknown* if its MDP choice or the labels of one of its
    successor states are not certified. In the chain the policy induces from x0, unknown

@@ -11,7 +11,6 @@ the true model, so :func:`learn` passes it with ``verify=False`` too).
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import numpy as np
@@ -89,15 +88,12 @@ def certify_plan(spec: LearnerSpec, state, levels: tuple, rows: np.ndarray, p_mi
 
 
 def certify_learned(result: LearningResult):
-    """The certificate of a model-based learner's policy from its own samples: that of its
-    last certificate round (at that round's share of δ), or one at δ. Its ``delta`` is
-    the settings' δ, the confidence of all rounds together."""
+    """The certificate of a model-based learner's policy from its own samples, at its
+    settings' p_min and δ (one good event covers every round: :mod:`ltlrl.certificate`)."""
     from ltlrl.certificate import certify_samples, learner_samples
 
     cfg = result.settings
     nc, S = len(result.spec.choice_action), result.spec.num_states
     levels = cfg.cert_levels(cfg.top_up_samples(nc, S))
-    rounds = int(result.state.extra["cert"][3])
-    cert = certify_samples(result.spec, learner_samples(result.state, levels), result.policy,
-                           p_min=cfg.p_min, delta=cfg.cert_delta(max(rounds - 1, 0)))
-    return dataclasses.replace(cert, delta=cfg.delta)
+    return certify_samples(result.spec, learner_samples(result.state, levels), result.policy,
+                           p_min=cfg.p_min, delta=cfg.delta)

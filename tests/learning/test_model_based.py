@@ -64,13 +64,12 @@ def test_recipe_is_the_model_based_settings():
     assert r.target is None and r.check_every == 0
     with pytest.raises(ValueError, match="m <= m2"):
         ltlrl.learning.resolve("model-based", m=2000, m2=1000)
-    # m2 by default: what the last certificate round needs to vouch for a support.
+    # m2 by default: what a certificate needs to vouch for a support.
     m2 = r.top_up_samples(100, 50)
     levels = r.cert_levels(m2)
     assert levels == (200, m2, 2 * m2, 4 * m2, 8 * m2)
-    share = r.cert_delta(3) / (2 * 100 * len(levels)) / 2
-    assert 50 ** 0 * min(100, 50) * 0.99 ** m2 <= share < 50 * 0.99 ** (m2 - 1)
-    assert sum(r.cert_delta(i) for i in range(r.cert_rounds)) <= r.delta
+    share = r.delta / (2 * 100 * len(levels)) / 2
+    assert min(100, 50) * 0.99 ** m2 <= share < min(100, 50) * 0.99 ** (m2 - 1)
 
 
 @pytest.mark.parametrize("name", BUNDLED)

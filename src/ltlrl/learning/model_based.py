@@ -25,8 +25,9 @@ first mreq[c] recorded draws (what :mod:`ltlrl.certificate` needs).
    (:func:`~.model_based_kernel.plan_choices`; ``top_up="choices"``: the plan's choices
    only) with fewer than m2 samples gets mreq = m2, back to 1.
 5. **Certify** (with an injected certifier and ``gap``): certificate round r bounds the
-   plan's probability from below and Pmax from above at confidence share δ / 2^(r+1)
-   (:mod:`ltlrl.certificate`); unless the bounds are within ``gap``, the lower bound
+   plan's probability from below and Pmax from above at confidence δ
+   (:mod:`ltlrl.certificate`; its good event is fixed before any sample is drawn, so it
+   covers every round at once); unless the bounds are within ``gap``, the lower bound
    reached ``certify_target``, ``cert_rounds`` rounds are done or the step budget has no
    room for twice the draws, the choices of the plan's states get mreq = m2 · 2^(r+1),
    back to 1.
@@ -176,7 +177,7 @@ class ModelBasedLearner:
                 "value": np.zeros(1),
                 "rows": np.zeros(spec.num_keys, dtype=np.int32),
                 "values": np.zeros(spec.num_keys),
-                # The last certificate round: lower, upper, its δ share, rounds done.
+                # The last certificate round: lower, upper, its δ, rounds done.
                 "cert": np.array([0.0, 1.0, 0.0, 0.0]),
             }
         else:
@@ -306,8 +307,8 @@ class ModelBasedLearner:
             return False
         r = int(x["cert"][3])
         lower, upper = self.certify(self.spec, self.state, self.levels, rows, cfg.p_min,
-                                    cfg.cert_delta(r))
-        x["cert"][:] = (lower, upper, cfg.cert_delta(r), r + 1)
+                                    cfg.delta)
+        x["cert"][:] = (lower, upper, cfg.delta, r + 1)
         if upper - lower <= cfg.gap or r + 1 >= cfg.cert_rounds or (
                 cfg.certify_target is not None and lower >= cfg.certify_target):
             return False

@@ -208,11 +208,6 @@ class ModelBased(Loop):
                                       "phase running when it is spent ends with a last plan",
                                       learning=True, flag_type=_optional_int)
 
-    def cert_delta(self, r: int) -> float:
-        """The confidence share of certificate round r (δ / 2^(r+1): all rounds together
-        fail with probability at most δ); δ itself without rounds."""
-        return self.delta if self.gap is None else self.delta / 2 ** (r + 1)
-
     def cert_levels(self, m2: int) -> tuple[int, ...]:
         """The fixed sample counts a known choice can hold: m, m2 and, with rounds,
         m2 doubled once per further round."""
@@ -221,14 +216,14 @@ class ModelBased(Loop):
         return (self.m,) + tuple(m2 << r for r in range(self.cert_rounds))
 
     def top_up_samples(self, num_choices: int, num_states: int) -> int:
-        """m2 for a model of this size: the samples per choice that let every
-        certificate round (:mod:`ltlrl.certificate`) vouch for a choice's support at p_min
-        and the round's share of δ, at least 1000 and m (unless m2 is given)."""
+        """m2 for a model of this size: the samples per choice that let a certificate
+        (:mod:`ltlrl.certificate`) vouch for a choice's support at p_min and δ (its share
+        δ / (2 C · levels) / 2), at least 1000 and m (unless m2 is given)."""
         if self.m2 is not None:
             return self.m2
         levels = len(self.cert_levels(1))
-        last = self.cert_delta(self.cert_rounds - 1)
-        need = support_samples(self.p_min, last / (2 * num_choices * levels) / 2, num_states)
+        need = support_samples(self.p_min, self.delta / (2 * num_choices * levels) / 2,
+                               num_states)
         return max(self.m, 1000, need)
 
     def budget(self, num_choices: int, num_states: int) -> int:
