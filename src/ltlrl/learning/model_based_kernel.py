@@ -238,8 +238,9 @@ def explore_episodes(sim, choice_ptr, s0, X, N, mreq, out_s, out_l, out_n, n_out
                     out_l[c, m] = li2
                     out_n[c, m] = 1
                     n_out[c] = m + 1
-            X[c] = _backup(V, c, N, mreq, out_s, out_n, n_out, gx)
-            V[s] = _state_max(X, choice_ptr, s)
+            if N[c] >= mreq[c]:  # (an unknown choice's X is 1 already, and V(s) too)
+                X[c] = _backup(V, c, N, mreq, out_s, out_n, n_out, gx)
+                V[s] = _state_max(X, choice_ptr, s)
             s = s2
         store(st, rs)
         e += 1
