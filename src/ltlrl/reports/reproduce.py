@@ -462,6 +462,15 @@ def scalability_report(parts: list[dict], seed: int, episodes: int) -> dict:
           "| P(Obs cell) | P(violated) | P(loop) |",
           "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
     md += [p["line"] for p in parts]
+    if any(r["best_probability"] < 0.99 * r["pmax"] for r in rows):
+        md += ["", "Where the learned policy falls short, the objective is not to blame: its "
+               "exact optimum satisfies the task with the probability shown. Either the "
+               "policy takes routes next to cells that may carry Obs, where a sideways slip "
+               "risks the task a little on every round (over an infinite run that makes the "
+               "probability 0; the Q-values of the safe and the risky route differ by about "
+               "that small risk, less than the estimation noise after this budget), or, on "
+               "the larger maps, the value of the far bases has not propagated back yet and "
+               "the greedy policy circles without reaching them."]
     md += ["", "The default learner (`--recipe model-based`) on the same maps, online from "
            "the start state with the model as a simulator only (no verification), its "
            "returned policy scored exactly afterwards; the certificate is its own, from "
@@ -476,15 +485,6 @@ def scalability_report(parts: list[dict], seed: int, episodes: int) -> dict:
                   f"{'–' if m['lower_bound'] is None else format(m['lower_bound'], '.4g')} | "
                   f"{'–' if m['upper_bound'] is None else format(m['upper_bound'], '.4g')} | "
                   f"{m['stop_reason']} |")
-    if any(r["best_probability"] < 0.99 * r["pmax"] for r in rows):
-        md += ["", "Where the learned policy falls short, the objective is not to blame: its "
-               "exact optimum satisfies the task with the probability shown. Either the "
-               "policy takes routes next to cells that may carry Obs, where a sideways slip "
-               "risks the task a little on every round (over an infinite run that makes the "
-               "probability 0; the Q-values of the safe and the risky route differ by about "
-               "that small risk, less than the estimation noise after this budget), or, on "
-               "the larger maps, the value of the far bases has not propagated back yet and "
-               "the greedy policy circles without reaching them."]
     md.append("")
     return {"markdown": "\n".join(md), "rows": rows, "curves": curves}
 
