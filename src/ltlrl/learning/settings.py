@@ -262,7 +262,8 @@ class ModelBased(Loop):
 #: with the paper's reward scheme; ``paper`` Algorithm 2 as published;
 #: ``zeta-reach`` Mungojerrie's default learner (Hahn et al., TACAS 2019); ``kc`` the
 #: K-counter learner of Shao & Kwiatkowska (IJCAI 2023); ``model-based`` the model-based
-#: learner (its own stop ends it: no target, no checkpoints, a large episode cap).
+#: learner (its own stop ends it: no target, no checkpoints, a large episode cap) and
+#: ``model-based-light`` the same with m2 = 1000 and no certificate rounds.
 RECIPES: dict[str, Loop] = {
     "robust": QLearning(),
     "paper": QLearning(r_f=PAPER_R_F, gamma_f=PAPER_GAMMA_F, epsilon="inverse", alpha="inverse",
@@ -278,6 +279,9 @@ RECIPES: dict[str, Loop] = {
                     epsilon=0.1, alpha=0.1, counterfactual=True, steps=300,
                     reset_on_accept=True, episodes=10_000, target=None),
     "model-based": ModelBased(episodes=500_000, check_every=0, target=None),
+    # Fewer samples, no certificate rounds: a certificate only where 1000 samples allow.
+    "model-based-light": ModelBased(episodes=500_000, check_every=0, target=None, m2=1000,
+                                    gap=None),
 }
 
 
