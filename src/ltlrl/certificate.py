@@ -324,14 +324,9 @@ def _lower_bound(product: EPMDP, policy: np.ndarray, unknown: np.ndarray, lo: np
     idx = np.repeat(tp[c] - ptr[:-1], counts) + np.arange(ptr[-1])
     nxt = product.trans_next[idx].astype(np.int64)
     g = csr_matrix((np.ones(len(nxt), dtype=np.int8), nxt, ptr), shape=(n, n))
-    # States the policy visits from x0.
-    root = csr_matrix((np.ones(len(product.init_states), dtype=np.int8),
-                       product.init_states, [0, len(product.init_states)]), shape=(1, n))
-    g2 = vstack([g, root]).tocsr()
-    g2 = csr_matrix((g2.data, g2.indices, g2.indptr), shape=(n + 1, n + 1))
-    order = breadth_first_order(g2, n, directed=True, return_predecessors=False)
-    seen = np.zeros(n, dtype=bool)
-    seen[order[order < n]] = True
+    seen = np.zeros(n, dtype=bool)  # the states the policy visits from x0
+    seen[product.init_states] = True
+    seen = _reachable(g, seen)
     _, scc = connected_components(g, directed=True, connection="strong")
     src = np.repeat(np.arange(n), counts)
     leaves = scc[src] != scc[nxt]
@@ -347,26 +342,25 @@ def _lower_bound(product: EPMDP, policy: np.ndarray, unknown: np.ndarray, lo: np
     good = (bottom & ((marks & full) == full) & ~stuck_comp)[scc]
     bad = (bottom & ~((marks & full) == full))[scc] | stuck
     rev = g.T.tocsr()
-    reach_good = _backward(rev, good)
-    reach_bad = _backward(rev, bad)
+    reach_good = _reachable(rev, good)
+    reach_bad = _reachable(rev, bad)
     val = np.where(good | (reach_good & ~reach_bad), 1.0, 0.0)
     free = reach_good & reach_bad & ~good
-    if free.any():
-        _interval_vi(ptr, nxt, lo[idx], hi[idx], val, free, False)
-    init = val[product.init_states]
-    lower = _box(init, init_lo, init_hi, maximize=False) if len(init) > 1 \
-        else float(init[0]) if len(init) else 0.0
-    return lower, int((seen & stuck).sum())
+    if free.any():  # a chain: every state its own node with one choice
+        one = np.arange(n + 1, dtype=np.int64)
+        _interval_vi(one, one[:-1], ptr, nxt, lo[idx], hi[idx], val, free, False)
+    return _initial(val[product.init_states], init_lo, init_hi, False), int((seen & stuck).sum())
 
 
-def _backward(rev: csr_matrix, target: np.ndarray) -> np.ndarray:
-    """States with a path to a ``target`` state (``rev`` the reversed graph)."""
-    n = rev.shape[0]
-    t = np.nonzero(target)[0]
+def _reachable(g: csr_matrix, sources: np.ndarray) -> np.ndarray:
+    """States with a path from a ``sources`` state in the graph ``g`` (the reversed graph:
+    states with a path to one)."""
+    n = g.shape[0]
+    t = np.nonzero(sources)[0]
     if not len(t):
         return np.zeros(n, dtype=bool)
     root = csr_matrix((np.ones(len(t), dtype=np.int8), t, [0, len(t)]), shape=(1, n))
-    g = vstack([rev, root]).tocsr()
+    g = vstack([g, root]).tocsr()
     g = csr_matrix((g.data, g.indices, g.indptr), shape=(n + 1, n + 1))
     order = breadth_first_order(g, n, directed=True, return_predecessors=False)
     out = np.zeros(n, dtype=bool)
@@ -374,16 +368,14 @@ def _backward(rev: csr_matrix, target: np.ndarray) -> np.ndarray:
     return out
 
 
-def _box(vals: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bool) -> float:
-    """min (max) of Σ p v over p in the box [lo, hi] with Σ p = 1."""
-    order = np.argsort(-vals if maximize else vals, kind="stable")
-    p = lo[order].astype(np.float64).copy()
-    rest = 1.0 - p.sum()
-    for i in range(len(p)):
-        add = min(hi[order[i]] - p[i], max(rest, 0.0))
-        p[i] += add
-        rest -= add
-    return float(np.dot(p, vals[order]))
+def _initial(vals: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bool) -> float:
+    """The bound at x0: over the initial labels' box (one initial state: its value)."""
+    if len(vals) <= 1:
+        return float(vals[0]) if len(vals) else 0.0
+    k = np.arange(len(vals), dtype=np.int64)
+    return float(_box_nb(np.asarray(vals, dtype=np.float64), k, 0, len(vals),
+                         np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64),
+                         maximize, np.empty(len(vals), dtype=np.int64)))
 
 
 @njit(cache=True)
@@ -418,22 +410,29 @@ def _box_nb(val, nxt, a, b, lo, hi, maximize, order):
 
 
 @njit(cache=True)
-def _interval_vi(ptr, nxt, lo, hi, val, free, maximize):
-    """Gauss–Seidel interval value iteration on a chain (one row per state) over the
-    ``free`` states, in place; from below (min) or above (max)."""
-    states = np.nonzero(free)[0]
+def _interval_vi(node_ptr, node_choices, ptr, nxt, lo, hi, val, free, maximize):
+    """Gauss–Seidel interval value iteration over the ``free`` nodes, in place: a node's
+    value is the best of its choices ``node_choices[node_ptr[u]:node_ptr[u+1]]``, a
+    choice's the worst (best, with ``maximize``) expectation over its box of
+    transitions ``ptr[c]:ptr[c+1]`` to nodes ``nxt``. From below (min) or above (max)."""
+    nodes = np.nonzero(free)[0]
     width = 1
-    for s in states:
-        width = max(width, ptr[s + 1] - ptr[s])
+    for c in node_choices:
+        width = max(width, ptr[c + 1] - ptr[c])
     order = np.empty(width, dtype=np.int64)
     for _ in range(VI_MAX_SWEEPS):
         delta = 0.0
-        for s in states:
-            new = _box_nb(val, nxt, ptr[s], ptr[s + 1], lo, hi, maximize, order)
-            d = abs(new - val[s])
+        for u in nodes:
+            best = 0.0
+            for k in range(node_ptr[u], node_ptr[u + 1]):
+                c = node_choices[k]
+                x = _box_nb(val, nxt, ptr[c], ptr[c + 1], lo, hi, maximize, order)
+                if x > best:
+                    best = x
+            d = abs(best - val[u])
             if d > delta:
                 delta = d
-            val[s] = new
+            val[u] = best
         if delta < VI_TOL:
             break
 
@@ -493,38 +492,9 @@ def _upper_bound(product: EPMDP, unknown: np.ndarray, lo: np.ndarray, hi: np.nda
     # Nodes that can reach a target at all.
     src = node[c_owner[owner_t]]
     g = csr_matrix((np.ones(len(tnode), dtype=np.int8), (tnode, src)), shape=(nn, nn))
-    can = _backward(g.tocsr(), tgt_node)
+    can = _reachable(g.tocsr(), tgt_node)
     val = np.where(tgt_node, 1.0, np.where(can, 1.0, 0.0))
     free = can & ~tgt_node
     if free.any():
-        _max_vi(node_ptr, cs, ptr, tnode, t_lo, t_hi, val, free)
-    init = val[node[product.init_states]]
-    if len(init) > 1:
-        return _box(init, init_lo, init_hi, maximize=True)
-    return float(init[0]) if len(init) else 0.0
-
-
-@njit(cache=True)
-def _max_vi(node_ptr, node_choices, ptr, tnode, lo, hi, val, free):
-    """Interval value iteration from above on the MEC quotient (max over choices and
-    over the box), in place, over the ``free`` nodes."""
-    nodes = np.nonzero(free)[0]
-    width = 1
-    for c in node_choices:
-        width = max(width, ptr[c + 1] - ptr[c])
-    order = np.empty(width, dtype=np.int64)
-    for _ in range(VI_MAX_SWEEPS):
-        delta = 0.0
-        for u in nodes:
-            best = 0.0
-            for k in range(node_ptr[u], node_ptr[u + 1]):
-                c = node_choices[k]
-                x = _box_nb(val, tnode, ptr[c], ptr[c + 1], lo, hi, True, order)
-                if x > best:
-                    best = x
-            d = abs(best - val[u])
-            if d > delta:
-                delta = d
-            val[u] = best
-        if delta < VI_TOL:
-            break
+        _interval_vi(node_ptr, cs, ptr, tnode, t_lo, t_hi, val, free, True)
+    return _initial(val[node[product.init_states]], init_lo, init_hi, True)
