@@ -229,16 +229,13 @@ def _check(args: argparse.Namespace, status) -> int:
 
 def _cmd_certify(args: argparse.Namespace) -> int:
     from ltlrl.certificate import certify_policy, default_per_choice
-    from ltlrl.learning.run_dir import RunDirError, read_run
+    from ltlrl.learning.run_dir import read_run
     from ltlrl.learning.simulator import Simulator
 
     model = _load_model(args.model, args.const)
-    try:
-        run = read_run(args.policy)
-        task = _task_of(model, args.ltl or run.task, args.model)
-        spec = run.spec_for(model, task)
-    except RunDirError as exc:
-        raise UsageError(str(exc)) from None
+    run = read_run(args.policy)  # a RunDirError is reported like any bad input
+    task = _task_of(model, args.ltl or run.task, args.model)
+    spec = run.spec_for(model, task)
     if not (0.0 < args.pmin < 1.0 and 0.0 < args.delta < 1.0):
         raise UsageError(f"need 0 < --pmin < 1 and 0 < --delta < 1, not {args.pmin}, "
                          f"{args.delta}")

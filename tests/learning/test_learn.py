@@ -121,7 +121,12 @@ def test_resume_refuses_other_settings(case1):
         learn_paper(case1, episodes=20, resume=half, r_f=0.9, verify=False)
 
 
-def test_interrupt_stops_cleanly_and_resumes(case1):
+#: The settings of the interrupted runs below.
+_CUT = dict(seed=1, epsilon=0.1, alpha=0.1, verify=False, tolerance=0)
+
+
+def _interrupted(model):
+    """A 100-episode paper run stopped by Ctrl-C at its third chunk (of 10 episodes)."""
     calls = []
 
     def boom(progress):
@@ -129,8 +134,12 @@ def test_interrupt_stops_cleanly_and_resumes(case1):
         if len(calls) == 3:
             raise KeyboardInterrupt
 
-    kw = dict(seed=1, epsilon=0.1, alpha=0.1, verify=False, tolerance=0)
-    cut = learn_paper(case1, episodes=100, chunk=10, callback=boom, **kw)
+    return learn_paper(model, episodes=100, chunk=10, callback=boom, **_CUT)
+
+
+def test_interrupt_stops_cleanly_and_resumes(case1):
+    kw = _CUT
+    cut = _interrupted(case1)
     assert cut.stop_reason == "interrupted" and cut.episodes == 30
     rest = learn_paper(case1, episodes=70, resume=cut, **kw)
     _same(rest, learn_paper(case1, episodes=100, **kw))
@@ -287,15 +296,8 @@ def test_unknown_proposition_is_an_error_not_probability_zero(example1):
 def test_resume_without_episodes_finishes_the_runs_own_budget(case1, tmp_path):
     """After Ctrl-C, resuming with no episode count finishes the interrupted run's budget
     (it used to start a fresh budget of the recipe's default); ``episodes=N`` adds N."""
-    calls = []
-
-    def boom(progress):
-        calls.append(progress)
-        if len(calls) == 3:
-            raise KeyboardInterrupt
-
-    kw = dict(seed=1, epsilon=0.1, alpha=0.1, verify=False, tolerance=0)
-    cut = learn_paper(case1, episodes=100, chunk=10, callback=boom, **kw)
+    kw = _CUT
+    cut = _interrupted(case1)
     assert cut.stop_reason == "interrupted" and cut.episodes == 30
     assert cut.state.episodes_target == 100
     path = cut.save(tmp_path / "cut")
