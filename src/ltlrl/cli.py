@@ -82,7 +82,9 @@ def _load_model(path: str, constants: str | None):
 
 def _model_file(arg: str) -> str:
     """The absolute path of the model file ``arg`` names (a bundled example's file for
-    its name)."""
+    its name; a ``gym:`` id as it is)."""
+    if arg.startswith("gym:"):
+        return arg
     if not Path(arg).is_file():
         from ltlrl.models import bundled
 

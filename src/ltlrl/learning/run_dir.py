@@ -108,7 +108,10 @@ class Run:
 
     def model_path(self) -> str | None:
         """The recorded model file, as given to ``ltlrl learn`` or in absolute form,
-        whichever exists here, else the bundled example of that name (None if none)."""
+        whichever exists here, else the bundled example of that name, or the ``gym:``
+        id (None if none)."""
+        if str(self.summary.get("model", "")).startswith("gym:"):
+            return self.summary["model"]
         for p in (self.summary.get("model"), self.summary.get("model_file")):
             if p and Path(p).is_file():
                 return p

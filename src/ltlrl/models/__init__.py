@@ -18,10 +18,17 @@ SUFFIXES = (".json", ".toml") + PRISM_SUFFIXES
 def load_model(path: str | os.PathLike[str],
                constants: Mapping[str, object] | str | None = None) -> PLMDP:
     """Load a model file, choosing the loader by suffix (.json, .toml, .prism/.pm/.nm),
-    or a bundled example by name (``"case1"``; :func:`ltlrl.models.bundled.names`).
+    a bundled example by name (``"case1"``; :func:`ltlrl.models.bundled.names`), or a
+    Gymnasium toy-text map by id (``"gym:FrozenLake8x8-v1"``; :mod:`.toytext`).
 
     ``constants`` (values for undefined PRISM constants) only applies to PRISM files.
     """
+    if str(path).startswith("gym:"):
+        if constants:
+            raise ModelError(f"{path}: constants can only be given for PRISM models")
+        from ltlrl.models.toytext import load_toytext
+
+        return load_toytext(str(path))
     p = Path(path)
     if not p.is_file():
         from ltlrl.models import bundled
