@@ -93,7 +93,7 @@ def _is_cliff(env: Any, s: int) -> bool:
     return bool(env.unwrapped._cliff[s // cols, s % cols])
 
 
-def toytext_labeler(env: Any) -> Callable[[Any, dict], frozenset[str]]:
+def toytext_labeler(env: Any) -> Callable[[Any, dict | None], frozenset[str]]:
     """The built-in labeller of a toy-text map: ``labeler(obs, info)`` names the cell
     ``obs`` by its map letter (see the module docstring); ``.propositions`` lists every
     name it can return."""
