@@ -16,21 +16,24 @@ The argument
    predictable selection of an iid sequence is iid, so a *known* choice (N[c] =
    mreq[c]) holds n = mreq[c] iid draws, with n one of a fixed set of ``levels``
    (the learner's m and m2). Choices with fewer are not used. The labels seen on
-   entering s are draws of p_L(·|s) too, but how many there are may depend on earlier
-   labels (the learner's plans steer its sampling), so their count n_L(s) is a random
-   time: each possible count n gets its own share of the error (below).
+   entering s (on a recorded step, or at a reset for s0) are draws of p_L(·|s) too, a
+   predictable selection again, but how many there are may depend on earlier labels
+   (the learner's plans steer its sampling), so their count n_L(s) is a random time.
 2. *Supports.* Under the assumption, the support of a distribution has at most
    K = min(⌊1/p_min⌋, possible outcomes) elements, each of probability >= p_min; the
-   chance that n draws miss one is at most K (1 - p_min)^n. A distribution is
-   *certified* when that is <= its share δ_d / 2 of δ (below); its support is then the
-   observed one.
+   chance that the first n draws miss one is at most K (1 - p_min)^n. Missing an
+   outcome is monotone in n: if n >= n* draws miss it, so do the first n*. So one fixed
+   threshold n* per distribution suffices, whatever the (random) count: a distribution
+   is *certified* when its count n has K (1 - p_min)^n <= its share δ_d / 2 of δ
+   (below); its support is then the observed one.
 3. *Probabilities.* For each outcome i of a certified distribution with k_i of n draws,
    a Clopper–Pearson interval at level (δ_d / 2) / |support| holds p_i; intersected
    with [p_min, 1]. A product transition (s, l, q, T) → (s', l', q', T') under action a
    has probability p_S(s'|c) p_L(l'|s'); it lies in [lo_S lo_L, hi_S hi_L].
 4. *Union bound.* δ is split: δ/2 over the C choices and their ``levels`` (δ_d =
    δ / (2 C |levels|) each), δ/2 over the S label distributions (δ_d = δ / (2 S) for
-   each, of which a count n gets δ_d / (n (n + 1)): the shares over all n sum to δ_d). With
+   each: δ_d / 2 for its support, which needs no share per count (2.), and δ_d / (2 n
+   (n + 1)) for the intervals from a count n, which do: those sum to δ_d / 2). With
    probability >= 1 - δ every certified support is exact and every interval holds: the
    *good event*. It is a statement about the fixed draw sequences (the first n recorded
    draws of each distribution, for every level or count n), made before anything is
@@ -181,9 +184,10 @@ def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
     n_l = lab.sum(axis=1)
     lsupport = (lab > 0).sum(axis=1)
     # The number of label draws of s may depend on earlier labels (plans steer the
-    # sampling), so every count n gets its own share d_l / (n (n + 1)) (they sum to d_l).
+    # sampling): its support is monotone in the count (one threshold, share d_l / 2), its
+    # intervals are not (a count n gets d_l / (2 n (n + 1)); they sum to d_l / 2).
     w_l = d_l / np.maximum(n_l * (n_l + 1.0), 1.0)
-    cert_s = (n_l > 0) & (support_error(p_min, n_l, L) <= w_l / 2)
+    cert_s = (n_l > 0) & (support_error(p_min, n_l, L) <= d_l / 2)
     ls, li = np.nonzero(lab)
     l_lo, l_hi = clopper_pearson(lab[ls, li], n_l[ls], (w_l[ls] / 2) / lsupport[ls])
     l_lo = np.maximum(l_lo, p_min)
