@@ -74,7 +74,13 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components
 
 from ltlrl.analysis.mec import mec_decomposition
 from ltlrl.errors import SettingsError
-from ltlrl.learning.confidence import clopper_pearson, support_error, support_samples
+from ltlrl.learning.confidence import (
+    choice_share,
+    clopper_pearson,
+    label_share,
+    support_error,
+    support_samples,
+)
 from ltlrl.learning.kernel import P_STEPS
 from ltlrl.learning.model_based import estimate_model, label_counts
 from ltlrl.learning.model_based_kernel import PH_CHANGED, PH_SIZE, explore_episodes
@@ -172,7 +178,7 @@ def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
     tk = np.bincount(inv, weights=x.out_n[cc, jj]).astype(np.int64)
     tchoice = tkeys // S
     tsupport = np.bincount(tchoice, minlength=C)
-    cert_c = known & (support_error(p_min, x.N, S) <= d_t / 2)
+    cert_c = known & (support_error(p_min, x.N, S) <= choice_share(delta, C, len(x.levels)))
     t_lo, t_hi = clopper_pearson(tk, x.N[tchoice], (d_t / 2) / tsupport[tchoice])
     t_lo = np.maximum(t_lo, p_min)
     lo_sum = np.bincount(tchoice, weights=t_lo, minlength=C)
@@ -187,7 +193,7 @@ def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
     # sampling): its support is monotone in the count (one threshold, share d_l / 2), its
     # intervals are not (a count n gets d_l / (2 n (n + 1)); they sum to d_l / 2).
     w_l = d_l / np.maximum(n_l * (n_l + 1.0), 1.0)
-    cert_s = (n_l > 0) & (support_error(p_min, n_l, L) <= d_l / 2)
+    cert_s = (n_l > 0) & (support_error(p_min, n_l, L) <= label_share(delta, S))
     ls, li = np.nonzero(lab)
     l_lo, l_hi = clopper_pearson(lab[ls, li], n_l[ls], (w_l[ls] / 2) / lsupport[ls])
     l_lo = np.maximum(l_lo, p_min)
@@ -297,7 +303,7 @@ def default_per_choice(spec: LearnerSpec, p_min: float = DEFAULT_P_MIN,
     """The samples per choice that certify a choice's support (step 2 and 4 of the
     argument: δ_d / 2 with δ_d = δ / (2 C · levels))."""
     C = len(spec.choice_action)
-    return support_samples(p_min, delta / (2 * C * levels) / 2, spec.num_states)
+    return support_samples(p_min, choice_share(delta, C, levels), spec.num_states)
 
 
 def certify_policy(simulator: Simulator, spec: LearnerSpec, rows: np.ndarray, *,

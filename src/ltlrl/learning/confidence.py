@@ -20,6 +20,19 @@ def support_size(p_min: float, outcomes: int) -> int:
     return max(1, min(int(math.floor(1.0 / p_min + 1e-12)), int(outcomes)))
 
 
+def choice_share(delta: float, num_choices: int, levels: int) -> float:
+    """The error share of one choice's support at one sample level: δ/2 over the
+    choices and their levels, half of each for the support (:mod:`ltlrl.certificate`,
+    steps 2 and 4)."""
+    return delta / (2 * num_choices * max(1, levels)) / 2
+
+
+def label_share(delta: float, num_states: int) -> float:
+    """The error share of one state's label support: δ/2 over the states, half of each
+    for the support, one threshold for every count (:mod:`ltlrl.certificate`, 2 and 4)."""
+    return delta / (2 * num_states) / 2
+
+
 def support_samples(p_min: float, delta: float, outcomes: int) -> int:
     """The fewest samples n with K (1 - p_min)^n <= delta, K = :func:`support_size`: with
     n samples, some outcome of probability >= p_min is missed with probability at most

@@ -23,7 +23,10 @@ first mreq[c] recorded draws (what :mod:`ltlrl.certificate` needs).
    back to 1.
 4. **Top up**: every choice of the states the plan passes from x0 in the estimate
    (:func:`~.model_based_kernel.plan_choices`; ``top_up="choices"``: the plan's choices
-   only) with fewer than m2 samples gets mreq = m2, back to 1.
+   only) with fewer than m2 samples gets mreq = m2, back to 1. Once none is short: if a
+   state the plan reaches has had its label drawn fewer times than a certificate needs
+   (:meth:`~.settings.ModelBased.label_samples`), the choices below m2 seen leading
+   into it get mreq = m2, back to 1.
 5. **Certify** (with an injected certifier and ``gap``): certificate round r bounds the
    plan's probability from below and Pmax from above at confidence δ
    (:mod:`ltlrl.certificate`; its good event is fixed before any sample is drawn, so it
@@ -288,6 +291,8 @@ class ModelBasedLearner:
             if cfg.top_up == "states":  # every choice of a state the plan passes
                 used = self._states_of(used)
             short = used & (N < self.m2)
+            if not short.any():
+                short = self._label_short(rows)
             if short.any() and not out_of_budget:
                 mreq[short] = np.maximum(mreq[short], self.m2)
                 explore_again = True
@@ -319,6 +324,22 @@ class ModelBasedLearner:
             return False  # (twice the draws needed: room to walk between them)
         x["mreq"][want] = np.maximum(x["mreq"][want], level)
         return True
+
+    def _label_short(self, rows: np.ndarray) -> np.ndarray:
+        """Step 4's second half: the choices below m2 that lead (in their samples) into a
+        state the plan reaches whose labels were drawn too rarely for a certificate
+        (:meth:`~.settings.ModelBased.label_samples`); topping them up draws more."""
+        spec, x = self.spec, self.state.extra
+        _, reached = self._plan_choices(rows)
+        states = np.zeros(spec.num_states, dtype=bool)
+        states[spec.decode(np.nonzero(reached)[0])[0]] = True
+        drawn = label_counts(spec, x["out_s"], x["out_l"], x["out_n"], x["n_out"],
+                             self.state.init_count).sum(axis=1)
+        rare = states & (drawn < self.settings.label_samples(spec.num_states,
+                                                             spec.num_labels))
+        used = np.arange(x["out_s"].shape[1])[None, :] < x["n_out"][:, None]
+        into = (rare[x["out_s"]] & used).any(axis=1)
+        return into & (self.state.counts < self.m2)
 
     def _states_of(self, used: np.ndarray) -> np.ndarray:
         """Every choice of a state owning some ``used`` choice."""

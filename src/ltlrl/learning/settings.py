@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ltlrl.errors import SettingsError, UnknownSettingError
-from ltlrl.learning.confidence import support_samples
+from ltlrl.learning.confidence import choice_share, label_share, support_samples
 from ltlrl.learning.schedules import as_alpha, as_epsilon
 from ltlrl.product import PAPER_GAMMA_F, PAPER_R_F
 
@@ -222,9 +222,14 @@ class ModelBased(Loop):
         if self.m2 is not None:
             return self.m2
         levels = len(self.cert_levels(1))
-        need = support_samples(self.p_min, self.delta / (2 * num_choices * levels) / 2,
+        need = support_samples(self.p_min, choice_share(self.delta, num_choices, levels),
                                num_states)
         return max(self.m, 1000, need)
+
+    def label_samples(self, num_states: int, num_labels: int) -> int:
+        """The label draws on entering a state that let a certificate vouch for its label
+        support at p_min and δ (its share δ / (2 S) / 2, one threshold for any count)."""
+        return support_samples(self.p_min, label_share(self.delta, num_states), num_labels)
 
     def budget(self, num_choices: int, num_states: int) -> int:
         """The run's step budget for a model with ``num_choices`` MDP choices and
