@@ -73,17 +73,38 @@ class KeySpace:
         return rest // self.num_labels, rest % self.num_labels, q, T
 
 
-def label_table(model: PLMDP, aut: LDGBA) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """δ and marks for every (automaton state, distinct model label).
-
-    Returns (labels, delta, marks): ``labels`` the sorted distinct label bitmasks of the
-    model, ``delta[q, i]`` the successor on ``labels[i]`` (-1: none) and ``marks[q, i]``
-    the edge's marks as a bitmask. Letter-nondeterministic automata are refused.
-    """
-    labels = np.unique(model.label_set)
+def model_labels(model: PLMDP, labels: np.ndarray | None = None) -> np.ndarray:
+    """The sorted distinct label bitmasks of ``model`` (its fixed initial label included),
+    or the alphabet ``labels`` after checking that it holds every one of them."""
+    own = np.unique(model.label_set)
     if model.initial_label is not None:
-        labels = np.union1d(labels, [model.initial_label])
-    prop_to_ap = [aut.aps.index(p) if p in aut.aps else -1 for p in model.props]
+        own = np.union1d(own, [model.initial_label])
+    if labels is None:
+        return own.astype(np.int64)
+    if not np.isin(own, labels).all():
+        raise ValueError("the label alphabet lacks some label of the model")
+    return np.asarray(labels, dtype=np.int64)
+
+
+def label_table(model: PLMDP, aut: LDGBA, labels: np.ndarray | None = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """δ and marks for every (automaton state, label of the alphabet).
+
+    Returns (labels, delta, marks): ``labels`` the alphabet (default the sorted distinct
+    label bitmasks of the model; a given alphabet must hold every one of them),
+    ``delta[q, i]`` the successor on ``labels[i]`` (-1: none) and ``marks[q, i]`` the
+    edge's marks as a bitmask. Letter-nondeterministic automata are refused.
+    """
+    return letter_table(model.props, model_labels(model, labels), aut)
+
+
+def letter_table(props, labels, aut: LDGBA) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`label_table` over any sorted alphabet ``labels`` of bitmasks over ``props``
+    (bit i for ``props[i]``): no model needed, only the names of the label bits."""
+    labels = np.asarray(labels, dtype=np.int64)
+    if len(labels) == 0 or (len(labels) > 1 and (np.diff(labels) <= 0).any()):
+        raise ValueError("a label alphabet is a non-empty sorted list of distinct bitmasks")
+    prop_to_ap = [aut.aps.index(p) if p in aut.aps else -1 for p in props]
     letters = []
     for lab in labels:
         letter = 0
@@ -104,7 +125,7 @@ def label_table(model: PLMDP, aut: LDGBA) -> tuple[np.ndarray, np.ndarray, np.nd
                 t, m = succ[0]
                 delta[q, i] = t
                 marks[q, i] = sum(1 << x for x in m)
-    return labels.astype(np.int64), delta, marks
+    return labels, delta, marks
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,9 +145,18 @@ class EmbeddedAutomaton:
     reachable_qt: np.ndarray  # int32, sorted: the pairs reachable from (q0, F)
 
     @classmethod
-    def build(cls, model: PLMDP, automaton: LDGBA, *, frontier: bool = True
-              ) -> EmbeddedAutomaton:
-        labels, delta, marks = label_table(model, automaton)
+    def build(cls, model: PLMDP, automaton: LDGBA, *, frontier: bool = True,
+              labels: np.ndarray | None = None) -> EmbeddedAutomaton:
+        """Over ``model``'s labels (or the alphabet ``labels``, a superset of them)."""
+        return cls.over(model.props, model_labels(model, labels), automaton,
+                        frontier=frontier)
+
+    @classmethod
+    def over(cls, props, labels: np.ndarray, automaton: LDGBA, *, frontier: bool = True
+             ) -> EmbeddedAutomaton:
+        """Over the sorted alphabet ``labels`` of bitmasks over ``props``, no model
+        needed (an environment's learner: :mod:`ltlrl.envs.blackbox`)."""
+        labels, delta, marks = letter_table(props, labels, automaton)
         Q = automaton.num_states
         full = (1 << automaton.acceptance_sets) - 1
         NT = 1 << automaton.acceptance_sets if frontier else 1

@@ -71,7 +71,12 @@ def learn(model: PLMDP, task=None, recipe=None, *, verify: bool = True,
     if verify:
         truth = kwargs["simulator"].model if kwargs.get("simulator") is not None else model
         kwargs["verify"] = lambda spec: ExactVerifier(truth, spec)
-    result = learn_from_samples(model, task, recipe, **kwargs)
+    return finish(learn_from_samples(model, task, recipe, **kwargs))
+
+
+def finish(result: LearningResult) -> LearningResult:
+    """``result`` with the model-based learner's certificate (from its own samples),
+    unless interrupted."""
     if result.learner == "model-based" and result.stop_reason != "interrupted":
         result.certificate = certify_learned(result).summary()
     return result

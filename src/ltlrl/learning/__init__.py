@@ -30,7 +30,7 @@ import importlib
 #: Public name -> the submodule that defines it, imported on first use (PEP 562), so
 #: that reading the settings (e.g. for the command line's flags) does not load numba.
 _EXPORTS = {
-    "LEARNERS": "api", "learn": "api",
+    "LEARNERS": "api", "learn": "api", "run_learner": "api",
     "STOP_REASONS": "loop", "Learner": "loop", "Progress": "loop", "Verifier": "loop",
     "train": "loop",
     "ModelBasedLearner": "model_based", "Planner": "model_based",
@@ -47,7 +47,7 @@ __all__ = [
     "LearnerSpec",
     "LearningResult", "LearningState", "Loop", "ModelBased", "ModelBasedLearner", "Planner",
     "Progress", "QLearner", "QLearning", "Simulator", "Verifier", "as_alpha", "as_epsilon",
-    "learn", "resolve", "train",
+    "learn", "resolve", "run_learner", "train",
 ]
 
 

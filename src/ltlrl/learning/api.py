@@ -147,6 +147,22 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
             or sim.model.initial != spec.initial_state):
         raise ValueError("the simulator's model does not have the learner's structure")
     identity = {"task": _task_id(task, aut), "seed": int(seed), "model": model.name}
+    return run_learner(spec, sim, cfg, int(tau), identity, resume=resume, verify=verify,
+                       chunk=chunk, callback=callback, plan=plan, certify=certify,
+                       episodes_given="episodes" in overrides)
+
+
+def run_learner(spec: LearnerSpec, sim: Any, cfg: Loop, tau: int, identity: dict, *,
+                resume: LearningState | LearningResult | str | os.PathLike[str] | None = None,
+                verify: Callable[[LearnerSpec], Verifier] | None = None,
+                chunk: int | None = None, callback: Callable[[Progress], object] | None = None,
+                plan: Planner | None = None, certify: Certifier | None = None,
+                episodes_given: bool = False) -> LearningResult:
+    """The learner for ``cfg`` on structure ``spec`` with samples from ``sim`` (a
+    :class:`Simulator`, or a Python simulator of :mod:`.callback`), run by the shared
+    loop: what :func:`learn` does once it has them. ``identity``: what a resumed state
+    must agree on besides the settings (task, seed, model); ``episodes_given``: whether
+    ``cfg.episodes`` is this call's budget even on resume."""
     make = LEARNERS.get(type(cfg))
     if make is None:
         raise TypeError(f"no learner for settings of type {type(cfg).__name__}")
@@ -155,7 +171,7 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
     verifier = verify(spec) if verify is not None else None
     state = learner.state
     budget = cfg.episodes
-    if resume is not None and "episodes" not in overrides and state.episodes_target:
+    if resume is not None and not episodes_given and state.episodes_target:
         budget = max(0, state.episodes_target - state.episodes)  # finish its own budget
     return train(learner, cfg, budget=budget, verifier=verifier, chunk=chunk,
                  callback=callback, prepare=lambda: learner.run(state.episodes))

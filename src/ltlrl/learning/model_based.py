@@ -185,6 +185,8 @@ class ModelBasedLearner:
             state.require_compatible(record, ["it holds no model-based learner's sample "
                                               "tables"] if missing else [])
         self.state = state
+        simulator.attach(state)
+        self._kernel = simulator.bind(explore_episodes)
         self.budget = settings.budget(nc, spec.num_states)
         self.m2 = settings.top_up_samples(nc, spec.num_states)
         #: The fixed sample counts a known choice can hold (the certificate's levels).
@@ -254,7 +256,7 @@ class ModelBasedLearner:
     # -- the two steps ----------------------------------------------------------------
     def _explore(self, stop_episode: int) -> int:
         st, spec, cfg, x = self.state, self.spec, self.settings, self.state.extra
-        return explore_episodes(
+        return self._kernel(
             self.sim.data, spec.choice_ptr, spec.initial_state, st.q, st.counts, x["mreq"],
             x["out_s"], x["out_l"], x["out_n"], x["n_out"], x["live"], st.init_count,
             st.rng, st.progress, x["phase"], x["value"], st.curve_value, st.curve_reward,

@@ -59,6 +59,8 @@ class QLearner:
         else:
             state.require_compatible(record)
         self.state = state
+        simulator.attach(state)
+        self._kernel = simulator.bind(run_episodes)
         self._widths = spec.row_widths()
 
     def run(self, stop_episode: int) -> int:
@@ -67,7 +69,7 @@ class QLearner:
         eps_kind, eps_a, eps_b, eps_c = self.eps.code()
         alpha_kind, alpha_a, alpha_b, alpha_c = self.alp.code()
         max_steps = self.tau * (cfg.max_steps_factor if cfg.reset_on_accept else 1)
-        return run_episodes(
+        return self._kernel(
             self.sim.data, *spec.kernel_arrays(), st.q, st.counts, st.init_count, st.rng,
             st.progress, st.curve_value, st.curve_reward, st.curve_accepting,
             st.curve_steps, stop_episode,

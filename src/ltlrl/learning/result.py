@@ -55,6 +55,8 @@ class LearningResult:
     # The model-based learner's certificate of its policy (ltlrl.certificate.Certificate
     # .summary(): lower_bound, upper_bound, delta, p_min, samples, ...), when computed.
     certificate: dict | None = None
+    # The Python simulator a run on an environment used (ltlrl.envs.blackbox), if any.
+    simulator: object = None
 
     @property
     def estimated_probability(self) -> float:

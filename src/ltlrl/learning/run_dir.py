@@ -47,8 +47,10 @@ def _csv_bytes(header: list[str], rows) -> bytes:
     return buf.getvalue().encode()
 
 
-def write_run(out: Path, result: LearningResult, model: PLMDP, summary: dict) -> None:
-    """Write every file of the module docstring into ``out`` (created if missing)."""
+def write_run(out: Path, result: LearningResult, model: PLMDP | None, summary: dict) -> None:
+    """Write every file of the module docstring into ``out`` (created if missing); the
+    names of states and labels come from the learner's structure (``model`` is not
+    needed: an environment's run has none)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     spec = result.spec
@@ -68,10 +70,12 @@ def write_run(out: Path, result: LearningResult, model: PLMDP, summary: dict) ->
 
     def policy_rows():
         for k in visited:
-            label = "{" + ",".join(sorted(model.label_names(int(spec.labels[li[k]])))) + "}"
+            mask = int(spec.labels[li[k]])
+            label = "{" + ",".join(sorted(p for i, p in enumerate(spec.props)
+                                          if mask >> i & 1)) + "}"
             frontier = "{" + ",".join(str(i) for i in range(spec.acceptance_sets)
                                       if T[k] >> i & 1) + "}"
-            yield [model.state_names[s[k]], label, int(q[k]), frontier,
+            yield [spec.state_names[s[k]], label, int(q[k]), frontier,
                    spec.action_name(int(s[k]), int(q[k]), int(result.policy[k])),
                    f"{result.q[k, result.policy[k]]:.6g}"]
 
@@ -129,8 +133,14 @@ class Run:
     def spec_for(self, model: PLMDP, task=None) -> LearnerSpec:
         """The learner's structure on ``model``; RunDirError if the saved policy does not
         fit it (another model, task or product)."""
-        spec = LearnerSpec.build(model, self.automaton(task),
-                                 frontier=bool(self.summary.get("frontier", True)))
+        labels = self.summary.get("labels")  # an environment's run: its own alphabet
+        try:
+            spec = LearnerSpec.build(model, self.automaton(task),
+                                     frontier=bool(self.summary.get("frontier", True)),
+                                     labels=None if labels is None else np.asarray(labels))
+        except ValueError as exc:
+            raise RunDirError(f"the policy in {self.path} does not fit this model: {exc}"
+                              ) from None
         if self.q.shape != (spec.num_keys, spec.width) or self.policy.shape != (spec.num_keys,):
             raise RunDirError(
                 f"the policy in {self.path} does not fit this model and task: it has "

@@ -221,6 +221,14 @@ class Simulator:
         s, li = sim_step(self.data, int(choice), rng_state)
         return int(s), int(li)
 
+    def bind(self, kernel):
+        """The kernel a learner runs on this simulator: ``kernel`` itself (the array
+        path; a Python simulator rebinds it, :mod:`.callback`)."""
+        return kernel
+
+    def attach(self, state) -> None:
+        """A learner's state: an array simulator keeps nothing in it."""
+
     @staticmethod
     def rng(seed: int) -> np.ndarray:
         """A generator state for :meth:`reset` / :meth:`step`."""

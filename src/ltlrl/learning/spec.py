@@ -45,19 +45,46 @@ class LearnerSpec:
     state_actions: np.ndarray  # int32, S: A(s)
 
     @classmethod
-    def build(cls, model: PLMDP, automaton: LDGBA, *, frontier: bool = True) -> LearnerSpec:
-        emb = EmbeddedAutomaton.build(model, automaton, frontier=frontier)
+    def build(cls, model: PLMDP, automaton: LDGBA, *, frontier: bool = True,
+              labels: np.ndarray | None = None) -> LearnerSpec:
+        """The structure of ``model`` (over its own labels, or over the alphabet
+        ``labels``, a superset: e.g. the one an environment's learner used)."""
+        emb = EmbeddedAutomaton.build(model, automaton, frontier=frontier, labels=labels)
         init_label = -1
         if model.initial_label is not None:
             init_label = emb.label_index(model.initial_label)
-        choice_ptr = np.ascontiguousarray(model.choice_ptr, dtype=np.int64)
+        return cls._make(emb, model.choice_ptr, model.choice_action, model.action_names,
+                         model.state_names, model.props, int(model.initial), init_label)
+
+    @classmethod
+    def structure(cls, num_states: int, action_names: tuple[str, ...],
+                  props: tuple[str, ...], labels: np.ndarray, automaton: LDGBA, *,
+                  initial_state: int = 0, state_names: tuple[str, ...] | None = None,
+                  frontier: bool = True) -> LearnerSpec:
+        """A structure without a model: ``num_states`` states each with every action of
+        ``action_names`` (in that order), the sorted label alphabet ``labels`` (bitmasks
+        over ``props``), l0 sampled. What a learner on an environment knows
+        (:mod:`ltlrl.envs.blackbox`): nothing of any probability."""
+        emb = EmbeddedAutomaton.over(props, labels, automaton, frontier=frontier)
+        nA = len(action_names)
+        names = state_names if state_names is not None else tuple(map(str, range(num_states)))
+        return cls._make(emb, np.arange(num_states + 1, dtype=np.int64) * nA,
+                         np.tile(np.arange(nA, dtype=np.int32), num_states),
+                         tuple(action_names), tuple(names), tuple(props), int(initial_state),
+                         -1)
+
+    @classmethod
+    def _make(cls, emb: EmbeddedAutomaton, choice_ptr, choice_action, action_names,
+              state_names, props, initial_state: int, initial_label: int) -> LearnerSpec:
+        choice_ptr = np.ascontiguousarray(choice_ptr, dtype=np.int64)
+        num_states = len(choice_ptr) - 1
         width = int(np.diff(choice_ptr).max()) + int(np.diff(emb.jump_ptr).max(initial=0))
         spec = cls(
-            num_states=model.num_states, choice_ptr=choice_ptr,
-            choice_action=np.ascontiguousarray(model.choice_action, dtype=np.int32),
-            action_names=model.action_names, state_names=model.state_names,
-            props=model.props, initial_state=int(model.initial), initial_label=init_label,
-            embedded=emb, keys=emb.keys(model.num_states), width=width,
+            num_states=num_states, choice_ptr=choice_ptr,
+            choice_action=np.ascontiguousarray(choice_action, dtype=np.int32),
+            action_names=tuple(action_names), state_names=tuple(state_names),
+            props=tuple(props), initial_state=initial_state, initial_label=initial_label,
+            embedded=emb, keys=emb.keys(num_states), width=width,
             state_actions=np.diff(choice_ptr).astype(np.int32))
         if spec.num_keys * width > MAX_TABLE_ENTRIES:
             raise ValueError(
@@ -164,15 +191,32 @@ class LearnerSpec:
 
     def fits(self, product) -> bool:
         """Whether ``product`` (an :class:`~ltlrl.product.EPMDP`) is built over the same
-        structure and embedded automaton, so that key ``product.state_key[x]``'s row
-        entries are x's choices."""
+        structure and embedded automaton, its labels a part of this alphabet (a learner
+        on an environment knows every label its labeler can answer; the model that
+        scores it may use fewer), so that each product state has a key here whose row
+        entries are its choices."""
         e, f = self.embedded, product.embedded
-        return (product.model.num_states == self.num_states
+        if not (product.model.num_states == self.num_states
                 and np.array_equal(product.model.choice_ptr, self.choice_ptr)
-                and e.frontier == f.frontier and np.array_equal(e.labels, f.labels)
-                and np.array_equal(e.qt_next, f.qt_next)
+                and e.frontier == f.frontier and np.isin(f.labels, e.labels).all()
                 and np.array_equal(e.qt_jump_ptr, f.qt_jump_ptr)
-                and np.array_equal(e.qt_jump, f.qt_jump))
+                and np.array_equal(e.qt_jump, f.qt_jump)):
+            return False
+        cols = np.searchsorted(e.labels, f.labels)
+        return np.array_equal(e.qt_next.reshape(-1, e.num_labels)[:, cols],
+                              f.qt_next.reshape(-1, f.num_labels))
+
+    def keys_of(self, product) -> np.ndarray:
+        """This structure's key of every product state of ``product`` (-1: the sink);
+        the product's own keys when it is built over the same alphabet."""
+        key = np.asarray(product.state_key, dtype=np.int64)
+        if np.array_equal(product.embedded.labels, self.labels):
+            return key
+        real = key >= 0
+        _, li, q, T = product.embedded.keys(self.num_states).decode(np.maximum(key, 0))
+        mine = self.encode(np.asarray(product.state_s, dtype=np.int64),
+                           np.searchsorted(self.labels, product.embedded.labels[li]), q, T)
+        return np.where(real, mine, -1)
 
     def product_policy(self, product, rows: np.ndarray) -> np.ndarray:
         """Global choice indices of ``product`` from row entries per key (``rows``); the
@@ -180,7 +224,7 @@ class LearnerSpec:
         if not self.fits(product):
             raise ValueError("the product is not built over the learner's structure "
                              "and automaton")
-        key = product.state_key
+        key = self.keys_of(product)
         local = np.where(key >= 0, np.asarray(rows)[np.maximum(key, 0)], 0)
         return product.choice_ptr[:-1] + local
 
