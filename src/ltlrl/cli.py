@@ -317,6 +317,12 @@ def _learn(args: argparse.Namespace, status) -> int:
     recipe = learning_settings.resolve(recipe_name, **options, **budget)
     if recipe.steps is None and model.horizon is None:
         raise UsageError(f"{args.model} records no episode length; give one with --steps")
+    source = learning_settings.Source(**learning_settings.overrides_from(
+        args, learning_settings.Source)).simulator
+    on_env = source != "table" and args.model.startswith("gym:")
+    if source == "env" and not on_env:
+        raise UsageError(f"--simulator env needs a gym: environment id, not {args.model} "
+                         "(a model file is sampled from its tables)")
     resume = None
     out = Path(args.out) if args.out else None
     if args.resume:
@@ -357,8 +363,11 @@ def _learn(args: argparse.Namespace, status) -> int:
                  + ("" if args.no_verify else ", the exact Pmax for checking")
                  + " and the compiled kernels")
     try:  # --episodes given: this call's budget; else a resume finishes its own
-        result = learn(model, target_task, recipe, seed=args.seed, callback=progress,
-                       resume=resume, verify=not args.no_verify, **budget)
+        if on_env:  # through the environment's step; the model only scores the policy
+            result = _learn_env(args, model, target_task, recipe, progress, resume, budget)
+        else:
+            result = learn(model, target_task, recipe, seed=args.seed, callback=progress,
+                           resume=resume, verify=not args.no_verify, **budget)
     finally:
         status.clear()
         if bar is not None:
@@ -379,6 +388,9 @@ def _learn(args: argparse.Namespace, status) -> int:
         "ldba": bool(args.ldba), "frontier": bool(result.spec.frontier),
         "verified": not args.no_verify, "acceptance_sets": int(result.spec.acceptance_sets),
     }
+    if on_env:
+        summary.update({"simulator": "env", "labels": [int(x) for x in result.spec.labels],
+                        "discovered_states": result.simulator.discovered})
     status = 0
     if result.certificate is not None:  # the model-based learner's, from its own samples
         cert = result.certificate
@@ -411,6 +423,24 @@ def _learn(args: argparse.Namespace, status) -> int:
         sys.stderr.write(f"ltlrl: interrupted{where}\n")
         return 130
     return status
+
+
+def _learn_env(args: argparse.Namespace, model, task, recipe, progress, resume, budget):
+    """``ltlrl learn gym:ID``: the learner through the toy-text environment's own step
+    (:func:`ltlrl.envs.learn_env`), its time limit the learner's longest episode; the
+    converted PL-MDP ``model`` scores the policy unless --no-verify."""
+    from ltlrl.envs import learn_env, toytext_env
+    from ltlrl.envs.blackbox import episode_steps
+
+    if recipe.steps is None:  # τ: the model's horizon (the environment's time limit)
+        recipe = recipe.replace(steps=model.horizon)
+    env = toytext_env(args.model, max_episode_steps=episode_steps(recipe, recipe.steps))
+    try:
+        return learn_env(env, task, recipe=recipe, seed=args.seed, callback=progress,
+                         resume=resume, model=None if args.no_verify else model,
+                         name=args.model, **budget)
+    finally:
+        env.close()
 
 
 def _same_dir(a: Path, b: Path) -> bool:
@@ -532,6 +562,9 @@ def _add_learn_arguments(lp: argparse.ArgumentParser) -> None:
     for name, cls in _learners().items():  # one group per learner, shared fields once
         group = lp.add_argument_group(f"{name} settings (default: the recipe's)")
         shared |= set(add_arguments(group, cls, skip=shared))
+    from ltlrl.learning.settings import Source
+
+    add_arguments(lp.add_argument_group("samples"), Source)
     lp.add_argument("--const", metavar="N=V,...", help="PRISM constants")
     lp.add_argument("--quiet", action="store_true", help="no progress bar (there is none "
                     "when stderr is not a terminal)")

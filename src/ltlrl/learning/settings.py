@@ -258,6 +258,21 @@ class ModelBased(Loop):
                              f"{self.steps}")
 
 
+@dataclass(frozen=True)
+class Source:
+    """Where the samples of a ``gym:`` model come from (``ltlrl learn``'s ``--simulator``):
+    the environment's own ``step`` (:mod:`ltlrl.envs.blackbox`; the default for ``gym:``
+    ids), or the PL-MDP converted from its transition table (the only choice for other
+    models). Not a learning field: the checkpoint records it beside the task."""
+
+    simulator: str | None = setting(None, "where a gym: model's samples come from: env "
+                                    "(the environment's own step, the default for gym: "
+                                    "ids; the converted PL-MDP then only scores the "
+                                    "policy) or table (the converted PL-MDP, the only "
+                                    "choice for other models)", choices=("env", "table"),
+                                    flag_type=str)
+
+
 #: Named settings (the default: :data:`DEFAULT_RECIPE`). ``robust``: the best Q-learning
 #: with the paper's reward scheme; ``paper`` Algorithm 2 as published;
 #: ``zeta-reach`` Mungojerrie's default learner (Hahn et al., TACAS 2019); ``kc`` the
