@@ -106,13 +106,16 @@ def main() -> None:
                     "runs": runs,
                 }
                 rows.append(row)
+                atomic.write_json(args.out, {"seeds": args.seeds, "cap_seconds": args.cap,
+                                             "complete": False, "rows": rows}, indent=2)
                 print(f"{env_id:<24} {task:<18} {recipe:<18} {pmax:7.4f} "
                       f"{row['median_probability']:7.4f} {row['worst_probability']:7.4f} "
                       f"{row['success_rate']:5.2f} {row['median_steps']:9,.0f} "
                       f"{row['median_seconds']:6.1f} {row['steps_per_second']:8,.0f}",
                       flush=True)
     atomic.write_json(args.out, {"seeds": args.seeds, "cap_seconds": args.cap,
-                                 "seconds": time.perf_counter() - t_all, "rows": rows},
+                                 "complete": True, "seconds": time.perf_counter() - t_all,
+                                 "rows": rows},
                       indent=2)
     print(f"wrote {args.out} ({time.perf_counter() - t_all:.0f} s)")
 
