@@ -10,12 +10,15 @@ E-LDGBA (see :mod:`ltlrl.product`) through the standard ``reset``/``step`` inter
   ε-jumps, in the product's order); ``action_space`` is ``Discrete(max choices of any
   state)``, so most states have fewer valid actions than the space holds.
   ``info["action_mask"]`` / :meth:`EPMDPEnv.action_masks` (the sb3-contrib MaskablePPO
-  convention) mark the valid ones. An invalid index raises ``ValueError`` by default;
+  convention) mark the valid ones. An invalid index raises ``ValueError`` (an
+  :class:`~ltlrl.envs.product_env.InvalidActionError`) by default;
   ``invalid_action="wrap"`` maps it to ``action % n_valid`` instead, for learners that
   cannot mask (every index is then a valid action, duplicated). Gymnasium's
   ``check_env`` samples from the unmasked space, so with ``"raise"`` it passes only when
   its samples happen to be valid (as on ``examples/example1.json`` and ``case1.toml``);
-  with ``"wrap"`` it passes on every model.
+  with ``"wrap"`` it passes on every model. (These action rules are shared with
+  :class:`ltlrl.envs.ProductEnv`, the same product over any Gymnasium environment, which
+  wraps by default.)
 - **Reward and discount** (eqs. 6-7): an accepting step earns 1 - r_F and is
   discounted by r_F; every other step (ε-steps included) earns 0 and is discounted by
   γ_F. Gymnasium has no per-step discount, so the step's γ is ``info["discount"]``: a
@@ -41,14 +44,13 @@ from gymnasium import spaces
 
 from ltlrl.automata import translate
 from ltlrl.automata.ldgba import LDGBA
+from ltlrl.envs.product_env import check_invalid_action_mode, local_action, valid_mask
 from ltlrl.logic import Formula
 from ltlrl.models import load_model
 from ltlrl.models.plmdp import PLMDP
 from ltlrl.product import EPMDP, PAPER_GAMMA_F, PAPER_R_F, build_product
 
 ENV_ID = "ltlrl/EPMDP-v0"
-
-_INVALID_ACTION_MODES = ("raise", "wrap")
 
 
 def _sample(rng: np.random.Generator, probs: np.ndarray) -> int:
@@ -80,9 +82,7 @@ class EPMDPEnv(gymnasium.Env):
             raise ValueError(f"r_f must lie in (0, 1), got {r_f}")
         if not 0.0 < gamma_f <= 1.0:
             raise ValueError(f"gamma_f must lie in (0, 1], got {gamma_f}")
-        if invalid_action not in _INVALID_ACTION_MODES:
-            raise ValueError(f"invalid_action must be one of {_INVALID_ACTION_MODES}, "
-                             f"got {invalid_action!r}")
+        check_invalid_action_mode(invalid_action)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or one of "
                              f"{self.metadata['render_modes']}, got {render_mode!r}")
@@ -138,7 +138,7 @@ class EPMDPEnv(gymnasium.Env):
 
     def action_masks(self) -> np.ndarray:
         """Boolean mask of the valid local actions in the current state (sb3-contrib)."""
-        return np.arange(self.action_space.n) < self.num_valid_actions()
+        return valid_mask(self.action_space.n, self.num_valid_actions()).astype(bool)
 
     def action_names(self, x: int | None = None) -> list[str]:
         """Names of the valid actions of product state x (default: the current one)."""
@@ -164,9 +164,8 @@ class EPMDPEnv(gymnasium.Env):
         return self._x
 
     def _info(self, x: int) -> dict[str, Any]:
-        mask = (np.arange(self.action_space.n) < self._width[x]).astype(np.int8)
-        return {"action_mask": mask, "state": self.product.decode(x),
-                "action_names": self.action_names(x)}
+        return {"action_mask": valid_mask(self.action_space.n, int(self._width[x])),
+                "state": self.product.decode(x), "action_names": self.action_names(x)}
 
     # ---- Gymnasium API -------------------------------------------------------------
 
@@ -181,20 +180,9 @@ class EPMDPEnv(gymnasium.Env):
 
     def step(self, action: Any) -> tuple[int, float, bool, bool, dict[str, Any]]:
         x = self._require_state()
-        width = int(self._width[x])
-        try:
-            a = int(action)
-        except (TypeError, ValueError):
-            raise ValueError(f"an action must be an integer index, got {action!r}") from None
-        if a != action:  # e.g. 1.5
-            raise ValueError(f"an action must be an integer index, got {action!r}")
-        if not 0 <= a < width:
-            if self.invalid_action == "wrap" and 0 <= a < self.action_space.n:
-                a %= width
-            else:
-                names = ", ".join(f"{i}={n}" for i, n in enumerate(self.action_names(x)))
-                raise ValueError(f"action {a} is not valid in product state {x}: valid "
-                                 f"local actions are 0..{width - 1} ({names})")
+        a = local_action(action, int(self._width[x]), self.action_space.n,
+                         self.invalid_action, f"product state {x}",
+                         lambda: self.action_names(x))
         p = self.product
         c = int(p.choice_ptr[x]) + a
         lo, hi = int(p.trans_ptr[c]), int(p.trans_ptr[c + 1])

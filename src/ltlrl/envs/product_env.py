@@ -61,7 +61,7 @@ no episode length (:class:`~ltlrl.errors.TaskError`), a space the chosen mode ca
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, SupportsFloat
 
@@ -110,11 +110,12 @@ def valid_mask(n: int, width: int) -> np.ndarray:
 
 
 def local_action(action: Any, width: int, n: int, mode: str, where: str,
-                 names: Sequence[str]) -> int:
+                 names: Callable[[], Sequence[str]]) -> int:
     """The valid index 0..width-1 that ``action`` (an index of a space of ``n``) stands
     for: itself, or with ``mode="wrap"`` ``action % width``; an index that is not an
     integer, or invalid under ``"raise"``, or outside the space raises
-    :class:`InvalidActionError` naming the valid actions at ``where``."""
+    :class:`InvalidActionError` naming the valid actions at ``where`` (``names()``, only
+    called then)."""
     try:
         a = int(action)
     except (TypeError, ValueError):
@@ -126,7 +127,7 @@ def local_action(action: Any, width: int, n: int, mode: str, where: str,
         return a
     if mode == "wrap" and 0 <= a < n:
         return a % width
-    listed = ", ".join(f"{i}={name}" for i, name in enumerate(names))
+    listed = ", ".join(f"{i}={name}" for i, name in enumerate(names()))
     raise InvalidActionError(f"action {a} is not valid in {where}: valid local actions "
                              f"are 0..{width - 1} ({listed})")
 
@@ -414,7 +415,7 @@ class ProductEnv(gymnasium.Env):
         else:
             width = self._n_env + self.num_jumps()
             a = local_action(action, width, self.action_space.n, self.invalid_action,
-                             f"automaton state {self._q}", self.action_names())
+                             f"automaton state {self._q}", self.action_names)
             env_action = self._act_start + a
         self._t += 1
         self._since += 1
