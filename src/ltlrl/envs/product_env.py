@@ -45,11 +45,14 @@ product and the learners). Any RL library can then learn the task.
   discounted by 1 minus that (the counter belongs to the episode and lives here). The
   step's γ is ``info["discount"]``: Gymnasium has no per-step discount, so a library
   with one fixed γ optimises a different objective from the paper's.
-- **Episodes** are ``truncated`` after ``max_steps`` steps (ε-steps count), counted
-  since the last accepting step when the settings say so (``reset_on_accept``: the
-  ``zeta-reach`` and ``kc`` recipes); by default the settings' τ, else the wrapped
-  environment's ``TimeLimit``. An environment with neither is refused (:class:`TaskError`):
-  its episodes might never end. The environment's own truncation ends the episode too.
+- **Episodes** are ``truncated`` after ``max_steps`` steps (ε-steps count); by default
+  the settings' τ, else the wrapped environment's ``TimeLimit``. An environment with
+  neither is refused (:class:`TaskError`): its episodes might never end. When the
+  settings count τ since the last accepting step (``reset_on_accept``: the
+  ``zeta-reach`` and ``kc`` recipes) so does this, and an episode ends after
+  ``max_steps_factor`` · τ steps in all (:attr:`ProductEnv.episode_cap`), as the
+  Q-learner's do. The environment's own truncation ends an episode too (its
+  ``TimeLimit`` stops counting once :class:`~.absorbing.Absorbing` holds it at its end).
 
 Bad input raises one :class:`~ltlrl.errors.LtlrlError` each: a labeler that raises or
 answers a proposition outside its vocabulary (:class:`~.labeling.LabelerError`), a task
@@ -158,7 +161,7 @@ class _Rewards:
         from ltlrl.learning.qlearning import _SCHEMES
 
         self.settings = settings
-        self._accepting = _accepting
+        self._accepting = _accepting.py_func  # the same rule without numba's dispatch
         self.scheme = _SCHEMES[settings.reward]
         self.zeta_reach = settings.reward == "zeta-reach"
         self.n_acc = 0
@@ -257,6 +260,10 @@ class ProductEnv(gymnasium.Env):
 
         self.max_steps = self._horizon(env, max_steps)
         self.reset_on_accept = bool(self.settings.reset_on_accept)
+        #: Steps in all after which an episode ends (τ, or τ · max_steps_factor when τ
+        #: counts since the last acceptance, as the Q-learner has it).
+        self.episode_cap = self.max_steps * (self.settings.max_steps_factor
+                                             if self.reset_on_accept else 1)
         self.env = env if _find(env, Absorbing) is not None else Absorbing(env)
 
         emb = self.embedded
@@ -292,6 +299,11 @@ class ProductEnv(gymnasium.Env):
             self.observation_space = spaces.Dict({
                 "env": obs, "label": spaces.Discrete(n_labels),
                 "q": spaces.Discrete(self.num_q + 1), "frontier": spaces.Discrete(n_front)})
+        if self._n_env is not None:  # the valid actions of each q, the sink's last
+            self._masks = [valid_mask(self.action_space.n, self._n_env + int(j))
+                           for j in self._jumps] + [valid_mask(self.action_space.n,
+                                                               self._n_env)]
+        self._labels: dict[int, tuple[frozenset[str], int]] = {}
         self.metadata = dict(env.metadata)
         self.render_mode = env.render_mode
         self._obs: Any = None
@@ -362,8 +374,12 @@ class ProductEnv(gymnasium.Env):
 
     def _label(self, obs: Any, info: dict) -> None:
         mask = self.reader(obs, info)
-        self._names = frozenset(p for p, i in self.reader.index.items() if mask >> i & 1)
-        self._li = sum(1 << j for i, j in self._bits if mask >> i & 1)
+        known = self._labels.get(mask)
+        if known is None:
+            names = frozenset(p for p, i in self.reader.index.items() if mask >> i & 1)
+            known = self._labels[mask] = (names, sum(1 << j for i, j in self._bits
+                                                     if mask >> i & 1))
+        self._names, self._li = known
 
     def _observation(self) -> Any:
         if self.observation_mode == "index":
@@ -377,7 +393,7 @@ class ProductEnv(gymnasium.Env):
         self._require_reset()
         if self._n_env is None:
             return np.ones(0, dtype=np.int8)
-        mask = valid_mask(self.action_space.n, self._n_env + self.num_jumps())
+        mask = self._masks[self._q].copy()
         own = env_info.get("action_mask")
         if own is not None and np.shape(own) == (self._n_env,):
             mask[:self._n_env] &= np.asarray(own, dtype=np.int8)
@@ -439,7 +455,8 @@ class ProductEnv(gymnasium.Env):
                 if accepting and self.reset_on_accept:
                     self._since = 0
         self._last_env_info = env_info
-        truncated = not ends and (bool(env_trunc) or self._since >= self.max_steps)
+        truncated = not ends and (bool(env_trunc) or self._since >= self.max_steps
+                                  or self._t >= self.episode_cap)
         info = self._info(env_info)
         info.update(discount=discount, accepting=accepting, env_reward=float(env_reward))
         return self._observation(), reward, ends, truncated, info
