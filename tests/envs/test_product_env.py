@@ -348,3 +348,32 @@ def test_bad_input_one_clear_error_each():
         ProductEnv("NoSuchEnv-v0", TASK)
     with pytest.raises(RuntimeError, match="reset"):
         ProductEnv(lake, TASK).step(0)
+
+
+def test_the_sb3_example_runs_its_own_part(monkeypatch):
+    # examples/product_env_sb3.py needs stable-baselines3 (torch), which CI does not
+    # install: a stand-in PPO checks the example's environment and its success rate.
+    import runpy
+    import sys
+    import types
+    from pathlib import Path
+
+    class Scripted:
+        def __init__(self, actions):
+            self.actions = actions
+
+        def predict(self, obs, deterministic=False):
+            assert set(obs) == {"env", "label", "q", "frontier"} and deterministic
+            return self.actions.get(int(obs["env"]), LEFT), None
+
+    fake = types.ModuleType("stable_baselines3")
+    fake.PPO = Scripted
+    monkeypatch.setitem(sys.modules, "stable_baselines3", fake)
+    path = Path(__file__).resolve().parents[2] / "examples" / "product_env_sb3.py"
+    example = runpy.run_path(str(path), run_name="example")
+    assert example["make_env"]().max_steps == 30
+    # The path 0 4 8 9 10 14 15, then LEFT (absorbed at the goal): every episode wins.
+    walk = dict(zip([0, 4, 8, 9, 10, 14], TO_GOAL))
+    assert example["success_rate"](Scripted(walk), episodes=3) == 1.0
+    # Into the hole at 5: lost.
+    assert example["success_rate"](Scripted({0: DOWN, 4: RIGHT}), episodes=3) == 0.0
