@@ -77,7 +77,8 @@ from ltlrl.automata.ldgba import LDGBA
 from ltlrl.embedded import EmbeddedAutomaton
 from ltlrl.envs.absorbing import Absorbing, toytext_env
 from ltlrl.envs.labeling import Labeler, LabelerError, LabelReader
-from ltlrl.errors import LtlrlError, TaskError
+from ltlrl.errors import LtlrlError, SettingsError, TaskError
+from ltlrl.learning.settings import QLearning, resolve
 from ltlrl.logic import Formula
 from ltlrl.models import toytext
 from ltlrl.models.errors import ModelError
@@ -136,13 +137,10 @@ def local_action(action: Any, width: int, n: int, mode: str, where: str,
 
 
 # -- rewards -------------------------------------------------------------------------
-def reward_settings(reward: Any):
+def reward_settings(reward: str | QLearning) -> QLearning:
     """The :class:`~ltlrl.learning.settings.QLearning` settings named by ``reward`` (a
     recipe name or a settings object); :class:`~ltlrl.errors.SettingsError` for a recipe
     without a reward scheme (the model-based learners)."""
-    from ltlrl.errors import SettingsError
-    from ltlrl.learning.settings import QLearning, resolve
-
     settings = resolve(reward) if isinstance(reward, str) else reward
     if not isinstance(settings, QLearning):
         raise SettingsError(f"reward={reward!r} has no reward scheme (a model-based "
@@ -156,8 +154,8 @@ class _Rewards:
     """(R, γ, ends) of each step under a Q-learning reward scheme, with the episode's
     accepting-step counter (the kernel's rule, :func:`ltlrl.learning.kernel._accepting`)."""
 
-    def __init__(self, settings: Any):
-        from ltlrl.learning.kernel import _accepting
+    def __init__(self, settings: QLearning):
+        from ltlrl.learning.kernel import _accepting  # numba: loaded only here
         from ltlrl.learning.qlearning import _SCHEMES
 
         self.settings = settings
@@ -230,7 +228,7 @@ class ProductEnv(gymnasium.Env):
 
     def __init__(self, env: gymnasium.Env | str, task: str | Formula | LDGBA,
                  labeler: Labeler | None = None, propositions: Sequence[str] | None = None,
-                 *, reward: Any = "paper", max_steps: int | None = None,
+                 *, reward: str | QLearning = "paper", max_steps: int | None = None,
                  invalid_action: str = "wrap", observation: str = "dict"):
         if isinstance(env, str):
             env = _make(env)
