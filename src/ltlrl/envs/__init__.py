@@ -1,12 +1,14 @@
 """Gymnasium environments and ltlrl: labels from a user's function, toy-text maps with
-the PL-MDP's conventions (:mod:`.absorbing`), and ltlrl's learners on an environment's own
-``step`` (:mod:`.blackbox`, :func:`learn_env`)."""
+the PL-MDP's conventions (:mod:`.absorbing`), ltlrl's learners on an environment's own
+``step`` (:mod:`.blackbox`, :func:`learn_env`), and :class:`ProductEnv`, any environment
+times a task's automaton for other RL libraries (:mod:`.product_env`)."""
 
 from ltlrl.envs.absorbing import Absorbing, CliffFall, toytext_env
 from ltlrl.envs.labeling import Labeler, LabelerError, LabelReader
+from ltlrl.envs.product_env import ProductEnv
 
 __all__ = ["Absorbing", "CliffFall", "EnvError", "EnvSimulator", "LabelReader", "Labeler",
-           "LabelerError", "learn_env", "toytext_env"]
+           "LabelerError", "ProductEnv", "learn_env", "toytext_env"]
 
 
 def __getattr__(name: str):  # the learners (numba) only when asked for
