@@ -490,6 +490,33 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from ltlrl.sweep import load_sweep, run_sweep
+
+    if args.jobs < 1:
+        raise UsageError("--jobs must be at least 1")
+    sweep = load_sweep(args.sweep)
+
+    def log(line: str) -> None:
+        sys.stderr.write(f"ltlrl: {line}\n")
+        sys.stderr.flush()
+
+    summary = run_sweep(sweep.cells, args.out, jobs=args.jobs, ray=args.ray,
+                        models=sweep.models, spec={"file": str(args.sweep), **sweep.doc},
+                        force=args.force, retry_failed=args.retry_failed,
+                        log=None if args.quiet else log)
+    out = {k: v for k, v in summary.items() if k != "records"}
+    out["results"] = str(Path(args.out) / "results.csv")
+    if args.json:
+        sys.stdout.write(json.dumps(out) + "\n")
+    else:
+        sys.stdout.write(f"{out['cells']} cells: {out['done']} done, {out['failed']} failed "
+                         f"({out['skipped']} kept from before, {out['ran']} run now) in "
+                         f"{out['seconds']:.1f} s\nwrote {out['results']} and "
+                         f"{Path(args.out) / 'summary.png'}\n")
+    return 0
+
+
 MODEL_HELP = ("a model file (.json PL-MDP, .toml grid world, .prism) or a bundled "
               "example's name (case1, ...; 'ltlrl examples' lists them)")
 
@@ -632,6 +659,29 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     rp.add_argument("--seed", type=int, default=0)
     rp.add_argument("--episodes", type=int, help="learning budget per run")
     rp.set_defaults(func=_cmd_reproduce)
+    sw = sub.add_parser("sweep", help="many learning runs (models x tasks x recipes x seeds "
+                        "x settings), one table", description="Run the cells of SWEEP.toml "
+                        "(models x tasks x recipes x automata x seeds x [vary] settings; "
+                        "format: 'python3 -m pydoc ltlrl.sweep.spec'), each learned with the "
+                        "model as a simulator only and its policy scored exactly, into DIR: "
+                        "one record per cell (DIR/cells; a rerun skips the cells done), "
+                        "results.csv (and .parquet with pyarrow), summary.png. A failing cell "
+                        "is recorded with its error and the others go on.")
+    sw.add_argument("sweep", metavar="SWEEP.toml")
+    sw.add_argument("--out", required=True, metavar="DIR")
+    sw.add_argument("--jobs", type=int, default=1, help="worker processes (default 1: this "
+                    "process); with --ray local, the CPUs of the local Ray instance")
+    sw.add_argument("--ray", metavar="ADDRESS", default=None,
+                    help="run the cells as Ray tasks: 'auto' (the running cluster), an "
+                    "address (ray://host:10001), or 'local' (start a local instance); "
+                    "needs pip install 'ltlrl[cluster]'")
+    sw.add_argument("--retry-failed", action="store_true",
+                    help="run the failed cells of an earlier run again")
+    sw.add_argument("--force", action="store_true",
+                    help="reuse DIR although it holds another sweep (its records dropped)")
+    sw.add_argument("--json", action="store_true", help="machine-readable summary")
+    sw.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    sw.set_defaults(func=_cmd_sweep)
     ex = sub.add_parser("examples", help="list the bundled example models",
                         description="The bundled models (the paper's example 1, cases 1-3 "
                         "and the office), shipped inside the package: give a name wherever "

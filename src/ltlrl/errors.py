@@ -49,3 +49,8 @@ def check_propositions(aps, model) -> None:
             f"the task mentions {', '.join(map(repr, unknown))}, which model "
             f"{model.name!r} does not declare (its propositions: "
             f"{', '.join(model.props) or 'none'})")
+
+
+class SweepError(LtlrlError, ValueError):
+    """A sweep that cannot start: a malformed sweep file, an unknown recipe, setting or
+    model, an output folder holding another sweep, an executor that is not there."""
