@@ -9,13 +9,16 @@ exact Pmax; tasks with Pmax = 0 are dropped.
 
 The runner learns every task with every recipe and seed under the model-free protocol
 (``verify=False``, no ``target``: nothing reads p_S or p_L during learning), then scores
-the returned greedy policy exactly (:func:`score`). A run succeeds when its exact
-probability is >= 0.99 · Pmax. Prints one table per recipe (overall, per origin, per
-family) and the failing (task, seed) pairs; writes every run record and the summary as
-JSON (atomically, also while running, so an interrupted run keeps what it did).
+the returned greedy policy exactly, through the sweep engine (:mod:`ltlrl.sweep`: one
+record per run in a resumable folder, so a rerun skips the runs done; worker processes
+or Ray). A run succeeds when its exact probability is >= 0.99 · Pmax. Prints one table
+per recipe (overall, per origin, per family) and the failing (task, seed) pairs; writes
+every run record and the summary as JSON (atomically, also while running, so an
+interrupted run keeps what it did).
 
     python3 benchmarks/suite.py [--recipes robust,paper] [--seeds 5] [--jobs N]
-        [--limit N] [--family F ...] [--origin O ...] [--suite-seed 0] [--list]
+        [--ray ADDRESS] [--sweep-dir DIR] [--force] [--retry-failed] [--limit N]
+        [--family F ...] [--origin O ...] [--suite-seed 0] [--list]
         [--out benchmarks/results/suite.json]
 """
 
@@ -25,11 +28,9 @@ import argparse
 import csv
 import dataclasses
 import platform
-import signal
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -38,16 +39,17 @@ import numpy as np
 
 from ltlrl import atomic
 from ltlrl.analysis import max_probability, max_probability_product, task_product
+from ltlrl.errors import LtlrlError
 from ltlrl.logic import parse
 from ltlrl.models import PLMDP, ModelError, load_model
 from ltlrl.models.builder import build_plmdp
 from ltlrl.models.grid import grid_from_dict
+from ltlrl.sweep import SUCCESS_RATIO, Cell, run_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
 MUNGOJERRIE = ROOT.parent / "shared" / "data" / "mungojerrie"
 ORIGINS = ("grid", "random", "bundled", "mungojerrie")
-SUCCESS_RATIO = 0.99
 VALUE_TOLERANCE = 0.05
 MAX_PRODUCT_STATES = 20_000
 MJ_STATE_BOUND = 200_000   # skip PRISM files whose variable ranges allow more states
@@ -337,71 +339,31 @@ def recipe_settings(name: str) -> dict:
     return dataclasses.asdict(RECIPES[name])
 
 
-def score(task: Task, result) -> float:
-    """Exact satisfaction probability of the learned greedy policy on ``task`` (the model
-    is read here, after learning, and only here)."""
-    from ltlrl.product import build_product
-    from ltlrl.verify import policy_probability_of_rows
-
-    product = build_product(task.model, result.spec.automaton, frontier=result.spec.frontier)
-    return policy_probability_of_rows(result.spec, product, result.policy)
-
-
-#: Wall-time cap of one run in seconds (``--max-seconds``; None: only the recipe's budget).
-MAX_SECONDS: list[float | None] = [None]
+def cells(tasks: Sequence[Task], recipes: Sequence[str], seeds: int,
+          max_seconds: float | None = None) -> list[Cell]:
+    """The sweep cells of the suite: every task with every recipe and seed (recipe by
+    recipe), the task's name as the model's name (the models are passed in memory)."""
+    return [Cell.make(t.name, t.task, recipe, seed, tags={"family": t.family,
+                                                          "origin": t.origin},
+                      max_seconds=max_seconds)
+            for recipe in recipes for t in tasks for seed in range(seeds)]
 
 
-def run_one(task: Task, recipe: str, seed: int) -> dict:
-    """Learn ``task`` model-free with ``recipe`` and ``seed``; the run record
-    (``seconds``: wall time of ``learn()`` without numba compilation/cache loading). With
-    a wall cap the run is stopped between chunks (stop reason "callback") and its policy
-    at that point is scored."""
-    import ltlrl
-
-    rec: dict[str, Any] = {"task": task.name, "family": task.family, "origin": task.origin,
-                           "recipe": recipe, "seed": seed, "pmax": task.pmax,
-                           "probability": None, "value": None, "value_error": None,
-                           "episodes": None, "steps": None, "seconds": None,
-                           "compile_seconds": None, "stop_reason": None, "success": False,
-                           "error": None, "lower_bound": None, "upper_bound": None,
-                           "p_min": None, "true_p_min": None}
-    t0 = time.perf_counter()
-    try:
-        # Model-free: the model is a simulator only (no verified stop, no checkpoints
-        # that read it); the returned policy is the learner's own choice.
-        cap = MAX_SECONDS[0]
-        result = ltlrl.learn(task.model, task.task, recipe, seed=seed, verify=False,
-                             callback=None if cap is None else (lambda p: p.seconds > cap))
-        p = score(task, result)
-        if getattr(result, "certificate", None) is not None:  # model-based: from samples
-            rec.update({k: result.certificate[k] for k in ("lower_bound", "upper_bound",
-                                                           "p_min")})
-            rec["missed_support"] = missed_support(task.model, result.state)
-        compile_s = float(getattr(result, "compile_seconds", 0.0) or 0.0)
-        rec.update(probability=p, value=float(result.value),
-                   value_error=abs(float(result.value) - p), episodes=int(result.episodes),
-                   steps=int(result.steps),
-                   seconds=float(result.seconds) - compile_s, compile_seconds=compile_s,
-                   stop_reason=result.stop_reason,
-                   true_p_min=float(min(task.model.trans_prob.min(),
-                                        task.model.label_prob.min())),
-                   success=p >= SUCCESS_RATIO * task.pmax - 1e-9)
-    except Exception as exc:  # record and go on
-        rec.update(error=f"{type(exc).__name__}: {exc}", seconds=time.perf_counter() - t0)
-    return rec
-
-
-_WORKER_TASKS: list[Task] = []
-
-
-def _init_worker(tasks: list[Task], cap: float | None = None) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    _WORKER_TASKS[:] = tasks
-    MAX_SECONDS[0] = cap
-
-
-def _run_index(index: int, recipe: str, seed: int) -> dict:
-    return run_one(_WORKER_TASKS[index], recipe, seed)
+def run_record(rec: dict, task: Task) -> dict:
+    """The suite's run record of an engine record (:func:`ltlrl.sweep.run_cell`: learned
+    model-free, the policy scored exactly; ``seconds`` without numba compilation)."""
+    out = {"task": task.name, "family": task.family, "origin": task.origin,
+           "recipe": rec["recipe"], "seed": rec["seed"],
+           "pmax": task.pmax if rec["pmax"] is None else rec["pmax"],
+           "probability": rec["policy_probability"], "value": rec["estimated_probability"],
+           **{k: rec[k] for k in ("value_error", "episodes", "steps", "seconds",
+                                  "compile_seconds", "stop_reason", "success", "error",
+                                  "lower_bound", "upper_bound", "p_min", "true_p_min")}}
+    if out["seconds"] is None:  # failed: the cell's wall time
+        out["seconds"] = rec.get("wall_seconds")
+    if rec.get("missed_support") is not None:
+        out["missed_support"] = rec["missed_support"]
+    return out
 
 
 # -- summaries ----------------------------------------------------------------------------
@@ -489,19 +451,6 @@ def comparison(runs: Sequence[dict]) -> None:
               f"{_fmt(s['seconds_p90'], '.2f'):>8}{_fmt(s['value_within'], '.0%'):>11}")
 
 
-def missed_support(model: PLMDP, state) -> int:
-    """The trap of issue 10: MDP choices the model-based learner knows (all required
-    samples taken) whose observed successors miss a true successor."""
-    x = state.extra
-    known = np.nonzero((state.counts >= x["mreq"]) & (state.counts > 0))[0]
-    missed = 0
-    for c in known.tolist():
-        true = set(model.trans_next[model.trans_ptr[c]:model.trans_ptr[c + 1]].tolist())
-        seen = set(x["out_s"][c, :x["n_out"][c]].tolist())
-        missed += seen != true
-    return missed
-
-
 def certificates(runs: Sequence[dict]) -> dict | None:
     """Soundness and tightness of the certificates the runs carry (model-based): a
     violation is a lower bound above the policy's exact probability or an upper bound
@@ -582,6 +531,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--recipes", default="robust,paper", help="comma-separated recipe names")
     ap.add_argument("--seeds", type=int, default=5, help="learning seeds 0..N-1 (default 5)")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    ap.add_argument("--ray", metavar="ADDRESS", default=None,
+                    help="run the cells as Ray tasks ('auto', an address, or 'local')")
+    ap.add_argument("--sweep-dir", metavar="DIR", default=None,
+                    help="the sweep's folder: one record per run, so a rerun skips the runs "
+                    "done (default: OUT without .json, plus .sweep)")
+    ap.add_argument("--force", action="store_true",
+                    help="reuse --sweep-dir although it holds another selection")
+    ap.add_argument("--retry-failed", action="store_true", help="rerun failed runs")
     ap.add_argument("--limit", type=int, default=None,
                     help="only N tasks, spread evenly over the selected ones")
     ap.add_argument("--family", nargs="+", action="extend", default=None,
@@ -600,7 +557,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if args.report:
         return report(args.report)
-    MAX_SECONDS[0] = args.max_seconds
     recipes = [r.strip() for r in args.recipes.split(",") if r.strip()]
     for r in recipes:
         try:
@@ -650,6 +606,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         skip |= {(r["task"], r["recipe"], r["seed"])
                  for r in json.loads(Path(path).read_text())["runs"]}
+    todo = [c for c in cells(tasks, recipes, args.seeds, args.max_seconds)
+            if (c.model, c.recipe, c.seed) not in skip]
+    by_name = {t.name: t for t in tasks}
     last_write = [0.0]
 
     def write(force: bool = False) -> None:
@@ -660,48 +619,32 @@ def main(argv: Sequence[str] | None = None) -> int:
                                          "runs": order})
             last_write[0] = time.perf_counter()
 
-    def done(rec: dict, total: int) -> None:
-        runs.append(rec)
-        n = sum(r["recipe"] == rec["recipe"] for r in runs)
-        if n % max(1, total // 20) == 0 or n == total:
-            ok = sum(r["success"] for r in runs if r["recipe"] == rec["recipe"])
-            print(f"  [{time.perf_counter() - t0:7.1f} s] {rec['recipe']}: {n}/{total} runs, "
+    def done(rec: dict, finished: int, total: int) -> None:
+        runs.append(run_record(rec, by_name[rec["model"]]))
+        if finished % max(1, total // 20) == 0 or finished == total:
+            ok = sum(r["success"] for r in runs)
+            print(f"  [{time.perf_counter() - t0:7.1f} s] {finished}/{total} runs, "
                   f"{ok} successes", flush=True)
         write()
 
-    pool = (ProcessPoolExecutor(args.jobs, initializer=_init_worker,
-                                initargs=(tasks, args.max_seconds))
-            if args.jobs > 1 else None)
+    sweep_dir = Path(args.sweep_dir) if args.sweep_dir else \
+        Path(args.out).with_suffix("").with_name(Path(args.out).stem + ".sweep")
+    spec = {k: doc[k] for k in ("benchmark", "suite_seed", "seeds", "recipes")}
     interrupted = False
     try:
-        for recipe in recipes:
-            jobs = [(i, seed) for i in range(len(tasks)) for seed in range(args.seeds)
-                    if (tasks[i].name, recipe, seed) not in skip]
-            if pool is None:
-                for i, seed in jobs:
-                    rec = run_one(tasks[i], recipe, seed)
-                    if rec["stop_reason"] == "interrupted":  # learn() caught Ctrl-C
-                        raise KeyboardInterrupt
-                    done(rec, len(jobs))
-            else:
-                pending = {pool.submit(_run_index, i, recipe, seed) for i, seed in jobs}
-                while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                    for fut in finished:
-                        done(fut.result(), len(jobs))
-            write(force=True)
+        summary = run_sweep(todo, sweep_dir, jobs=args.jobs, ray=args.ray,
+                            models={t.name: t.model for t in tasks}, spec=spec,
+                            force=args.force, retry_failed=args.retry_failed, progress=done)
+        fresh = {(r["task"], r["recipe"], r["seed"]) for r in runs}
+        runs += [run_record(r, by_name[r["model"]]) for r in summary["records"]
+                 if (r["model"], r["recipe"], r["seed"]) not in fresh]  # kept from before
+        print(f"  {summary['ran']} runs now, {summary['skipped']} kept from {sweep_dir}",
+              flush=True)
     except KeyboardInterrupt:
         interrupted = True
         print("\ninterrupted: keeping the finished runs", flush=True)
-        if pool is not None:
-            workers = list((getattr(pool, "_processes", None) or {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for proc in workers:  # their current runs are lost anyway
-                proc.terminate()
-            pool = None
-    finally:
-        if pool is not None:
-            pool.shutdown()
+    except LtlrlError as exc:
+        raise SystemExit(f"suite.py: {exc}") from None
 
     doc["complete"] = not interrupted
     doc["seconds"] = time.perf_counter() - t0
