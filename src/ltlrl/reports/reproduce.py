@@ -311,43 +311,55 @@ def _all_bases_within(model, product, policy, steps: int, runs: int, seed: int) 
     return hits / runs
 
 
-def _density_run(args):
-    """One learning run of the reward-density study (module-level: picklable for --jobs)."""
-    from ltlrl import learn
-    from ltlrl.models import load_model
+#: The reward-density runs' settings beside the paper recipe's: the full episode budget,
+#: no checkpoints, no convergence stop (the curve of every episode is the result).
+DENSITY_SETTINGS = {"check_every": None, "tolerance": 0.0}
+DENSITY_AUTOMATA = {"E-LDGBA": "e-ldgba", "LDBA": "ldba"}
 
-    aut, seed, episodes = args
-    model = load_model(_example("case2.toml"))
-    res = learn(model, aut, "paper", seed=seed, **{"episodes": episodes,
-                                          "verify": False, "check_every": None,
-                                          "tolerance": 0.0})
-    return res.curve_reward
+
+def density_cells(seed: int = 0, episodes: int = 1000, runs: int = 100) -> list:
+    """The reward-density study as sweep cells (:mod:`ltlrl.sweep`): case 2 with the
+    paper recipe, seeds ``seed .. seed + runs - 1``, once with the E-LDGBA and once with
+    the LDBA, each keeping its reward-per-episode curve."""
+    from ltlrl.sweep import Cell
+
+    return [Cell.make("case2", None, "paper", seed + i,
+                      {**DENSITY_SETTINGS, "episodes": episodes}, automaton=aut,
+                      curves=("curve_reward",))
+            for aut in DENSITY_AUTOMATA.values() for i in range(runs)]
 
 
 def reproduce_reward_density(out: Path, seed: int = 0, episodes: int = 1000, runs: int = 100,
-                             jobs: int = 1) -> dict:
+                             jobs: int = 1, ray: str | None = None) -> dict:
     """Fig. 4: reward per episode on case 2, E-LDGBA (3 sets) against the LDBA (1 set,
-    round counter), mean ± std over ``runs`` runs with the paper's defaults."""
-    from concurrent.futures import ProcessPoolExecutor
+    round counter), mean ± std over ``runs`` runs with the paper's defaults.
 
+    The runs are a sweep (:func:`density_cells`) in ``out/sweeps/reward-density``: on
+    ``jobs`` processes or on Ray (``ray``: an address, "auto" or "local"); an interrupted
+    study continues where it stopped, and a rerun with other numbers starts afresh."""
     import matplotlib.pyplot as plt
 
     from ltlrl.automata import translate
     from ltlrl.automata.degeneralize import degeneralize
     from ltlrl.models import load_model
+    from ltlrl.sweep import run_sweep
 
     model = load_model(_example("case2.toml"))
     eldgba = translate(model.task)
     ldba = degeneralize(eldgba)
-    curves = {}
-    for name, aut in (("E-LDGBA", eldgba), ("LDBA", ldba)):
-        work = [(aut, seed + i, episodes) for i in range(runs)]
-        if jobs > 1:
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                rows = list(pool.map(_density_run, work))
-        else:
-            rows = [_density_run(w) for w in work]
-        curves[name] = np.array(rows)
+    cells = density_cells(seed, episodes, runs)
+    swept = run_sweep(cells, out / "sweeps" / "reward-density", jobs=jobs, ray=ray,
+                      models={"case2": model}, force=True,
+                      spec={"study": "reward-density", "seed": seed, "episodes": episodes,
+                            "runs": runs})
+    failed = [r for r in swept["records"] if r["status"] != "ok"]
+    if failed:
+        from ltlrl.errors import ReportError
+
+        raise ReportError(f"{len(failed)} reward-density runs failed: {failed[0]['error']}")
+    curves = {name: np.array([r["curves"]["curve_reward"] for r in swept["records"]
+                              if r["automaton"] == aut])
+              for name, aut in DENSITY_AUTOMATA.items()}
     fig, ax = plt.subplots(figsize=(6.5, 3.8))
     x = np.arange(1, episodes + 1)
     sets = {"E-LDGBA": eldgba.acceptance_sets, "LDBA": ldba.acceptance_sets}
