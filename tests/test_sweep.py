@@ -235,3 +235,34 @@ def test_a_bad_sweep_file_is_one_line_before_any_run(tmp_path, capsys, text, nee
 def test_a_missing_sweep_file_is_one_line(tmp_path, capsys):
     code, _, err = sweep_cli(capsys, tmp_path / "none.toml", "--out", tmp_path / "o")
     assert code == 2 and err == f"ltlrl: error: no such sweep file: {tmp_path / 'none.toml'}\n"
+
+
+def test_the_readme_sweep_file_expands_as_it_says(tmp_path):
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("## Sweeps", 1)[1]
+    block = re.search(r"```text\n(.*?)```", section, re.S).group(1)
+    (tmp_path / "SWEEP.toml").write_text(block)
+    sweep = load_sweep(tmp_path / "SWEEP.toml")
+    assert len(sweep.cells) == 2 * 2 * 5 * 2  # models × recipes × seeds × episodes
+    assert {dict(c.settings)["check_every"] for c in sweep.cells} == {100}
+
+
+def test_the_parquet_table_equals_the_csv_one(tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    from ltlrl.sweep import write_table
+
+    records = [{"id": "a", "model": "m", "seed": 0, "setting_epsilon": 0.1, "steps": 5,
+                "policy_probability": 0.5, "status": "ok"},
+               {"id": "b", "model": "m", "seed": 1, "setting_epsilon": "inverse",
+                "steps": None, "policy_probability": None, "status": "failed"}]
+    write_table(tmp_path, records)
+    table = pq.read_table(tmp_path / "results.parquet").to_pylist()
+    with open(tmp_path / "results.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["setting_epsilon"] for r in table] == ["0.1", "inverse"]  # mixed: as text
+    assert [r["steps"] for r in table] == [5, None]
+    assert [r["id"] for r in rows] == [r["id"] for r in table]
+    assert list(rows[0]) == list(table[0])

@@ -429,7 +429,14 @@ def write_table(out: Path, records: Sequence[dict]) -> list[Path]:
         import pyarrow.parquet as pq
     except ImportError:
         return written
-    table = pa.Table.from_pylist([{k: r.get(k) for k in cols} for r in records])
+    rows = [{k: r.get(k) for k in cols} for r in records]
+    for k in cols:  # a column of mixed kinds (a setting 0.1 here, "inverse" there): text
+        kinds = {float if type(r[k]) is int else type(r[k]) for r in rows
+                 if r[k] is not None}
+        if len(kinds) > 1:
+            for r in rows:
+                r[k] = None if r[k] is None else str(r[k])
+    table = pa.Table.from_pylist(rows)
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
     data = sink.getvalue().to_pybytes()
@@ -555,6 +562,8 @@ def run_sweep(cells: Sequence[Cell], out: str | os.PathLike[str], *, jobs: int =
     except KeyboardInterrupt:
         finish()
         raise
+    finally:
+        runs.close()  # stops the executor's workers if the loop was left early
     records = finish()
     if figure and records:
         from ltlrl.reports.sweep_figure import summary_figure
