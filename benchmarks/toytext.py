@@ -10,10 +10,10 @@ median and worst learned probability, the success rate (>= 0.99 Pmax), median st
 seconds (kernels compiled beforehand) and steps/s through ``step``; Shao & Kwiatkowska
 (IJCAI 2023) report about 0.8 on the 8 x 8 frozen lake after about 150,000 steps.
 
-The model-based learner runs as ``model-based-light`` (m2 = 1000, no certificate
-rounds: the full recipe's certificate needs about 2 M steps on a 4 x 4 lake, minutes at
-the environment's speed); every Q-learning run is capped at ``--cap`` seconds (the
-loop's callback stops it; its greedy policy at that point is scored).
+The model-based learner runs with its default recipe (it stops by itself, with a
+certificate); every Q-learning run is capped at ``--cap`` seconds (the loop's callback
+stops it; its greedy policy at that point is scored), so those rows show what that many
+seconds of the environment buy, not the recipes at their full budget.
 
     PYTHONPATH=src python3 benchmarks/toytext.py [--seeds 5] [--cap 10]
         [--out benchmarks/results/toytext.json]
@@ -43,7 +43,7 @@ from ltlrl.verify import policy_probability_of_rows  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 ENVS = ("FrozenLake-v1", "FrozenLake8x8-v1", "CliffWalking-v1", "CliffWalkingSlippery-v1")
-LEARNERS = ("model-based-light", "paper", "robust", "zeta-reach", "kc")
+LEARNERS = ("model-based", "paper", "robust", "zeta-reach", "kc")
 
 
 def tasks_of(model) -> tuple[str, ...]:
@@ -83,7 +83,7 @@ def main() -> None:
           f"{'worst':>7} {'succ':>5} {'steps':>9} {'s':>6} {'steps/s':>8}", flush=True)
     t_all = time.perf_counter()
     warm = load_toytext("FrozenLake-v1")  # compile both rebound kernels outside the runs
-    for recipe in ("model-based-light", "robust"):
+    for recipe in ("model-based", "robust"):
         learn_env(toytext_env("FrozenLake-v1"), warm.task, recipe=recipe, episodes=1)
     for env_id in args.envs:
         model = load_toytext(env_id)

@@ -76,7 +76,7 @@ def test_ctrl_c_keeps_a_checkpoint_that_resumes(tmp_path):
                              "--episodes", "10000000", "--target", "0", "--out", str(out),
                              "--quiet"], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(6)
+    time.sleep(12)  # well past start-up (about 3 s here, more on a loaded machine)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr

@@ -569,8 +569,8 @@ def _add_learn_arguments(lp: argparse.ArgumentParser) -> None:
     lp.add_argument("--recipe", choices=list(RECIPES), default=None,
                     help="named settings, each flag below overriding one of them: "
                     "model-based (the default: explore, then plan exactly on the learner's "
-                    "own estimate, and certify it), model-based-light (fewer samples, no "
-                    "certificate rounds), robust (the best Q-learning), paper (Algorithm 2 as "
+                    "own estimate, and certify it), model-based-tight (more samples: also a "
+                    "tight bound on Pmax), robust (the best Q-learning), paper (Algorithm 2 as "
                     "published: r_F 0.99, γ_F 0.9999, ε 1/episode, α 1/Count, Q 0, 2000 "
                     "episodes), zeta-reach (Hahn et al. 2019), kc (Shao & Kwiatkowska "
                     "2023); a resumed run keeps its own")

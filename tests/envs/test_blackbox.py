@@ -35,7 +35,7 @@ def env_for(env_id: str, recipe: str):
                                     "CliffWalkingSlippery-v1"])
 def test_model_based_through_step_reaches_pmax(env_id):
     model = load_toytext(env_id)
-    result = learn_env(toytext_env(env_id), model.task, recipe="model-based-light", seed=1)
+    result = learn_env(toytext_env(env_id), model.task, recipe="model-based", seed=1)
     p, pmax = exact(result, model), load_pmax(model)
     assert result.simulator.discovered > 1 and result.steps > 0
     assert result.pmax is None  # model-free: nothing scored it during learning
@@ -136,7 +136,7 @@ def b_at_2(obs, info):
 
 
 def test_hashable_observations_are_discovered_up_to_capacity():
-    result = learn_env(TupleWalk(), "F b", b_at_2, ("b",), recipe="model-based-light",
+    result = learn_env(TupleWalk(), "F b", b_at_2, ("b",), recipe="model-based",
                        steps=10, capacity=5, step_budget=20_000)
     assert result.simulator.discovered == 3 and result.spec.num_states == 5
     assert result.estimated_probability == pytest.approx(1.0)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.stats import beta
+from scipy.special import betaincinv  # the beta quantile; scipy.stats costs seconds to import
 
 from ltlrl.errors import SettingsError
 
@@ -56,6 +56,7 @@ def clopper_pearson(k: np.ndarray, n: np.ndarray, alpha: np.ndarray) -> tuple[np
     k = np.asarray(k, dtype=np.float64)
     n = np.asarray(n, dtype=np.float64)
     alpha = np.broadcast_to(np.asarray(alpha, dtype=np.float64), k.shape)
-    lo = np.where(k > 0, beta.ppf(alpha / 2, k, n - k + 1), 0.0)
-    hi = np.where(k < n, beta.ppf(1 - alpha / 2, k + 1, n - k), 1.0)
+    with np.errstate(invalid="ignore"):  # k = 0 or k = n: the other branch
+        lo = np.where(k > 0, betaincinv(k, n - k + 1, alpha / 2), 0.0)
+        hi = np.where(k < n, betaincinv(k + 1, n - k, 1 - alpha / 2), 1.0)
     return np.nan_to_num(lo, nan=0.0), np.nan_to_num(hi, nan=1.0)

@@ -175,10 +175,11 @@ class ModelBased(Loop):
                            symbol="p_min", learning=True)
     delta: float = setting(0.05, "the certificate holds with probability at least 1 - δ",
                            symbol="δ", learning=True)
-    gap: float | None = setting(0.01, "certificate rounds: stop once the certified lower "
+    gap: float | None = setting(None, "certificate rounds: stop once the certified lower "
                                 "bound of the plan is within this of the upper bound on "
                                 "Pmax, else double the samples of the plan's states "
-                                "('none': one certificate at the end, no rounds)",
+                                "(default 'none': one certificate at the end, no rounds; "
+                                "e.g. 0.01 with --top-up states to bound Pmax tightly)",
                                 learning=True, flag_type=_optional_float)
     cert_rounds: int = setting(4, "at most this many certificate rounds", learning=True)
     certify_target: float | None = setting(None, "also stop once the certified lower "
@@ -186,9 +187,10 @@ class ModelBased(Loop):
                                            flag_type=_optional_float)
     escalate: bool = setting(True, "once, if the estimate's Pmax is below 1, require m2 "
                              "samples of every choice and explore again", learning=True)
-    top_up: str = setting("states", "what the top-up tops up: the plan's choices "
-                          "('choices') or every choice of the states the plan passes "
-                          "('states')", learning=True, choices=("choices", "states"))
+    top_up: str = setting("choices", "what the top-up tops up: the plan's choices "
+                          "('choices': what certifies the policy) or every choice of the "
+                          "states the plan passes ('states': also what bounds Pmax)",
+                          learning=True, choices=("choices", "states"))
     xcap: int = setting(1, "Gauss-Seidel sweeps of the exploration table X before an "
                         "episode that follows a choice becoming known", learning=True)
     xtol: float = setting(1e-6, "those sweeps stop early once no entry moves by more",
@@ -282,8 +284,10 @@ class Source:
 #: with the paper's reward scheme; ``paper`` Algorithm 2 as published;
 #: ``zeta-reach`` Mungojerrie's default learner (Hahn et al., TACAS 2019); ``kc`` the
 #: K-counter learner of Shao & Kwiatkowska (IJCAI 2023); ``model-based`` the model-based
-#: learner (its own stop ends it: no target, no checkpoints, a large episode cap) and
-#: ``model-based-light`` the same with m2 = 1000 and no certificate rounds.
+#: learner (its own stop ends it: no target, no checkpoints, a large episode cap: its
+#: certificate bounds the policy's probability from below) and ``model-based-tight`` the
+#: same topping up every choice of the plan's states, with certificate rounds until the
+#: bounds on the policy and on Pmax are within 0.01.
 RECIPES: dict[str, Loop] = {
     "robust": QLearning(),
     "paper": QLearning(r_f=PAPER_R_F, gamma_f=PAPER_GAMMA_F, epsilon="inverse", alpha="inverse",
@@ -299,9 +303,8 @@ RECIPES: dict[str, Loop] = {
                     epsilon=0.1, alpha=0.1, counterfactual=True, steps=300,
                     reset_on_accept=True, episodes=10_000, target=None),
     "model-based": ModelBased(episodes=500_000, check_every=0, target=None),
-    # Fewer samples, no certificate rounds: a certificate only where 1000 samples allow.
-    "model-based-light": ModelBased(episodes=500_000, check_every=0, target=None, m2=1000,
-                                    gap=None),
+    "model-based-tight": ModelBased(episodes=500_000, check_every=0, target=None,
+                                    top_up="states", gap=0.01),
 }
 
 
