@@ -517,7 +517,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     with Status(enabled=not args.quiet) as status:
         report = reproduce(cases, args.out, seed=args.seed, episodes=args.episodes,
-                           jobs=args.jobs, status=status)
+                           jobs=args.jobs, ray=args.ray, status=status)
     sys.stdout.write(f"wrote {report} and its figures\n")
     return 0
 
@@ -688,6 +688,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     rp.add_argument("--jobs", type=int, default=1, help="processes: every independent part "
                     "(each case, each row of the scalability table) runs in one of them; the "
                     "report does not depend on it")
+    rp.add_argument("--ray", metavar="ADDRESS", default=None,
+                    help="run reward-density's sweep on a Ray cluster (an address, 'auto' or "
+                    "'local'; needs pip install 'ltlrl[cluster]')")
     rp.add_argument("--quiet", action="store_true",
                     help="no progress line on stderr (there is none when it is not a terminal)")
     rp.add_argument("--out", required=True, metavar="DIR")

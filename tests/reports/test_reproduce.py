@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import matplotlib.image as mpimg
 import numpy as np
+import pytest
 
 from ltlrl.cli import main
 from ltlrl.reports.reproduce import CASE1_PUBLISHED, reproduce_case1, reproduce_example1
@@ -147,3 +148,17 @@ def test_scalability_rows_are_parts_of_their_own(tmp_path, monkeypatch):
     assert "| 15 × 15 | 225 (225) |" in report and "| 25 × 25 | 625 (625) |" in report
     assert "reproduce: scalability 15 x 15 (1 of 2)" in term.text
     assert "reproduce: scalability 25 x 25 (2 of 2)" in term.text
+
+
+def test_reward_density_on_ray_equals_local(tmp_path):
+    """The same study on a local Ray instance gives the same curves as on this process."""
+    ray = pytest.importorskip("ray")
+    from ltlrl.reports.reproduce import reproduce_reward_density
+
+    local = reproduce_reward_density(tmp_path / "local", episodes=20, runs=2)
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = reproduce_reward_density(tmp_path / "ray", episodes=20, runs=2, ray="local")
+    finally:
+        ray.shutdown()
+    assert remote["mean"] == local["mean"]

@@ -523,11 +523,12 @@ def _run_part(name: str, side: int | None, out: Path, kwargs: dict) -> tuple[dic
 
 
 def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = None,
-              jobs: int = 1, status=None) -> Path:
+              jobs: int = 1, ray: str | None = None, status=None) -> Path:
     """Run the named cases, write figures and ``report.md`` into ``out``; return the report.
 
     Every independent part (each case, each row of the scalability table) runs in one of
-    ``jobs`` processes; the report is the same whatever ``jobs`` is. ``status`` (a
+    ``jobs`` processes; the report is the same whatever ``jobs`` is. ``ray`` (an address,
+    "auto" or "local") runs reward-density's sweep on Ray instead. ``status`` (a
     :class:`ltlrl.progress.Status`) is told what runs."""
     from ltlrl.progress import Status
 
@@ -543,8 +544,11 @@ def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = N
             parts += [(name, side, kwargs) for side in SCALABILITY_SIDES]
         else:
             parts.append((name, None, kwargs))
-    if len(parts) == 1 and parts[0][0] == "reward-density":
-        parts[0][2]["jobs"] = jobs  # its 200 runs are the only parallel work
+    for name, _, kwargs in parts:
+        if name == "reward-density":
+            kwargs["ray"] = ray
+            if len(parts) == 1:
+                kwargs["jobs"] = jobs  # its 200 runs are the only parallel work
 
     def label(part) -> str:
         name, side, _ = part
