@@ -14,6 +14,7 @@ from ltlrl.envs.product_env import EnvError, InvalidActionError, SpaceError
 from ltlrl.errors import LtlrlError, SettingsError, TaskError, UnknownPropositionError
 from ltlrl.learning.settings import RECIPES, resolve
 from ltlrl.models import toytext
+from ltlrl.models.toytext import toytext_labeler
 from ltlrl.product import PAPER_GAMMA_F, PAPER_R_F, build_product
 
 TASK = "F goal & G !hole"
@@ -332,7 +333,8 @@ def test_bad_input_one_clear_error_each():
         ProductEnv(gymnasium.make("CartPole-v1"), "G !down")
     # No TimeLimit and no max_steps: episodes that might never end.
     with pytest.raises(TaskError, match="might never end"):
-        ProductEnv(toytext_env("CliffWalking-v1"), "F goal & G !cliff")
+        ProductEnv(gymnasium.make("CliffWalking-v1"), "F goal & G !cliff",
+                   toytext_labeler(gymnasium.make("CliffWalking-v1")))
     # A continuous observation for a tabular index.
     with pytest.raises(SpaceError, match="needs a Discrete observation space"):
         ProductEnv(gymnasium.make("CartPole-v1"), "G !down", _down, ["down"],

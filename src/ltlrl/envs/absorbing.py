@@ -63,10 +63,13 @@ class CliffFall(gymnasium.Wrapper):
 
 def toytext_env(env_id: str, **kwargs: Any) -> gymnasium.Env:
     """The toy-text environment ``env_id`` (``gym:`` prefix optional) with the PL-MDP's
-    conventions: cliff falls observable, terminal cells absorbing."""
+    conventions: cliff falls observable, terminal cells absorbing, and a time limit of
+    the PL-MDP's τ where the environment has none."""
     env_id = env_id.removeprefix(toytext.PREFIX)
     env = toytext.make_env(env_id, **kwargs)
     toytext.family_of(env)  # only maps with a built-in labeller
+    if env.spec.max_episode_steps is None:  # CliffWalking: the PL-MDP's τ as time limit
+        env = toytext.make_env(env_id, **kwargs, max_episode_steps=toytext.horizon(env))
     if toytext.family_of(env) == "CliffWalking":
         env = CliffFall(env)
     return Absorbing(env)
