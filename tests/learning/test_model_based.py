@@ -58,7 +58,7 @@ def test_recipe_is_the_model_based_settings():
     assert isinstance(r, ModelBased)
     assert (r.m, r.m2, r.p_min, r.delta, r.gap, r.cert_rounds, r.escalate, r.top_up, r.xcap,
             r.sweep_gap, r.gamma_x, r.max_rounds, r.steps, r.step_budget) == (
-        200, None, 0.01, 0.05, 0.01, 4, True, "states", 1, 1.0, 0.95, 20, None, None)
+        200, None, 0.01, 0.05, None, 4, True, "choices", 1, 1.0, 0.95, 20, None, None)
     assert r.budget(10, 5) == 5_000_000
     assert r.budget(10_000, 2_000) == 2 * r.top_up_samples(10_000, 2_000) * 10_000
     assert r.target is None and r.check_every == 0
@@ -66,10 +66,18 @@ def test_recipe_is_the_model_based_settings():
         ltlrl.learning.resolve("model-based", m=2000, m2=1000)
     # m2 by default: what a certificate needs to vouch for a support.
     m2 = r.top_up_samples(100, 50)
-    levels = r.cert_levels(m2)
-    assert levels == (200, m2, 2 * m2, 4 * m2, 8 * m2)
-    share = r.delta / (2 * 100 * len(levels)) / 2
+    assert r.cert_levels(m2) == (200, m2)  # no certificate rounds
+    share = r.delta / (2 * 100 * 2) / 2
     assert min(100, 50) * 0.99 ** m2 <= share < min(100, 50) * 0.99 ** (m2 - 1)
+    tight = RECIPES["model-based-tight"]
+    assert (tight.top_up, tight.gap) == ("states", 0.01)
+    m2 = tight.top_up_samples(100, 50)
+    assert tight.cert_levels(m2) == (200, m2, 2 * m2, 4 * m2, 8 * m2)
+    share = r.delta / (2 * 100 * 5) / 2
+    assert min(100, 50) * 0.99 ** m2 <= share < min(100, 50) * 0.99 ** (m2 - 1)
+    # Labels: one support threshold per state, whatever the count (certificate step 2).
+    n = r.label_samples(50, 8)
+    assert min(100, 8) * 0.99 ** n <= r.delta / (2 * 50) / 2 < min(100, 8) * 0.99 ** (n - 1)
 
 
 @pytest.mark.parametrize("name", BUNDLED)
