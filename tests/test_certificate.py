@@ -88,8 +88,8 @@ def test_bounds_are_informative_below_one():
     for _ in range(50):  # a random model whose Pmax lies strictly between 0 and 1
         model = random_plmdp(rng, states=(4, 10))
         task = random_task(rng)
-        r = ltlrl.learn(model, task, recipe="model-based", verify=False, seed=0, p_min=0.05,
-                        steps=50)
+        r = ltlrl.learn(model, task, recipe="model-based-tight", verify=False, seed=0,
+                        p_min=0.05, steps=50)
         p, pmax = _exact(model, r.spec, r.policy)
         if 0.05 < pmax < 0.95 and min(model.trans_prob.min(), model.label_prob.min()) >= 0.05:
             break
@@ -138,8 +138,8 @@ def test_certificate_rounds_double_the_samples_until_the_gap_closes():
         task = random_task(rng)
         if min(model.trans_prob.min(), model.label_prob.min()) < 0.05:
             continue
-        r = ltlrl.learn(model, task, recipe="model-based", verify=False, seed=0, p_min=0.05,
-                        steps=50)
+        r = ltlrl.learn(model, task, recipe="model-based-tight", verify=False, seed=0,
+                        p_min=0.05, steps=50)
         p, pmax = _exact(model, r.spec, r.policy)
         if 0.05 < pmax < 0.95:
             break
@@ -157,8 +157,8 @@ def test_certificate_rounds_double_the_samples_until_the_gap_closes():
     m2 = r.settings.top_up_samples(len(r.state.counts), model.num_states)
     assert set(np.unique(x["mreq"])) <= set(r.settings.cert_levels(m2))
     # One certificate at the end without rounds: fewer samples, a looser (or equal) gap.
-    one = ltlrl.learn(model, task, recipe="model-based", verify=False, seed=0, p_min=0.05,
-                      steps=50, gap=None)
+    one = ltlrl.learn(model, task, recipe="model-based-tight", verify=False, seed=0,
+                      p_min=0.05, steps=50, gap=None)
     assert int(one.state.extra["cert"][3]) == 0 and one.steps <= r.steps
     q, _ = _exact(model, one.spec, one.policy)
     _sound(one.certificate, q, pmax)
