@@ -70,6 +70,10 @@ def test_ctrl_c_keeps_a_checkpoint_that_resumes(tmp_path):
     import time
 
     out = tmp_path / "run"
+    # Compile the kernel first (numba's disk cache), so the run below is learning, not
+    # compiling, when the interrupt comes.
+    assert main(["learn", str(ROOT / "examples" / "case3.toml"), "--recipe", "robust",
+                 "--episodes", "5", "--target", "0", "--quiet"]) == 0
     env = {"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"}
     proc = subprocess.Popen([sys.executable, "-m", "ltlrl", "learn",
                              str(ROOT / "examples" / "case3.toml"), "--recipe", "robust",
@@ -78,7 +82,10 @@ def test_ctrl_c_keeps_a_checkpoint_that_resumes(tmp_path):
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(12)  # well past start-up (about 3 s here, more on a loaded machine)
     proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=60)
+    try:
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr and "--resume" in stderr
     summary = json.loads((out / "result.json").read_text())
