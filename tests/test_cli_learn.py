@@ -79,7 +79,9 @@ def test_ctrl_c_keeps_a_checkpoint_that_resumes(tmp_path):
                              str(ROOT / "examples" / "case3.toml"), "--recipe", "robust",
                              "--episodes", "10000000", "--target", "0", "--out", str(out),
                              "--quiet"], cwd=ROOT, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            # a shell's background job inherits SIGINT ignored: undo that
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(12)  # well past start-up (about 3 s here, more on a loaded machine)
     proc.send_signal(signal.SIGINT)
     try:
