@@ -65,7 +65,6 @@ no episode length (:class:`~ltlrl.errors.TaskError`), a space the chosen mode ca
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any, SupportsFloat
 
 import gymnasium
@@ -179,20 +178,6 @@ class _Rewards:
 
 
 # -- the environment -----------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Alphabet:
-    """What :meth:`EmbeddedAutomaton.build` reads of a model: its label alphabet. Here
-    every letter over the task's propositions, so a label index is the letter itself."""
-
-    props: tuple[str, ...]
-
-    @property
-    def label_set(self) -> np.ndarray:
-        return np.arange(1 << len(self.props), dtype=np.int64)
-
-    initial_label = None
-
-
 def _find(env: gymnasium.Env, cls: type) -> Any:
     """The first wrapper of type ``cls`` in ``env``'s chain, or None."""
     while True:
@@ -252,7 +237,10 @@ class ProductEnv(gymnasium.Env):
         #: The task's propositions: bit j of a label is ``propositions[j]``.
         self.propositions: tuple[str, ...] = tuple(self.automaton.aps)
         self._bits = [(self.reader.index[p], j) for j, p in enumerate(self.propositions)]
-        self.embedded = EmbeddedAutomaton.build(_Alphabet(self.propositions), self.automaton)
+        # Every letter over the task's propositions: a label index is the letter itself.
+        self.embedded = EmbeddedAutomaton.over(
+            self.propositions, np.arange(1 << len(self.propositions), dtype=np.int64),
+            self.automaton)
         self.settings = reward_settings(reward)
         self._rewards = _Rewards(self.settings)
 
