@@ -289,12 +289,12 @@ class ModelBasedLearner:
             np.maximum(mreq, self.m2, out=mreq)
             explore_again = not out_of_budget
         if not explore_again:
-            used = self._plan_choices(rows)[0]
+            used, reached = self._plan_choices(rows)
             if cfg.top_up == "states":  # every choice of a state the plan passes
                 used = self._states_of(used)
             short = used & (N < self.m2)
             if not short.any():
-                short = self._label_short(rows)
+                short = self._label_short(reached)
             if short.any() and not out_of_budget:
                 mreq[short] = np.maximum(mreq[short], self.m2)
                 explore_again = True
@@ -327,12 +327,11 @@ class ModelBasedLearner:
         x["mreq"][want] = np.maximum(x["mreq"][want], level)
         return True
 
-    def _label_short(self, rows: np.ndarray) -> np.ndarray:
+    def _label_short(self, reached: np.ndarray) -> np.ndarray:
         """Step 4's second half: the choices below m2 that lead (in their samples) into a
         state the plan reaches whose labels were drawn too rarely for a certificate
         (:meth:`~.settings.ModelBased.label_samples`); topping them up draws more."""
         spec, x = self.spec, self.state.extra
-        _, reached = self._plan_choices(rows)
         states = np.zeros(spec.num_states, dtype=bool)
         states[spec.decode(np.nonzero(reached)[0])[0]] = True
         drawn = label_counts(spec, x["out_s"], x["out_l"], x["out_n"], x["n_out"],
