@@ -169,7 +169,7 @@ def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
         return Certificate(0.0, 1.0, delta, p_min, x.steps, 0, -1,
                            time.perf_counter() - t0)
     # Transition distributions: certified supports and intervals per (c, s').
-    d_t = delta / (2 * C * max(1, len(x.levels)))
+    share_t = choice_share(delta, C, len(x.levels))  # support, and intervals, per choice
     known = (x.N >= x.mreq) & (x.N > 0) & np.isin(x.mreq, x.levels)
     used = (np.arange(x.out_s.shape[1])[None, :] < x.n_out[:, None])
     cc, jj = np.nonzero(used)
@@ -178,8 +178,8 @@ def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
     tk = np.bincount(inv, weights=x.out_n[cc, jj]).astype(np.int64)
     tchoice = tkeys // S
     tsupport = np.bincount(tchoice, minlength=C)
-    cert_c = known & (support_error(p_min, x.N, S) <= choice_share(delta, C, len(x.levels)))
-    t_lo, t_hi = clopper_pearson(tk, x.N[tchoice], (d_t / 2) / tsupport[tchoice])
+    cert_c = known & (support_error(p_min, x.N, S) <= share_t)
+    t_lo, t_hi = clopper_pearson(tk, x.N[tchoice], share_t / tsupport[tchoice])
     t_lo = np.maximum(t_lo, p_min)
     lo_sum = np.bincount(tchoice, weights=t_lo, minlength=C)
     hi_sum = np.bincount(tchoice, weights=t_hi, minlength=C)
