@@ -41,8 +41,10 @@ def storm_pmax(model, task) -> tuple[float, float, int]:
     if model.initial_label is not None:
         starts = [(int(np.searchsorted(labels, model.initial_label)), 1.0)]
     else:
-        starts = [(int(np.searchsorted(labels, m)), float(p))
-                  for m, p in zip(model.label_set[lo:hi], model.label_prob[lo:hi])]
+        starts = [
+            (int(np.searchsorted(labels, m)), float(p))
+            for m, p in zip(model.label_set[lo:hi], model.label_prob[lo:hi])
+        ]
     rename = {p: fm.ap(f"p{i}") for i, p in enumerate(model.props)}
 
     def sub(f):
@@ -56,8 +58,11 @@ def storm_pmax(model, task) -> tuple[float, float, int]:
     value = 0.0
     states = 0
     for index, weight in starts:
-        program = stormpy.parse_prism_program_from_string(to_prism(model, index)) \
-            if hasattr(stormpy, "parse_prism_program_from_string") else None
+        program = (
+            stormpy.parse_prism_program_from_string(to_prism(model, index))
+            if hasattr(stormpy, "parse_prism_program_from_string")
+            else None
+        )
         if program is None:
             fd, path = tempfile.mkstemp(suffix=".prism")
             with os.fdopen(fd, "w") as fh:
@@ -79,15 +84,20 @@ def _write(out: Path, data: dict) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", default="10,20,50,100,200",
-                    help="grid sides, multiples of 5 (the case-2 map is 5 × 5)")
+    ap.add_argument(
+        "--sizes",
+        default="10,20,50,100,200",
+        help="grid sides, multiples of 5 (the case-2 map is 5 × 5)",
+    )
     ap.add_argument("--no-storm", action="store_true")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "check_scaling.json"))
     args = ap.parse_args(argv)
     task = parse("G F Base1 & G F Base2 & G F Base3 & G !Obs")
     rows = []
-    print(f"{'grid':>9} {'MDP':>7} {'product':>9} {'pmax':>8} {'ltlrl s':>8} "
-          f"{'Storm':>8} {'Storm s':>8} {'ratio':>6}")
+    print(
+        f"{'grid':>9} {'MDP':>7} {'product':>9} {'pmax':>8} {'ltlrl s':>8} "
+        f"{'Storm':>8} {'Storm s':>8} {'ratio':>6}"
+    )
     for side in (int(x) for x in args.sizes.split(",")):
         if side % 5:
             raise SystemExit("sizes must be multiples of 5")
@@ -95,19 +105,34 @@ def main(argv=None) -> int:
         model = load_grid_toml(ROOT / "examples" / "case2.toml", refine=side // 5)
         res = max_probability(model, task)
         ours = time.perf_counter() - t0
-        row = {"side": side, "mdp_states": model.num_states,
-               "product_states": int(res.product.num_states),
-               "product_transitions": int(res.product.num_transitions),
-               "pmax": float(res.pmax), "ltlrl_seconds": ours}
+        row = {
+            "side": side,
+            "mdp_states": model.num_states,
+            "product_states": int(res.product.num_states),
+            "product_transitions": int(res.product.num_transitions),
+            "pmax": float(res.pmax),
+            "ltlrl_seconds": ours,
+        }
         if not args.no_storm:
             sv, st, sn = storm_pmax(model, task)
-            row.update(storm_pmax=sv, storm_seconds=st, storm_states=sn,
-                       ratio=st / ours, agree=abs(sv - res.pmax) < 1e-6)
+            row.update(
+                storm_pmax=sv,
+                storm_seconds=st,
+                storm_states=sn,
+                ratio=st / ours,
+                agree=abs(sv - res.pmax) < 1e-6,
+            )
         rows.append(row)
-        storm = (f"{row['storm_pmax']:8.5f} {row['storm_seconds']:8.2f} {row['ratio']:6.1f}"
-                 if "storm_pmax" in row else "")
-        print(f"{side:>4}x{side:<4} {row['mdp_states']:7d} {row['product_states']:9d} "
-              f"{row['pmax']:8.5f} {ours:8.2f} {storm}", flush=True)
+        storm = (
+            f"{row['storm_pmax']:8.5f} {row['storm_seconds']:8.2f} {row['ratio']:6.1f}"
+            if "storm_pmax" in row
+            else ""
+        )
+        print(
+            f"{side:>4}x{side:<4} {row['mdp_states']:7d} {row['product_states']:9d} "
+            f"{row['pmax']:8.5f} {ours:8.2f} {storm}",
+            flush=True,
+        )
         _write(Path(args.out), {"task": str(task), "rows": rows})  # after every size
     print(f"(ratio = Storm seconds / ltlrl seconds)\nwrote {args.out}")
     return 0

@@ -35,8 +35,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/quickness.json"))
     args = ap.parse_args(argv)
     rows = []
-    print(f"{'case':<6} {'recipe':<12} {'seed':>4} {'P(policy)':>9} {'all bases in τ':>15} "
-          f"{'optimal':>8}")
+    print(
+        f"{'case':<6} {'recipe':<12} {'seed':>4} {'P(policy)':>9} {'all bases in τ':>15} "
+        f"{'optimal':>8}"
+    )
     for case in ("case2", "case3"):
         model = ltlrl.load_model(ROOT / "examples" / f"{case}.toml")
         exact = max_probability(model, model.task)
@@ -48,12 +50,23 @@ def main(argv=None) -> int:
                 policy = r.spec.product_policy(product, r.policy)
                 p = policy_probability_of_rows(r.spec, product, r.policy)
                 share = _all_bases_within(model, product, policy, model.horizon, RUNS, 0)
-                rows.append({"case": case, "recipe": recipe, "seed": seed, "probability": p,
-                             "all_bases_within_tau": share, "optimal": opt})
-                print(f"{case:<6} {recipe:<12} {seed:>4} {p:>9.4f} {share:>15.0%} "
-                      f"{opt:>8.0%}", flush=True)
-    atomic.write_text(Path(args.out), json.dumps({"benchmark": "quickness", "runs": rows},
-                                                 indent=1))
+                rows.append(
+                    {
+                        "case": case,
+                        "recipe": recipe,
+                        "seed": seed,
+                        "probability": p,
+                        "all_bases_within_tau": share,
+                        "optimal": opt,
+                    }
+                )
+                print(
+                    f"{case:<6} {recipe:<12} {seed:>4} {p:>9.4f} {share:>15.0%} {opt:>8.0%}",
+                    flush=True,
+                )
+    atomic.write_text(
+        Path(args.out), json.dumps({"benchmark": "quickness", "runs": rows}, indent=1)
+    )
     return 0
 
 

@@ -52,13 +52,13 @@ MUNGOJERRIE = ROOT.parent / "shared" / "data" / "mungojerrie"
 ORIGINS = ("grid", "random", "bundled", "mungojerrie")
 VALUE_TOLERANCE = 0.05
 MAX_PRODUCT_STATES = 20_000
-MJ_STATE_BOUND = 200_000   # skip PRISM files whose variable ranges allow more states
+MJ_STATE_BOUND = 200_000  # skip PRISM files whose variable ranges allow more states
 DEFAULT_TAU = 100
 GRIDS_PER_FAMILY = 6
 RANDOMS_PER_FAMILY = 4
-WALL_SHARE = 0.35          # grids (with hazards) split by a wall with one risky door
-TRAP_SHARE = 0.5           # random PL-MDPs with absorbing trap states
-ATTEMPTS = 25              # redraws of a generated model until its Pmax > 0
+WALL_SHARE = 0.35  # grids (with hazards) split by a wall with one risky door
+TRAP_SHARE = 0.5  # random PL-MDPs with absorbing trap states
+ATTEMPTS = 25  # redraws of a generated model until its Pmax > 0
 
 #: Task families of the generated models: name -> LTL (Spot syntax) over a, b, c, u
 #: (``u`` a hazard, the others goals; each model labels exactly the atoms of its task).
@@ -127,8 +127,9 @@ def grid_doc(rng: np.random.Generator, family: str, name: str) -> dict[str, Any]
             c = int(rng.integers(2, cols - 2))
             wall = [(r, c) for r in range(rows)]
         door = wall.pop(int(rng.integers(len(wall))))
-    cells = [(r, c) for r in range(rows) for c in range(cols)
-             if (r, c) not in wall and (r, c) != door]
+    cells = [
+        (r, c) for r in range(rows) for c in range(cols) if (r, c) not in wall and (r, c) != door
+    ]
     order = [cells[i] for i in rng.permutation(len(cells))]
     n_obs = int(rng.integers(0, rows * cols // 12 + 1))
     obstacles, free = wall + order[:n_obs], order[n_obs:]
@@ -139,22 +140,30 @@ def grid_doc(rng: np.random.Generator, family: str, name: str) -> dict[str, Any]
         k = int(rng.integers(1, 4))
         for j, cell in enumerate(free[:k]):
             sure = (j == 0 and atom in CERTAIN.get(family, ())) or rng.random() < 0.3
-            labels.append({"cell": list(cell),
-                           "props": {atom: 1.0 if sure else _prob(rng, 0.5, 1.0)}})
+            labels.append(
+                {"cell": list(cell), "props": {atom: 1.0 if sure else _prob(rng, 0.5, 1.0)}}
+            )
             goal_cells.append(cell)
         free = free[k:]
     if "u" in atoms:
-        for cell in free[:int(rng.integers(1, max(2, rows * cols // 10) + 1))]:
+        for cell in free[: int(rng.integers(1, max(2, rows * cols // 10) + 1))]:
             labels.append({"cell": list(cell), "props": {"u": _hazard_prob(rng)}})
         if goal_cells and rng.random() < 0.25:  # a goal that is itself risky
             cell = goal_cells[int(rng.integers(len(goal_cells)))]
             labels.append({"cell": list(cell), "props": {"u": _prob(rng, 0.01, 0.1)}})
         if door is not None:
             labels.append({"cell": list(door), "props": {"u": _prob(rng, 0.01, 0.2)}})
-    return {"name": name, "rows": rows, "cols": cols, "start": list(start),
-            "slip": _prob(rng, 0.05, 0.3), "obstacles": [list(c) for c in obstacles],
-            "label": labels, "horizon": max(DEFAULT_TAU, 10 * (rows + cols)),
-            "task": FAMILIES[family]}
+    return {
+        "name": name,
+        "rows": rows,
+        "cols": cols,
+        "start": list(start),
+        "slip": _prob(rng, 0.05, 0.3),
+        "obstacles": [list(c) for c in obstacles],
+        "label": labels,
+        "horizon": max(DEFAULT_TAU, 10 * (rows + cols)),
+        "task": FAMILIES[family],
+    }
 
 
 def random_plmdp(rng: np.random.Generator, family: str, name: str) -> PLMDP:
@@ -168,8 +177,8 @@ def random_plmdp(rng: np.random.Generator, family: str, name: str) -> PLMDP:
     order = [int(s) for s in rng.permutation(n)]
     initial, rest = order[0], order[1:]
     n_traps = int(rng.integers(1, n // 10 + 1)) if rng.random() < TRAP_SHARE else 0
-    traps, rest = set(rest[len(rest) - n_traps:]), rest[:len(rest) - n_traps]
-    hazards = rest[len(rest) - max(1, int(round(n * rng.uniform(0.05, 0.1)))):]
+    traps, rest = set(rest[len(rest) - n_traps :]), rest[: len(rest) - n_traps]
+    hazards = rest[len(rest) - max(1, int(round(n * rng.uniform(0.05, 0.1)))) :]
     goals = rest[: len(rest) // 2]
     cycle = rng.permutation(n)
     after = np.empty(n, dtype=np.int64)
@@ -177,8 +186,7 @@ def random_plmdp(rng: np.random.Generator, family: str, name: str) -> PLMDP:
     actions = ("a0", "a1", "a2", "a3")
     choices: list[list[tuple[int, dict[int, float]]]] = []
     for s in range(n):
-        acts = sorted(int(a) for a in rng.choice(4, size=int(rng.integers(2, 5)),
-                                                 replace=False))
+        acts = sorted(int(a) for a in rng.choice(4, size=int(rng.integers(2, 5)), replace=False))
         state_choices = []
         for j, a in enumerate(acts):
             m = int(rng.integers(1, 4))
@@ -198,8 +206,9 @@ def random_plmdp(rng: np.random.Generator, family: str, name: str) -> PLMDP:
             for s in hazards:
                 holds[s]["u"] = _hazard_prob(rng)
             continue
-        for j, s in enumerate(rng.choice(goals, size=min(len(goals), int(rng.integers(1, 5))),
-                                         replace=False)):
+        for j, s in enumerate(
+            rng.choice(goals, size=min(len(goals), int(rng.integers(1, 5))), replace=False)
+        ):
             s = int(s)
             sure = (j == 0 and atom in CERTAIN.get(family, ())) or rng.random() < 0.3
             holds[s][atom] = 1.0 if sure else _prob(rng, 0.5, 1.0)
@@ -217,14 +226,24 @@ def random_plmdp(rng: np.random.Generator, family: str, name: str) -> PLMDP:
                         new[m] = new.get(m, 0.0) + w
             dist = new
         labels.append(dist)
-    model = build_plmdp([f"s{i}" for i in range(n)], actions, initial, choices, props, labels,
-                        task=FAMILIES[family], horizon=DEFAULT_TAU, name=name)
+    model = build_plmdp(
+        [f"s{i}" for i in range(n)],
+        actions,
+        initial,
+        choices,
+        props,
+        labels,
+        task=FAMILIES[family],
+        horizon=DEFAULT_TAU,
+        name=name,
+    )
     model.validate()
     return model
 
 
-def _generated(seed: int, origin: str, per_family: int,
-               make: Callable[[np.random.Generator, str, str], PLMDP]) -> list[Task]:
+def _generated(
+    seed: int, origin: str, per_family: int, make: Callable[[np.random.Generator, str, str], PLMDP]
+) -> list[Task]:
     """``per_family`` tasks with Pmax > 0 per family; each (family, index) its own stream."""
     out = []
     for f, family in enumerate(FAMILIES):
@@ -259,8 +278,9 @@ def bundled_tasks() -> list[Task]:
             continue
         pmax, size = _pmax(model, model.task)
         if pmax > 0:
-            out.append(Task(f"bundled/{path.stem}", "bundled", "bundled", model, model.task,
-                            pmax, size))
+            out.append(
+                Task(f"bundled/{path.stem}", "bundled", "bundled", model, model.task, pmax, size)
+            )
     return out
 
 
@@ -274,8 +294,11 @@ def _prism_state_bound(path: Path) -> int | None:
         bound = 1
         for module in prog.modules:
             for v in module.integer_variables:
-                bound *= (v.upper_bound_expression.evaluate_as_int()
-                          - v.lower_bound_expression.evaluate_as_int() + 1)
+                bound *= (
+                    v.upper_bound_expression.evaluate_as_int()
+                    - v.lower_bound_expression.evaluate_as_int()
+                    + 1
+                )
             bound *= 2 ** len(module.boolean_variables)
         return bound
     except Exception:  # undefined constants, no stormpy, ...: let the loader decide
@@ -316,17 +339,29 @@ def mungojerrie_tasks(suite: Path = MUNGOJERRIE) -> list[Task]:
             continue
         pmax = float(max_probability_product(product).pmax)
         if pmax > 0:
-            out.append(Task(f"mungojerrie/{path.stem}/{i}", "mungojerrie", "mungojerrie",
-                            model, row["property"], pmax, int(product.num_states)))
+            out.append(
+                Task(
+                    f"mungojerrie/{path.stem}/{i}",
+                    "mungojerrie",
+                    "mungojerrie",
+                    model,
+                    row["property"],
+                    pmax,
+                    int(product.num_states),
+                )
+            )
     return out
 
 
 def generate(seed: int = 0) -> list[Task]:
     """The whole suite, deterministic given ``seed``: grids, random PL-MDPs, bundled
     examples, Mungojerrie pairs (in that order)."""
-    return [*_generated(seed, "grid", GRIDS_PER_FAMILY, _grid_model),
-            *_generated(seed, "random", RANDOMS_PER_FAMILY, random_plmdp),
-            *bundled_tasks(), *mungojerrie_tasks()]
+    return [
+        *_generated(seed, "grid", GRIDS_PER_FAMILY, _grid_model),
+        *_generated(seed, "random", RANDOMS_PER_FAMILY, random_plmdp),
+        *bundled_tasks(),
+        *mungojerrie_tasks(),
+    ]
 
 
 # -- running and scoring ------------------------------------------------------------------
@@ -339,26 +374,56 @@ def recipe_settings(name: str) -> dict:
     return dataclasses.asdict(RECIPES[name])
 
 
-def cells(tasks: Sequence[Task], recipes: Sequence[str], seeds: int,
-          max_seconds: float | None = None) -> list[Cell]:
+def cells(
+    tasks: Sequence[Task], recipes: Sequence[str], seeds: int, max_seconds: float | None = None
+) -> list[Cell]:
     """The sweep cells of the suite: every task with every recipe and seed (recipe by
     recipe), the task's name as the model's name (the models are passed in memory)."""
-    return [Cell.make(t.name, t.task, recipe, seed, tags={"family": t.family,
-                                                          "origin": t.origin},
-                      max_seconds=max_seconds)
-            for recipe in recipes for t in tasks for seed in range(seeds)]
+    return [
+        Cell.make(
+            t.name,
+            t.task,
+            recipe,
+            seed,
+            tags={"family": t.family, "origin": t.origin},
+            max_seconds=max_seconds,
+        )
+        for recipe in recipes
+        for t in tasks
+        for seed in range(seeds)
+    ]
 
 
 def run_record(rec: dict, task: Task) -> dict:
     """The suite's run record of an engine record (:func:`ltlrl.sweep.run_cell`: learned
     model-free, the policy scored exactly; ``seconds`` without numba compilation)."""
-    out = {"task": task.name, "family": task.family, "origin": task.origin,
-           "recipe": rec["recipe"], "seed": rec["seed"],
-           "pmax": task.pmax if rec["pmax"] is None else rec["pmax"],
-           "probability": rec["policy_probability"], "value": rec["estimated_probability"],
-           **{k: rec[k] for k in ("value_error", "episodes", "steps", "seconds",
-                                  "compile_seconds", "stop_reason", "success", "error",
-                                  "lower_bound", "upper_bound", "p_min", "true_p_min")}}
+    out = {
+        "task": task.name,
+        "family": task.family,
+        "origin": task.origin,
+        "recipe": rec["recipe"],
+        "seed": rec["seed"],
+        "pmax": task.pmax if rec["pmax"] is None else rec["pmax"],
+        "probability": rec["policy_probability"],
+        "value": rec["estimated_probability"],
+        **{
+            k: rec[k]
+            for k in (
+                "value_error",
+                "episodes",
+                "steps",
+                "seconds",
+                "compile_seconds",
+                "stop_reason",
+                "success",
+                "error",
+                "lower_bound",
+                "upper_bound",
+                "p_min",
+                "true_p_min",
+            )
+        },
+    }
     if out["seconds"] is None:  # failed: the cell's wall time
         out["seconds"] = rec.get("wall_seconds")
     if rec.get("missed_support") is not None:
@@ -376,12 +441,16 @@ def summarise(runs: Sequence[dict]) -> dict:
         return float(np.percentile(vals, pct)) if vals else None
 
     return {
-        "runs": len(runs), "errors": len(runs) - len(ok),
+        "runs": len(runs),
+        "errors": len(runs) - len(ok),
         "success_rate": sum(r["success"] for r in runs) / len(runs) if runs else None,
-        "steps_median": q("steps", 50), "steps_p90": q("steps", 90),
-        "seconds_median": q("seconds", 50), "seconds_p90": q("seconds", 90),
-        "value_within": (sum(r["value_error"] <= VALUE_TOLERANCE for r in ok) / len(ok)
-                         if ok else None),
+        "steps_median": q("steps", 50),
+        "steps_p90": q("steps", 90),
+        "seconds_median": q("seconds", 50),
+        "seconds_p90": q("seconds", 90),
+        "value_within": (
+            sum(r["value_error"] <= VALUE_TOLERANCE for r in ok) / len(ok) if ok else None
+        ),
         "worst_ratio": min((r["probability"] / r["pmax"] for r in ok), default=None),
     }
 
@@ -393,10 +462,14 @@ def summary_tables(runs: Sequence[dict]) -> dict:
         mine = [r for r in runs if r["recipe"] == recipe]
         out[recipe] = {
             "all": summarise(mine),
-            "origin": {o: summarise([r for r in mine if r["origin"] == o])
-                       for o in dict.fromkeys(r["origin"] for r in mine)},
-            "family": {f: summarise([r for r in mine if r["family"] == f])
-                       for f in dict.fromkeys(r["family"] for r in mine)},
+            "origin": {
+                o: summarise([r for r in mine if r["origin"] == o])
+                for o in dict.fromkeys(r["origin"] for r in mine)
+            },
+            "family": {
+                f: summarise([r for r in mine if r["family"] == f])
+                for f in dict.fromkeys(r["family"] for r in mine)
+            },
         }
     return out
 
@@ -407,32 +480,41 @@ def _fmt(x: float | None, spec: str) -> str:
 
 def print_table(recipe: str, table: dict, runs: Sequence[dict], max_failures: int = 40) -> None:
     """One table for a recipe, then its failing (task, seed) pairs."""
-    head = (f"{'group':<28}{'runs':>6}{'success':>9}{'steps med':>12}{'p90':>12}"
-            f"{'s med':>8}{'p90':>8}{'|U-p|<=.05':>11}{'worst p/Pmax':>13}{'errors':>7}")
-    print(f"\nrecipe {recipe} (success: p >= {SUCCESS_RATIO} Pmax; quantiles over runs "
-          "without error)")
+    head = (
+        f"{'group':<28}{'runs':>6}{'success':>9}{'steps med':>12}{'p90':>12}"
+        f"{'s med':>8}{'p90':>8}{'|U-p|<=.05':>11}{'worst p/Pmax':>13}{'errors':>7}"
+    )
+    print(
+        f"\nrecipe {recipe} (success: p >= {SUCCESS_RATIO} Pmax; quantiles over runs without error)"
+    )
     print(head)
     print("-" * len(head))
     groups = [("all", table["all"])]
     groups += [(f"origin {k}", v) for k, v in table["origin"].items()]
     groups += [(f"family {k}", v) for k, v in table["family"].items()]
     for name, s in groups:
-        print(f"{name:<28}{s['runs']:>6}{_fmt(s['success_rate'], '.0%'):>9}"
-              f"{_fmt(s['steps_median'], ',.0f'):>12}{_fmt(s['steps_p90'], ',.0f'):>12}"
-              f"{_fmt(s['seconds_median'], '.2f'):>8}{_fmt(s['seconds_p90'], '.2f'):>8}"
-              f"{_fmt(s['value_within'], '.0%'):>11}{_fmt(s['worst_ratio'], '.3f'):>13}"
-              f"{s['errors']:>7}")
+        print(
+            f"{name:<28}{s['runs']:>6}{_fmt(s['success_rate'], '.0%'):>9}"
+            f"{_fmt(s['steps_median'], ',.0f'):>12}{_fmt(s['steps_p90'], ',.0f'):>12}"
+            f"{_fmt(s['seconds_median'], '.2f'):>8}{_fmt(s['seconds_p90'], '.2f'):>8}"
+            f"{_fmt(s['value_within'], '.0%'):>11}{_fmt(s['worst_ratio'], '.3f'):>13}"
+            f"{s['errors']:>7}"
+        )
     failed: dict[str, list[dict]] = {}
     for r in runs:
         if r["recipe"] == recipe and not r["success"]:
             failed.setdefault(r["task"], []).append(r)
     if failed:
-        print(f"failing: {sum(map(len, failed.values()))} runs on {len(failed)} tasks "
-              "(task: seeds, p / Pmax or error)")
+        print(
+            f"failing: {sum(map(len, failed.values()))} runs on {len(failed)} tasks "
+            "(task: seeds, p / Pmax or error)"
+        )
         for name, rs in list(failed.items())[:max_failures]:
             seeds = ",".join(str(r["seed"]) for r in rs)
-            what = "; ".join(r["error"][:60] if r["error"] else
-                             f"{r['probability']:.3f}/{r['pmax']:.3f}" for r in rs[:5])
+            what = "; ".join(
+                r["error"][:60] if r["error"] else f"{r['probability']:.3f}/{r['pmax']:.3f}"
+                for r in rs[:5]
+            )
             print(f"  {name}: seeds {seeds}: {what}")
         if len(failed) > max_failures:
             print(f"  ... and {len(failed) - max_failures} more tasks")
@@ -440,15 +522,19 @@ def print_table(recipe: str, table: dict, runs: Sequence[dict], max_failures: in
 
 def comparison(runs: Sequence[dict]) -> None:
     """One line per recipe: the numbers the issue compares recipes by."""
-    print(f"\n{'recipe':<14}{'runs':>6}{'tasks':>7}{'success':>9}{'steps med':>12}"
-          f"{'p90':>12}{'s med':>8}{'p90':>8}{'|U-p|<=.05':>11}")
+    print(
+        f"\n{'recipe':<14}{'runs':>6}{'tasks':>7}{'success':>9}{'steps med':>12}"
+        f"{'p90':>12}{'s med':>8}{'p90':>8}{'|U-p|<=.05':>11}"
+    )
     for recipe in dict.fromkeys(r["recipe"] for r in runs):
         mine = [r for r in runs if r["recipe"] == recipe]
         s = summarise(mine)
-        print(f"{recipe:<14}{s['runs']:>6}{len({r['task'] for r in mine}):>7}"
-              f"{_fmt(s['success_rate'], '.1%'):>9}{_fmt(s['steps_median'], ',.0f'):>12}"
-              f"{_fmt(s['steps_p90'], ',.0f'):>12}{_fmt(s['seconds_median'], '.2f'):>8}"
-              f"{_fmt(s['seconds_p90'], '.2f'):>8}{_fmt(s['value_within'], '.0%'):>11}")
+        print(
+            f"{recipe:<14}{s['runs']:>6}{len({r['task'] for r in mine}):>7}"
+            f"{_fmt(s['success_rate'], '.1%'):>9}{_fmt(s['steps_median'], ',.0f'):>12}"
+            f"{_fmt(s['steps_p90'], ',.0f'):>12}{_fmt(s['seconds_median'], '.2f'):>8}"
+            f"{_fmt(s['seconds_p90'], '.2f'):>8}{_fmt(s['value_within'], '.0%'):>11}"
+        )
 
 
 def certificates(runs: Sequence[dict]) -> dict | None:
@@ -459,29 +545,42 @@ def certificates(runs: Sequence[dict]) -> dict | None:
     if not mine:
         return None
     out = {}
-    for name, group in (("assumption holds", [r for r in mine if r["true_p_min"] >= r["p_min"]]),
-                        ("assumption fails", [r for r in mine if r["true_p_min"] < r["p_min"]])):
+    for name, group in (
+        ("assumption holds", [r for r in mine if r["true_p_min"] >= r["p_min"]]),
+        ("assumption fails", [r for r in mine if r["true_p_min"] < r["p_min"]]),
+    ):
         low = [r for r in group if r["lower_bound"] > r["probability"] + 1e-9]
         up = [r for r in group if r["upper_bound"] < r["pmax"] - 1e-9]
         ratios = [r["lower_bound"] / r["probability"] for r in group if r["probability"] > 0]
-        out[name] = {"runs": len(group), "lower_violations": len(low),
-                     "upper_violations": len(up),
-                     "median_lower_over_p": float(np.median(ratios)) if ratios else None,
-                     "share_lower_ge_095p": (sum(x >= 0.95 for x in ratios) / len(ratios)
-                                             if ratios else None),
-                     "median_gap": float(np.median([r["upper_bound"] - r["lower_bound"]
-                                                    for r in group])) if group else None}
+        out[name] = {
+            "runs": len(group),
+            "lower_violations": len(low),
+            "upper_violations": len(up),
+            "median_lower_over_p": float(np.median(ratios)) if ratios else None,
+            "share_lower_ge_095p": (
+                sum(x >= 0.95 for x in ratios) / len(ratios) if ratios else None
+            ),
+            "median_gap": float(np.median([r["upper_bound"] - r["lower_bound"] for r in group]))
+            if group
+            else None,
+        }
     trap = [r for r in mine if r.get("missed_support")]
-    print(f"\nknown choices whose samples missed a true successor: in {len(trap)} of "
-          f"{len(mine)} runs ({sum(r['missed_support'] for r in trap)} choices); of those "
-          f"runs {sum(not r['success'] for r in trap)} failed")
+    print(
+        f"\nknown choices whose samples missed a true successor: in {len(trap)} of "
+        f"{len(mine)} runs ({sum(r['missed_support'] for r in trap)} choices); of those "
+        f"runs {sum(not r['success'] for r in trap)} failed"
+    )
     print(f"\ncertificates (delta {mine[0].get('delta', 0.05)}, p_min {mine[0]['p_min']}):")
-    print(f"{'':<18}{'runs':>6}{'LB > p':>8}{'UB < Pmax':>10}{'med LB/p':>10}"
-          f"{'LB>=.95p':>10}{'med gap':>9}")
+    print(
+        f"{'':<18}{'runs':>6}{'LB > p':>8}{'UB < Pmax':>10}{'med LB/p':>10}"
+        f"{'LB>=.95p':>10}{'med gap':>9}"
+    )
     for name, c in out.items():
-        print(f"{name:<18}{c['runs']:>6}{c['lower_violations']:>8}{c['upper_violations']:>10}"
-              f"{_fmt(c['median_lower_over_p'], '.3f'):>10}"
-              f"{_fmt(c['share_lower_ge_095p'], '.0%'):>10}{_fmt(c['median_gap'], '.3f'):>9}")
+        print(
+            f"{name:<18}{c['runs']:>6}{c['lower_violations']:>8}{c['upper_violations']:>10}"
+            f"{_fmt(c['median_lower_over_p'], '.3f'):>10}"
+            f"{_fmt(c['share_lower_ge_095p'], '.0%'):>10}{_fmt(c['median_gap'], '.3f'):>9}"
+        )
     return out
 
 
@@ -501,9 +600,16 @@ def report(paths: Sequence[str]) -> int:
 
 
 def _task_info(t: Task) -> dict:
-    return {"name": t.name, "family": t.family, "origin": t.origin, "task": t.task,
-            "pmax": t.pmax, "states": t.model.num_states, "product_states": t.product_states,
-            "tau": t.model.horizon}
+    return {
+        "name": t.name,
+        "family": t.family,
+        "origin": t.origin,
+        "task": t.task,
+        "pmax": t.pmax,
+        "states": t.model.num_states,
+        "product_states": t.product_states,
+        "tau": t.model.horizon,
+    }
 
 
 def _jsonable(x: Any) -> Any:
@@ -514,8 +620,12 @@ def _jsonable(x: Any) -> Any:
     return x if isinstance(x, str | int | float | bool | type(None)) else repr(x)
 
 
-def select(tasks: list[Task], families: Sequence[str] | None, origins: Sequence[str] | None,
-           limit: int | None) -> list[Task]:
+def select(
+    tasks: list[Task],
+    families: Sequence[str] | None,
+    origins: Sequence[str] | None,
+    limit: int | None,
+) -> list[Task]:
     """Filter by family and origin; ``limit``: that many tasks spread evenly over the rest."""
     if families:
         tasks = [t for t in tasks if t.family in families]
@@ -531,29 +641,63 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--recipes", default="robust,paper", help="comma-separated recipe names")
     ap.add_argument("--seeds", type=int, default=5, help="learning seeds 0..N-1 (default 5)")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
-    ap.add_argument("--ray", metavar="ADDRESS", default=None,
-                    help="run the cells as Ray tasks ('auto', an address, or 'local')")
-    ap.add_argument("--sweep-dir", metavar="DIR", default=None,
-                    help="the sweep's folder: one record per run, so a rerun skips the runs "
-                    "done (default: OUT without .json, plus .sweep)")
-    ap.add_argument("--force", action="store_true",
-                    help="reuse --sweep-dir although it holds another selection")
+    ap.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        default=None,
+        help="run the cells as Ray tasks ('auto', an address, or 'local')",
+    )
+    ap.add_argument(
+        "--sweep-dir",
+        metavar="DIR",
+        default=None,
+        help="the sweep's folder: one record per run, so a rerun skips the runs "
+        "done (default: OUT without .json, plus .sweep)",
+    )
+    ap.add_argument(
+        "--force", action="store_true", help="reuse --sweep-dir although it holds another selection"
+    )
     ap.add_argument("--retry-failed", action="store_true", help="rerun failed runs")
-    ap.add_argument("--limit", type=int, default=None,
-                    help="only N tasks, spread evenly over the selected ones")
-    ap.add_argument("--family", nargs="+", action="extend", default=None,
-                    help=f"only these families ({', '.join(FAMILIES)}, bundled, mungojerrie)")
-    ap.add_argument("--origin", nargs="+", action="extend", default=None, choices=ORIGINS,
-                    help="only these origins")
+    ap.add_argument(
+        "--limit", type=int, default=None, help="only N tasks, spread evenly over the selected ones"
+    )
+    ap.add_argument(
+        "--family",
+        nargs="+",
+        action="extend",
+        default=None,
+        help=f"only these families ({', '.join(FAMILIES)}, bundled, mungojerrie)",
+    )
+    ap.add_argument(
+        "--origin",
+        nargs="+",
+        action="extend",
+        default=None,
+        choices=ORIGINS,
+        help="only these origins",
+    )
     ap.add_argument("--suite-seed", type=int, default=0, help="seed of the generator")
     ap.add_argument("--list", action="store_true", help="print the tasks and exit")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "suite.json"))
-    ap.add_argument("--max-seconds", type=float, default=None,
-                    help="wall-time cap per run (stopped between chunks; default none)")
-    ap.add_argument("--skip-done", metavar="JSON", nargs="+", default=None,
-                    help="skip the (task, recipe, seed) runs already in these result files")
-    ap.add_argument("--report", nargs="+", metavar="JSON",
-                    help="print the tables of saved results (merged) and exit")
+    ap.add_argument(
+        "--max-seconds",
+        type=float,
+        default=None,
+        help="wall-time cap per run (stopped between chunks; default none)",
+    )
+    ap.add_argument(
+        "--skip-done",
+        metavar="JSON",
+        nargs="+",
+        default=None,
+        help="skip the (task, recipe, seed) runs already in these result files",
+    )
+    ap.add_argument(
+        "--report",
+        nargs="+",
+        metavar="JSON",
+        help="print the tables of saved results (merged) and exit",
+    )
     args = ap.parse_args(argv)
     if args.report:
         return report(args.report)
@@ -566,8 +710,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     known = {*FAMILIES, "bundled", "mungojerrie"}
     if args.family and not set(args.family) <= known:
-        raise SystemExit(f"unknown family {sorted(set(args.family) - known)} "
-                         f"(have: {', '.join(sorted(known))})")
+        raise SystemExit(
+            f"unknown family {sorted(set(args.family) - known)} (have: {', '.join(sorted(known))})"
+        )
 
     t0 = time.perf_counter()
     try:
@@ -578,68 +723,100 @@ def main(argv: Sequence[str] | None = None) -> int:
     gen_seconds = time.perf_counter() - t0
     tasks = select(all_tasks, args.family, args.origin, args.limit)
     counts = {o: sum(t.origin == o for t in all_tasks) for o in ORIGINS}
-    print(f"generated {len(all_tasks)} tasks (seed {args.suite_seed}) in {gen_seconds:.1f} s: "
-          + ", ".join(f"{o} {n}" for o, n in counts.items())
-          + f"; {sum(t.pmax < 1 - 1e-9 for t in all_tasks)} with Pmax < 1; "
-          f"selected {len(tasks)}")
+    print(
+        f"generated {len(all_tasks)} tasks (seed {args.suite_seed}) in {gen_seconds:.1f} s: "
+        + ", ".join(f"{o} {n}" for o, n in counts.items())
+        + f"; {sum(t.pmax < 1 - 1e-9 for t in all_tasks)} with Pmax < 1; "
+        f"selected {len(tasks)}"
+    )
     if args.list:
-        print(f"{'name':<34}{'family':<15}{'origin':<12}{'states':>7}{'product':>9}"
-              f"{'tau':>5}{'Pmax':>8}  task")
+        print(
+            f"{'name':<34}{'family':<15}{'origin':<12}{'states':>7}{'product':>9}"
+            f"{'tau':>5}{'Pmax':>8}  task"
+        )
         for t in tasks:
-            print(f"{t.name:<34}{t.family:<15}{t.origin:<12}{t.model.num_states:>7}"
-                  f"{t.product_states:>9}{t.model.horizon:>5}{t.pmax:>8.4f}  {t.task[:60]}")
+            print(
+                f"{t.name:<34}{t.family:<15}{t.origin:<12}{t.model.num_states:>7}"
+                f"{t.product_states:>9}{t.model.horizon:>5}{t.pmax:>8.4f}  {t.task[:60]}"
+            )
         return 0
 
     runs: list[dict] = []
     doc: dict[str, Any] = {
-        "benchmark": "suite", "command": sys.argv if argv is None else ["suite.py", *argv],
-        "suite_seed": args.suite_seed, "seeds": args.seeds, "recipes":
-        {r: _jsonable(recipe_settings(r)) for r in recipes},
-        "success": f"p >= {SUCCESS_RATIO} * pmax - 1e-9", "generation_seconds": gen_seconds,
-        "python": platform.python_version(), "machine": platform.machine(),
-        "tasks": [_task_info(t) for t in tasks], "complete": False,
+        "benchmark": "suite",
+        "command": sys.argv if argv is None else ["suite.py", *argv],
+        "suite_seed": args.suite_seed,
+        "seeds": args.seeds,
+        "recipes": {r: _jsonable(recipe_settings(r)) for r in recipes},
+        "success": f"p >= {SUCCESS_RATIO} * pmax - 1e-9",
+        "generation_seconds": gen_seconds,
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "tasks": [_task_info(t) for t in tasks],
+        "complete": False,
     }
     index = {t.name: i for i, t in enumerate(tasks)}
     skip: set[tuple[str, str, int]] = set()
     for path in args.skip_done or ():
         import json
 
-        skip |= {(r["task"], r["recipe"], r["seed"])
-                 for r in json.loads(Path(path).read_text())["runs"]}
-    todo = [c for c in cells(tasks, recipes, args.seeds, args.max_seconds)
-            if (c.model, c.recipe, c.seed) not in skip]
+        skip |= {
+            (r["task"], r["recipe"], r["seed"]) for r in json.loads(Path(path).read_text())["runs"]
+        }
+    todo = [
+        c
+        for c in cells(tasks, recipes, args.seeds, args.max_seconds)
+        if (c.model, c.recipe, c.seed) not in skip
+    ]
     by_name = {t.name: t for t in tasks}
     last_write = [0.0]
 
     def write(force: bool = False) -> None:
         if force or time.perf_counter() - last_write[0] > 10.0:
-            order = sorted(runs, key=lambda r: (recipes.index(r["recipe"]), index[r["task"]],
-                                                r["seed"]))
-            atomic.write_json(args.out, {**doc, "summary": summary_tables(order),
-                                         "runs": order})
+            order = sorted(
+                runs, key=lambda r: (recipes.index(r["recipe"]), index[r["task"]], r["seed"])
+            )
+            atomic.write_json(args.out, {**doc, "summary": summary_tables(order), "runs": order})
             last_write[0] = time.perf_counter()
 
     def done(rec: dict, finished: int, total: int) -> None:
         runs.append(run_record(rec, by_name[rec["model"]]))
         if finished % max(1, total // 20) == 0 or finished == total:
             ok = sum(r["success"] for r in runs)
-            print(f"  [{time.perf_counter() - t0:7.1f} s] {finished}/{total} runs, "
-                  f"{ok} successes", flush=True)
+            print(
+                f"  [{time.perf_counter() - t0:7.1f} s] {finished}/{total} runs, {ok} successes",
+                flush=True,
+            )
         write()
 
-    sweep_dir = Path(args.sweep_dir) if args.sweep_dir else \
-        Path(args.out).with_suffix("").with_name(Path(args.out).stem + ".sweep")
+    sweep_dir = (
+        Path(args.sweep_dir)
+        if args.sweep_dir
+        else Path(args.out).with_suffix("").with_name(Path(args.out).stem + ".sweep")
+    )
     spec = {k: doc[k] for k in ("benchmark", "suite_seed", "seeds", "recipes")}
     interrupted = False
     try:
-        summary = run_sweep(todo, sweep_dir, jobs=args.jobs, ray=args.ray,
-                            models={t.name: t.model for t in tasks}, spec=spec,
-                            force=args.force, retry_failed=args.retry_failed, progress=done)
+        summary = run_sweep(
+            todo,
+            sweep_dir,
+            jobs=args.jobs,
+            ray=args.ray,
+            models={t.name: t.model for t in tasks},
+            spec=spec,
+            force=args.force,
+            retry_failed=args.retry_failed,
+            progress=done,
+        )
         fresh = {(r["task"], r["recipe"], r["seed"]) for r in runs}
-        runs += [run_record(r, by_name[r["model"]]) for r in summary["records"]
-                 if (r["model"], r["recipe"], r["seed"]) not in fresh]  # kept from before
-        print(f"  {summary['ran']} runs now, {summary['skipped']} kept from {sweep_dir}",
-              flush=True)
+        runs += [
+            run_record(r, by_name[r["model"]])
+            for r in summary["records"]
+            if (r["model"], r["recipe"], r["seed"]) not in fresh
+        ]  # kept from before
+        print(
+            f"  {summary['ran']} runs now, {summary['skipped']} kept from {sweep_dir}", flush=True
+        )
     except KeyboardInterrupt:
         interrupted = True
         print("\ninterrupted: keeping the finished runs", flush=True)

@@ -37,18 +37,36 @@ def run(side: int, recipe: str, seed: int, seconds: float) -> dict:
     tau = 100 * k
     pmax = max_probability(model, model.task).pmax
     t0 = time.perf_counter()
-    result = ltlrl.learn(model, recipe=recipe, seed=seed, verify=False, steps=tau,
-                         callback=lambda p: p.seconds > seconds)
+    result = ltlrl.learn(
+        model,
+        recipe=recipe,
+        seed=seed,
+        verify=False,
+        steps=tau,
+        callback=lambda p: p.seconds > seconds,
+    )
     wall = time.perf_counter() - t0
     product = build_product(model, result.spec.automaton, frontier=result.spec.frontier)
     p = policy_probability_of_rows(result.spec, product, result.policy)
     cert = result.certificate or {}
-    return {"side": side, "states": model.num_states, "tau": tau, "recipe": recipe,
-            "seed": seed, "pmax": pmax, "probability": p, "success": p >= 0.99 * pmax - 1e-9,
-            "value": result.value, "episodes": result.episodes, "steps": result.steps,
-            "seconds": wall, "stop_reason": result.stop_reason,
-            "lower_bound": cert.get("lower_bound"), "upper_bound": cert.get("upper_bound"),
-            "certificate_seconds": cert.get("seconds")}
+    return {
+        "side": side,
+        "states": model.num_states,
+        "tau": tau,
+        "recipe": recipe,
+        "seed": seed,
+        "pmax": pmax,
+        "probability": p,
+        "success": p >= 0.99 * pmax - 1e-9,
+        "value": result.value,
+        "episodes": result.episodes,
+        "steps": result.steps,
+        "seconds": wall,
+        "stop_reason": result.stop_reason,
+        "lower_bound": cert.get("lower_bound"),
+        "upper_bound": cert.get("upper_bound"),
+        "certificate_seconds": cert.get("seconds"),
+    }
 
 
 def main(argv=None) -> int:
@@ -60,21 +78,30 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/table1.json"))
     args = ap.parse_args(argv)
     rows = []
-    print(f"{'grid':>8} {'states':>7} {'tau':>5} {'recipe':<12} {'seed':>4} {'Pmax':>6} "
-          f"{'P(policy)':>9} {'U(x0)':>7} {'steps':>12} {'s':>7} {'LB':>7} {'UB':>7}  stop")
+    print(
+        f"{'grid':>8} {'states':>7} {'tau':>5} {'recipe':<12} {'seed':>4} {'Pmax':>6} "
+        f"{'P(policy)':>9} {'U(x0)':>7} {'steps':>12} {'s':>7} {'LB':>7} {'UB':>7}  stop"
+    )
     for side in (int(x) for x in args.sizes.split(",")):
         for recipe in args.recipes.split(","):
             for seed in range(args.seeds):
                 r = run(side, recipe, seed, args.seconds)
                 rows.append(r)
-                print(f"{side:>3} x {side:<3} {r['states']:>7} {r['tau']:>5} {recipe:<12} "
-                      f"{seed:>4} {r['pmax']:>6.3f} {r['probability']:>9.4f} "
-                      f"{r['value']:>7.4f} {r['steps']:>12,} {r['seconds']:>7.1f} "
-                      f"{'-' if r['lower_bound'] is None else format(r['lower_bound'], '.4f'):>7} "
-                      f"{'-' if r['upper_bound'] is None else format(r['upper_bound'], '.4f'):>7}  "
-                      f"{r['stop_reason']}", flush=True)
-                atomic.write_text(Path(args.out), json.dumps(
-                    {"benchmark": "table1", "command": sys.argv, "runs": rows}, indent=1))
+                print(
+                    f"{side:>3} x {side:<3} {r['states']:>7} {r['tau']:>5} {recipe:<12} "
+                    f"{seed:>4} {r['pmax']:>6.3f} {r['probability']:>9.4f} "
+                    f"{r['value']:>7.4f} {r['steps']:>12,} {r['seconds']:>7.1f} "
+                    f"{'-' if r['lower_bound'] is None else format(r['lower_bound'], '.4f'):>7} "
+                    f"{'-' if r['upper_bound'] is None else format(r['upper_bound'], '.4f'):>7}  "
+                    f"{r['stop_reason']}",
+                    flush=True,
+                )
+                atomic.write_text(
+                    Path(args.out),
+                    json.dumps(
+                        {"benchmark": "table1", "command": sys.argv, "runs": rows}, indent=1
+                    ),
+                )
     return 0
 
 

@@ -70,17 +70,17 @@ class PythonLearner:
         # Successors of every choice and labels of every state as (values, cumulative).
         self.succ = []
         for c in range(len(tptr) - 1):
-            vals = nxt[tptr[c]:tptr[c + 1]]
+            vals = nxt[tptr[c] : tptr[c + 1]]
             cum, acc = [], 0.0
-            for p in prob[tptr[c]:tptr[c + 1]]:
+            for p in prob[tptr[c] : tptr[c + 1]]:
                 acc += p
                 cum.append(acc)
             self.succ.append((vals, cum))
         self.lab = []
         for s in range(S):
-            vals = [index[x] for x in lset[lptr[s]:lptr[s + 1]]]
+            vals = [index[x] for x in lset[lptr[s] : lptr[s + 1]]]
             cum, acc = [], 0.0
-            for p in lprob[lptr[s]:lptr[s + 1]]:
+            for p in lprob[lptr[s] : lptr[s + 1]]:
                 acc += p
                 cum.append(acc)
             if not vals:
@@ -202,8 +202,9 @@ class _NumpyRandom:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=300_000,
-                    help="episodes per numba repetition (τ = 100)")
+    ap.add_argument(
+        "--episodes", type=int, default=300_000, help="episodes per numba repetition (τ = 100)"
+    )
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--python-steps", type=int, default=200_000)
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/throughput.json"))
@@ -218,19 +219,38 @@ def main(argv=None) -> int:
     reps = []
     for rep in range(args.reps):
         r = learn(model, aut, "paper", episodes=args.episodes, seed=rep + 1, **common)
-        reps.append({"seed": rep + 1, "episodes": r.episodes_run, "steps": r.steps_run,
-                     "kernel_seconds": r.kernel_seconds, "seconds": r.seconds,
-                     "steps_per_second": r.steps_per_second})
+        reps.append(
+            {
+                "seed": rep + 1,
+                "episodes": r.episodes_run,
+                "steps": r.steps_run,
+                "kernel_seconds": r.kernel_seconds,
+                "seconds": r.seconds,
+                "steps_per_second": r.steps_per_second,
+            }
+        )
     numba_sps = statistics.median(x["steps_per_second"] for x in reps)
     med = sorted(reps, key=lambda x: x["steps_per_second"])[len(reps) // 2]
     # The default recipe for comparison: counterfactual updates make a step cost one
     # update per reachable (q, T) at the state, so fewer steps per second, more updates.
-    r = learn(model, aut, "robust", episodes=args.episodes // 5, seed=1, steps=TAU,
-              check_every=0, target=None)
-    cf_row = {"episodes": r.episodes_run, "steps": r.steps_run,
-              "kernel_seconds": r.kernel_seconds, "steps_per_second": r.steps_per_second,
-              "updates": int(r.state.updates),
-              "updates_per_second": r.state.updates / max(r.kernel_seconds, 1e-12)}
+    r = learn(
+        model,
+        aut,
+        "robust",
+        episodes=args.episodes // 5,
+        seed=1,
+        steps=TAU,
+        check_every=0,
+        target=None,
+    )
+    cf_row = {
+        "episodes": r.episodes_run,
+        "steps": r.steps_run,
+        "kernel_seconds": r.kernel_seconds,
+        "steps_per_second": r.steps_per_second,
+        "updates": int(r.state.updates),
+        "updates_per_second": r.state.updates / max(r.kernel_seconds, 1e-12),
+    }
 
     py = PythonLearner(model, aut, seed=0)
     py_episodes = max(1, args.python_steps // TAU)
@@ -247,43 +267,74 @@ def main(argv=None) -> int:
     np_seconds = time.perf_counter() - t0
     np_sps = np_steps / np_seconds
 
-    rows = [("numba kernel (median)", med["steps"], med["kernel_seconds"], numba_sps, 1.0),
-            ("plain Python, lean", py_steps, py_seconds, py_sps, numba_sps / py_sps),
-            ("numpy per step (csrl)", np_steps, np_seconds, np_sps, numba_sps / np_sps)]
-    default_row = ("numba, default recipe", cf_row["steps"], cf_row["kernel_seconds"],
-                   cf_row["steps_per_second"], None)
-    print(f"case 2 task over the 40x40 refinement: {model.num_states} states, tau = {TAU}, "
-          f"{args.reps} numba reps (warm-up compile {warm.compile_seconds:.2f} s), "
-          "NUMBA_NUM_THREADS=1")
-    print(f"{'implementation':<24}{'steps':>12}{'seconds':>10}{'steps/s':>14}"
-          f"{'numba is':>12}")
+    rows = [
+        ("numba kernel (median)", med["steps"], med["kernel_seconds"], numba_sps, 1.0),
+        ("plain Python, lean", py_steps, py_seconds, py_sps, numba_sps / py_sps),
+        ("numpy per step (csrl)", np_steps, np_seconds, np_sps, numba_sps / np_sps),
+    ]
+    default_row = (
+        "numba, default recipe",
+        cf_row["steps"],
+        cf_row["kernel_seconds"],
+        cf_row["steps_per_second"],
+        None,
+    )
+    print(
+        f"case 2 task over the 40x40 refinement: {model.num_states} states, tau = {TAU}, "
+        f"{args.reps} numba reps (warm-up compile {warm.compile_seconds:.2f} s), "
+        "NUMBA_NUM_THREADS=1"
+    )
+    print(f"{'implementation':<24}{'steps':>12}{'seconds':>10}{'steps/s':>14}{'numba is':>12}")
     for name, steps, sec, sps, up in rows:
         print(f"{name:<24}{steps:>12,}{sec:>10.3f}{sps:>14,.0f}{up:>11,.0f}x")
     name, steps, sec, sps, _ = default_row
-    print(f"{name:<24}{steps:>12,}{sec:>10.3f}{sps:>14,.0f}{'':>12}  "
-          f"({cf_row['updates_per_second']:,.0f} Q-updates/s, counterfactual)")
+    print(
+        f"{name:<24}{steps:>12,}{sec:>10.3f}{sps:>14,.0f}{'':>12}  "
+        f"({cf_row['updates_per_second']:,.0f} Q-updates/s, counterfactual)"
+    )
     for x in reps:
-        print(f"  numba rep seed {x['seed']}: {x['steps']:,} steps in "
-              f"{x['kernel_seconds']:.3f} s = {x['steps_per_second']:,.0f} steps/s")
+        print(
+            f"  numba rep seed {x['seed']}: {x['steps']:,} steps in "
+            f"{x['kernel_seconds']:.3f} s = {x['steps_per_second']:,.0f} steps/s"
+        )
 
-    write_json(Path(args.out), {
-        "benchmark": "throughput", "task": TASK, "model": "case2.toml refine=8",
-        "num_states": model.num_states, "tau": TAU, "numba_num_threads": 1,
-        "python": platform.python_version(), "machine": platform.machine(),
-        "warmup_compile_seconds": warm.compile_seconds,
-        "numba": {"reps": reps, "median_steps_per_second": numba_sps},
-        "plain_python": {"episodes": py_episodes, "steps": py_steps, "seconds": py_seconds,
-                         "steps_per_second": py_sps, "q_rows": len(py.Q)},
-        "numpy_per_step": {"episodes": np_episodes, "steps": np_steps, "seconds": np_seconds,
-                           "steps_per_second": np_sps},
-        "default_recipe": cf_row,
-        "speedup": speedup,
-        "speedup_vs_numpy_per_step": numba_sps / np_sps,
-        "goal": {"steps_per_second": 20e6, "speedup": 500},
-        "goal_met": {"steps_per_second": numba_sps >= 20e6,
-                     "speedup_vs_lean_python": speedup >= 500,
-                     "speedup_vs_numpy_per_step": numba_sps / np_sps >= 500},
-    })
+    write_json(
+        Path(args.out),
+        {
+            "benchmark": "throughput",
+            "task": TASK,
+            "model": "case2.toml refine=8",
+            "num_states": model.num_states,
+            "tau": TAU,
+            "numba_num_threads": 1,
+            "python": platform.python_version(),
+            "machine": platform.machine(),
+            "warmup_compile_seconds": warm.compile_seconds,
+            "numba": {"reps": reps, "median_steps_per_second": numba_sps},
+            "plain_python": {
+                "episodes": py_episodes,
+                "steps": py_steps,
+                "seconds": py_seconds,
+                "steps_per_second": py_sps,
+                "q_rows": len(py.Q),
+            },
+            "numpy_per_step": {
+                "episodes": np_episodes,
+                "steps": np_steps,
+                "seconds": np_seconds,
+                "steps_per_second": np_sps,
+            },
+            "default_recipe": cf_row,
+            "speedup": speedup,
+            "speedup_vs_numpy_per_step": numba_sps / np_sps,
+            "goal": {"steps_per_second": 20e6, "speedup": 500},
+            "goal_met": {
+                "steps_per_second": numba_sps >= 20e6,
+                "speedup_vs_lean_python": speedup >= 500,
+                "speedup_vs_numpy_per_step": numba_sps / np_sps >= 500,
+            },
+        },
+    )
     return 0
 
 

@@ -56,8 +56,7 @@ def run_one(env_id: str, model, task: str, recipe: str, seed: int, cap: float) -
     tau = cfg.steps or model.horizon
     env = toytext_env(env_id, max_episode_steps=episode_steps(cfg, tau))
     t0 = time.perf_counter()
-    stop = None if recipe.startswith("model-based") else (
-        lambda p: time.perf_counter() - t0 > cap)
+    stop = None if recipe.startswith("model-based") else (lambda p: time.perf_counter() - t0 > cap)
     result = learn_env(env, task, recipe=recipe, seed=seed, callback=stop)
     seconds = time.perf_counter() - t0
     spec = result.spec
@@ -65,9 +64,14 @@ def run_one(env_id: str, model, task: str, recipe: str, seed: int, cap: float) -
     assert isinstance(spec, LearnerSpec) and spec.fits(product)
     p = policy_probability_of_rows(spec, product, result.policy)
     env.close()
-    return {"probability": p, "steps": result.steps, "seconds": seconds,
-            "steps_per_second": result.steps_per_second, "stop": result.stop_reason,
-            "discovered": result.simulator.discovered}
+    return {
+        "probability": p,
+        "steps": result.steps,
+        "seconds": seconds,
+        "steps_per_second": result.steps_per_second,
+        "stop": result.stop_reason,
+        "discovered": result.simulator.discovered,
+    }
 
 
 def main() -> None:
@@ -79,8 +83,11 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks/results/toytext.json")
     args = ap.parse_args()
     rows = []
-    print(f"{'environment':<24} {'task':<18} {'learner':<18} {'Pmax':>7} {'median':>7} "
-          f"{'worst':>7} {'succ':>5} {'steps':>9} {'s':>6} {'steps/s':>8}", flush=True)
+    print(
+        f"{'environment':<24} {'task':<18} {'learner':<18} {'Pmax':>7} {'median':>7} "
+        f"{'worst':>7} {'succ':>5} {'steps':>9} {'s':>6} {'steps/s':>8}",
+        flush=True,
+    )
     t_all = time.perf_counter()
     warm = load_toytext("FrozenLake-v1")  # compile both rebound kernels outside the runs
     for recipe in ("model-based", "robust"):
@@ -91,32 +98,48 @@ def main() -> None:
             aut = task_automaton(task)
             pmax = float(max_probability(model, aut).pmax)
             for recipe in args.learners:
-                runs = [run_one(env_id, model, task, recipe, seed, args.cap)
-                        for seed in range(args.seeds)]
+                runs = [
+                    run_one(env_id, model, task, recipe, seed, args.cap)
+                    for seed in range(args.seeds)
+                ]
                 probs = [r["probability"] for r in runs]
                 row = {
-                    "environment": env_id, "task": task, "learner": recipe, "pmax": pmax,
+                    "environment": env_id,
+                    "task": task,
+                    "learner": recipe,
+                    "pmax": pmax,
                     "median_probability": statistics.median(probs),
                     "worst_probability": min(probs),
                     "success_rate": sum(p >= 0.99 * pmax - 1e-9 for p in probs) / len(probs),
                     "median_steps": statistics.median(r["steps"] for r in runs),
                     "median_seconds": statistics.median(r["seconds"] for r in runs),
-                    "steps_per_second": statistics.median(r["steps_per_second"]
-                                                          for r in runs),
+                    "steps_per_second": statistics.median(r["steps_per_second"] for r in runs),
                     "runs": runs,
                 }
                 rows.append(row)
-                atomic.write_json(args.out, {"seeds": args.seeds, "cap_seconds": args.cap,
-                                             "complete": False, "rows": rows}, indent=2)
-                print(f"{env_id:<24} {task:<18} {recipe:<18} {pmax:7.4f} "
-                      f"{row['median_probability']:7.4f} {row['worst_probability']:7.4f} "
-                      f"{row['success_rate']:5.2f} {row['median_steps']:9,.0f} "
-                      f"{row['median_seconds']:6.1f} {row['steps_per_second']:8,.0f}",
-                      flush=True)
-    atomic.write_json(args.out, {"seeds": args.seeds, "cap_seconds": args.cap,
-                                 "complete": True, "seconds": time.perf_counter() - t_all,
-                                 "rows": rows},
-                      indent=2)
+                atomic.write_json(
+                    args.out,
+                    {"seeds": args.seeds, "cap_seconds": args.cap, "complete": False, "rows": rows},
+                    indent=2,
+                )
+                print(
+                    f"{env_id:<24} {task:<18} {recipe:<18} {pmax:7.4f} "
+                    f"{row['median_probability']:7.4f} {row['worst_probability']:7.4f} "
+                    f"{row['success_rate']:5.2f} {row['median_steps']:9,.0f} "
+                    f"{row['median_seconds']:6.1f} {row['steps_per_second']:8,.0f}",
+                    flush=True,
+                )
+    atomic.write_json(
+        args.out,
+        {
+            "seeds": args.seeds,
+            "cap_seconds": args.cap,
+            "complete": True,
+            "seconds": time.perf_counter() - t_all,
+            "rows": rows,
+        },
+        indent=2,
+    )
     print(f"wrote {args.out} ({time.perf_counter() - t_all:.0f} s)")
 
 

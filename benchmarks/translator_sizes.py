@@ -74,23 +74,34 @@ def main(argv=None) -> int:
         if len(f.atoms()) > args.max_atoms:
             continue
         status, res = measure_with_timeout(e["formula"], args.timeout)
-        row = {"formula": e["formula"], "owl_states": e["owl_symmetric_states"],
-               "owl_sets": e["owl_symmetric_sets"], "status": status}
+        row = {
+            "formula": e["formula"],
+            "owl_states": e["owl_symmetric_states"],
+            "owl_sets": e["owl_symmetric_sets"],
+            "status": status,
+        }
         if status == "ok":
-            row.update(ours_states=res["eps_free_states"], ours_sets=res["acceptance_sets"],
-                       states_with_jumps=res["states"], jumps=res["jumps"],
-                       ms=1000 * res["seconds"])
+            row.update(
+                ours_states=res["eps_free_states"],
+                ours_sets=res["acceptance_sets"],
+                states_with_jumps=res["states"],
+                jumps=res["jumps"],
+                ms=1000 * res["seconds"],
+            )
         else:
             row["error"] = res
         rows.append(row)
         if not args.quiet:
             if status == "ok":
                 mark = "" if row["ours_states"] <= row["owl_states"] else "  +"
-                print(f"{row['ours_states']:6d} {row['owl_states']:6d} {row['ms']:9.1f}  "
-                      f"{e['formula']}{mark}")
+                print(
+                    f"{row['ours_states']:6d} {row['owl_states']:6d} {row['ms']:9.1f}  "
+                    f"{e['formula']}{mark}"
+                )
             else:
-                print(f"{'-':>6} {row['owl_states']:6d} {'-':>9}  {e['formula']}"
-                      f"  [{status}: {res}]")
+                print(
+                    f"{'-':>6} {row['owl_states']:6d} {'-':>9}  {e['formula']}  [{status}: {res}]"
+                )
 
     ok = [r for r in rows if r["status"] == "ok"]
     ours = sum(r["ours_states"] for r in ok)
@@ -113,12 +124,16 @@ def main(argv=None) -> int:
         "slowest": max(ok, key=lambda r: r["ms"])["formula"] if ok else None,
     }
     print()
-    print("| formulas | translated | ours ε-free | Owl EKS20 | ratio | smaller/equal/larger "
-          "| median ms | p95 ms | max ms |")
+    print(
+        "| formulas | translated | ours ε-free | Owl EKS20 | ratio | smaller/equal/larger "
+        "| median ms | p95 ms | max ms |"
+    )
     print("|---:|---:|---:|---:|---:|---|---:|---:|---:|")
-    print(f"| {summary['formulas']} | {summary['translated']} | {ours} | {owl} | "
-          f"{summary['ratio']:.3f} | {summary['smaller']}/{summary['equal']}/{summary['larger']} | "
-          f"{summary['median_ms']:.1f} | {summary['p95_ms']:.1f} | {summary['max_ms']:.0f} |")
+    print(
+        f"| {summary['formulas']} | {summary['translated']} | {ours} | {owl} | "
+        f"{summary['ratio']:.3f} | {summary['smaller']}/{summary['equal']}/{summary['larger']} | "
+        f"{summary['median_ms']:.1f} | {summary['p95_ms']:.1f} | {summary['max_ms']:.0f} |"
+    )
     print(f"slowest: {summary['slowest']}")
     out = atomic.write_json(args.out, {"summary": summary, "rows": rows})
     print(f"wrote {out}")

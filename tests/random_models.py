@@ -28,10 +28,16 @@ def _distribution(rng: np.random.Generator, k: int) -> np.ndarray:
     return p
 
 
-def random_plmdp(rng: np.random.Generator, *, states: tuple[int, int] = (2, 15),
-                 actions: tuple[int, int] = (1, 3), props: tuple[str, ...] = ("a", "b", "c"),
-                 max_successors: int = 3, max_labels: int = 3,
-                 absorbing: float = 0.15) -> PLMDP:
+def random_plmdp(
+    rng: np.random.Generator,
+    *,
+    states: tuple[int, int] = (2, 15),
+    actions: tuple[int, int] = (1, 3),
+    props: tuple[str, ...] = ("a", "b", "c"),
+    max_successors: int = 3,
+    max_labels: int = 3,
+    absorbing: float = 0.15,
+) -> PLMDP:
     """A random PL-MDP: ``states`` and ``actions`` are inclusive ranges; each state
     enables a random non-empty subset of the actions, each with 1..``max_successors``
     successors; a state is made absorbing (one self-loop) with probability

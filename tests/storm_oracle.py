@@ -35,6 +35,7 @@ PRECISION = 1e-10  # Storm's sound value iteration stops within this (relative) 
 # Formulas in Storm's syntax
 # ---------------------------------------------------------------------------------
 
+
 def to_storm_ltl(formula: str | Formula, rename: dict[str, str] | None = None) -> str:
     """``formula`` in Storm's LTL syntax, fully parenthesised, atoms renamed by ``rename``
     (default: unchanged) and quoted as Storm labels."""
@@ -91,11 +92,11 @@ def to_storm_ltl(formula: str | Formula, rename: dict[str, str] | None = None) -
 # The (state, label) MDP
 # ---------------------------------------------------------------------------------
 
+
 def _pairs(model: PLMDP, extra_initial: bool):
     """Pair states: one per label entry, plus (s0, l0) when the fixed initial label is
     not among s0's entries. Returns (pair_state, pair_mask, index of (s0, l0) or None)."""
-    pair_state = np.repeat(np.arange(model.num_states, dtype=np.int64),
-                           np.diff(model.label_ptr))
+    pair_state = np.repeat(np.arange(model.num_states, dtype=np.int64), np.diff(model.label_ptr))
     pair_mask = np.asarray(model.label_set, dtype=np.int64)
     init_pair = None
     if extra_initial and model.initial_label is not None:
@@ -153,8 +154,12 @@ def _holds(f: Formula, letter: frozenset[str]) -> bool:
     raise ValueError(f"not propositional: {f}")
 
 
-def build_storm_mdp(model: PLMDP, atoms: tuple[str, ...] = (), extra_initial: bool = True,
-                    monitor: tuple[Formula, ...] = ()):
+def build_storm_mdp(
+    model: PLMDP,
+    atoms: tuple[str, ...] = (),
+    extra_initial: bool = True,
+    monitor: tuple[Formula, ...] = (),
+):
     """The (state, label) MDP as a stormpy sparse MDP, labelled ``p<i>`` for
     ``model.props[i]`` and ``q<j>`` for ``atoms[j]`` outside the model's props (which
     hold nowhere).
@@ -211,9 +216,14 @@ def build_storm_mdp(model: PLMDP, atoms: tuple[str, ...] = (), extra_initial: bo
     vals.append(1.0)
     row += 1
     n += 1
-    builder = sd.SparseMatrixBuilder[float](rows=row, columns=n, entries=len(vals),
-                                            force_dimensions=True,
-                                            has_custom_row_grouping=True, row_groups=n)
+    builder = sd.SparseMatrixBuilder[float](
+        rows=row,
+        columns=n,
+        entries=len(vals),
+        force_dimensions=True,
+        has_custom_row_grouping=True,
+        row_groups=n,
+    )
     builder.add_next_values(rows, cols, vals, groups)
     matrix = builder.build(row, n, n)
 
@@ -239,8 +249,7 @@ def build_storm_mdp(model: PLMDP, atoms: tuple[str, ...] = (), extra_initial: bo
         lo, hi = int(model.label_ptr[model.initial]), int(model.label_ptr[model.initial + 1])
         for k in range(lo, hi):
             labelling.add_label_to_state("init", k * stride)
-    components = sm.SparseModelComponents[float](transition_matrix=matrix,
-                                                 state_labeling=labelling)
+    components = sm.SparseModelComponents[float](transition_matrix=matrix, state_labeling=labelling)
     return sm.SparseMdp[float](components), rename, pair_state, init_pair, stride
 
 
@@ -258,8 +267,11 @@ def _merge_gf(f: Formula) -> tuple[Formula, tuple[Formula, ...]] | None:
     conjuncts = f.children if f.kind == fm.AND else (f,)
     gf, rest = [], []
     for c in conjuncts:
-        if (c.kind == fm.GLOBALLY and c.operand.kind == fm.FINALLY
-                and _is_propositional(c.operand.operand)):
+        if (
+            c.kind == fm.GLOBALLY
+            and c.operand.kind == fm.FINALLY
+            and _is_propositional(c.operand.operand)
+        ):
             gf.append(c.operand.operand)
         else:
             rest.append(c)
@@ -276,21 +288,22 @@ def _environment():
     return env
 
 
-def _check(model: PLMDP, g: Formula, monitor: tuple[Formula, ...], dual: bool,
-           extra_initial: bool) -> np.ndarray:
+def _check(
+    model: PLMDP, g: Formula, monitor: tuple[Formula, ...], dual: bool, extra_initial: bool
+) -> np.ndarray:
     """One Storm run: Pmax of ``g`` for every pair state (written as the negation of its
     dual's NNF if ``dual``; with the round-robin ``monitor`` if given)."""
     import stormpy
 
-    mdp, rename, pair_state, _, stride = build_storm_mdp(model, g.atoms(), extra_initial,
-                                                        monitor)
-    text = (f"(!{to_storm_ltl(nnf(g, negate=True), rename)})" if dual
-            else to_storm_ltl(g, rename))
+    mdp, rename, pair_state, _, stride = build_storm_mdp(model, g.atoms(), extra_initial, monitor)
+    text = f"(!{to_storm_ltl(nnf(g, negate=True), rename)})" if dual else to_storm_ltl(g, rename)
     prop = stormpy.parse_property(f"Pmax=? [ {text} ]")
-    result = stormpy.model_checking(mdp, prop, only_initial_states=False,
-                                    environment=_environment())
-    return np.array([result.get_value(k * stride) for k in range(len(pair_state))],
-                    dtype=np.float64)
+    result = stormpy.model_checking(
+        mdp, prop, only_initial_states=False, environment=_environment()
+    )
+    return np.array(
+        [result.get_value(k * stride) for k in range(len(pair_state))], dtype=np.float64
+    )
 
 
 def _pair_values(model: PLMDP, formula: str | Formula, extra_initial: bool):
@@ -332,5 +345,5 @@ def storm_pmax(model: PLMDP, formula: str | Formula) -> float:
 def storm_pmax_all(model: PLMDP, formula: str | Formula) -> np.ndarray:
     """For every MDP state s: sum_l p_L(s, l) * Pmax((s, l)), computed by Storm."""
     values, _, _ = _pair_values(model, formula, extra_initial=False)
-    weighted = np.asarray(model.label_prob, dtype=np.float64) * values[:len(model.label_prob)]
+    weighted = np.asarray(model.label_prob, dtype=np.float64) * values[: len(model.label_prob)]
     return np.add.reduceat(weighted, model.label_ptr[:-1]) if len(weighted) else weighted

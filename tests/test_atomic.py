@@ -24,10 +24,15 @@ def test_new_files_respect_the_umask(tmp_path, umask, expected):
     """Before, every output was created 0600 (the temporary file's mode) whatever the
     umask. A child process, so that the test's own umask stays as it is."""
     target = tmp_path / "out.txt"
-    code = ("import os, sys; os.umask(int(sys.argv[2], 8)); "
-            "from ltlrl.atomic import write_text; write_text(sys.argv[1], 'x')")
-    subprocess.run([sys.executable, "-c", code, str(target), oct(umask)[2:]], check=True,
-                   env={"PYTHONPATH": str(ROOT / "src")})
+    code = (
+        "import os, sys; os.umask(int(sys.argv[2], 8)); "
+        "from ltlrl.atomic import write_text; write_text(sys.argv[1], 'x')"
+    )
+    subprocess.run(
+        [sys.executable, "-c", code, str(target), oct(umask)[2:]],
+        check=True,
+        env={"PYTHONPATH": str(ROOT / "src")},
+    )
     assert mode(target) == expected and target.read_text() == "x"
 
 

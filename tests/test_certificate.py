@@ -28,8 +28,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 def _exact(model, spec, rows):
     product = build_product(model, spec.automaton, frontier=spec.frontier)
-    return (policy_probability_of_rows(spec, product, rows),
-            max_probability_product(product).pmax)
+    return (policy_probability_of_rows(spec, product, rows), max_probability_product(product).pmax)
 
 
 def _sound(cert, p, pmax):
@@ -40,7 +39,7 @@ def _sound(cert, p, pmax):
 def test_support_samples_is_the_smallest_sufficient_count():
     n = support_samples(0.01, 1e-6, 1000)
     K = 100  # at most 1/p_min outcomes of probability >= p_min
-    assert K * 0.99 ** n <= 1e-6 < K * 0.99 ** (n - 1)
+    assert K * 0.99**n <= 1e-6 < K * 0.99 ** (n - 1)
     assert support_samples(0.01, 1e-6, 2) == math.ceil(math.log(1e-6 / 2) / math.log(0.99))
 
 
@@ -71,14 +70,16 @@ def test_bounds_are_sound_on_random_models(seed):
     model = random_plmdp(rng, states=(4, 12))
     task = random_task(rng)
     p_min = float(min(model.trans_prob.min(), model.label_prob.min()))
-    r = ltlrl.learn(model, task, recipe="model-based", verify=False, seed=seed,
-                    p_min=min(p_min, 0.05), steps=50)
+    r = ltlrl.learn(
+        model, task, recipe="model-based", verify=False, seed=seed, p_min=min(p_min, 0.05), steps=50
+    )
     p, pmax = _exact(model, r.spec, r.policy)
     _sound(r.certificate, p, pmax)
     # ... and for another, arbitrary policy, certified by fresh samples.
     bad = np.zeros(r.spec.num_keys, dtype=np.int32)
-    cert = certify_policy(Simulator(model, r.spec.labels), r.spec, bad,
-                          p_min=min(p_min, 0.05), seed=seed, tau=50).summary()
+    cert = certify_policy(
+        Simulator(model, r.spec.labels), r.spec, bad, p_min=min(p_min, 0.05), seed=seed, tau=50
+    ).summary()
     q, _ = _exact(model, r.spec, bad)
     _sound(cert, q, pmax)
 
@@ -88,8 +89,9 @@ def test_bounds_are_informative_below_one():
     for _ in range(50):  # a random model whose Pmax lies strictly between 0 and 1
         model = random_plmdp(rng, states=(4, 10))
         task = random_task(rng)
-        r = ltlrl.learn(model, task, recipe="model-based-tight", verify=False, seed=0,
-                        p_min=0.05, steps=50)
+        r = ltlrl.learn(
+            model, task, recipe="model-based-tight", verify=False, seed=0, p_min=0.05, steps=50
+        )
         p, pmax = _exact(model, r.spec, r.policy)
         if 0.05 < pmax < 0.95 and min(model.trans_prob.min(), model.label_prob.min()) >= 0.05:
             break
@@ -103,8 +105,7 @@ def test_bounds_are_informative_below_one():
 def test_too_few_samples_certify_nothing():
     model = load_model(EXAMPLES / "case1.toml")
     r = ltlrl.learn(model, recipe="model-based", verify=False, seed=0)
-    cert = certify_policy(Simulator(model, r.spec.labels), r.spec, r.policy, per_choice=20,
-                          tau=100)
+    cert = certify_policy(Simulator(model, r.spec.labels), r.spec, r.policy, per_choice=20, tau=100)
     assert cert.lower_bound == 0.0 and cert.upper_bound == 1.0
     assert cert.certified_choices == 0 and cert.unknown_policy_states > 0
     assert default_per_choice(r.spec) > 1000
@@ -112,22 +113,22 @@ def test_too_few_samples_certify_nothing():
 
 def test_cli_certify_and_learn_json(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["learn", str(EXAMPLES / "case2.toml"), "--no-verify", "--json",
-                 "--out", str(out)]) == 0
+    assert (
+        main(["learn", str(EXAMPLES / "case2.toml"), "--no-verify", "--json", "--out", str(out)])
+        == 0
+    )
     learned = json.loads(capsys.readouterr().out)
     for k in ("lower_bound", "upper_bound", "delta", "p_min", "samples"):
         assert k in learned
     assert learned["lower_bound"] == 1.0 and learned["samples"] == learned["steps"]
-    assert main(["certify", str(EXAMPLES / "case2.toml"), "--policy", str(out),
-                 "--json"]) == 0
+    assert main(["certify", str(EXAMPLES / "case2.toml"), "--policy", str(out), "--json"]) == 0
     cert = json.loads(capsys.readouterr().out)
     assert cert["lower_bound"] == 1.0 and cert["upper_bound"] == 1.0
     assert cert["delta"] == 0.05 and cert["p_min"] == 0.01 and cert["samples"] > 0
     assert cert["seconds"] >= 0 and cert["samples_per_choice"] > 1000
     assert main(["certify", str(EXAMPLES / "case2.toml"), "--policy", str(out)]) == 0
     assert "P(the policy satisfies the task) >= 1" in capsys.readouterr().out
-    assert main(["certify", str(EXAMPLES / "case2.toml"), "--policy", str(out),
-                 "--pmin", "0"]) == 2
+    assert main(["certify", str(EXAMPLES / "case2.toml"), "--policy", str(out), "--pmin", "0"]) == 2
     assert "--pmin" in capsys.readouterr().err
 
 
@@ -138,8 +139,9 @@ def test_certificate_rounds_double_the_samples_until_the_gap_closes():
         task = random_task(rng)
         if min(model.trans_prob.min(), model.label_prob.min()) < 0.05:
             continue
-        r = ltlrl.learn(model, task, recipe="model-based-tight", verify=False, seed=0,
-                        p_min=0.05, steps=50)
+        r = ltlrl.learn(
+            model, task, recipe="model-based-tight", verify=False, seed=0, p_min=0.05, steps=50
+        )
         p, pmax = _exact(model, r.spec, r.policy)
         if 0.05 < pmax < 0.95:
             break
@@ -157,8 +159,16 @@ def test_certificate_rounds_double_the_samples_until_the_gap_closes():
     m2 = r.settings.top_up_samples(len(r.state.counts), model.num_states)
     assert set(np.unique(x["mreq"])) <= set(r.settings.cert_levels(m2))
     # One certificate at the end without rounds: fewer samples, a looser (or equal) gap.
-    one = ltlrl.learn(model, task, recipe="model-based-tight", verify=False, seed=0,
-                      p_min=0.05, steps=50, gap=None)
+    one = ltlrl.learn(
+        model,
+        task,
+        recipe="model-based-tight",
+        verify=False,
+        seed=0,
+        p_min=0.05,
+        steps=50,
+        gap=None,
+    )
     assert int(one.state.extra["cert"][3]) == 0 and one.steps <= r.steps
     q, _ = _exact(model, one.spec, one.policy)
     _sound(one.certificate, q, pmax)

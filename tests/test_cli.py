@@ -22,8 +22,9 @@ def run(capsys, *argv):
 
 
 def test_translate_json_has_the_contract_fields(capsys):
-    code, out, err = run(capsys, "translate", "G F Base1 & G F Base2 & G F Base3 & G !Obs",
-                         "--json")
+    code, out, err = run(
+        capsys, "translate", "G F Base1 & G F Base2 & G F Base3 & G !Obs", "--json"
+    )
     assert code == 0 and err == ""
     data = json.loads(out)
     for key in ("states", "initial_states", "jumps", "acceptance_sets", "eps_free_states"):
@@ -52,17 +53,25 @@ def test_bundled_example_file(capsys):
     assert data["acceptance_sets"] == 3 and "Sply" in data["aps"]
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["translate", "G F a &"], "found end of input at position 8"),
-    (["translate", "a $ b"], "unexpected character"),
-    (["translate", "(a"], "expected ')'"),
-    (["translate", "missing.ltl"], "no such formula file"),
-    (["translate", "a", "--format", "png"], "invalid choice"),
-    (["translate", " & ".join(f"G F p{i}" for i in range(20))], "at most 16"),
-])
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["translate", "G F a &"], "found end of input at position 8"),
+        (["translate", "a $ b"], "unexpected character"),
+        (["translate", "(a"], "expected ')'"),
+        (["translate", "missing.ltl"], "no such formula file"),
+        (["translate", "a", "--format", "png"], "invalid choice"),
+        (["translate", " & ".join(f"G F p{i}" for i in range(20))], "at most 16"),
+    ],
+)
 def test_bad_input_exits_2_with_one_line(argv, needle):
-    proc = subprocess.run([sys.executable, "-m", "ltlrl", *argv], capture_output=True,
-                          text=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT / "src")})
+    proc = subprocess.run(
+        [sys.executable, "-m", "ltlrl", *argv],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT / "src")},
+    )
     assert proc.returncode == 2
     assert proc.stdout == ""
     lines = proc.stderr.strip().splitlines()
@@ -73,8 +82,9 @@ def test_bad_input_exits_2_with_one_line(argv, needle):
 CASE1_TABLE = [[1, 1, 0, 1], [1, 1, 0.9, 1], [1, 1, 0, 1], [1, 1, 1, 1], [1, 0, 0.9, 0]]
 
 
-@pytest.mark.parametrize("name", ["example1.json", "case1.toml", "case2.toml", "case3.toml",
-                                  "office.json"])
+@pytest.mark.parametrize(
+    "name", ["example1.json", "case1.toml", "case2.toml", "case3.toml", "office.json"]
+)
 def test_check_bundled_examples_reach_one(capsys, name):
     code, out, err = run(capsys, "check", str(ROOT / "examples" / name), "--json")
     assert code == 0, err
@@ -85,8 +95,9 @@ def test_check_bundled_examples_reach_one(capsys, name):
 
 
 def test_check_each_state_reproduces_case1_table(capsys):
-    code, out, _ = run(capsys, "check", str(ROOT / "examples" / "case1.toml"), "--json",
-                       "--each-state")
+    code, out, _ = run(
+        capsys, "check", str(ROOT / "examples" / "case1.toml"), "--json", "--each-state"
+    )
     assert code == 0
     each = json.loads(out)["each_state"]
     for r, row in enumerate(CASE1_TABLE):
@@ -97,31 +108,53 @@ def test_check_each_state_reproduces_case1_table(capsys):
 
 
 def test_check_with_explicit_task(capsys):
-    code, out, _ = run(capsys, "check", str(ROOT / "examples" / "case1.toml"), "--ltl",
-                       "G !u & F t", "--json")
+    code, out, _ = run(
+        capsys, "check", str(ROOT / "examples" / "case1.toml"), "--ltl", "G !u & F t", "--json"
+    )
     assert code == 0 and json.loads(out)["pmax"] == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["check", "nothere.toml"], "no such model file"),
-    (["check", "examples/case1.toml", "--ltl", "G F nowhere"], "does not declare"),
-    (["check", "examples/case1.toml", "--ltl", "G F ("], "cannot parse"),
-])
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["check", "nothere.toml"], "no such model file"),
+        (["check", "examples/case1.toml", "--ltl", "G F nowhere"], "does not declare"),
+        (["check", "examples/case1.toml", "--ltl", "G F ("], "cannot parse"),
+    ],
+)
 def test_check_bad_input(argv, needle):
-    proc = subprocess.run([sys.executable, "-m", "ltlrl", *argv], capture_output=True,
-                          text=True, cwd=ROOT, env={"PYTHONPATH": str(ROOT / "src")})
+    proc = subprocess.run(
+        [sys.executable, "-m", "ltlrl", *argv],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT / "src")},
+    )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr
 
 
 def test_check_malformed_model(tmp_path):
     bad = tmp_path / "bad.json"
-    bad.write_text(json.dumps({
-        "format": "ltlrl-plmdp/1", "states": ["s0"], "actions": ["a"], "initial": "s0",
-        "transitions": [["s0", "a", "s0", 0.7]], "labels": {}}))
-    proc = subprocess.run([sys.executable, "-m", "ltlrl", "check", str(bad), "--ltl", "true"],
-                          capture_output=True, text=True, cwd=ROOT,
-                          env={"PYTHONPATH": str(ROOT / "src")})
+    bad.write_text(
+        json.dumps(
+            {
+                "format": "ltlrl-plmdp/1",
+                "states": ["s0"],
+                "actions": ["a"],
+                "initial": "s0",
+                "transitions": [["s0", "a", "s0", 0.7]],
+                "labels": {},
+            }
+        )
+    )
+    proc = subprocess.run(
+        [sys.executable, "-m", "ltlrl", "check", str(bad), "--ltl", "true"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT / "src")},
+    )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert "sum" in proc.stderr and "0.7" in proc.stderr
 
@@ -132,8 +165,9 @@ PAPER_PRISM = ROOT.parent / "shared" / "data" / "paper-models-prism" / "case2.pr
 @pytest.mark.skipif(not PAPER_PRISM.is_file(), reason="shared data absent")
 def test_check_prism_model(capsys):
     pytest.importorskip("stormpy")
-    code, out, err = run(capsys, "check", str(PAPER_PRISM), "--ltl",
-                         "G F B1 & G F B2 & G F B3 & G !obs", "--json")
+    code, out, err = run(
+        capsys, "check", str(PAPER_PRISM), "--ltl", "G F B1 & G F B2 & G F B3 & G !obs", "--json"
+    )
     assert code == 0, err
     data = json.loads(out)
     assert data["pmax"] == pytest.approx(1.0) and data["acceptance_sets"] == 3

@@ -19,8 +19,9 @@ EX1 = str(ROOT / "examples" / "example1.json")
 def ltlrl(*argv, **kwargs) -> subprocess.CompletedProcess:
     if "stdout" not in kwargs:
         kwargs["capture_output"] = True
-    return subprocess.run([sys.executable, "-m", "ltlrl", *argv], text=True, cwd=ROOT,
-                          env=ENV, **kwargs)
+    return subprocess.run(
+        [sys.executable, "-m", "ltlrl", *argv], text=True, cwd=ROOT, env=ENV, **kwargs
+    )
 
 
 def one_line_error(proc: subprocess.CompletedProcess, needle: str) -> str:
@@ -45,9 +46,14 @@ def test_a_full_disk_is_one_line():
 
 
 def test_a_closed_pipe_exits_quietly_with_141():
-    proc = subprocess.Popen([sys.executable, "-m", "ltlrl", "translate", "G F a & G F b",
-                             "--format", "hoa"], cwd=ROOT, env=ENV, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ltlrl", "translate", "G F a & G F b", "--format", "hoa"],
+        cwd=ROOT,
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     proc.stdout.close()  # the reader has gone before the first write
     assert proc.wait(timeout=60) == 141
     assert proc.stderr.read() == ""
@@ -70,8 +76,22 @@ def test_an_internal_bug_shows_its_traceback_and_how_to_report_it(monkeypatch, c
 
 
 def test_a_corrupt_checkpoint_is_named_in_user_terms(tmp_path):
-    assert main(["learn", EX1, "--recipe", "paper", "--episodes", "20", "--out",
-                 str(tmp_path / "run"), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "learn",
+                EX1,
+                "--recipe",
+                "paper",
+                "--episodes",
+                "20",
+                "--out",
+                str(tmp_path / "run"),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     (tmp_path / "run" / "checkpoint.npz").write_bytes(b"not a checkpoint at all" * 10)
     proc = ltlrl("learn", EX1, "--resume", str(tmp_path / "run"), "--quiet")
     line = one_line_error(proc, "is damaged or not an ltlrl checkpoint")
@@ -80,10 +100,20 @@ def test_a_corrupt_checkpoint_is_named_in_user_terms(tmp_path):
 
 def test_resume_with_another_model_says_so_without_internal_names(tmp_path):
     run = str(tmp_path / "run")
-    assert main(["learn", EX1, "--recipe", "paper", "--episodes", "20", "--out", run,
-                 "--quiet"]) == 0
-    proc = ltlrl("learn", str(ROOT / "examples" / "case1.toml"), "--ltl",
-                 "G F t", "--resume", run, "--out", str(tmp_path / "other"), "--quiet")
+    assert (
+        main(["learn", EX1, "--recipe", "paper", "--episodes", "20", "--out", run, "--quiet"]) == 0
+    )
+    proc = ltlrl(
+        "learn",
+        str(ROOT / "examples" / "case1.toml"),
+        "--ltl",
+        "G F t",
+        "--resume",
+        run,
+        "--out",
+        str(tmp_path / "other"),
+        "--quiet",
+    )
     line = one_line_error(proc, "it was learned on another model or task")
     for internal in ("num_keys", "width", "num_states", "(state) vs"):
         assert internal not in line
@@ -91,8 +121,9 @@ def test_resume_with_another_model_says_so_without_internal_names(tmp_path):
 
 def test_resume_with_another_setting_names_its_flag(tmp_path):
     run = str(tmp_path / "run")
-    assert main(["learn", EX1, "--recipe", "paper", "--episodes", "20", "--out", run,
-                 "--quiet"]) == 0
+    assert (
+        main(["learn", EX1, "--recipe", "paper", "--episodes", "20", "--out", run, "--quiet"]) == 0
+    )
     proc = ltlrl("learn", EX1, "--resume", run, "--r-f", "0.5", "--quiet")
     one_line_error(proc, "r_f (--r-f) was 0.99 in it, not 0.5")
 
@@ -100,15 +131,21 @@ def test_resume_with_another_setting_names_its_flag(tmp_path):
 def test_a_missing_prism_constant_names_the_cli_flag(tmp_path):
     pytest.importorskip("stormpy")
     path = tmp_path / "m.prism"
-    path.write_text("dtmc\nconst int N;\nmodule m\n  x : [0..N] init 0;\n"
-                    "  [step] x<N -> 1:(x'=x+1);\n  [done] x=N -> true;\nendmodule\n"
-                    'label "goal" = x=N;\n')
-    line = one_line_error(ltlrl("check", str(path), "--ltl", "F goal"),
-                          "undefined constant N: give it a value with --const N=...")
+    path.write_text(
+        "dtmc\nconst int N;\nmodule m\n  x : [0..N] init 0;\n"
+        "  [step] x<N -> 1:(x'=x+1);\n  [done] x=N -> true;\nendmodule\n"
+        'label "goal" = x=N;\n'
+    )
+    line = one_line_error(
+        ltlrl("check", str(path), "--ltl", "F goal"),
+        "undefined constant N: give it a value with --const N=...",
+    )
     assert "constants=" not in line
 
 
 def test_bad_settings_are_one_line_without_a_wholesale_catch():
     one_line_error(ltlrl("learn", EX1, "--target", "2", "--quiet"), "target must lie in (0, 1]")
-    one_line_error(ltlrl("learn", EX1, "--steps", "0", "--quiet"),
-                   "the episode length τ (steps) must be at least 1, not 0")
+    one_line_error(
+        ltlrl("learn", EX1, "--steps", "0", "--quiet"),
+        "the episode length τ (steps) must be at least 1, not 0",
+    )

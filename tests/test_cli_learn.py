@@ -18,12 +18,31 @@ EX1 = str(ROOT / "examples" / "example1.json")
 
 def test_learn_writes_every_output(tmp_path, capsys):
     out = tmp_path / "run"
-    code = main(["learn", EX1, "--recipe", "paper", "--episodes", "300", "--out", str(out),
-                 "--json", "--quiet"])
+    code = main(
+        [
+            "learn",
+            EX1,
+            "--recipe",
+            "paper",
+            "--episodes",
+            "300",
+            "--out",
+            str(out),
+            "--json",
+            "--quiet",
+        ]
+    )
     data = json.loads(capsys.readouterr().out)
     assert code == 0
-    for key in ("estimated_probability", "policy_probability", "pmax", "episodes", "steps",
-                "steps_per_second", "seconds"):
+    for key in (
+        "estimated_probability",
+        "policy_probability",
+        "pmax",
+        "episodes",
+        "steps",
+        "steps_per_second",
+        "seconds",
+    ):
         assert key in data
     assert data["pmax"] == pytest.approx(1.0) and data["policy_probability"] == pytest.approx(1.0)
     assert data["episodes"] == 300 and data["steps"] == 300 * 100
@@ -52,15 +71,22 @@ def test_resume_equals_uninterrupted(tmp_path, capsys):
     assert (whole / "curves.csv").read_text() == (part / "curves.csv").read_text()
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["learn", "missing.json"], "no such model file"),
-    (["learn", EX1, "--ltl", "G F nowhere"], "does not declare"),
-    (["learn", EX1, "--resume", "/nonexistent-run"], "no checkpoint"),
-])
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["learn", "missing.json"], "no such model file"),
+        (["learn", EX1, "--ltl", "G F nowhere"], "does not declare"),
+        (["learn", EX1, "--resume", "/nonexistent-run"], "no checkpoint"),
+    ],
+)
 def test_learn_bad_input(argv, needle):
-    proc = subprocess.run([sys.executable, "-m", "ltlrl", *argv, "--quiet"],
-                          capture_output=True, text=True, cwd=ROOT,
-                          env={"PYTHONPATH": str(ROOT / "src")})
+    proc = subprocess.run(
+        [sys.executable, "-m", "ltlrl", *argv, "--quiet"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT / "src")},
+    )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr
 
@@ -72,16 +98,48 @@ def test_ctrl_c_keeps_a_checkpoint_that_resumes(tmp_path):
     out = tmp_path / "run"
     # Compile the kernel first (numba's disk cache), so the run below is learning, not
     # compiling, when the interrupt comes.
-    assert main(["learn", str(ROOT / "examples" / "case3.toml"), "--recipe", "robust",
-                 "--episodes", "5", "--target", "0", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "learn",
+                str(ROOT / "examples" / "case3.toml"),
+                "--recipe",
+                "robust",
+                "--episodes",
+                "5",
+                "--target",
+                "0",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     env = {"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"}
-    proc = subprocess.Popen([sys.executable, "-m", "ltlrl", "learn",
-                             str(ROOT / "examples" / "case3.toml"), "--recipe", "robust",
-                             "--episodes", "10000000", "--target", "0", "--out", str(out),
-                             "--quiet"], cwd=ROOT, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            # a shell's background job inherits SIGINT ignored: undo that
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "ltlrl",
+            "learn",
+            str(ROOT / "examples" / "case3.toml"),
+            "--recipe",
+            "robust",
+            "--episodes",
+            "10000000",
+            "--target",
+            "0",
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        # a shell's background job inherits SIGINT ignored: undo that
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     time.sleep(12)  # well past start-up (about 3 s here, more on a loaded machine)
     proc.send_signal(signal.SIGINT)
     try:
@@ -92,8 +150,20 @@ def test_ctrl_c_keeps_a_checkpoint_that_resumes(tmp_path):
     assert "Traceback" not in stderr and "--resume" in stderr
     summary = json.loads((out / "result.json").read_text())
     assert summary["stop_reason"] == "interrupted" and summary["episodes"] > 0
-    code = main(["learn", str(ROOT / "examples" / "case3.toml"), "--episodes", "10",
-                 "--target", "0", "--resume", str(out), "--quiet", "--json"])
+    code = main(
+        [
+            "learn",
+            str(ROOT / "examples" / "case3.toml"),
+            "--episodes",
+            "10",
+            "--target",
+            "0",
+            "--resume",
+            str(out),
+            "--quiet",
+            "--json",
+        ]
+    )
     assert code == 0
     assert json.loads((out / "result.json").read_text())["episodes"] == summary["episodes"] + 10
 
@@ -107,8 +177,9 @@ def test_ldba_mode_learns_with_one_accepting_set(capsys):
     assert json.loads(capsys.readouterr().out)["acceptance_sets"] == 2
 
 
-@pytest.mark.parametrize("name", ["example1.json", "case1.toml", "case2.toml", "case3.toml",
-                                  "office.json"])
+@pytest.mark.parametrize(
+    "name", ["example1.json", "case1.toml", "case2.toml", "case3.toml", "office.json"]
+)
 def test_default_learn_is_within_one_percent_of_pmax(name, capsys):
     """``ltlrl learn MODEL`` with nothing else: the model-based learner stops by itself
     within 1 % of Pmax; so does ``--no-verify``, scored afterwards by ``check --policy``;
@@ -132,19 +203,27 @@ def test_paper_recipe_is_algorithm_2_as_published(capsys):
     assert data["episodes"] <= 2000
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["learn", EX1, "--out", "OUT/not-a-dir/run"], "Not a directory"),
-    (["reproduce", "example1", "--out", "OUT/not-a-dir"], "File exists"),
-    (["reproduce", "example1", "--out", "OUT/r", "--jobs", "0"], "--jobs"),
-    (["reproduce", "example1", "--out", "OUT/r", "--episodes", "-5"], "--episodes"),
-])
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["learn", EX1, "--out", "OUT/not-a-dir/run"], "Not a directory"),
+        (["reproduce", "example1", "--out", "OUT/not-a-dir"], "File exists"),
+        (["reproduce", "example1", "--out", "OUT/r", "--jobs", "0"], "--jobs"),
+        (["reproduce", "example1", "--out", "OUT/r", "--episodes", "-5"], "--episodes"),
+    ],
+)
 def test_unusable_output_is_a_one_line_error(tmp_path, argv, needle):
     (tmp_path / "not-a-dir").write_text("a file")
     argv = [a.replace("OUT", str(tmp_path)) for a in argv]
-    proc = subprocess.run([sys.executable, "-m", "ltlrl", *argv, "--quiet"]
-                          if argv[0] == "learn" else [sys.executable, "-m", "ltlrl", *argv],
-                          capture_output=True, text=True, cwd=ROOT,
-                          env={"PYTHONPATH": str(ROOT / "src")})
+    proc = subprocess.run(
+        [sys.executable, "-m", "ltlrl", *argv, "--quiet"]
+        if argv[0] == "learn"
+        else [sys.executable, "-m", "ltlrl", *argv],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT / "src")},
+    )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and needle in proc.stderr
 
@@ -154,8 +233,18 @@ def test_no_verify_then_check_policy(tmp_path, capsys):
     policy it saved, exactly, and agrees with a verified run of the same seed."""
     case1 = str(ROOT / "examples" / "case1.toml")
     free, known = tmp_path / "free", tmp_path / "known"
-    common = ["learn", case1, "--episodes", "300", "--seed", "2", "--quiet", "--json",
-              "--target", "0"]
+    common = [
+        "learn",
+        case1,
+        "--episodes",
+        "300",
+        "--seed",
+        "2",
+        "--quiet",
+        "--json",
+        "--target",
+        "0",
+    ]
     assert main([*common, "--no-verify", "--out", str(free)]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["policy_probability"] is None and data["pmax"] is None
@@ -163,8 +252,7 @@ def test_no_verify_then_check_policy(tmp_path, capsys):
     verified = json.loads(capsys.readouterr().out)
     assert main(["check", case1, "--policy", str(free), "--json"]) == 0
     checked = json.loads(capsys.readouterr().out)
-    assert checked["policy_probability"] == pytest.approx(verified["policy_probability"],
-                                                         abs=1e-12)
+    assert checked["policy_probability"] == pytest.approx(verified["policy_probability"], abs=1e-12)
     assert checked["pmax"] == pytest.approx(1.0) and checked["policy"] == str(free)
     assert main(["check", case1, "--policy", str(free)]) == 0
     assert "probability of the policy" in capsys.readouterr().out
@@ -182,11 +270,14 @@ def test_check_policy_that_does_not_fit(tmp_path, capsys):
     assert "holds no ltlrl learn result" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["--target", "2"], "target must lie in (0, 1]"),
-    (["--steps", "0"], "at least 1"),
-    (["--reward", "other"], "invalid choice"),
-])
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["--target", "2"], "target must lie in (0, 1]"),
+        (["--steps", "0"], "at least 1"),
+        (["--reward", "other"], "invalid choice"),
+    ],
+)
 def test_learn_bad_settings_one_line(argv, needle, capsys):
     with pytest.raises(SystemExit) if needle == "invalid choice" else _nothing():
         code = main(["learn", EX1, "--quiet", "--episodes", "5", *argv])

@@ -97,11 +97,26 @@ def test_results_are_saved_elsewhere_when_out_fails_at_the_end(tmp_path, monkeyp
 
 def test_resume_finishes_its_own_budget_and_episodes_adds_more(tmp_path, capsys):
     out = str(tmp_path / "run")
-    assert main(["learn", EX1, "--out", out, "--recipe", "paper", "--episodes", "40",
-                 "--tolerance", "0", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "learn",
+                EX1,
+                "--out",
+                out,
+                "--recipe",
+                "paper",
+                "--episodes",
+                "40",
+                "--tolerance",
+                "0",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     # Nothing left of the run's own budget: before, this started 2000 fresh episodes.
     assert main(["learn", EX1, "--resume", out, "--quiet", "--json"]) == 0
     assert json.loads(capsys.readouterr().out.splitlines()[-1])["episodes"] == 40
-    assert main(["learn", EX1, "--resume", out, "--episodes", "15", "--quiet",
-                 "--json"]) == 0
+    assert main(["learn", EX1, "--resume", out, "--episodes", "15", "--quiet", "--json"]) == 0
     assert json.loads(capsys.readouterr().out.splitlines()[-1])["episodes"] == 55

@@ -25,13 +25,23 @@ from ltlrl.models import MissingConstantsError, ModelError
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("cls,builtin", [
-    (HOAError, ValueError), (TranslationLimitError, ValueError), (RunDirError, ValueError),
-    (LTLSyntaxError, ValueError), (ModelError, ValueError), (MissingConstantsError, ValueError),
-    (CheckpointError, ValueError), (SettingsError, ValueError), (TaskError, ValueError),
-    (UnknownPropositionError, ValueError), (ReportError, ValueError),
-    (UnknownSettingError, TypeError),
-])
+@pytest.mark.parametrize(
+    "cls,builtin",
+    [
+        (HOAError, ValueError),
+        (TranslationLimitError, ValueError),
+        (RunDirError, ValueError),
+        (LTLSyntaxError, ValueError),
+        (ModelError, ValueError),
+        (MissingConstantsError, ValueError),
+        (CheckpointError, ValueError),
+        (SettingsError, ValueError),
+        (TaskError, ValueError),
+        (UnknownPropositionError, ValueError),
+        (ReportError, ValueError),
+        (UnknownSettingError, TypeError),
+    ],
+)
 def test_every_error_is_an_ltlrl_error_and_still_its_builtin(cls, builtin):
     assert issubclass(cls, LtlrlError) and issubclass(cls, builtin)
 

@@ -140,7 +140,7 @@ def test_action_mask_matches_product_choices(case1_model):
             obs2, _, term, trunc, info = env.step(a)
             c = lo + a
             assert info["choice"] == c
-            succ = p.trans_next[p.trans_ptr[c]:p.trans_ptr[c + 1]]
+            succ = p.trans_next[p.trans_ptr[c] : p.trans_ptr[c + 1]]
             assert obs2 in succ
             obs = obs2
             if term or trunc:
@@ -265,7 +265,7 @@ def test_tabular_q_learning_finds_the_optimal_policy_on_example1(example1):
             done = term or trunc
     # Greedy policy: global choice index = choice_ptr[x] + argmax over valid actions.
     width = np.diff(p.choice_ptr)
-    local = np.array([np.argmax(q[x, :width[x]]) for x in range(n_s)])
+    local = np.array([np.argmax(q[x, : width[x]]) for x in range(n_s)])
     policy = policy_from_local(p, local)
     np.testing.assert_array_equal(policy, p.choice_ptr[:-1] + local)
     np.testing.assert_array_equal(env.policy_from_q(q), policy)

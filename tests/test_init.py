@@ -15,17 +15,25 @@ HEAVY = ("numba", "scipy", "numpy", "matplotlib", "gymnasium")
 
 def imported_after(code: str) -> set[str]:
     probe = code + "\nimport sys\nprint(' '.join(sorted(sys.modules)))"
-    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
-                          env={"PYTHONPATH": str(ROOT / "src")}, check=True)
+    proc = subprocess.run(
+        [sys.executable, "-c", probe],
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": str(ROOT / "src")},
+        check=True,
+    )
     return set(proc.stdout.splitlines()[-1].split())
 
 
-@pytest.mark.parametrize("code", [
-    "import ltlrl",
-    "from ltlrl.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass",
-    "from ltlrl.cli import main\nmain(['translate', 'G F a & G !b', '--format', 'hoa'])",
-    "from ltlrl.cli import main\nmain(['translate', 'G(a -> F b)', '--json'])",
-])
+@pytest.mark.parametrize(
+    "code",
+    [
+        "import ltlrl",
+        "from ltlrl.cli import main\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass",
+        "from ltlrl.cli import main\nmain(['translate', 'G F a & G !b', '--format', 'hoa'])",
+        "from ltlrl.cli import main\nmain(['translate', 'G(a -> F b)', '--json'])",
+    ],
+)
 def test_the_light_paths_import_nothing_heavy(code):
     """Before, ``import ltlrl`` took 1.4 s: it imported numba and scipy up front."""
     loaded = imported_after(code)
@@ -47,10 +55,16 @@ def test_every_public_name_resolves_and_gym_is_an_attribute():
 def test_gym_after_a_plain_import_in_a_fresh_interpreter():
     """The README's ``ltlrl.gym.EPMDPEnv(model)`` raised AttributeError after
     ``import ltlrl``."""
-    code = ("import ltlrl\nenv = ltlrl.gym.EPMDPEnv(ltlrl.load_model('example1'))\n"
-            "obs, info = env.reset(seed=0)\nprint(type(env).__name__, 'action_mask' in info)")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          env={"PYTHONPATH": str(ROOT / "src")})
+    code = (
+        "import ltlrl\nenv = ltlrl.gym.EPMDPEnv(ltlrl.load_model('example1'))\n"
+        "obs, info = env.reset(seed=0)\nprint(type(env).__name__, 'action_mask' in info)"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={"PYTHONPATH": str(ROOT / "src")},
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == ["EPMDPEnv", "True"]
 

@@ -30,21 +30,38 @@ def make_plmdp(states, actions, initial, transitions, labels, props, initial_lab
             label_set.append(m)
             label_prob.append(p)
         label_ptr.append(len(label_set))
-    model = PLMDP(tuple(states), tuple(actions), initial, np.array(choice_ptr),
-                  np.array(choice_action, dtype=np.int32), np.array(trans_ptr),
-                  np.array(trans_next, dtype=np.int32), np.array(trans_prob, dtype=float),
-                  tuple(props), np.array(label_ptr), np.array(label_set, dtype=np.int64),
-                  np.array(label_prob, dtype=float), initial_label=initial_label)
+    model = PLMDP(
+        tuple(states),
+        tuple(actions),
+        initial,
+        np.array(choice_ptr),
+        np.array(choice_action, dtype=np.int32),
+        np.array(trans_ptr),
+        np.array(trans_next, dtype=np.int32),
+        np.array(trans_prob, dtype=float),
+        tuple(props),
+        np.array(label_ptr),
+        np.array(label_set, dtype=np.int64),
+        np.array(label_prob, dtype=float),
+        initial_label=initial_label,
+    )
     model.validate()
     return model
 
 
 def example1() -> PLMDP:
     return make_plmdp(
-        ["s0", "s1", "s2"], ["a01", "a02", "a10", "a11", "a20", "a22"], 0,
-        [[(0, [(1, 1.0)]), (1, [(2, 1.0)])], [(2, [(0, 1.0)]), (3, [(1, 1.0)])],
-         [(4, [(0, 1.0)]), (5, [(2, 1.0)])]],
-        [[(1, 1.0)], [(2, 1.0)], [(4, 1.0)]], ["r0", "r1", "r2"])
+        ["s0", "s1", "s2"],
+        ["a01", "a02", "a10", "a11", "a20", "a22"],
+        0,
+        [
+            [(0, [(1, 1.0)]), (1, [(2, 1.0)])],
+            [(2, [(0, 1.0)]), (3, [(1, 1.0)])],
+            [(4, [(0, 1.0)]), (5, [(2, 1.0)])],
+        ],
+        [[(1, 1.0)], [(2, 1.0)], [(4, 1.0)]],
+        ["r0", "r1", "r2"],
+    )
 
 
 def random_plmdp(rng: random.Random, props=("a", "b", "c")) -> PLMDP:
@@ -71,8 +88,9 @@ def random_plmdp(rng: random.Random, props=("a", "b", "c")) -> PLMDP:
         probs = [x / total for x in w]
         probs[-1] = 1.0 - sum(probs[:-1])
         labels.append(list(zip(masks, probs)))
-    return make_plmdp([f"s{i}" for i in range(n)], [f"a{i}" for i in range(n_act)], 0,
-                      transitions, labels, props)
+    return make_plmdp(
+        [f"s{i}" for i in range(n)], [f"a{i}" for i in range(n_act)], 0, transitions, labels, props
+    )
 
 
 def reference_product(model: PLMDP, aut, frontier=True):
@@ -130,11 +148,17 @@ def reference_product(model: PLMDP, aut, frontier=True):
 
 def as_reference(prod):
     """The same shape from an EPMDP."""
+
     def key(x):
         if x == prod.sink:
             return "sink"
-        return (int(prod.state_s[x]), int(prod.state_label[x]), int(prod.state_q[x]),
-                int(prod.state_T[x]))
+        return (
+            int(prod.state_s[x]),
+            int(prod.state_label[x]),
+            int(prod.state_q[x]),
+            int(prod.state_T[x]),
+        )
+
     graph = {}
     for x in range(prod.num_states):
         rows = []
@@ -176,8 +200,9 @@ def test_example1_frontier_semantics():
     x0 = int(prod.init_states[0])
     assert prod.decode(x0) == ("s0", frozenset({"r0"}), 0, frozenset({0, 1}))
     # From s1 with the full frontier, reading r1 is accepting and removes set 0.
-    x1 = next(x for x in range(9) if prod.decode(x) == ("s1", frozenset({"r1"}), 0,
-                                                         frozenset({0, 1})))
+    x1 = next(
+        x for x in range(9) if prod.decode(x) == ("s1", frozenset({"r1"}), 0, frozenset({0, 1}))
+    )
     c = int(prod.choice_ptr[x1])
     assert prod.choice_accepting[c]
     y = int(prod.trans_next[prod.trans_ptr[c]])
@@ -191,9 +216,14 @@ def test_example1_frontier_semantics():
 
 def test_frontier_reset_uses_f_minus_m():
     """K = 3: an edge with marks {0, 1} at frontier {0} empties it; T' = F \\ M = {2}."""
-    model = make_plmdp(["s0", "s1"], ["go"], 0,
-                       [[(0, [(1, 1.0)])], [(0, [(0, 1.0)])]],
-                       [[(0b011, 1.0)], [(0b100, 1.0)]], ["a", "b", "c"])
+    model = make_plmdp(
+        ["s0", "s1"],
+        ["go"],
+        0,
+        [[(0, [(1, 1.0)])], [(0, [(0, 1.0)])]],
+        [[(0b011, 1.0)], [(0b100, 1.0)]],
+        ["a", "b", "c"],
+    )
     prod = build_product(model, translate("G F a & G F b & G F c"))
     seen = {prod.decode(x)[3] for x in range(prod.num_states)}
     assert frozenset({2}) in seen
@@ -211,9 +241,19 @@ def test_frontier_reset_uses_f_minus_m():
 def test_random_products_match_reference(seed):
     rng = random.Random(seed)
     model = random_plmdp(rng)
-    task = rng.choice(["G F a & G F b", "F G a & G !c", "G(a -> F b)", "a U b",
-                       "G F a & G F b & G F c & G !(a & b & c)", "FG(a U b) | GF c",
-                       "G(b -> X(!b U c)) & G F a", "X X a", "F a & F G !b"])
+    task = rng.choice(
+        [
+            "G F a & G F b",
+            "F G a & G !c",
+            "G(a -> F b)",
+            "a U b",
+            "G F a & G F b & G F c & G !(a & b & c)",
+            "FG(a U b) | GF c",
+            "G(b -> X(!b U c)) & G F a",
+            "X X a",
+            "F a & F G !b",
+        ]
+    )
     aut = translate(task)
     for frontier in (True, False):
         prod = build_product(model, aut, frontier=frontier)
@@ -225,9 +265,14 @@ def test_random_products_match_reference(seed):
 
 
 def test_sink_and_epsilon_actions():
-    model = make_plmdp(["s0", "s1"], ["stay", "go"], 0,
-                       [[(0, [(0, 1.0)]), (1, [(1, 1.0)])], [(0, [(1, 1.0)])]],
-                       [[(0b01, 0.5), (0b11, 0.5)], [(0b10, 1.0)]], ["a", "b"])
+    model = make_plmdp(
+        ["s0", "s1"],
+        ["stay", "go"],
+        0,
+        [[(0, [(0, 1.0)]), (1, [(1, 1.0)])], [(0, [(1, 1.0)])]],
+        [[(0b01, 0.5), (0b11, 0.5)], [(0b10, 1.0)]],
+        ["a", "b"],
+    )
     prod = build_product(model, translate("F G a & G !b"))
     assert prod.sink >= 0
     assert (prod.choice_action == EPSILON).any()
@@ -237,8 +282,15 @@ def test_sink_and_epsilon_actions():
 
 
 def test_fixed_initial_label():
-    model = make_plmdp(["s0"], ["stay"], 0, [[(0, [(0, 1.0)])]],
-                       [[(0b01, 0.5), (0b00, 0.5)]], ["a"], initial_label=0b01)
+    model = make_plmdp(
+        ["s0"],
+        ["stay"],
+        0,
+        [[(0, [(0, 1.0)])]],
+        [[(0b01, 0.5), (0b00, 0.5)]],
+        ["a"],
+        initial_label=0b01,
+    )
     prod = build_product(model, translate("a"))
     assert len(prod.init_states) == 1 and prod.init_probs[0] == 1.0
     assert prod.decode(int(prod.init_states[0]))[1] == frozenset({"a"})

@@ -42,8 +42,12 @@ def test_check_shows_its_phases_on_a_terminal(monkeypatch, capsys):
     monkeypatch.setattr(sys, "stderr", term)
     assert main(["check", "case2", "--json"]) == 0
     text = term.getvalue()
-    for phase in ("loading case2", "translating the task", "building the product (25 states",
-                  "exact Pmax on"):
+    for phase in (
+        "loading case2",
+        "translating the task",
+        "building the product (25 states",
+        "exact Pmax on",
+    ):
         assert phase in text, text
     assert '"pmax": 1.0' in capsys.readouterr().out
     quiet = Terminal()

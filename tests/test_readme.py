@@ -42,8 +42,7 @@ def test_the_label_tables_example_loads(tmp_path):
         sets, probs = model.labels(s)
         return {frozenset(model.label_names(int(m))): float(p) for m, p in zip(sets, probs)}
 
-    assert label(2, 3) == {frozenset({"Obs"}): pytest.approx(0.2),
-                           frozenset(): pytest.approx(0.8)}
+    assert label(2, 3) == {frozenset({"Obs"}): pytest.approx(0.2), frozenset(): pytest.approx(0.8)}
     assert label(0, 4) == label(0, 0) == {frozenset({"Base1"}): 0.5, frozenset(): 0.5}
 
 
@@ -53,13 +52,31 @@ def test_the_prism_example_of_the_readme_runs_as_written():
     import sys
 
     pytest.importorskip("stormpy")
-    line = next(ln for ln in (ROOT / "README.md").read_text().splitlines()
-                if ln.startswith("ltlrl check examples/walk.prism"))
+    line = next(
+        ln
+        for ln in (ROOT / "README.md").read_text().splitlines()
+        if ln.startswith("ltlrl check examples/walk.prism")
+    )
     argv = line.split("#")[0].split()
     assert argv[:3] == ["ltlrl", "check", "examples/walk.prism"] and "--const N=4" in line
     formula = line.split('"')[1]
-    proc = subprocess.run([sys.executable, "-m", "ltlrl", "check", argv[2], "--ltl", formula,
-                           "--const", "N=4", "--json"], capture_output=True, text=True,
-                          cwd=ROOT, env={"PYTHONPATH": str(ROOT / "src")})
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ltlrl",
+            "check",
+            argv[2],
+            "--ltl",
+            formula,
+            "--const",
+            "N=4",
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT / "src")},
+    )
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["pmax"] == 1.0

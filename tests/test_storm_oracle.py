@@ -74,10 +74,14 @@ def loop(s):
 # Hand-built models
 # ---------------------------------------------------------------------------------
 
+
 def test_chain_reach_half():
     # s0 --a--> s1 {b} or s2 {} with 1/2 each; both absorbing.
-    m = plmdp([[("a", [(1, 0.5), (2, 0.5)])], loop(1), loop(2)],
-              [[(set(), 1.0)], [({"b"}, 1.0)], [(set(), 1.0)]], ["b"])
+    m = plmdp(
+        [[("a", [(1, 0.5), (2, 0.5)])], loop(1), loop(2)],
+        [[(set(), 1.0)], [({"b"}, 1.0)], [(set(), 1.0)]],
+        ["b"],
+    )
     assert storm_pmax(m, "F b") == pytest.approx(0.5, abs=1e-9)
     assert storm_pmax(m, "X b") == pytest.approx(0.5, abs=1e-9)
     assert storm_pmax(m, "b") == pytest.approx(0.0, abs=1e-9)
@@ -88,12 +92,15 @@ def test_chain_reach_half():
 
 def test_label_at_time_zero_and_next_label():
     # s0 is {a} w.p. 0.3, s1 is {a} w.p. 0.8; s0 -> s1 -> s1 ...
-    m = plmdp([[("go", [(1, 1.0)])], loop(1)],
-              [[({"a"}, 0.3), (set(), 0.7)], [({"a"}, 0.8), (set(), 0.2)]], ["a"])
-    assert storm_pmax(m, "a") == pytest.approx(0.3, abs=1e-9)          # the label of s0
-    assert storm_pmax(m, "X a") == pytest.approx(0.8, abs=1e-9)        # the label of s1
-    assert storm_pmax(m, "a & X a") == pytest.approx(0.24, abs=1e-9)   # independent draws
-    assert storm_pmax(m, "X X a") == pytest.approx(0.8, abs=1e-9)      # fresh draw on loop
+    m = plmdp(
+        [[("go", [(1, 1.0)])], loop(1)],
+        [[({"a"}, 0.3), (set(), 0.7)], [({"a"}, 0.8), (set(), 0.2)]],
+        ["a"],
+    )
+    assert storm_pmax(m, "a") == pytest.approx(0.3, abs=1e-9)  # the label of s0
+    assert storm_pmax(m, "X a") == pytest.approx(0.8, abs=1e-9)  # the label of s1
+    assert storm_pmax(m, "a & X a") == pytest.approx(0.24, abs=1e-9)  # independent draws
+    assert storm_pmax(m, "X X a") == pytest.approx(0.8, abs=1e-9)  # fresh draw on loop
     assert storm_pmax(m, "G a") == pytest.approx(0.0, abs=1e-9)
     assert storm_pmax(m, "G F a & G F !a") == pytest.approx(1.0, abs=1e-9)
     np.testing.assert_allclose(storm_pmax_all(m, "a"), [0.3, 0.8], atol=1e-9)
@@ -118,8 +125,11 @@ def test_fixed_initial_label():
 def test_scheduler_sees_label_before_acting():
     # s0 is {a} or {} with 1/2 each; "l" leads to s1 {g}, "r" to s2 {}. The scheduler
     # sees the label drawn at s0 before it picks, so it can go left exactly when a holds.
-    m = plmdp([[("l", [(1, 1.0)]), ("r", [(2, 1.0)])], loop(1), loop(2)],
-              [[({"a"}, 0.5), (set(), 0.5)], [({"g"}, 1.0)], [(set(), 1.0)]], ["a", "g"])
+    m = plmdp(
+        [[("l", [(1, 1.0)]), ("r", [(2, 1.0)])], loop(1), loop(2)],
+        [[({"a"}, 0.5), (set(), 0.5)], [({"g"}, 1.0)], [(set(), 1.0)]],
+        ["a", "g"],
+    )
     # Only a label-observing scheduler gets 1 for "a <-> X g" (a blind one gets 1/2).
     assert storm_pmax(m, "a <-> X g") == pytest.approx(1.0, abs=1e-9)
     assert storm_pmax(m, "a ^ X g") == pytest.approx(1.0, abs=1e-9)
@@ -130,23 +140,32 @@ def test_safe_and_risky_actions():
     # s0: "safe" stays; "risky" reaches bad w.p. 0.5; "try" reaches goal w.p. 0.9 and
     # otherwise stays. s3: only "gamble", goal w.p. 0.9, bad w.p. 0.1.
     m = plmdp(
-        [[("safe", [(0, 1.0)]), ("risky", [(2, 0.5), (0, 0.5)]), ("try", [(1, 0.9), (0, 0.1)])],
-         loop(1), loop(2), [("gamble", [(1, 0.9), (2, 0.1)])]],
+        [
+            [("safe", [(0, 1.0)]), ("risky", [(2, 0.5), (0, 0.5)]), ("try", [(1, 0.9), (0, 0.1)])],
+            loop(1),
+            loop(2),
+            [("gamble", [(1, 0.9), (2, 0.1)])],
+        ],
         [[(set(), 1.0)], [({"goal"}, 1.0)], [({"bad"}, 1.0)], [(set(), 1.0)]],
-        ["goal", "bad"])
+        ["goal", "bad"],
+    )
     assert storm_pmax(m, "G !bad") == pytest.approx(1.0, abs=1e-9)
     assert storm_pmax(m, "F goal") == pytest.approx(1.0, abs=1e-9)
     assert storm_pmax(m, "!bad U goal") == pytest.approx(1.0, abs=1e-9)
     assert storm_pmax(m, "F bad") == pytest.approx(1.0, abs=1e-9)
     assert storm_pmax(m, "X bad") == pytest.approx(0.5, abs=1e-9)
-    np.testing.assert_allclose(storm_pmax_all(m, "F goal & G !bad"), [1.0, 1.0, 0.0, 0.9],
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        storm_pmax_all(m, "F goal & G !bad"), [1.0, 1.0, 0.0, 0.9], atol=1e-9
+    )
 
 
 def test_generalized_buchi_on_a_loop():
     # s0 {a} -> s1 {} -> s2 {b} -> s0, deterministic.
-    m = plmdp([[("n", [(1, 1.0)])], [("n", [(2, 1.0)])], [("n", [(0, 1.0)])]],
-              [[({"a"}, 1.0)], [(set(), 1.0)], [({"b"}, 1.0)]], ["a", "b", "c"])
+    m = plmdp(
+        [[("n", [(1, 1.0)])], [("n", [(2, 1.0)])], [("n", [(0, 1.0)])]],
+        [[({"a"}, 1.0)], [(set(), 1.0)], [({"b"}, 1.0)]],
+        ["a", "b", "c"],
+    )
     assert storm_pmax(m, "G F a & G F b") == pytest.approx(1.0, abs=1e-9)
     assert storm_pmax(m, "F G a") == pytest.approx(0.0, abs=1e-9)
     assert storm_pmax(m, "G F a & G F b & F G !c") == pytest.approx(1.0, abs=1e-9)
@@ -158,12 +177,28 @@ def fin_and_two_inf_model() -> PLMDP:
     # "z" w.p. 0.4 to loop s5{a} <-> s6{b}, else to s3.
     def to(t):
         return [("n", [(t, 1.0)])]
+
     return plmdp(
-        [[("x", [(1, 1.0)]), ("y", [(3, 1.0)]), ("z", [(5, 0.4), (3, 0.6)])],
-         to(2), to(1), to(4), to(3), to(6), to(5)],
-        [[(set(), 1.0)], [({"a"}, 1.0)], [({"b", "c"}, 1.0)], [({"a"}, 1.0)], [(set(), 1.0)],
-         [({"a"}, 1.0)], [({"b"}, 1.0)]],
-        ["a", "b", "c"])
+        [
+            [("x", [(1, 1.0)]), ("y", [(3, 1.0)]), ("z", [(5, 0.4), (3, 0.6)])],
+            to(2),
+            to(1),
+            to(4),
+            to(3),
+            to(6),
+            to(5),
+        ],
+        [
+            [(set(), 1.0)],
+            [({"a"}, 1.0)],
+            [({"b", "c"}, 1.0)],
+            [({"a"}, 1.0)],
+            [(set(), 1.0)],
+            [({"a"}, 1.0)],
+            [({"b"}, 1.0)],
+        ],
+        ["a", "b", "c"],
+    )
 
 
 def test_fin_with_two_inf_sets():
@@ -171,8 +206,9 @@ def test_fin_with_two_inf_sets():
     plain formula; the oracle falls back to equivalent encodings."""
     m = fin_and_two_inf_model()
     assert storm_pmax(m, "F G !c & G F a & G F b") == pytest.approx(0.4, abs=1e-9)
-    np.testing.assert_allclose(storm_pmax_all(m, "G F a & G F b & F G !c"),
-                               [0.4, 0, 0, 0, 0, 1, 1], atol=1e-9)
+    np.testing.assert_allclose(
+        storm_pmax_all(m, "G F a & G F b & F G !c"), [0.4, 0, 0, 0, 0, 1, 1], atol=1e-9
+    )
     assert storm_pmax(m, "G F a & G F b") == pytest.approx(1.0, abs=1e-9)
 
 
@@ -207,12 +243,14 @@ def test_storm_syntax_uses_only_supported_operators():
 # Lasso words: Pmax is 1 iff the word satisfies the formula
 # ---------------------------------------------------------------------------------
 
+
 def lasso_model(prefix, cycle, props) -> PLMDP:
     word = list(prefix) + list(cycle)
     n = len(word)
     nxt = list(range(1, n)) + [len(prefix)]
-    return plmdp([[("n", [(nxt[i], 1.0)])] for i in range(n)],
-                 [[(set(w), 1.0)] for w in word], list(props))
+    return plmdp(
+        [[("n", [(nxt[i], 1.0)])] for i in range(n)], [[(set(w), 1.0)] for w in word], list(props)
+    )
 
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -220,8 +258,7 @@ def lasso_model(prefix, cycle, props) -> PLMDP:
 def test_lasso_words_agree_with_lasso_semantics(f, word):
     prefix, cycle = word
     expected = 1.0 if holds_lasso(f, prefix, cycle) else 0.0
-    assert storm_pmax(lasso_model(prefix, cycle, ATOMS), f) == pytest.approx(expected,
-                                                                               abs=1e-9)
+    assert storm_pmax(lasso_model(prefix, cycle, ATOMS), f) == pytest.approx(expected, abs=1e-9)
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -266,8 +303,9 @@ def storm_direct(prism_path: Path, formula) -> float:
     program = stormpy.parse_prism_program(str(prism_path))
     prop = stormpy.parse_properties(f"Pmax=? [ {to_storm_ltl(formula)} ]", program)[0]
     model = stormpy.build_model(program, [prop])
-    result = stormpy.model_checking(model, prop, only_initial_states=True,
-                                    environment=storm_oracle._environment())
+    result = stormpy.model_checking(
+        model, prop, only_initial_states=True, environment=storm_oracle._environment()
+    )
     return result.get_value(model.initial_states[0])
 
 
@@ -319,4 +357,5 @@ def test_mungojerrie_fin_and_two_inf():
 
     model = load_prism(MUNGOJERRIE / key[0])
     assert storm_pmax(model, rows[key]["property"]) == pytest.approx(
-        float(rows[key]["pmax"]), abs=1e-4)
+        float(rows[key]["pmax"]), abs=1e-4
+    )

@@ -22,13 +22,16 @@ TINY = {"episodes": 40}
 
 def tiny_cells() -> list[Cell]:
     """Four quick cells: two bundled models, the paper recipe, two seeds."""
-    return [Cell.make(m, None, "paper", seed, TINY) for m in ("example1", "case1")
-            for seed in (0, 1)]
+    return [
+        Cell.make(m, None, "paper", seed, TINY) for m in ("example1", "case1") for seed in (0, 1)
+    ]
 
 
 def results(summary: dict) -> list[dict]:
-    return [{k: v for k, v in r.items() if k not in TIMING and k != "traceback"}
-            for r in summary["records"]]
+    return [
+        {k: v for k, v in r.items() if k not in TIMING and k != "traceback"}
+        for r in summary["records"]
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -39,17 +42,35 @@ def reference(tmp_path_factory) -> dict:
 
 def test_a_sweep_file_expands_into_every_combination_once(tmp_path):
     path = tmp_path / "s.toml"
-    path.write_text('models = ["case1", "example1"]\nrecipes = ["paper", "robust"]\n'
-                    'seeds = [3, 5, 8]\nautomata = ["e-ldgba", "ldba"]\n'
-                    '[settings]\ncheck_every = 7\n[vary]\nepisodes = [10, 20]\n'
-                    'alpha = [0.1, "inverse"]\n')
+    path.write_text(
+        'models = ["case1", "example1"]\nrecipes = ["paper", "robust"]\n'
+        'seeds = [3, 5, 8]\nautomata = ["e-ldgba", "ldba"]\n'
+        "[settings]\ncheck_every = 7\n[vary]\nepisodes = [10, 20]\n"
+        'alpha = [0.1, "inverse"]\n'
+    )
     sweep = load_sweep(path)
     assert len(sweep.cells) == 2 * 2 * 2 * 3 * 2 * 2
-    combos = {(c.model, c.recipe, c.automaton, c.seed, dict(c.settings)["episodes"],
-               dict(c.settings)["alpha"]) for c in sweep.cells}
-    assert combos == set(itertools.product(("case1", "example1"), ("paper", "robust"),
-                                           ("e-ldgba", "ldba"), (3, 5, 8), (10, 20),
-                                           (0.1, "inverse")))
+    combos = {
+        (
+            c.model,
+            c.recipe,
+            c.automaton,
+            c.seed,
+            dict(c.settings)["episodes"],
+            dict(c.settings)["alpha"],
+        )
+        for c in sweep.cells
+    }
+    assert combos == set(
+        itertools.product(
+            ("case1", "example1"),
+            ("paper", "robust"),
+            ("e-ldgba", "ldba"),
+            (3, 5, 8),
+            (10, 20),
+            (0.1, "inverse"),
+        )
+    )
     assert all(dict(c.settings)["check_every"] == 7 and c.task is None for c in sweep.cells)
     assert set(sweep.models) == {"case1", "example1"}
     # Tasks multiply too; a model file is found relative to the sweep file.
@@ -57,7 +78,8 @@ def test_a_sweep_file_expands_into_every_combination_once(tmp_path):
     path.write_text('models = ["m.json"]\ntasks = ["G F r1", "F G r0", "G !r2"]\nseeds = 2\n')
     sweep = load_sweep(path)
     assert [(c.task, c.seed) for c in sweep.cells] == [
-        (t, s) for t in ("G F r1", "F G r0", "G !r2") for s in (0, 1)]
+        (t, s) for t in ("G F r1", "F G r0", "G !r2") for s in (0, 1)
+    ]
     assert {c.recipe for c in sweep.cells} == {"model-based"}  # the default recipe
 
 
@@ -76,10 +98,12 @@ def test_one_and_two_processes_give_the_same_records(reference, tmp_path):
     import ltlrl
 
     for r in reference["records"]:
-        res = ltlrl.learn(ltlrl.load_model(r["model"]), None, "paper", seed=r["seed"],
-                          **TINY)
+        res = ltlrl.learn(ltlrl.load_model(r["model"]), None, "paper", seed=r["seed"], **TINY)
         assert (r["steps"], r["episodes"], r["stop_reason"]) == (
-            res.steps, res.episodes, res.stop_reason)
+            res.steps,
+            res.episodes,
+            res.stop_reason,
+        )
         assert r["pmax"] == pytest.approx(res.pmax, abs=1e-12)
         assert r["policy_probability"] == pytest.approx(res.policy_probability, abs=1e-12)
         assert r["estimated_probability"] == res.value
@@ -125,10 +149,28 @@ def test_the_table_has_one_row_per_cell_and_the_documented_columns(reference, tm
         reader = csv.DictReader(fh)
         rows = list(reader)
     assert reader.fieldnames == columns(summary["records"])
-    assert reader.fieldnames[:9] == ["id", "model", "task", "recipe", "seed", "automaton",
-                                     "settings", "setting_episodes", "group"]
-    assert {"pmax", "policy_probability", "steps", "seconds", "stop_reason", "error",
-            "estimated_probability", "lower_bound", "upper_bound"} <= set(reader.fieldnames)
+    assert reader.fieldnames[:9] == [
+        "id",
+        "model",
+        "task",
+        "recipe",
+        "seed",
+        "automaton",
+        "settings",
+        "setting_episodes",
+        "group",
+    ]
+    assert {
+        "pmax",
+        "policy_probability",
+        "steps",
+        "seconds",
+        "stop_reason",
+        "error",
+        "estimated_probability",
+        "lower_bound",
+        "upper_bound",
+    } <= set(reader.fieldnames)
     assert len(rows) == 4 and {r["group"] for r in rows} == {"g1"}
     for row, rec in zip(rows, reference["records"]):
         assert float(row["policy_probability"]) == rec["policy_probability"]
@@ -145,19 +187,24 @@ def test_a_cell_id_covers_the_model_content():
     assert model_digest(model) == model_digest(load_model("example1"))
     assert cell.key(model_digest(model)) != cell.key(model_digest(other))
     assert cell.key(model_digest(model)) != dataclasses.replace(cell, seed=7).key(
-        model_digest(model))
+        model_digest(model)
+    )
 
 
 def test_in_memory_models_by_name(reference, tmp_path):
     from ltlrl.models import load_model
 
     cells = [dataclasses.replace(c, model=f"mem/{c.model}") for c in tiny_cells()]
-    summary = run_sweep(cells, tmp_path / "out", jobs=2,
-                        models={f"mem/{n}": load_model(n) for n in ("example1", "case1")})
-    strip = [{k: v for k, v in r.items() if k not in ("id", "model")}
-             for r in results(summary)]
-    assert strip == [{k: v for k, v in r.items() if k not in ("id", "model")}
-                     for r in results(reference)]
+    summary = run_sweep(
+        cells,
+        tmp_path / "out",
+        jobs=2,
+        models={f"mem/{n}": load_model(n) for n in ("example1", "case1")},
+    )
+    strip = [{k: v for k, v in r.items() if k not in ("id", "model")} for r in results(summary)]
+    assert strip == [
+        {k: v for k, v in r.items() if k not in ("id", "model")} for r in results(reference)
+    ]
 
 
 def test_another_sweep_in_the_folder_is_refused_unless_forced(tmp_path):
@@ -194,8 +241,9 @@ def sweep_cli(capsys, *argv) -> tuple[int, str, str]:
 
 def test_the_verb_runs_a_sweep_file_and_summarises_it(tmp_path, capsys):
     path = tmp_path / "s.toml"
-    path.write_text('models = ["example1"]\nrecipes = ["paper"]\nseeds = 2\n'
-                    '[vary]\nepisodes = [20, 40]\n')
+    path.write_text(
+        'models = ["example1"]\nrecipes = ["paper"]\nseeds = 2\n[vary]\nepisodes = [20, 40]\n'
+    )
     code, out, err = sweep_cli(capsys, path, "--out", tmp_path / "o", "--json", "--jobs", "2")
     summary = json.loads(out)
     assert code == 0 and (summary["cells"], summary["done"], summary["failed"]) == (4, 4, 0)
@@ -208,20 +256,27 @@ def test_the_verb_runs_a_sweep_file_and_summarises_it(tmp_path, capsys):
     assert code == 2 and "holds another sweep" in err and len(err.splitlines()) == 1
 
 
-@pytest.mark.parametrize("text, needle", [
-    ('models = ["case1"]\nrecipe = ["paper"]\n', "unknown key(s) 'recipe'"),
-    ('models = ["case1"]\nrecipes = ["papier"]\n', "no recipe 'papier'"),
-    ('models = ["case1"]\nrecipes = ["paper"]\n[vary]\nepsilonn = [0.1]\n',
-     "unknown learning setting(s) epsilonn for QLearning"),
-    ('models = ["case1"]\nrecipes = ["paper"]\n[settings]\nepisodes = -5\n',
-     "episodes must be >= 0"),
-    ('models = ["nosuchmodel"]\n', "model 'nosuchmodel': no such model file"),
-    ('models = ["case1"]\ntasks = ["G F ("]\n', "tasks[0] 'G F (': cannot parse"),
-    ('models = ["case1"]\nseeds = 0\n', "'seeds' must be at least 1"),
-    ('models = "case1\n', "not valid TOML"),
-    ('recipes = ["paper"]\n', "'models' is missing"),
-    ('models = ["case1"]\nautomata = ["dra"]\n', "no automaton 'dra'"),
-])
+@pytest.mark.parametrize(
+    "text, needle",
+    [
+        ('models = ["case1"]\nrecipe = ["paper"]\n', "unknown key(s) 'recipe'"),
+        ('models = ["case1"]\nrecipes = ["papier"]\n', "no recipe 'papier'"),
+        (
+            'models = ["case1"]\nrecipes = ["paper"]\n[vary]\nepsilonn = [0.1]\n',
+            "unknown learning setting(s) epsilonn for QLearning",
+        ),
+        (
+            'models = ["case1"]\nrecipes = ["paper"]\n[settings]\nepisodes = -5\n',
+            "episodes must be >= 0",
+        ),
+        ('models = ["nosuchmodel"]\n', "model 'nosuchmodel': no such model file"),
+        ('models = ["case1"]\ntasks = ["G F ("]\n', "tasks[0] 'G F (': cannot parse"),
+        ('models = ["case1"]\nseeds = 0\n', "'seeds' must be at least 1"),
+        ('models = "case1\n', "not valid TOML"),
+        ('recipes = ["paper"]\n', "'models' is missing"),
+        ('models = ["case1"]\nautomata = ["dra"]\n', "no automaton 'dra'"),
+    ],
+)
 def test_a_bad_sweep_file_is_one_line_before_any_run(tmp_path, capsys, text, needle):
     path = tmp_path / "bad.toml"
     path.write_text(text)
@@ -254,10 +309,26 @@ def test_the_parquet_table_equals_the_csv_one(tmp_path):
     pq = pytest.importorskip("pyarrow.parquet")
     from ltlrl.sweep import write_table
 
-    records = [{"id": "a", "model": "m", "seed": 0, "setting_epsilon": 0.1, "steps": 5,
-                "policy_probability": 0.5, "status": "ok"},
-               {"id": "b", "model": "m", "seed": 1, "setting_epsilon": "inverse",
-                "steps": None, "policy_probability": None, "status": "failed"}]
+    records = [
+        {
+            "id": "a",
+            "model": "m",
+            "seed": 0,
+            "setting_epsilon": 0.1,
+            "steps": 5,
+            "policy_probability": 0.5,
+            "status": "ok",
+        },
+        {
+            "id": "b",
+            "model": "m",
+            "seed": 1,
+            "setting_epsilon": "inverse",
+            "steps": None,
+            "policy_probability": None,
+            "status": "failed",
+        },
+    ]
     write_table(tmp_path, records)
     table = pq.read_table(tmp_path / "results.parquet").to_pylist()
     with open(tmp_path / "results.csv") as fh:

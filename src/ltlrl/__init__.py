@@ -14,16 +14,35 @@ __version__ = "0.1.0"
 
 #: Public name -> the module that defines it.
 _EXPORTS = {
-    "max_probability": "ltlrl.analysis", "policy_probability": "ltlrl.analysis",
-    "LDGBA": "ltlrl.automata", "read_hoa": "ltlrl.automata", "translate": "ltlrl.automata",
-    "LearningResult": "ltlrl.learning", "Formula": "ltlrl.logic", "parse": "ltlrl.logic",
-    "PLMDP": "ltlrl.models", "ModelError": "ltlrl.models", "load_model": "ltlrl.models",
-    "EPMDP": "ltlrl.product", "build_product": "ltlrl.product", "learn": "ltlrl.verify",
+    "max_probability": "ltlrl.analysis",
+    "policy_probability": "ltlrl.analysis",
+    "LDGBA": "ltlrl.automata",
+    "read_hoa": "ltlrl.automata",
+    "translate": "ltlrl.automata",
+    "LearningResult": "ltlrl.learning",
+    "Formula": "ltlrl.logic",
+    "parse": "ltlrl.logic",
+    "PLMDP": "ltlrl.models",
+    "ModelError": "ltlrl.models",
+    "load_model": "ltlrl.models",
+    "EPMDP": "ltlrl.product",
+    "build_product": "ltlrl.product",
+    "learn": "ltlrl.verify",
     "LtlrlError": "ltlrl.errors",
 }
 #: Submodules reachable as attributes (``ltlrl.gym.EPMDPEnv`` after ``import ltlrl``).
-_SUBMODULES = ("analysis", "automata", "errors", "gym", "learning", "logic", "models",
-               "product", "reports", "verify")
+_SUBMODULES = (
+    "analysis",
+    "automata",
+    "errors",
+    "gym",
+    "learning",
+    "logic",
+    "models",
+    "product",
+    "reports",
+    "verify",
+)
 
 __all__ = sorted([*_EXPORTS, "__version__"])
 

@@ -126,17 +126,22 @@ class Certificate:
     upper_bound: float
     delta: float
     p_min: float
-    samples: int             # simulator steps behind the samples
-    certified_choices: int   # MDP choices whose distribution is certified
+    samples: int  # simulator steps behind the samples
+    certified_choices: int  # MDP choices whose distribution is certified
     unknown_policy_states: int  # product states the policy reaches with an unknown step
     seconds: float
 
     def summary(self) -> dict:
-        return {"lower_bound": self.lower_bound, "upper_bound": self.upper_bound,
-                "delta": self.delta, "p_min": self.p_min, "samples": self.samples,
-                "certified_choices": self.certified_choices,
-                "unknown_policy_states": self.unknown_policy_states,
-                "seconds": self.seconds}
+        return {
+            "lower_bound": self.lower_bound,
+            "upper_bound": self.upper_bound,
+            "delta": self.delta,
+            "p_min": self.p_min,
+            "samples": self.samples,
+            "certified_choices": self.certified_choices,
+            "unknown_policy_states": self.unknown_policy_states,
+            "seconds": self.seconds,
+        }
 
 
 def product_keys(product: EPMDP, spec: LearnerSpec) -> np.ndarray:
@@ -148,30 +153,36 @@ def product_keys(product: EPMDP, spec: LearnerSpec) -> np.ndarray:
         keys[real] = product.state_key[real]
     else:
         li = np.searchsorted(spec.labels, product.state_label[real])
-        keys[real] = spec.encode(product.state_s[real], li, product.state_q[real],
-                                 product.state_T[real])
+        keys[real] = spec.encode(
+            product.state_s[real], li, product.state_q[real], product.state_T[real]
+        )
     return keys
 
 
-def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
-                    p_min: float = DEFAULT_P_MIN,
-                    delta: float = DEFAULT_DELTA) -> Certificate:
+def certify_samples(
+    spec: LearnerSpec,
+    samples: Samples,
+    rows: np.ndarray,
+    *,
+    p_min: float = DEFAULT_P_MIN,
+    delta: float = DEFAULT_DELTA,
+) -> Certificate:
     """The certificate of the policy ``rows`` (a row entry per key of ``spec``) from
     ``samples`` (the module docstring's argument)."""
     if not (0.0 < p_min < 1.0 and 0.0 < delta < 1.0):
-        raise SettingsError(f"need 0 < p_min < 1 and 0 < delta < 1, not p_min={p_min}, "
-                         f"delta={delta}")
+        raise SettingsError(
+            f"need 0 < p_min < 1 and 0 < delta < 1, not p_min={p_min}, delta={delta}"
+        )
     t0 = time.perf_counter()
     x = samples
     S, L, C = spec.num_states, spec.num_labels, len(x.N)
     full = x.n_out >= x.out_s.shape[1]
     if full.any():  # an outcome may have been dropped: refuse rather than guess
-        return Certificate(0.0, 1.0, delta, p_min, x.steps, 0, -1,
-                           time.perf_counter() - t0)
+        return Certificate(0.0, 1.0, delta, p_min, x.steps, 0, -1, time.perf_counter() - t0)
     # Transition distributions: certified supports and intervals per (c, s').
     share_t = choice_share(delta, C, len(x.levels))  # support, and intervals, per choice
     known = (x.N >= x.mreq) & (x.N > 0) & np.isin(x.mreq, x.levels)
-    used = (np.arange(x.out_s.shape[1])[None, :] < x.n_out[:, None])
+    used = np.arange(x.out_s.shape[1])[None, :] < x.n_out[:, None]
     cc, jj = np.nonzero(used)
     pair = cc.astype(np.int64) * S + x.out_s[cc, jj]
     tkeys, inv = np.unique(pair, return_inverse=True)
@@ -214,7 +225,7 @@ def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
     to_sink = np.zeros(product.num_choices, dtype=bool)
     if sink >= 0:
         to_sink[t_owner[succ == sink]] = True
-    step = mdp & ~to_sink                      # choices that draw (s', l')
+    step = mdp & ~to_sink  # choices that draw (s', l')
     x_s = product.state_s[owner].astype(np.int64)
     local = np.arange(product.num_choices) - product.choice_ptr[owner]
     mdp_choice = np.where(step, spec.choice_ptr[np.maximum(x_s, 0)] + local, 0)
@@ -227,8 +238,9 @@ def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
     where = np.minimum(np.searchsorted(tkeys, want), max(len(tkeys) - 1, 0))
     found = (tkeys[where] == want) if len(tkeys) else np.zeros(len(want), dtype=bool)
     lo[ts] = np.where(found, t_lo[where] if len(tkeys) else 0.0, 0.0) * lo_tab[y_s, y_l]
-    hi[ts] = np.minimum(1.0, np.where(found, t_hi[where] if len(tkeys) else 1.0, 1.0)
-                        * hi_tab[y_s, y_l])
+    hi[ts] = np.minimum(
+        1.0, np.where(found, t_hi[where] if len(tkeys) else 1.0, 1.0) * hi_tab[y_s, y_l]
+    )
     bad_t = np.zeros(len(succ), dtype=bool)
     bad_t[np.nonzero(ts)[0]] = ~cert_s[y_s] | ~found  # a never-tried choice's self-loop
     unknown = step & ~cert_c[mdp_choice]
@@ -253,23 +265,44 @@ def certify_samples(spec: LearnerSpec, samples: Samples, rows: np.ndarray, *,
     # Value iteration's round-off, outward; 0 and 1 from the graph are exact.
     lower = lower if lower in (0.0, 1.0) else max(0.0, lower - 1e-12)
     upper = upper if upper in (0.0, 1.0) else min(1.0, upper + 1e-12)
-    return Certificate(lower_bound=lower, upper_bound=upper,
-                       delta=delta, p_min=p_min, samples=int(x.steps),
-                       certified_choices=int(cert_c.sum()),
-                       unknown_policy_states=int(n_unknown), seconds=time.perf_counter() - t0)
+    return Certificate(
+        lower_bound=lower,
+        upper_bound=upper,
+        delta=delta,
+        p_min=p_min,
+        samples=int(x.steps),
+        certified_choices=int(cert_c.sum()),
+        unknown_policy_states=int(n_unknown),
+        seconds=time.perf_counter() - t0,
+    )
 
 
 def learner_samples(state, levels: tuple[int, ...]) -> Samples:
     """The model-based learner's own tables (a :class:`~.learning.state.LearningState`)
     as :class:`Samples`; ``levels`` its sample levels (``ModelBasedLearner.levels``)."""
     x = state.extra
-    return Samples(N=state.counts, mreq=x["mreq"], out_s=x["out_s"], out_l=x["out_l"],
-                   out_n=x["out_n"], n_out=x["n_out"], init_count=state.init_count,
-                   levels=tuple(int(v) for v in levels), steps=int(state.steps))
+    return Samples(
+        N=state.counts,
+        mreq=x["mreq"],
+        out_s=x["out_s"],
+        out_l=x["out_l"],
+        out_n=x["out_n"],
+        n_out=x["n_out"],
+        init_count=state.init_count,
+        levels=tuple(int(v) for v in levels),
+        steps=int(state.steps),
+    )
 
 
-def collect(simulator: Simulator, spec: LearnerSpec, per_choice: int, *, seed: int = 0,
-            tau: int = 1000, budget: int | None = None) -> Samples:
+def collect(
+    simulator: Simulator,
+    spec: LearnerSpec,
+    per_choice: int,
+    *,
+    seed: int = 0,
+    tau: int = 1000,
+    budget: int | None = None,
+) -> Samples:
     """Sample the simulator, as the model-based learner explores, until every choice
     reachable from s0 through observed outcomes has ``per_choice`` recorded samples (or
     ``budget`` steps, default 20 · per_choice per choice, are spent)."""
@@ -288,28 +321,69 @@ def collect(simulator: Simulator, spec: LearnerSpec, per_choice: int, *, seed: i
     phase = np.zeros(PH_SIZE, dtype=np.int64)
     phase[PH_CHANGED] = 1
     none_f, none_i = np.zeros(0), np.zeros(0, dtype=np.int64)
-    explore_episodes(simulator.data, spec.choice_ptr, spec.initial_state, np.ones(nc), N,
-                     mreq, out_s, out_l, out_n, n_out, np.ones(S, dtype=np.int8),
-                     init_count, seed_state(seed), progress, phase, np.zeros(1), none_f,
-                     none_f, none_i, none_i, np.iinfo(np.int64).max, int(tau), int(budget),
-                     0.95, 1, 1e-6, nc)
-    return Samples(N=N, mreq=mreq, out_s=out_s, out_l=out_l, out_n=out_n, n_out=n_out,
-                   init_count=init_count, levels=(int(per_choice),),
-                   steps=int(progress[P_STEPS]))
+    explore_episodes(
+        simulator.data,
+        spec.choice_ptr,
+        spec.initial_state,
+        np.ones(nc),
+        N,
+        mreq,
+        out_s,
+        out_l,
+        out_n,
+        n_out,
+        np.ones(S, dtype=np.int8),
+        init_count,
+        seed_state(seed),
+        progress,
+        phase,
+        np.zeros(1),
+        none_f,
+        none_f,
+        none_i,
+        none_i,
+        np.iinfo(np.int64).max,
+        int(tau),
+        int(budget),
+        0.95,
+        1,
+        1e-6,
+        nc,
+    )
+    return Samples(
+        N=N,
+        mreq=mreq,
+        out_s=out_s,
+        out_l=out_l,
+        out_n=out_n,
+        n_out=n_out,
+        init_count=init_count,
+        levels=(int(per_choice),),
+        steps=int(progress[P_STEPS]),
+    )
 
 
-def default_per_choice(spec: LearnerSpec, p_min: float = DEFAULT_P_MIN,
-                       delta: float = DEFAULT_DELTA, levels: int = 1) -> int:
+def default_per_choice(
+    spec: LearnerSpec, p_min: float = DEFAULT_P_MIN, delta: float = DEFAULT_DELTA, levels: int = 1
+) -> int:
     """The samples per choice that certify a choice's support (step 2 and 4 of the
     argument: δ_d / 2 with δ_d = δ / (2 C · levels))."""
     C = len(spec.choice_action)
     return support_samples(p_min, choice_share(delta, C, levels), spec.num_states)
 
 
-def certify_policy(simulator: Simulator, spec: LearnerSpec, rows: np.ndarray, *,
-                   p_min: float = DEFAULT_P_MIN, delta: float = DEFAULT_DELTA,
-                   per_choice: int | None = None, seed: int = 0, tau: int = 1000,
-                   budget: int | None = None) -> Certificate:
+def certify_policy(
+    simulator: Simulator,
+    spec: LearnerSpec,
+    rows: np.ndarray,
+    *,
+    p_min: float = DEFAULT_P_MIN,
+    delta: float = DEFAULT_DELTA,
+    per_choice: int | None = None,
+    seed: int = 0,
+    tau: int = 1000,
+    budget: int | None = None,
+) -> Certificate:
     """Certify the policy ``rows`` by sampling ``simulator`` afresh (:func:`collect`),
     then :func:`certify_samples`; ``seconds`` covers both."""
     t0 = time.perf_counter()
@@ -320,9 +394,15 @@ def certify_policy(simulator: Simulator, spec: LearnerSpec, rows: np.ndarray, *,
 
 
 # -- the lower bound of a policy --------------------------------------------------------
-def _lower_bound(product: EPMDP, policy: np.ndarray, unknown: np.ndarray, lo: np.ndarray,
-                 hi: np.ndarray, init_lo: np.ndarray,
-                 init_hi: np.ndarray) -> tuple[float, int]:
+def _lower_bound(
+    product: EPMDP,
+    policy: np.ndarray,
+    unknown: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    init_lo: np.ndarray,
+    init_hi: np.ndarray,
+) -> tuple[float, int]:
     """Step 5 of the argument; returns (bound, unknown states the policy reaches)."""
     n = product.num_states
     tp = product.trans_ptr
@@ -383,9 +463,18 @@ def _initial(vals: np.ndarray, lo: np.ndarray, hi: np.ndarray, maximize: bool) -
     if len(vals) <= 1:
         return float(vals[0]) if len(vals) else 0.0
     k = np.arange(len(vals), dtype=np.int64)
-    return float(_box_nb(np.asarray(vals, dtype=np.float64), k, 0, len(vals),
-                         np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64),
-                         maximize, np.empty(len(vals), dtype=np.int64)))
+    return float(
+        _box_nb(
+            np.asarray(vals, dtype=np.float64),
+            k,
+            0,
+            len(vals),
+            np.asarray(lo, dtype=np.float64),
+            np.asarray(hi, dtype=np.float64),
+            maximize,
+            np.empty(len(vals), dtype=np.int64),
+        )
+    )
 
 
 @njit(cache=True)
@@ -448,15 +537,21 @@ def _interval_vi(node_ptr, node_choices, ptr, nxt, lo, hi, val, free, maximize):
 
 
 # -- the upper bound on Pmax ------------------------------------------------------------
-def _upper_bound(product: EPMDP, unknown: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                 init_lo: np.ndarray, init_hi: np.ndarray) -> float:
+def _upper_bound(
+    product: EPMDP,
+    unknown: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    init_lo: np.ndarray,
+    init_hi: np.ndarray,
+) -> float:
     """Step 6 of the argument."""
     n, C = product.num_states, product.num_choices
     win = n
     tp = product.trans_ptr
     counts = np.where(unknown, 1, tp[1:] - tp[:-1])
     ptr = np.zeros(C + 2, dtype=np.int64)
-    ptr[1:C + 1] = np.cumsum(counts)
+    ptr[1 : C + 1] = np.cumsum(counts)
     ptr[C + 1] = ptr[C] + 1
     keep = np.repeat(~unknown, tp[1:] - tp[:-1])
     t_nxt = np.empty(ptr[-1], dtype=np.int64)
@@ -464,22 +559,27 @@ def _upper_bound(product: EPMDP, unknown: np.ndarray, lo: np.ndarray, hi: np.nda
     t_hi = np.ones(ptr[-1])
     owner_t = np.repeat(np.arange(C + 1), np.diff(ptr))
     is_known_t = np.zeros(ptr[-1], dtype=bool)
-    is_known_t[:ptr[C]] = ~unknown[owner_t[:ptr[C]]]
+    is_known_t[: ptr[C]] = ~unknown[owner_t[: ptr[C]]]
     t_nxt[is_known_t] = product.trans_next[keep]
     t_lo[is_known_t], t_hi[is_known_t] = lo[keep], hi[keep]
     t_nxt[~is_known_t] = win
     full = (1 << product.acceptance_sets) - 1
     graph = dataclasses.replace(
         product,
-        state_s=np.append(product.state_s, -1), state_label=np.append(product.state_label, 0),
-        state_q=np.append(product.state_q, -1), state_T=np.append(product.state_T, 0),
+        state_s=np.append(product.state_s, -1),
+        state_label=np.append(product.state_label, 0),
+        state_q=np.append(product.state_q, -1),
+        state_T=np.append(product.state_T, 0),
         choice_ptr=np.append(product.choice_ptr, C + 1),
         choice_action=np.append(product.choice_action, -2),
         choice_jump=np.append(product.choice_jump, -1),
         choice_accepting=np.append(product.choice_accepting, True),
         choice_marks=np.append(product.choice_marks, full),
-        trans_ptr=ptr, trans_next=t_nxt.astype(product.trans_next.dtype),
-        trans_prob=np.ones(len(t_nxt)), state_key=np.append(product.state_key, -1))
+        trans_ptr=ptr,
+        trans_next=t_nxt.astype(product.trans_next.dtype),
+        trans_prob=np.ones(len(t_nxt)),
+        state_key=np.append(product.state_key, -1),
+    )
     mecs = mec_decomposition(graph)
     target = mecs.accepting_states()
     # Collapse the other MECs: a node per MEC, its choices those leaving it.

@@ -29,8 +29,12 @@ class UsageError(LtlrlError):
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, status 2, as for every other bad input
-        self.exit(2, f"ltlrl: error: {message} (see 'ltlrl {self.prog.split()[-1]} --help')\n"
-                  if " " in self.prog else f"ltlrl: error: {message} (see 'ltlrl --help')\n")
+        self.exit(
+            2,
+            f"ltlrl: error: {message} (see 'ltlrl {self.prog.split()[-1]} --help')\n"
+            if " " in self.prog
+            else f"ltlrl: error: {message} (see 'ltlrl --help')\n",
+        )
 
 
 def read_formula(text: str) -> Formula:
@@ -58,8 +62,12 @@ def _cmd_translate(args: argparse.Namespace) -> int:
     seconds = time.perf_counter() - t0
     fmt = "json" if args.json else args.format
     if fmt == "json":
-        out = {"formula": str(formula), "aps": list(aut.aps), **aut.stats(),
-               "seconds": round(seconds, 6)}
+        out = {
+            "formula": str(formula),
+            "aps": list(aut.aps),
+            **aut.stats(),
+            "seconds": round(seconds, 6),
+        }
         sys.stdout.write(json.dumps(out) + "\n")
     elif fmt == "hoa":
         sys.stdout.write(aut.to_hoa())
@@ -76,8 +84,9 @@ def _load_model(path: str, constants: str | None):
     try:
         return load_model(path, constants=constants)
     except MissingConstantsError as exc:  # the command line's syntax, not Python's
-        raise UsageError(f"{exc.where}: {exc.what()}: give {exc.pronoun()} a value with "
-                         f"--const {exc.example()}") from None
+        raise UsageError(
+            f"{exc.where}: {exc.what()}: give {exc.pronoun()} a value with --const {exc.example()}"
+        ) from None
 
 
 def _model_file(arg: str) -> str:
@@ -101,17 +110,26 @@ def _cmd_examples(args: argparse.Namespace) -> int:
     for name in bundled.names():
         path = bundled.model_path(name)
         model = load_model(path)
-        rows.append({"name": name, "file": str(path), "states": int(model.num_states),
-                     "task": model.task, "horizon": model.horizon})
+        rows.append(
+            {
+                "name": name,
+                "file": str(path),
+                "states": int(model.num_states),
+                "task": model.task,
+                "horizon": model.horizon,
+            }
+        )
     if args.json:
         sys.stdout.write(json.dumps(rows) + "\n")
         return 0
     width = max((len(r["name"]) for r in rows), default=4)
     for r in rows:
         sys.stdout.write(f"{r['name']:<{width}}  {r['states']:>3} states  task {r['task']}\n")
-    sys.stdout.write(f"(use a name wherever a model file goes, e.g. 'ltlrl learn "
-                     f"{rows[0]['name'] if rows else 'case1'}'; the files are in "
-                     f"{Path(rows[0]['file']).parent if rows else 'the package'})\n")
+    sys.stdout.write(
+        f"(use a name wherever a model file goes, e.g. 'ltlrl learn "
+        f"{rows[0]['name'] if rows else 'case1'}'; the files are in "
+        f"{Path(rows[0]['file']).parent if rows else 'the package'})\n"
+    )
     return 0
 
 
@@ -126,15 +144,18 @@ def _task_of(model, ltl: str | None, path: str) -> Formula:
     unknown = [a for a in formula.atoms() if a not in model.props]
     if unknown:
         known = ", ".join(model.props) or "none"
-        raise UsageError(f"the task mentions {', '.join(map(repr, unknown))}, which "
-                         f"{path} does not declare (its propositions: {known})")
+        raise UsageError(
+            f"the task mentions {', '.join(map(repr, unknown))}, which "
+            f"{path} does not declare (its propositions: {known})"
+        )
     return formula
 
 
 def _grid_text(model, values) -> str:
     g = model.grid
-    cells = [["#" if (r, c) in set(g.obstacles) else "." for c in range(g.cols)]
-             for r in range(g.rows)]
+    cells = [
+        ["#" if (r, c) in set(g.obstacles) else "." for c in range(g.cols)] for r in range(g.rows)
+    ]
     for s, v in enumerate(values):
         cells[int(g.cell_row[s])][int(g.cell_col[s])] = f"{v:.4g}"
     width = max(len(x) for row in cells for x in row)
@@ -176,11 +197,14 @@ def _check(args: argparse.Namespace, status) -> int:
         aut, frontier = spec.automaton, spec.frontier
     else:
         aut, frontier = task_automaton(task), True
-    status.phase(f"building the product ({model.num_states:,} states x "
-                 f"{aut.num_states} automaton states)")
+    status.phase(
+        f"building the product ({model.num_states:,} states x {aut.num_states} automaton states)"
+    )
     product = build_product(model, aut, frontier=frontier)
-    status.phase(f"exact Pmax on {product.num_states:,} product states (end components, "
-                 "value and policy iteration)")
+    status.phase(
+        f"exact Pmax on {product.num_states:,} product states (end components, "
+        "value and policy iteration)"
+    )
     if run is not None:
         verifier = ExactVerifier(model, spec, product=product)
         result = verifier.result
@@ -196,11 +220,15 @@ def _check(args: argparse.Namespace, status) -> int:
     seconds = time.perf_counter() - t0
     prod = result.product
     out = {
-        "model": args.model, "task": str(task), "pmax": float(result.pmax),
-        "product_states": int(prod.num_states), "product_choices": int(prod.num_choices),
+        "model": args.model,
+        "task": str(task),
+        "pmax": float(result.pmax),
+        "product_states": int(prod.num_states),
+        "product_choices": int(prod.num_choices),
         "automaton_states": int(prod.automaton.num_states),
         "acceptance_sets": int(prod.automaton.acceptance_sets),
-        "mdp_states": int(model.num_states), "seconds": round(seconds, 6),
+        "mdp_states": int(model.num_states),
+        "seconds": round(seconds, 6),
     }
     if each is not None:
         out["each_state"] = {name: float(v) for name, v in zip(model.state_names, each)}
@@ -214,11 +242,15 @@ def _check(args: argparse.Namespace, status) -> int:
         f"model: {args.model} ({model.num_states} states)\n"
         f"task: {task}\n"
         f"Pmax from the initial state: {result.pmax:.10g}\n"
-        + (f"probability of the policy in {args.policy}: {policy_p:.10g}\n"
-           if run is not None else "") +
-        f"automaton: {out['automaton_states']} states, {out['acceptance_sets']} acceptance sets\n"
+        + (
+            f"probability of the policy in {args.policy}: {policy_p:.10g}\n"
+            if run is not None
+            else ""
+        )
+        + f"automaton: {out['automaton_states']} states, {out['acceptance_sets']} acceptance sets\n"
         f"product: {out['product_states']} states, {out['product_choices']} choices\n"
-        f"time: {seconds:.3f} s\n")
+        f"time: {seconds:.3f} s\n"
+    )
     if each is not None:
         sys.stdout.write("Pmax from each state:\n")
         if model.grid is not None:
@@ -239,16 +271,28 @@ def _cmd_certify(args: argparse.Namespace) -> int:
     task = _task_of(model, args.ltl or run.task, args.model)
     spec = run.spec_for(model, task)
     if not (0.0 < args.pmin < 1.0 and 0.0 < args.delta < 1.0):
-        raise UsageError(f"need 0 < --pmin < 1 and 0 < --delta < 1, not {args.pmin}, "
-                         f"{args.delta}")
+        raise UsageError(f"need 0 < --pmin < 1 and 0 < --delta < 1, not {args.pmin}, {args.delta}")
     if args.samples is not None and args.samples < 1:
         raise UsageError(f"--samples must be at least 1, not {args.samples}")
     per_choice = args.samples or default_per_choice(spec, args.pmin, args.delta)
     tau = int(run.summary.get("tau") or model.horizon or 1000)
-    cert = certify_policy(Simulator(model, spec.labels), spec, run.policy, p_min=args.pmin,
-                          delta=args.delta, per_choice=per_choice, seed=args.seed, tau=tau)
-    out = {"model": args.model, "policy": str(args.policy), "task": str(task),
-           "samples_per_choice": per_choice, **cert.summary()}
+    cert = certify_policy(
+        Simulator(model, spec.labels),
+        spec,
+        run.policy,
+        p_min=args.pmin,
+        delta=args.delta,
+        per_choice=per_choice,
+        seed=args.seed,
+        tau=tau,
+    )
+    out = {
+        "model": args.model,
+        "policy": str(args.policy),
+        "task": str(task),
+        "samples_per_choice": per_choice,
+        **cert.summary(),
+    }
     if args.json:
         sys.stdout.write(json.dumps(out) + "\n")
         return 0
@@ -260,9 +304,14 @@ def _cmd_certify(args: argparse.Namespace) -> int:
         f"  Pmax <= {cert.upper_bound:.6g}\n"
         f"samples: {cert.samples:,} simulator steps ({per_choice} per choice needed, "
         f"{cert.certified_choices} choices certified"
-        + (f", {cert.unknown_policy_states} product states of the policy not"
-           if cert.unknown_policy_states else "") + ")\n"
-        f"time: {cert.seconds:.2f} s\n")
+        + (
+            f", {cert.unknown_policy_states} product states of the policy not"
+            if cert.unknown_policy_states
+            else ""
+        )
+        + ")\n"
+        f"time: {cert.seconds:.2f} s\n"
+    )
     return 0
 
 
@@ -301,28 +350,33 @@ def _learn(args: argparse.Namespace, status) -> int:
     if args.learner is not None:
         wanted = learners[args.learner]
         if recipe_name is None:  # the learner's first recipe
-            recipe_name = next(n for n, r in learning_settings.RECIPES.items()
-                               if type(r) is wanted)
+            recipe_name = next(n for n, r in learning_settings.RECIPES.items() if type(r) is wanted)
         elif type(learning_settings.RECIPES[recipe_name]) is not wanted:
-            raise UsageError(f"--recipe {recipe_name} is not a recipe of the "
-                             f"{args.learner} learner")
+            raise UsageError(
+                f"--recipe {recipe_name} is not a recipe of the {args.learner} learner"
+            )
     recipe_name = recipe_name or learning_settings.DEFAULT_RECIPE
     cls = type(learning_settings.RECIPES[recipe_name])
     foreign = learning_settings.foreign_flags(args, cls, tuple(learners.values()))
     if foreign:
-        raise UsageError(f"{', '.join(foreign)} {'does' if len(foreign) == 1 else 'do'} "
-                         f"not apply to recipe {recipe_name} ({cls.__name__} settings)")
+        raise UsageError(
+            f"{', '.join(foreign)} {'does' if len(foreign) == 1 else 'do'} "
+            f"not apply to recipe {recipe_name} ({cls.__name__} settings)"
+        )
     options = learning_settings.overrides_from(args, cls)
     budget = {"episodes": options.pop("episodes")} if "episodes" in options else {}
     recipe = learning_settings.resolve(recipe_name, **options, **budget)
     if recipe.steps is None and model.horizon is None:
         raise UsageError(f"{args.model} records no episode length; give one with --steps")
-    source = learning_settings.Source(**learning_settings.overrides_from(
-        args, learning_settings.Source)).simulator
+    source = learning_settings.Source(
+        **learning_settings.overrides_from(args, learning_settings.Source)
+    ).simulator
     on_env = source != "table" and args.model.startswith("gym:")
     if source == "env" and not on_env:
-        raise UsageError(f"--simulator env needs a gym: environment id, not {args.model} "
-                         "(a model file is sampled from its tables)")
+        raise UsageError(
+            f"--simulator env needs a gym: environment id, not {args.model} "
+            "(a model file is sampled from its tables)"
+        )
     resume = None
     out = Path(args.out) if args.out else None
     if args.resume:
@@ -331,8 +385,11 @@ def _learn(args: argparse.Namespace, status) -> int:
             raise UsageError(f"no checkpoint to resume in {args.resume} (expected {resume})")
         out = out or Path(args.resume)
     if out is not None:  # fail now, not after the learning
-        _check_out(out, force=args.force,
-                   resuming=args.resume is not None and _same_dir(out, Path(args.resume)))
+        _check_out(
+            out,
+            force=args.force,
+            resuming=args.resume is not None and _same_dir(out, Path(args.resume)),
+        )
     bar = None
 
     def progress(p) -> None:
@@ -343,14 +400,16 @@ def _learn(args: argparse.Namespace, status) -> int:
             from tqdm import tqdm
 
             status.clear()
-            bar = tqdm(total=p.episodes_target, unit="ep", file=sys.stderr,
-                       dynamic_ncols=True, leave=True)
+            bar = tqdm(
+                total=p.episodes_target, unit="ep", file=sys.stderr, dynamic_ncols=True, leave=True
+            )
         bar.total = p.episodes_target
         bar.n = p.episode
         best = "" if p.best_probability is None else f" best P={p.best_probability:.4f}"
         eps = "" if p.epsilon is None else f"eps={p.epsilon:.3g} "
-        bar.set_postfix_str(f"{eps}U(x0)={p.value:.4f} "
-                            f"steps/s={p.steps_per_second / 1e6:.1f}M{best}", refresh=False)
+        bar.set_postfix_str(
+            f"{eps}U(x0)={p.value:.4f} steps/s={p.steps_per_second / 1e6:.1f}M{best}", refresh=False
+        )
         bar.refresh()
 
     target_task = task
@@ -359,51 +418,79 @@ def _learn(args: argparse.Namespace, status) -> int:
         from ltlrl.automata.translation import translate
 
         target_task = degeneralize(translate(task))
-    status.phase(f"preparing the learner on {model.num_states:,} states"
-                 + ("" if args.no_verify else ", the exact Pmax for checking")
-                 + " and the compiled kernels")
+    status.phase(
+        f"preparing the learner on {model.num_states:,} states"
+        + ("" if args.no_verify else ", the exact Pmax for checking")
+        + " and the compiled kernels"
+    )
     try:  # --episodes given: this call's budget; else a resume finishes its own
         if on_env:  # through the environment's step; the model only scores the policy
             result = _learn_env(args, model, target_task, recipe, progress, resume, budget)
         else:
-            result = learn(model, target_task, recipe, seed=args.seed, callback=progress,
-                           resume=resume, verify=not args.no_verify, **budget)
+            result = learn(
+                model,
+                target_task,
+                recipe,
+                seed=args.seed,
+                callback=progress,
+                resume=resume,
+                verify=not args.no_verify,
+                **budget,
+            )
     finally:
         status.clear()
         if bar is not None:
             bar.close()
     summary = {
-        "model": args.model, "model_file": _model_file(args.model), "task": str(task),
+        "model": args.model,
+        "model_file": _model_file(args.model),
+        "task": str(task),
         "estimated_probability": float(result.estimated_probability),
-        "policy_probability": None if result.policy_probability is None
+        "policy_probability": None
+        if result.policy_probability is None
         else float(result.policy_probability),
-        "best_probability": None if result.best_probability is None
+        "best_probability": None
+        if result.best_probability is None
         else float(result.best_probability),
         "best_episode": None if result.best_episode is None else int(result.best_episode),
         "pmax": None if result.pmax is None else float(result.pmax),
-        "episodes": int(result.episodes), "steps": int(result.steps),
+        "episodes": int(result.episodes),
+        "steps": int(result.steps),
         "steps_per_second": float(result.steps_per_second),
-        "seconds": round(float(result.seconds), 6), "stop_reason": result.stop_reason,
-        "seed": args.seed, "recipe": recipe_name, "learner": result.learner,
-        "ldba": bool(args.ldba), "frontier": bool(result.spec.frontier),
-        "verified": not args.no_verify, "acceptance_sets": int(result.spec.acceptance_sets),
+        "seconds": round(float(result.seconds), 6),
+        "stop_reason": result.stop_reason,
+        "seed": args.seed,
+        "recipe": recipe_name,
+        "learner": result.learner,
+        "ldba": bool(args.ldba),
+        "frontier": bool(result.spec.frontier),
+        "verified": not args.no_verify,
+        "acceptance_sets": int(result.spec.acceptance_sets),
     }
     if on_env:
-        summary.update({"simulator": "env", "labels": [int(x) for x in result.spec.labels],
-                        "discovered_states": result.simulator.discovered})
+        summary.update(
+            {
+                "simulator": "env",
+                "labels": [int(x) for x in result.spec.labels],
+                "discovered_states": result.simulator.discovered,
+            }
+        )
     status = 0
     if result.certificate is not None:  # the model-based learner's, from its own samples
         cert = result.certificate
-        summary.update({k: cert[k] for k in ("lower_bound", "upper_bound", "delta",
-                                             "p_min", "samples")})
+        summary.update(
+            {k: cert[k] for k in ("lower_bound", "upper_bound", "delta", "p_min", "samples")}
+        )
         summary["certificate_seconds"] = cert["seconds"]
     if out is not None:
         out, status = _write_run_somewhere(out, result, model, summary)
     if args.json:
         sys.stdout.write(json.dumps(summary) + "\n")
     else:
+
         def fmt(v):
             return "-" if v is None else f"{v:.6g}"
+
         sys.stdout.write(
             f"task: {task}\nstopped: {result.stop_reason} after {result.episodes} episodes, "
             f"{result.steps} steps ({result.steps_per_second / 1e6:.1f} M steps/s, "
@@ -412,12 +499,20 @@ def _learn(args: argparse.Namespace, status) -> int:
             "own estimate: tends to the probability only as learning converges)\n"
             f"exact probability of the greedy policy: {fmt(summary['policy_probability'])}"
             f"   (Pmax {fmt(summary['pmax'])})\n"
-            + (f"certificate from the samples alone: P(policy) >= "
-               f"{summary['lower_bound']:.6g}, Pmax <= {summary['upper_bound']:.6g}, "
-               f"with confidence {1 - summary['delta']:.3g} if every non-zero probability "
-               f"is >= {summary['p_min']:.3g}\n" if result.certificate is not None else "")
-            + (f"wrote {out}/result.json, policy.csv, q.npz, curves.csv, checkpoint.npz\n"
-               if out is not None else ""))
+            + (
+                f"certificate from the samples alone: P(policy) >= "
+                f"{summary['lower_bound']:.6g}, Pmax <= {summary['upper_bound']:.6g}, "
+                f"with confidence {1 - summary['delta']:.3g} if every non-zero probability "
+                f"is >= {summary['p_min']:.3g}\n"
+                if result.certificate is not None
+                else ""
+            )
+            + (
+                f"wrote {out}/result.json, policy.csv, q.npz, curves.csv, checkpoint.npz\n"
+                if out is not None
+                else ""
+            )
+        )
     if result.stop_reason == "interrupted":
         where = f"; resume with --resume {out}" if out is not None else ""
         sys.stderr.write(f"ltlrl: interrupted{where}\n")
@@ -436,9 +531,17 @@ def _learn_env(args: argparse.Namespace, model, task, recipe, progress, resume, 
         recipe = recipe.replace(steps=model.horizon)
     env = toytext_env(args.model, max_episode_steps=episode_steps(recipe, recipe.steps))
     try:
-        return learn_env(env, task, recipe=recipe, seed=args.seed, callback=progress,
-                         resume=resume, model=None if args.no_verify else model,
-                         name=args.model, **budget)
+        return learn_env(
+            env,
+            task,
+            recipe=recipe,
+            seed=args.seed,
+            callback=progress,
+            resume=resume,
+            model=None if args.no_verify else model,
+            name=args.model,
+            **budget,
+        )
     finally:
         env.close()
 
@@ -452,10 +555,14 @@ def _check_out(out: Path, *, force: bool, resuming: bool) -> None:
     sure ``out`` can be written before any learning starts."""
     from ltlrl.atomic import check_writable
 
-    if not force and not resuming and any(
-            (out / name).exists() for name in ("result.json", "checkpoint.npz")):
-        raise UsageError(f"{out} already holds a run; --force replaces it, --resume {out} "
-                         "continues it")
+    if (
+        not force
+        and not resuming
+        and any((out / name).exists() for name in ("result.json", "checkpoint.npz"))
+    ):
+        raise UsageError(
+            f"{out} already holds a run; --force replaces it, --resume {out} continues it"
+        )
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} is a file, not a folder")
     try:
@@ -478,8 +585,10 @@ def _write_run_somewhere(out: Path, result, model, summary) -> tuple[Path, int]:
     except OSError as exc:
         fallback = Path(tempfile.mkdtemp(prefix="ltlrl-run-"))
         write_run(fallback, result, model, summary)
-        sys.stderr.write(f"ltlrl: error: cannot write the run to {out} "
-                         f"({exc.strerror or exc}); saved it in {fallback} instead\n")
+        sys.stderr.write(
+            f"ltlrl: error: cannot write the run to {out} "
+            f"({exc.strerror or exc}); saved it in {fallback} instead\n"
+        )
         return fallback, 2
 
 
@@ -492,8 +601,14 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from ltlrl.progress import Status
 
     with Status(enabled=not args.quiet) as status:
-        written = plot_run(run, model_path=args.model, steps=args.steps, seed=args.seed,
-                           exact=args.exact, status=status)
+        written = plot_run(
+            run,
+            model_path=args.model,
+            steps=args.steps,
+            seed=args.seed,
+            exact=args.exact,
+            status=status,
+        )
     for path in written:
         sys.stdout.write(f"wrote {path}\n")
     return 0
@@ -516,8 +631,15 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ltlrl.progress import Status
 
     with Status(enabled=not args.quiet) as status:
-        report = reproduce(cases, args.out, seed=args.seed, episodes=args.episodes,
-                           jobs=args.jobs, ray=args.ray, status=status)
+        report = reproduce(
+            cases,
+            args.out,
+            seed=args.seed,
+            episodes=args.episodes,
+            jobs=args.jobs,
+            ray=args.ray,
+            status=status,
+        )
     sys.stdout.write(f"wrote {report} and its figures\n")
     return 0
 
@@ -533,58 +655,94 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         sys.stderr.write(f"ltlrl: {line}\n")
         sys.stderr.flush()
 
-    summary = run_sweep(sweep.cells, args.out, jobs=args.jobs, ray=args.ray,
-                        models=sweep.models, spec={"file": str(args.sweep), **sweep.doc},
-                        force=args.force, retry_failed=args.retry_failed,
-                        log=None if args.quiet else log)
+    summary = run_sweep(
+        sweep.cells,
+        args.out,
+        jobs=args.jobs,
+        ray=args.ray,
+        models=sweep.models,
+        spec={"file": str(args.sweep), **sweep.doc},
+        force=args.force,
+        retry_failed=args.retry_failed,
+        log=None if args.quiet else log,
+    )
     out = {k: v for k, v in summary.items() if k != "records"}
     out["results"] = str(Path(args.out) / "results.csv")
     if args.json:
         sys.stdout.write(json.dumps(out) + "\n")
     else:
-        sys.stdout.write(f"{out['cells']} cells: {out['done']} done, {out['failed']} failed "
-                         f"({out['skipped']} kept from before, {out['ran']} run now) in "
-                         f"{out['seconds']:.1f} s\nwrote {out['results']} and "
-                         f"{Path(args.out) / 'summary.png'}\n")
+        sys.stdout.write(
+            f"{out['cells']} cells: {out['done']} done, {out['failed']} failed "
+            f"({out['skipped']} kept from before, {out['ran']} run now) in "
+            f"{out['seconds']:.1f} s\nwrote {out['results']} and "
+            f"{Path(args.out) / 'summary.png'}\n"
+        )
     return 0
 
 
-MODEL_HELP = ("a model file (.json PL-MDP, .toml grid world, .prism) or a bundled "
-              "example's name (case1, ...; 'ltlrl examples' lists them)")
+MODEL_HELP = (
+    "a model file (.json PL-MDP, .toml grid world, .prism) or a bundled "
+    "example's name (case1, ...; 'ltlrl examples' lists them)"
+)
 
 
 def _add_learn_arguments(lp: argparse.ArgumentParser) -> None:
     lp.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     lp.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
     from ltlrl.learning.settings import RECIPES, add_arguments
+
     lp.add_argument("--seed", type=int, default=0)
-    lp.add_argument("--out", metavar="DIR", help="write result.json, policy.csv, q.npz, "
-                    "curves.csv and a checkpoint here")
-    lp.add_argument("--resume", metavar="DIR", help="continue the run saved in DIR (and "
-                    "save it there unless --out): without --episodes it finishes the run's "
-                    "own budget (e.g. after Ctrl-C), with --episodes N it runs N more")
-    lp.add_argument("--force", action="store_true",
-                    help="replace the run already in --out (refused otherwise)")
+    lp.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write result.json, policy.csv, q.npz, curves.csv and a checkpoint here",
+    )
+    lp.add_argument(
+        "--resume",
+        metavar="DIR",
+        help="continue the run saved in DIR (and "
+        "save it there unless --out): without --episodes it finishes the run's "
+        "own budget (e.g. after Ctrl-C), with --episodes N it runs N more",
+    )
+    lp.add_argument(
+        "--force", action="store_true", help="replace the run already in --out (refused otherwise)"
+    )
     lp.add_argument("--json", action="store_true", help="machine-readable summary")
-    lp.add_argument("--recipe", choices=list(RECIPES), default=None,
-                    help="named settings, each flag below overriding one of them: "
-                    "model-based (the default: explore, then plan exactly on the learner's "
-                    "own estimate, and certify it), model-based-tight (more samples: also a "
-                    "tight bound on Pmax), robust (the best Q-learning), paper (Algorithm 2 as "
-                    "published: r_F 0.99, γ_F 0.9999, ε 1/episode, α 1/Count, Q 0, 2000 "
-                    "episodes), zeta-reach (Hahn et al. 2019), kc (Shao & Kwiatkowska "
-                    "2023); a resumed run keeps its own")
-    recipes_of = {name: ", ".join(n for n, r in RECIPES.items() if type(r) is cls)
-                  for name, cls in _learners().items()}
-    lp.add_argument("--learner", choices=list(recipes_of), default=None,
-                    help="the learner (its first recipe unless --recipe names one): "
-                    + "; ".join(f"{name}: {rs}" for name, rs in recipes_of.items()))
-    lp.add_argument("--ldba", action="store_true",
-                    help="learn with the degeneralised LDBA (one accepting set) instead of "
-                    "the E-LDGBA, for the reward-density comparison")
-    lp.add_argument("--no-verify", action="store_true",
-                    help="treat the model as a simulator only: no exact probabilities, no "
-                    "verified stop; the policy returned is the learner's own choice")
+    lp.add_argument(
+        "--recipe",
+        choices=list(RECIPES),
+        default=None,
+        help="named settings, each flag below overriding one of them: "
+        "model-based (the default: explore, then plan exactly on the learner's "
+        "own estimate, and certify it), model-based-tight (more samples: also a "
+        "tight bound on Pmax), robust (the best Q-learning), paper (Algorithm 2 as "
+        "published: r_F 0.99, γ_F 0.9999, ε 1/episode, α 1/Count, Q 0, 2000 "
+        "episodes), zeta-reach (Hahn et al. 2019), kc (Shao & Kwiatkowska "
+        "2023); a resumed run keeps its own",
+    )
+    recipes_of = {
+        name: ", ".join(n for n, r in RECIPES.items() if type(r) is cls)
+        for name, cls in _learners().items()
+    }
+    lp.add_argument(
+        "--learner",
+        choices=list(recipes_of),
+        default=None,
+        help="the learner (its first recipe unless --recipe names one): "
+        + "; ".join(f"{name}: {rs}" for name, rs in recipes_of.items()),
+    )
+    lp.add_argument(
+        "--ldba",
+        action="store_true",
+        help="learn with the degeneralised LDBA (one accepting set) instead of "
+        "the E-LDGBA, for the reward-density comparison",
+    )
+    lp.add_argument(
+        "--no-verify",
+        action="store_true",
+        help="treat the model as a simulator only: no exact probabilities, no "
+        "verified stop; the policy returned is the learner's own choice",
+    )
     shared: set[str] = set()
     for name, cls in _learners().items():  # one group per learner, shared fields once
         group = lp.add_argument_group(f"{name} settings (default: the recipe's)")
@@ -593,8 +751,11 @@ def _add_learn_arguments(lp: argparse.ArgumentParser) -> None:
 
     add_arguments(lp.add_argument_group("samples"), Source)
     lp.add_argument("--const", metavar="N=V,...", help="PRISM constants")
-    lp.add_argument("--quiet", action="store_true", help="no progress bar (there is none "
-                    "when stderr is not a terminal)")
+    lp.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress bar (there is none when stderr is not a terminal)",
+    )
 
 
 def _verb(argv: Sequence[str]) -> str:
@@ -605,125 +766,220 @@ def _verb(argv: Sequence[str]) -> str:
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The parser of every verb; with ``only``, the other verbs' own arguments are left
     out (they are not needed to parse that verb, and ``learn``'s are slow to build)."""
-    p = _Parser(prog="ltlrl", description="LTL control with maximum probabilistic "
-                "satisfaction: translate, check, learn.")
+    p = _Parser(
+        prog="ltlrl",
+        description="LTL control with maximum probabilistic satisfaction: translate, check, learn.",
+    )
     p.add_argument("--version", action="version", version=f"ltlrl {__version__}")
     sub = p.add_subparsers(dest="verb", metavar="VERB", parser_class=_Parser)
     sub.required = True
-    t = sub.add_parser("translate", help="LTL formula -> LDGBA (text, HOA, DOT or JSON)",
-                       description="Translate an LTL formula (Spot syntax) to a "
-                       "limit-deterministic generalized Büchi automaton.")
-    t.add_argument("formula", metavar="FORMULA",
-                   help='e.g. "G F Base1 & G F Base2 & G !Obs", or a .ltl file holding one')
+    t = sub.add_parser(
+        "translate",
+        help="LTL formula -> LDGBA (text, HOA, DOT or JSON)",
+        description="Translate an LTL formula (Spot syntax) to a "
+        "limit-deterministic generalized Büchi automaton.",
+    )
+    t.add_argument(
+        "formula",
+        metavar="FORMULA",
+        help='e.g. "G F Base1 & G F Base2 & G !Obs", or a .ltl file holding one',
+    )
     t.add_argument("--format", choices=["text", "hoa", "dot", "json"], default="text")
     t.add_argument("--json", action="store_true", help="same as --format json")
-    t.add_argument("--no-selector", action="store_true",
-                   help="guess every fixpoint at each jump (plain Master-Theorem construction)")
+    t.add_argument(
+        "--no-selector",
+        action="store_true",
+        help="guess every fixpoint at each jump (plain Master-Theorem construction)",
+    )
     t.set_defaults(func=_cmd_translate)
-    c = sub.add_parser("check", help="exact maximum satisfaction probability of a task",
-                       description="Exact analysis of MODEL (.json PL-MDP, .toml grid world, "
-                       ".prism) against an LTL task: Pmax, product and automaton sizes.")
+    c = sub.add_parser(
+        "check",
+        help="exact maximum satisfaction probability of a task",
+        description="Exact analysis of MODEL (.json PL-MDP, .toml grid world, "
+        ".prism) against an LTL task: Pmax, product and automaton sizes.",
+    )
     c.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     c.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
     c.add_argument("--json", action="store_true", help="machine-readable summary")
-    c.add_argument("--each-state", action="store_true",
-                   help="Pmax from every MDP state (a grid for grid worlds)")
+    c.add_argument(
+        "--each-state",
+        action="store_true",
+        help="Pmax from every MDP state (a grid for grid worlds)",
+    )
     c.add_argument("--const", metavar="N=V,...", help="PRISM constants")
-    c.add_argument("--policy", metavar="RUN_DIR", help="also the exact probability of the "
-                   "policy saved by 'ltlrl learn --out RUN_DIR' (its task, unless --ltl)")
-    c.add_argument("--quiet", action="store_true",
-                   help="no progress line on stderr (there is none when it is not a terminal)")
+    c.add_argument(
+        "--policy",
+        metavar="RUN_DIR",
+        help="also the exact probability of the "
+        "policy saved by 'ltlrl learn --out RUN_DIR' (its task, unless --ltl)",
+    )
+    c.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress line on stderr (there is none when it is not a terminal)",
+    )
     c.set_defaults(func=_cmd_check)
-    ce = sub.add_parser("certify", help="a bound on a saved policy's probability from "
-                        "samples alone", description="Certify the policy saved by 'ltlrl "
-                        "learn --out RUN_DIR' by sampling MODEL as a simulator only: a lower "
-                        "bound on its satisfaction probability and an upper bound on Pmax, "
-                        "holding with probability >= 1 - DELTA if every non-zero transition "
-                        "and label probability is >= PMIN (ltlrl.certificate).")
+    ce = sub.add_parser(
+        "certify",
+        help="a bound on a saved policy's probability from samples alone",
+        description="Certify the policy saved by 'ltlrl "
+        "learn --out RUN_DIR' by sampling MODEL as a simulator only: a lower "
+        "bound on its satisfaction probability and an upper bound on Pmax, "
+        "holding with probability >= 1 - DELTA if every non-zero transition "
+        "and label probability is >= PMIN (ltlrl.certificate).",
+    )
     ce.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     ce.add_argument("--policy", metavar="RUN_DIR", required=True)
     ce.add_argument("--ltl", metavar="FORMULA", help="the task (default: the run's)")
-    ce.add_argument("--pmin", type=float, default=0.01,
-                    help="assumed lower bound on non-zero probabilities (default 0.01)")
-    ce.add_argument("--delta", type=float, default=0.05, help="confidence 1 - DELTA "
-                    "(default 0.05)")
-    ce.add_argument("--samples", type=int, default=None, metavar="N",
-                    help="samples per choice (default: what PMIN and DELTA need)")
+    ce.add_argument(
+        "--pmin",
+        type=float,
+        default=0.01,
+        help="assumed lower bound on non-zero probabilities (default 0.01)",
+    )
+    ce.add_argument("--delta", type=float, default=0.05, help="confidence 1 - DELTA (default 0.05)")
+    ce.add_argument(
+        "--samples",
+        type=int,
+        default=None,
+        metavar="N",
+        help="samples per choice (default: what PMIN and DELTA need)",
+    )
     ce.add_argument("--seed", type=int, default=0)
     ce.add_argument("--json", action="store_true", help="machine-readable summary")
     ce.add_argument("--const", metavar="N=V,...", help="PRISM constants")
     ce.set_defaults(func=_cmd_certify)
-    lp = sub.add_parser("learn", help="learn a policy for a task from samples, then check it",
-                        description="Learn a policy for an LTL task on MODEL from samples, "
-                        "over the EP-MDP: by default by exploring and planning on the "
-                        "learner's own estimate (--recipe model-based), or by Q-learning (the "
-                        "paper's Algorithm 2 and its peers: --recipe robust, paper, "
-                        "zeta-reach, kc). Unless --no-verify, the model is also used to report "
-                        "the exact probability of the learned policy beside Pmax.")
+    lp = sub.add_parser(
+        "learn",
+        help="learn a policy for a task from samples, then check it",
+        description="Learn a policy for an LTL task on MODEL from samples, "
+        "over the EP-MDP: by default by exploring and planning on the "
+        "learner's own estimate (--recipe model-based), or by Q-learning (the "
+        "paper's Algorithm 2 and its peers: --recipe robust, paper, "
+        "zeta-reach, kc). Unless --no-verify, the model is also used to report "
+        "the exact probability of the learned policy beside Pmax.",
+    )
     if only in (None, "learn"):  # its flags come from the learners' settings (slow import)
         _add_learn_arguments(lp)
     lp.set_defaults(func=_cmd_learn)
-    pl = sub.add_parser("plot", help="figures of an ltlrl learn --out result on a grid world",
-                        description="Heat maps of exact Pmax and learned U with policy arrows, "
-                        "a trajectory, the learning curve and the automaton (DOT), written to "
-                        "RESULT_DIR/figures/.")
+    pl = sub.add_parser(
+        "plot",
+        help="figures of an ltlrl learn --out result on a grid world",
+        description="Heat maps of exact Pmax and learned U with policy arrows, "
+        "a trajectory, the learning curve and the automaton (DOT), written to "
+        "RESULT_DIR/figures/.",
+    )
     pl.add_argument("run", metavar="RESULT_DIR")
-    pl.add_argument("--model", help="the model file or bundled example's name (default: the "
-                    "one recorded in result.json)")
+    pl.add_argument(
+        "--model",
+        help="the model file or bundled example's name (default: the one recorded in result.json)",
+    )
     pl.add_argument("--steps", type=int, default=25, help="trajectory length (default 25)")
     pl.add_argument("--seed", type=int, default=0)
-    pl.add_argument("--exact", action=argparse.BooleanOptionalAction, default=None,
-                    help="the exact panels: Pmax and the learned policy's probability per "
-                    "start cell (default: up to 20,000 states; --no-exact skips the exact "
-                    "analysis, most of the time on a big grid)")
-    pl.add_argument("--quiet", action="store_true",
-                    help="no progress line on stderr (there is none when it is not a terminal)")
+    pl.add_argument(
+        "--exact",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="the exact panels: Pmax and the learned policy's probability per "
+        "start cell (default: up to 20,000 states; --no-exact skips the exact "
+        "analysis, most of the time on a big grid)",
+    )
+    pl.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress line on stderr (there is none when it is not a terminal)",
+    )
     pl.set_defaults(func=_cmd_plot)
-    rp = sub.add_parser("reproduce", help="the paper's results beside the published values",
-                        description="Reproduce the paper's results with figures and a "
-                        "report.md (example1, case1-3, office, reward-density, scalability, and a "
-                        "page of learning curves; 'all' runs them all).")
-    rp.add_argument("case", choices=["all", "example1", "case1", "case2", "case3", "office",
-                                     "reward-density", "scalability"])
-    rp.add_argument("--jobs", type=int, default=1, help="processes: every independent part "
-                    "(each case, each row of the scalability table) runs in one of them; the "
-                    "report does not depend on it")
-    rp.add_argument("--ray", metavar="ADDRESS", default=None,
-                    help="run reward-density's sweep on a Ray cluster (an address, 'auto' or "
-                    "'local'; needs pip install 'ltlrl[cluster]')")
-    rp.add_argument("--quiet", action="store_true",
-                    help="no progress line on stderr (there is none when it is not a terminal)")
+    rp = sub.add_parser(
+        "reproduce",
+        help="the paper's results beside the published values",
+        description="Reproduce the paper's results with figures and a "
+        "report.md (example1, case1-3, office, reward-density, scalability, and a "
+        "page of learning curves; 'all' runs them all).",
+    )
+    rp.add_argument(
+        "case",
+        choices=[
+            "all",
+            "example1",
+            "case1",
+            "case2",
+            "case3",
+            "office",
+            "reward-density",
+            "scalability",
+        ],
+    )
+    rp.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="processes: every independent part "
+        "(each case, each row of the scalability table) runs in one of them; the "
+        "report does not depend on it",
+    )
+    rp.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        default=None,
+        help="run reward-density's sweep on a Ray cluster (an address, 'auto' or "
+        "'local'; needs pip install 'ltlrl[cluster]')",
+    )
+    rp.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress line on stderr (there is none when it is not a terminal)",
+    )
     rp.add_argument("--out", required=True, metavar="DIR")
     rp.add_argument("--seed", type=int, default=0)
     rp.add_argument("--episodes", type=int, help="learning budget per run")
     rp.set_defaults(func=_cmd_reproduce)
-    sw = sub.add_parser("sweep", help="many learning runs (models x tasks x recipes x seeds "
-                        "x settings), one table", description="Run the cells of SWEEP.toml "
-                        "(models x tasks x recipes x automata x seeds x [vary] settings; "
-                        "format: 'python3 -m pydoc ltlrl.sweep.spec'), each learned with the "
-                        "model as a simulator only and its policy scored exactly, into DIR: "
-                        "one record per cell (DIR/cells; a rerun skips the cells done), "
-                        "results.csv (and .parquet with pyarrow), summary.png. A failing cell "
-                        "is recorded with its error and the others go on.")
+    sw = sub.add_parser(
+        "sweep",
+        help="many learning runs (models x tasks x recipes x seeds x settings), one table",
+        description="Run the cells of SWEEP.toml "
+        "(models x tasks x recipes x automata x seeds x [vary] settings; "
+        "format: 'python3 -m pydoc ltlrl.sweep.spec'), each learned with the "
+        "model as a simulator only and its policy scored exactly, into DIR: "
+        "one record per cell (DIR/cells; a rerun skips the cells done), "
+        "results.csv (and .parquet with pyarrow), summary.png. A failing cell "
+        "is recorded with its error and the others go on.",
+    )
     sw.add_argument("sweep", metavar="SWEEP.toml")
     sw.add_argument("--out", required=True, metavar="DIR")
-    sw.add_argument("--jobs", type=int, default=1, help="worker processes (default 1: this "
-                    "process); with --ray local, the CPUs of the local Ray instance")
-    sw.add_argument("--ray", metavar="ADDRESS", default=None,
-                    help="run the cells as Ray tasks: 'auto' (the running cluster), an "
-                    "address (ray://host:10001), or 'local' (start a local instance); "
-                    "needs pip install 'ltlrl[cluster]'")
-    sw.add_argument("--retry-failed", action="store_true",
-                    help="run the failed cells of an earlier run again")
-    sw.add_argument("--force", action="store_true",
-                    help="reuse DIR although it holds another sweep (its records dropped)")
+    sw.add_argument(
+        "--jobs",
+        type=int,
+        default=1,
+        help="worker processes (default 1: this "
+        "process); with --ray local, the CPUs of the local Ray instance",
+    )
+    sw.add_argument(
+        "--ray",
+        metavar="ADDRESS",
+        default=None,
+        help="run the cells as Ray tasks: 'auto' (the running cluster), an "
+        "address (ray://host:10001), or 'local' (start a local instance); "
+        "needs pip install 'ltlrl[cluster]'",
+    )
+    sw.add_argument(
+        "--retry-failed", action="store_true", help="run the failed cells of an earlier run again"
+    )
+    sw.add_argument(
+        "--force",
+        action="store_true",
+        help="reuse DIR although it holds another sweep (its records dropped)",
+    )
     sw.add_argument("--json", action="store_true", help="machine-readable summary")
     sw.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     sw.set_defaults(func=_cmd_sweep)
-    ex = sub.add_parser("examples", help="list the bundled example models",
-                        description="The bundled models (the paper's example 1, cases 1-3 "
-                        "and the office), shipped inside the package: give a name wherever "
-                        "a model file goes, e.g. 'ltlrl learn case1'.")
+    ex = sub.add_parser(
+        "examples",
+        help="list the bundled example models",
+        description="The bundled models (the paper's example 1, cases 1-3 "
+        "and the office), shipped inside the package: give a name wherever "
+        "a model file goes, e.g. 'ltlrl learn case1'.",
+    )
     ex.add_argument("--json", action="store_true", help="machine-readable list")
     ex.set_defaults(func=_cmd_examples)
     return p
@@ -749,8 +1005,10 @@ def _stdout_broken() -> bool:
     return False
 
 
-REPORT = ("ltlrl: internal error: this is a bug in ltlrl {version}, not a problem with "
-          "your input; please report it with the command line and the traceback above")
+REPORT = (
+    "ltlrl: internal error: this is a bug in ltlrl {version}, not a problem with "
+    "your input; please report it with the command line and the traceback above"
+)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -52,7 +52,7 @@ class KeySpace:
 
     num_states: int  # S
     num_labels: int  # L
-    num_q: int       # Q
+    num_q: int  # Q
     num_frontiers: int  # NT
 
     @property
@@ -86,8 +86,9 @@ def model_labels(model: PLMDP, labels: np.ndarray | None = None) -> np.ndarray:
     return np.asarray(labels, dtype=np.int64)
 
 
-def label_table(model: PLMDP, aut: LDGBA, labels: np.ndarray | None = None
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def label_table(
+    model: PLMDP, aut: LDGBA, labels: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """δ and marks for every (automaton state, label of the alphabet).
 
     Returns (labels, delta, marks): ``labels`` the alphabet (default the sorted distinct
@@ -119,8 +120,10 @@ def letter_table(props, labels, aut: LDGBA) -> tuple[np.ndarray, np.ndarray, np.
         for i, letter in enumerate(letters):
             succ = aut.successors(q, letter)
             if len(succ) > 1:
-                raise ValueError(f"automaton state {q} is not deterministic on letters; "
-                                 "the product needs choices only at ε-jumps")
+                raise ValueError(
+                    f"automaton state {q} is not deterministic on letters; "
+                    "the product needs choices only at ε-jumps"
+                )
             if succ:
                 t, m = succ[0]
                 delta[q, i] = t
@@ -134,26 +137,32 @@ class EmbeddedAutomaton:
 
     automaton: LDGBA
     frontier: bool
-    labels: np.ndarray        # int64, L sorted distinct label bitmasks
-    qt_next: np.ndarray       # int32, QNT·L (-1: no edge, the sink)
+    labels: np.ndarray  # int64, L sorted distinct label bitmasks
+    qt_next: np.ndarray  # int32, QNT·L (-1: no edge, the sink)
     qt_accepting: np.ndarray  # bool, QNT·L
-    qt_marks: np.ndarray      # int64, QNT·L: the edge's marks (0 where there is none)
-    jump_ptr: np.ndarray      # int64, Q+1: jumps of q are jump_to[jump_ptr[q]:jump_ptr[q+1]]
-    jump_to: np.ndarray       # int32
-    qt_jump_ptr: np.ndarray   # int64, QNT+1
-    qt_jump: np.ndarray       # int32: jump targets as pairs q' · NT + T
+    qt_marks: np.ndarray  # int64, QNT·L: the edge's marks (0 where there is none)
+    jump_ptr: np.ndarray  # int64, Q+1: jumps of q are jump_to[jump_ptr[q]:jump_ptr[q+1]]
+    jump_to: np.ndarray  # int32
+    qt_jump_ptr: np.ndarray  # int64, QNT+1
+    qt_jump: np.ndarray  # int32: jump targets as pairs q' · NT + T
     reachable_qt: np.ndarray  # int32, sorted: the pairs reachable from (q0, F)
 
     @classmethod
-    def build(cls, model: PLMDP, automaton: LDGBA, *, frontier: bool = True,
-              labels: np.ndarray | None = None) -> EmbeddedAutomaton:
+    def build(
+        cls,
+        model: PLMDP,
+        automaton: LDGBA,
+        *,
+        frontier: bool = True,
+        labels: np.ndarray | None = None,
+    ) -> EmbeddedAutomaton:
         """Over ``model``'s labels (or the alphabet ``labels``, a superset of them)."""
-        return cls.over(model.props, model_labels(model, labels), automaton,
-                        frontier=frontier)
+        return cls.over(model.props, model_labels(model, labels), automaton, frontier=frontier)
 
     @classmethod
-    def over(cls, props, labels: np.ndarray, automaton: LDGBA, *, frontier: bool = True
-             ) -> EmbeddedAutomaton:
+    def over(
+        cls, props, labels: np.ndarray, automaton: LDGBA, *, frontier: bool = True
+    ) -> EmbeddedAutomaton:
         """Over the sorted alphabet ``labels`` of bitmasks over ``props``, no model
         needed (an environment's learner: :mod:`ltlrl.envs.blackbox`)."""
         labels, delta, marks = letter_table(props, labels, automaton)
@@ -178,15 +187,28 @@ class EmbeddedAutomaton:
         qt_T = np.tile(np.arange(NT), Q)
         qt_jump_ptr = np.zeros(Q * NT + 1, dtype=np.int64)
         qt_jump_ptr[1:] = np.cumsum(np.diff(jump_ptr)[qt_q])
-        qt_jump = np.array([int(t) * NT + int(T) for q, T in zip(qt_q, qt_T)
-                            for t in jump_to[jump_ptr[q]:jump_ptr[q + 1]]], dtype=np.int32)
+        qt_jump = np.array(
+            [
+                int(t) * NT + int(T)
+                for q, T in zip(qt_q, qt_T)
+                for t in jump_to[jump_ptr[q] : jump_ptr[q + 1]]
+            ],
+            dtype=np.int32,
+        )
         start = automaton.initial * NT + (full if frontier else 0)
-        return cls(automaton=automaton, frontier=frontier, labels=labels, qt_next=qt_next,
-                   qt_accepting=(acc & ~dead).ravel(),
-                   qt_marks=np.where(dead, 0, m).astype(np.int64).ravel(),
-                   jump_ptr=jump_ptr, jump_to=jump_to, qt_jump_ptr=qt_jump_ptr,
-                   qt_jump=qt_jump, reachable_qt=_reachable(qt_next, qt_jump_ptr, qt_jump,
-                                                            start, L))
+        return cls(
+            automaton=automaton,
+            frontier=frontier,
+            labels=labels,
+            qt_next=qt_next,
+            qt_accepting=(acc & ~dead).ravel(),
+            qt_marks=np.where(dead, 0, m).astype(np.int64).ravel(),
+            jump_ptr=jump_ptr,
+            jump_to=jump_to,
+            qt_jump_ptr=qt_jump_ptr,
+            qt_jump=qt_jump,
+            reachable_qt=_reachable(qt_next, qt_jump_ptr, qt_jump, start, L),
+        )
 
     # -- sizes -------------------------------------------------------------------------
     @property
@@ -242,8 +264,8 @@ def _reachable(qt_next, qt_jump_ptr, qt_jump, start: int, L: int) -> np.ndarray:
     stack = [int(start)]
     while stack:
         qt = stack.pop()
-        nxt = [int(x) for x in qt_next[qt * L:(qt + 1) * L] if x >= 0]
-        nxt += [int(x) for x in qt_jump[qt_jump_ptr[qt]:qt_jump_ptr[qt + 1]]]
+        nxt = [int(x) for x in qt_next[qt * L : (qt + 1) * L] if x >= 0]
+        nxt += [int(x) for x in qt_jump[qt_jump_ptr[qt] : qt_jump_ptr[qt + 1]]]
         for x in nxt:
             if x not in seen:
                 seen.add(x)

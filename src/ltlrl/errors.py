@@ -48,7 +48,8 @@ def check_propositions(aps, model) -> None:
         raise UnknownPropositionError(
             f"the task mentions {', '.join(map(repr, unknown))}, which model "
             f"{model.name!r} does not declare (its propositions: "
-            f"{', '.join(model.props) or 'none'})")
+            f"{', '.join(model.props) or 'none'})"
+        )
 
 
 class SweepError(LtlrlError, ValueError):

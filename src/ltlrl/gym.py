@@ -73,19 +73,28 @@ class EPMDPEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
 
-    def __init__(self, model: PLMDP | EPMDP | str | os.PathLike[str],
-                 task: str | Formula | LDGBA | None = None, *, r_f: float = PAPER_R_F,
-                 gamma_f: float = PAPER_GAMMA_F, max_steps: int | None = None,
-                 frontier: bool = True, invalid_action: str = "raise",
-                 render_mode: str | None = None):
+    def __init__(
+        self,
+        model: PLMDP | EPMDP | str | os.PathLike[str],
+        task: str | Formula | LDGBA | None = None,
+        *,
+        r_f: float = PAPER_R_F,
+        gamma_f: float = PAPER_GAMMA_F,
+        max_steps: int | None = None,
+        frontier: bool = True,
+        invalid_action: str = "raise",
+        render_mode: str | None = None,
+    ):
         if not 0.0 < r_f < 1.0:
             raise ValueError(f"r_f must lie in (0, 1), got {r_f}")
         if not 0.0 < gamma_f <= 1.0:
             raise ValueError(f"gamma_f must lie in (0, 1], got {gamma_f}")
         check_invalid_action_mode(invalid_action)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of "
-                             f"{self.metadata['render_modes']}, got {render_mode!r}")
+            raise ValueError(
+                f"render_mode must be None or one of "
+                f"{self.metadata['render_modes']}, got {render_mode!r}"
+            )
         if isinstance(model, EPMDP):
             if task is not None or not frontier:
                 raise ValueError("task and frontier cannot be given with a built EP-MDP")
@@ -164,13 +173,17 @@ class EPMDPEnv(gymnasium.Env):
         return self._x
 
     def _info(self, x: int) -> dict[str, Any]:
-        return {"action_mask": valid_mask(self.action_space.n, int(self._width[x])),
-                "state": self.product.decode(x), "action_names": self.action_names(x)}
+        return {
+            "action_mask": valid_mask(self.action_space.n, int(self._width[x])),
+            "state": self.product.decode(x),
+            "action_names": self.action_names(x),
+        }
 
     # ---- Gymnasium API -------------------------------------------------------------
 
-    def reset(self, *, seed: int | None = None,
-              options: dict[str, Any] | None = None) -> tuple[int, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[int, dict[str, Any]]:
         super().reset(seed=seed)
         p = self.product
         self._x = int(p.init_states[_sample(self.np_random, p.init_probs)])
@@ -180,9 +193,14 @@ class EPMDPEnv(gymnasium.Env):
 
     def step(self, action: Any) -> tuple[int, float, bool, bool, dict[str, Any]]:
         x = self._require_state()
-        a = local_action(action, int(self._width[x]), self.action_space.n,
-                         self.invalid_action, f"product state {x}",
-                         lambda: self.action_names(x))
+        a = local_action(
+            action,
+            int(self._width[x]),
+            self.action_space.n,
+            self.invalid_action,
+            f"product state {x}",
+            lambda: self.action_names(x),
+        )
         p = self.product
         c = int(p.choice_ptr[x]) + a
         lo, hi = int(p.trans_ptr[c]), int(p.trans_ptr[c + 1])
@@ -191,8 +209,7 @@ class EPMDPEnv(gymnasium.Env):
         self._t += 1
         accepting = bool(p.choice_accepting[c])
         terminated = x2 == p.sink
-        truncated = (not terminated and self.max_steps is not None
-                     and self._t >= self.max_steps)
+        truncated = not terminated and self.max_steps is not None and self._t >= self.max_steps
         self._last = p.choice_name(c)
         info = self._info(x2)
         info.update(discount=float(self._discount[c]), accepting=accepting, choice=c)
@@ -208,8 +225,7 @@ class EPMDPEnv(gymnasium.Env):
         front = "{" + ",".join(map(str, sorted(T))) + "}"
         last = f" after {self._last}" if self._last else ""
         acts = " ".join(f"{i}:{n}" for i, n in enumerate(self.action_names()))
-        return (f"t={self._t} x={self._x} (s={s}, l={lab}, q={q}, T={front}){last}"
-                f" | actions {acts}")
+        return f"t={self._t} x={self._x} (s={s}, l={lab}, q={q}, T={front}){last} | actions {acts}"
 
 
 def register() -> None:

@@ -107,9 +107,12 @@ class EPMDP:
             return ("sink", frozenset(), -1, frozenset())
         s = int(self.state_s[x])
         T = int(self.state_T[x])
-        return (self.model.state_names[s], self.model.label_names(int(self.state_label[x])),
-                int(self.state_q[x]),
-                frozenset(i for i in range(self.acceptance_sets) if T >> i & 1))
+        return (
+            self.model.state_names[s],
+            self.model.label_names(int(self.state_label[x])),
+            int(self.state_q[x]),
+            frozenset(i for i in range(self.acceptance_sets) if T >> i & 1),
+        )
 
     def choice_name(self, c: int) -> str:
         a = int(self.choice_action[c])
@@ -119,8 +122,9 @@ class EPMDP:
             return "sink"
         return self.model.action_names[a]
 
-    def rewards(self, r_f: float = PAPER_R_F, gamma_f: float = PAPER_GAMMA_F
-                ) -> tuple[np.ndarray, np.ndarray]:
+    def rewards(
+        self, r_f: float = PAPER_R_F, gamma_f: float = PAPER_GAMMA_F
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Per-choice reward and discount of the paper's eqs. 6-7: an accepting step earns
         1 - r_F and is discounted by r_F; every other step earns 0, discounted by γ_F."""
         acc = self.choice_accepting
@@ -164,8 +168,7 @@ class _Index:
         return np.array([self.table[k] for k in keys.tolist()], dtype=np.int64)
 
 
-def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True,
-                  starts=None) -> EPMDP:
+def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True, starts=None) -> EPMDP:
     """The reachable EP-MDP of ``model`` and ``aut`` (see the module docstring).
 
     ``starts`` (MDP states, optional): the product also holds what is reachable from each
@@ -207,8 +210,9 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True,
     seeds = ukeys
     if starts is not None and len(starts):
         lowner, lab = _ranges(model.label_ptr, np.asarray(starts, dtype=np.int64))
-        extra = ((np.asarray(starts, dtype=np.int64)[lowner] * L + lab_index[lab]) * QNT
-                 + emb.initial_qt)
+        extra = (
+            np.asarray(starts, dtype=np.int64)[lowner] * L + lab_index[lab]
+        ) * QNT + emb.initial_qt
         seeds = np.unique(np.concatenate([ukeys, extra]))
     frontier_keys = index.add(seeds)
     while len(frontier_keys):
@@ -227,8 +231,9 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True,
         p_next = model.trans_prob[t]
         lowner, lab = _ranges(model.label_ptr, s_next)
         tchoice = towner[lowner]
-        keys = ((s_next[lowner].astype(np.int64) * L + lab_index[lab]) * QNT
-                + np.maximum(qt2[tchoice], 0))
+        keys = (s_next[lowner].astype(np.int64) * L + lab_index[lab]) * QNT + np.maximum(
+            qt2[tchoice], 0
+        )
         keys = np.where(dead[tchoice], SINK_KEY, keys)
         probs = p_next[lowner] * model.label_prob[lab]
         # Dead choices: one transition to the sink with probability 1.
@@ -304,14 +309,22 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True,
     trans_ptr = np.zeros(len(counts) + 1, dtype=np.int64)
     trans_ptr[1:] = np.cumsum(counts)
     arrays = dict(
-        state_s=s.astype(np.int32), state_label=state_label.astype(np.int64),
-        state_q=q.astype(np.int32), state_T=T.astype(np.int64),
-        choice_ptr=choice_ptr, choice_action=choice_action, choice_jump=choice_jump,
-        choice_accepting=choice_acc.astype(bool), choice_marks=choice_marks.astype(np.int64),
-        trans_ptr=trans_ptr, trans_next=trans_next, trans_prob=trans_prob,
-        init_states=index.lookup(ukeys), init_probs=init_probs_u, state_key=state_key,
+        state_s=s.astype(np.int32),
+        state_label=state_label.astype(np.int64),
+        state_q=q.astype(np.int32),
+        state_T=T.astype(np.int64),
+        choice_ptr=choice_ptr,
+        choice_action=choice_action,
+        choice_jump=choice_jump,
+        choice_accepting=choice_acc.astype(bool),
+        choice_marks=choice_marks.astype(np.int64),
+        trans_ptr=trans_ptr,
+        trans_next=trans_next,
+        trans_prob=trans_prob,
+        init_states=index.lookup(ukeys),
+        init_probs=init_probs_u,
+        state_key=state_key,
     )
     for a in arrays.values():
         a.flags.writeable = False  # shared by analysis and learning: never changed in place
-    return EPMDP(model=model, automaton=aut, frontier=frontier, sink=sink, embedded=emb,
-                 **arrays)
+    return EPMDP(model=model, automaton=aut, frontier=frontier, sink=sink, embedded=emb, **arrays)

@@ -18,8 +18,7 @@ class Status:
     its elapsed seconds, refreshed about once a second by a background thread);
     ``status.clear()`` (or leaving the ``with`` block) erases the line."""
 
-    def __init__(self, enabled: bool = True, stream: TextIO | None = None,
-                 prefix: str = "ltlrl: "):
+    def __init__(self, enabled: bool = True, stream: TextIO | None = None, prefix: str = "ltlrl: "):
         self.stream = sys.stderr if stream is None else stream
         self.enabled = bool(enabled) and _is_terminal(self.stream)
         self.prefix = prefix

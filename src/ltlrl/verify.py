@@ -29,8 +29,11 @@ class ExactVerifier:
 
     def __init__(self, model: PLMDP, spec: LearnerSpec, product: EPMDP | None = None):
         self.spec = spec
-        self.product = product if product is not None else build_product(
-            model, spec.automaton, frontier=spec.frontier)
+        self.product = (
+            product
+            if product is not None
+            else build_product(model, spec.automaton, frontier=spec.frontier)
+        )
         self.result = max_probability_product(self.product)  # Pmax, optimal strategy
         self.pmax = float(self.result.pmax)
 
@@ -60,8 +63,9 @@ def exact_plan(estimate: PLMDP, spec: LearnerSpec) -> tuple[np.ndarray, np.ndarr
     return rows, values, float(res.pmax)
 
 
-def learn(model: PLMDP, task=None, recipe=None, *, verify: bool = True,
-          **kwargs: Any) -> LearningResult:
+def learn(
+    model: PLMDP, task=None, recipe=None, *, verify: bool = True, **kwargs: Any
+) -> LearningResult:
     """:func:`ltlrl.learning.learn`; with ``verify`` (the default) the model is also used
     to compute Pmax and the exact probability of the greedy policy at checkpoints, and
     ``target`` may stop the run. ``verify=False``: the model is a simulator only. The
@@ -82,8 +86,9 @@ def finish(result: LearningResult) -> LearningResult:
     return result
 
 
-def certify_plan(spec: LearnerSpec, state, levels: tuple, rows: np.ndarray, p_min: float,
-                 delta: float) -> tuple[float, float]:
+def certify_plan(
+    spec: LearnerSpec, state, levels: tuple, rows: np.ndarray, p_min: float, delta: float
+) -> tuple[float, float]:
     """The :data:`~ltlrl.learning.model_based.Certifier` contract: the certificate
     (:mod:`ltlrl.certificate`) of ``rows`` from the learner's own samples."""
     from ltlrl.certificate import certify_samples, learner_samples
@@ -100,5 +105,10 @@ def certify_learned(result: LearningResult):
     cfg = result.settings
     nc, S = len(result.spec.choice_action), result.spec.num_states
     levels = cfg.cert_levels(cfg.top_up_samples(nc, S))
-    return certify_samples(result.spec, learner_samples(result.state, levels), result.policy,
-                           p_min=cfg.p_min, delta=cfg.delta)
+    return certify_samples(
+        result.spec,
+        learner_samples(result.state, levels),
+        result.policy,
+        p_min=cfg.p_min,
+        delta=cfg.delta,
+    )

@@ -19,8 +19,10 @@ from tests.analysis.models import EXAMPLE1_TASK, example1
 
 def all_policies(product):
     """Every memoryless deterministic policy (global choice indices)."""
-    ranges = [range(int(product.choice_ptr[x]), int(product.choice_ptr[x + 1]))
-              for x in range(product.num_states)]
+    ranges = [
+        range(int(product.choice_ptr[x]), int(product.choice_ptr[x + 1]))
+        for x in range(product.num_states)
+    ]
     for combo in itertools.product(*ranges):
         yield np.array(combo, dtype=np.int64)
 
@@ -66,7 +68,7 @@ def test_plain_product_memoryless_policies_all_fail():
 def test_ep_mdp_has_a_memoryless_policy_with_probability_one():
     p = task_product(example1(), EXAMPLE1_TASK)
     probs = np.array([policy_probability_product(p, pol) for pol in all_policies(p)])
-    assert len(probs) == 2 ** 9
+    assert len(probs) == 2**9
     assert abs(probs.max() - 1.0) < 1e-12
     assert set(np.round(probs, 12)) <= {0.0, 1.0}
     assert (probs == 1.0).sum() > 0

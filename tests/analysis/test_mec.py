@@ -24,8 +24,7 @@ def test_example1_mec():
     p = task_product(example1(), EXAMPLE1_TASK)
     (mec,) = maximal_end_components(p)
     assert mec.accepting and mec.marks == 0b11
-    assert sorted(p.decode(int(x))[0] for x in mec.states) == ["s0", "s0", "s1", "s1", "s2",
-                                                               "s2"]
+    assert sorted(p.decode(int(x))[0] for x in mec.states) == ["s0", "s0", "s1", "s1", "s2", "s2"]
     # Every choice of those states is internal (the MEC is closed).
     assert len(mec.choices) == 12
 
@@ -45,12 +44,12 @@ def test_mecs_are_end_components():
             # Every state keeps a choice; internal choices stay inside.
             assert set(owner[mec.choices].tolist()) == set(mec.states.tolist())
             for c in mec.choices:
-                succ = p.trans_next[p.trans_ptr[c]:p.trans_ptr[c + 1]]
+                succ = p.trans_next[p.trans_ptr[c] : p.trans_ptr[c + 1]]
                 assert inside[succ].all()
             # Strongly connected through internal choices.
             rows, cols = [], []
             for c in mec.choices:
-                for y in p.trans_next[p.trans_ptr[c]:p.trans_ptr[c + 1]]:
+                for y in p.trans_next[p.trans_ptr[c] : p.trans_ptr[c + 1]]:
                     rows.append(owner[c])
                     cols.append(y)
             g = csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(p.num_states,) * 2)
@@ -63,7 +62,7 @@ def test_mecs_are_end_components():
             for x in mec.states:
                 for c in range(p.choice_ptr[x], p.choice_ptr[x + 1]):
                     if c not in set(mec.choices.tolist()):
-                        succ = p.trans_next[p.trans_ptr[c]:p.trans_ptr[c + 1]]
+                        succ = p.trans_next[p.trans_ptr[c] : p.trans_ptr[c + 1]]
                         assert not inside[succ].all()
 
 

@@ -76,8 +76,9 @@ def test_pmax_equals_best_memoryless_policy_by_exhaustive_search():
         if np.prod(widths.astype(float)) > 128:
             continue
         res = max_probability_product(p)
-        ranges = [range(int(p.choice_ptr[x]), int(p.choice_ptr[x + 1]))
-                  for x in range(p.num_states)]
+        ranges = [
+            range(int(p.choice_ptr[x]), int(p.choice_ptr[x + 1])) for x in range(p.num_states)
+        ]
         best = max(policy_probability_product(p, np.array(c)) for c in itertools.product(*ranges))
         assert abs(best - res.pmax) < 1e-9, (str(f), best, res.pmax)
         checked += 1
@@ -148,17 +149,20 @@ def test_an_unknown_proposition_raises_and_a_declared_never_true_one_does_not():
     from ltlrl.errors import UnknownPropositionError
 
     m = case1()
-    for call in (lambda: max_probability(m, "G F T"),
-                 lambda: max_probability_each_state(m, "G F T & G !u"),
-                 lambda: task_product(m, "F zzz"),
-                 lambda: policy_probability(m, "G F T", np.zeros(1, dtype=np.int64))):
+    for call in (
+        lambda: max_probability(m, "G F T"),
+        lambda: max_probability_each_state(m, "G F T & G !u"),
+        lambda: task_product(m, "F zzz"),
+        lambda: policy_probability(m, "G F T", np.zeros(1, dtype=np.int64)),
+    ):
         with pytest.raises(UnknownPropositionError, match=r"mentions 'T'|mentions 'zzz'"):
             call()
     # A declared proposition that no state ever carries is allowed: it is just false.
     never = dataclasses.replace(m, props=(*m.props, "never"))
     assert max_probability(never, "G F never").pmax == 0.0
     assert max_probability(never, "G !never & " + CASE1_TASK).pmax == pytest.approx(
-        max_probability(m, CASE1_TASK).pmax)
+        max_probability(m, CASE1_TASK).pmax
+    )
 
 
 @pytest.mark.parametrize("seed", range(25))
@@ -184,6 +188,7 @@ def test_product_with_starts_keeps_x0_and_holds_every_start():
     assert np.array_equal(wide.state_s[x0], plain.state_s[plain.init_states])
     assert np.array_equal(wide.init_probs, plain.init_probs)
     assert max_probability_product(wide).pmax == pytest.approx(
-        max_probability_product(plain).pmax, abs=1e-12)
+        max_probability_product(plain).pmax, abs=1e-12
+    )
     fresh = (wide.state_q == aut.initial) & (wide.state_T == (1 << aut.acceptance_sets) - 1)
     assert set(wide.state_s[fresh & (wide.state_s >= 0)].tolist()) == set(range(m.num_states))

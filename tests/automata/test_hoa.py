@@ -49,6 +49,7 @@ def test_lasso_helpers():
 # Mungojerrie's example automata
 # ---------------------------------------------------------------------------------
 
+
 def _header(text: str, key: str) -> str | None:
     m = re.search(rf"^{re.escape(key)}:[ \t]*(.*?)[ \t]*(/\*.*)?$", text, re.M)
     return m.group(1) if m else None
@@ -72,7 +73,7 @@ def test_mungojerrie_file(path):
         msg = str(err.value)
         assert "unsupported acceptance condition" in msg
         assert acc_name is not None and f'"{acc_name}"' in msg
-        assert err.value.line == text[:text.index("Acceptance:")].count("\n") + 1
+        assert err.value.line == text[: text.index("Acceptance:")].count("\n") + 1
         assert f"on line {err.value.line}" in msg
         return
     aut = read_hoa(text)
@@ -110,16 +111,22 @@ def test_mungojerrie_counts():
 # entry is a witness lasso, the automaton's verdict on it, and why they differ.
 KNOWN_MISMATCHES = {
     "binaryadd.hoa": (
-        [], [{"maj"}, {"o"}], True,
+        [],
+        [{"maj"}, {"o"}],
+        True,
         "reads (odd, maj) and checks (o, co) on alternate letters only, while the formula "
         "constrains every position",
     ),
     "binaryadd3.hoa": (
-        [], [{"mj1", "mj2", "co1", "co2"}], False,
+        [],
+        [{"mj1", "mj2", "co1", "co2"}],
+        False,
         "alternate-letter checking, and mj1 & mj2 together lead to the trap",
     ),
     "stakes.hoa": (
-        [], [{"goal", "ruin"}], False,
+        [],
+        [{"goal", "ruin"}],
+        False,
         "ruin wins over goal on the same letter: the automaton is !ruin U (goal & !ruin)",
     ),
 }
@@ -160,7 +167,10 @@ def test_mungojerrie_language_matches_name(name, phi, aut):
     seed = sum(map(ord, name))
     for prefix, cycle in random_lassos(aut.aps, 50, seed):
         assert aut.accepts_lasso(prefix, cycle) == holds_lasso(phi, prefix, cycle), (
-            name, prefix, cycle)
+            name,
+            prefix,
+            cycle,
+        )
 
 
 def test_mungojerrie_named_files_are_found():
@@ -214,13 +224,14 @@ def test_round_trip(text):
     assert back.epsilon == aut.epsilon
     assert back.names == aut.names
     for q in aut.states:
-        assert [(set(e.guard), e.target, e.marks) for e in back.edges[q]] == \
-            [(set(e.guard), e.target, e.marks) for e in aut.edges[q]]
+        assert [(set(e.guard), e.target, e.marks) for e in back.edges[q]] == [
+            (set(e.guard), e.target, e.marks) for e in aut.edges[q]
+        ]
     for prefix, cycle in _lassos_for(aut.aps):
         expected = holds_lasso(phi, prefix, cycle)
         assert aut.accepts_lasso(prefix, cycle) == expected, (prefix, cycle)
         assert back.accepts_lasso(prefix, cycle) == expected, (prefix, cycle)
-    assert write_hoa(back) == hoa.replace(f"name: \"{_escape(str(aut.formula))}\"\n", "")
+    assert write_hoa(back) == hoa.replace(f'name: "{_escape(str(aut.formula))}"\n', "")
 
 
 def _escape(s: str) -> str:
@@ -258,8 +269,14 @@ def _random_automaton(rng: random.Random) -> LDGBA:
             row.append(Edge(guard, rng.randrange(n), marks))
         edges.append(tuple(row))
         eps.append(tuple(rng.randrange(n) for _ in range(rng.choice([0, 0, 1, 2]))))
-    return LDGBA(aps=aps, edges=tuple(edges), epsilon=tuple(eps), acceptance_sets=K,
-                 initial=rng.randrange(n), names=tuple(f'q"{i}\\' for i in range(n)))
+    return LDGBA(
+        aps=aps,
+        edges=tuple(edges),
+        epsilon=tuple(eps),
+        acceptance_sets=K,
+        initial=rng.randrange(n),
+        names=tuple(f'q"{i}\\' for i in range(n)),
+    )
 
 
 def test_round_trip_random_automata():
@@ -286,6 +303,7 @@ def aut_guard(e: Edge, letter: int) -> bool:
 # ---------------------------------------------------------------------------------
 # write_hoa output
 # ---------------------------------------------------------------------------------
+
 
 def test_write_header_and_body():
     hoa = write_hoa(translate("GF a & GF b"))
@@ -317,14 +335,17 @@ def test_write_epsilon_ap_and_jumps():
 
 def test_write_without_jumps_has_no_epsilon_ap():
     assert "epsilon" not in write_hoa(translate("G(a -> X b)"))
-    assert 'AP: 0\n' in write_hoa(translate("true"))
+    assert "AP: 0\n" in write_hoa(translate("true"))
     assert "[t] 0 {0}" in write_hoa(translate("true"))
 
 
 def test_write_multi_cube_labels_and_false():
-    aut = LDGBA(aps=("a", "b", "c"),
-                edges=((Edge(((3, 3), (4, 4)), 0, frozenset({0})), Edge((), 0)),),
-                epsilon=((0,),), acceptance_sets=1)
+    aut = LDGBA(
+        aps=("a", "b", "c"),
+        edges=((Edge(((3, 3), (4, 4)), 0, frozenset({0})), Edge((), 0)),),
+        epsilon=((0,),),
+        acceptance_sets=1,
+    )
     hoa = write_hoa(aut)
     assert "[((0&1) | 2)&!3] 0 {0}" in hoa
     assert "[f] 0" in hoa
@@ -334,14 +355,22 @@ def test_write_multi_cube_labels_and_false():
 
 
 def test_write_nondeterministic_is_not_deterministic():
-    aut = LDGBA(aps=("a",), edges=((Edge(((0, 0),), 0), Edge(((1, 1),), 0, frozenset({0}))),),
-                epsilon=((),), acceptance_sets=1)
+    aut = LDGBA(
+        aps=("a",),
+        edges=((Edge(((0, 0),), 0), Edge(((1, 1),), 0, frozenset({0}))),),
+        epsilon=((),),
+        acceptance_sets=1,
+    )
     assert "deterministic" not in write_hoa(aut)
 
 
 def test_write_rejects_epsilon_named_ap():
-    aut = LDGBA(aps=("epsilon",), edges=((Edge(((0, 0),), 0, frozenset({0})),),),
-                epsilon=((),), acceptance_sets=1)
+    aut = LDGBA(
+        aps=("epsilon",),
+        edges=((Edge(((0, 0),), 0, frozenset({0})),),),
+        epsilon=((),),
+        acceptance_sets=1,
+    )
     with pytest.raises(HOAError, match="reserved"):
         write_hoa(aut)
 
@@ -355,11 +384,11 @@ def test_to_hoa_method():
 # read_hoa on hand-written texts
 # ---------------------------------------------------------------------------------
 
+
 def check_language(aut: LDGBA, formula: str) -> None:
     phi = parse(formula)
     for prefix, cycle in all_lassos(aut.aps):
-        assert aut.accepts_lasso(prefix, cycle) == holds_lasso(phi, prefix, cycle), (
-            prefix, cycle)
+        assert aut.accepts_lasso(prefix, cycle) == holds_lasso(phi, prefix, cycle), (prefix, cycle)
 
 
 STATE_BASED = """HOA: v1
@@ -411,7 +440,11 @@ def test_implicit_labels():
     assert aut.formula is None and aut.names == ("",)
     assert [e.guard for e in aut.edges[0]] == [((3, 0),), ((3, 1),), ((3, 2),), ((3, 3),)]
     assert [e.marks for e in aut.edges[0]] == [
-        frozenset(), frozenset({0}), frozenset({1}), frozenset({0, 1})]
+        frozenset(),
+        frozenset({0}),
+        frozenset({1}),
+        frozenset({0, 1}),
+    ]
     check_language(aut, "GF a & GF b")
 
 
@@ -479,17 +512,19 @@ def test_epsilon_edges_become_jumps():
     assert aut.epsilon == ((1, 1), ())
     assert aut.jump_count == 2
     assert [(e.guard, e.target, e.marks) for e in aut.edges[0]] == [(((0, 0),), 0, frozenset())]
-    assert [(e.guard, e.target, e.marks) for e in aut.edges[1]] == [
-        (((1, 1),), 1, frozenset({0}))]
+    assert [(e.guard, e.target, e.marks) for e in aut.edges[1]] == [(((1, 1),), 1, frozenset({0}))]
     assert aut.initial_component == frozenset({0})
     assert aut.is_limit_deterministic()
     check_language(aut, "FG a")
 
 
 def test_epsilon_ap_not_last():
-    text = (EPSILON_TEXT.replace('"a" "epsilon"', '"epsilon" "a"')
-            .replace("[1] 1 {0}", "[0] 1 {0}").replace("[1 & !0] 1", "[0 & !1] 1")
-            .replace("[0 & !1] 1 {0}", "[1 & !0] 1 {0}"))
+    text = (
+        EPSILON_TEXT.replace('"a" "epsilon"', '"epsilon" "a"')
+        .replace("[1] 1 {0}", "[0] 1 {0}")
+        .replace("[1 & !0] 1", "[0 & !1] 1")
+        .replace("[0 & !1] 1 {0}", "[1 & !0] 1 {0}")
+    )
     aut = read_hoa(text)
     assert aut.aps == ("a",)
     assert aut.epsilon == ((1, 1), ())
@@ -629,29 +664,35 @@ def test_start_conjunctive_or_repeated():
 
 def test_unsupported_rabin_like_acceptance():
     text = STATE_BASED.replace("acc-name: Buchi\n", "").replace(
-        "Acceptance: 1 Inf(0)", "Acceptance: 2 Fin(0) & Inf(1)")
+        "Acceptance: 1 Inf(0)", "Acceptance: 2 Fin(0) & Inf(1)"
+    )
     with pytest.raises(HOAError) as err:
         read_hoa(text)
-    assert str(err.value) == ('unsupported acceptance condition "Fin(0) & Inf(1)" on line 5: '
-                              "ltlrl reads Büchi and generalized Büchi only")
+    assert str(err.value) == (
+        'unsupported acceptance condition "Fin(0) & Inf(1)" on line 5: '
+        "ltlrl reads Büchi and generalized Büchi only"
+    )
     assert err.value.line == 5
     text = STATE_BASED.replace("acc-name: Buchi", "acc-name: Rabin 1").replace(
-        "Acceptance: 1 Inf(0)", "Acceptance: 2 Fin(0) & Inf(1)")
+        "Acceptance: 1 Inf(0)", "Acceptance: 2 Fin(0) & Inf(1)"
+    )
     with pytest.raises(HOAError, match=r'"Rabin 1" \(Fin\(0\) & Inf\(1\)\) on line 6'):
         read_hoa(text)
 
 
-@pytest.mark.parametrize("cond", ["1 f", "1 Fin(0)", "2 Inf(0) | Inf(1)", "1 Inf(!0)",
-                                  "2 (Fin(0) | Inf(1)) & Inf(0)"])
+@pytest.mark.parametrize(
+    "cond", ["1 f", "1 Fin(0)", "2 Inf(0) | Inf(1)", "1 Inf(!0)", "2 (Fin(0) | Inf(1)) & Inf(0)"]
+)
 def test_other_unsupported_conditions(cond):
-    text = STATE_BASED.replace("acc-name: Buchi\n", "").replace("Acceptance: 1 Inf(0)",
-                                                                f"Acceptance: {cond}")
+    text = STATE_BASED.replace("acc-name: Buchi\n", "").replace(
+        "Acceptance: 1 Inf(0)", f"Acceptance: {cond}"
+    )
     with pytest.raises(HOAError, match="unsupported acceptance condition"):
         read_hoa(text)
 
 
 def test_ap_index_out_of_range():
-    text = STATE_BASED.replace("State: 1 \"seen\" {0}\n[!0] 0", "State: 1 \"seen\" {0}\n[!1] 0")
+    text = STATE_BASED.replace('State: 1 "seen" {0}\n[!0] 0', 'State: 1 "seen" {0}\n[!1] 0')
     with pytest.raises(HOAError, match="AP index 1 out of range") as err:
         read_hoa(text)
     assert err.value.line == 13
@@ -700,21 +741,24 @@ def test_missing_body_acceptance_and_end():
         read_hoa(STATE_BASED.replace("--END--", "--ABORT--"))
 
 
-@pytest.mark.parametrize("old, new, line", [
-    ("[0] 1\nState: 1", "[0 &] 1\nState: 1", 11),
-    ("[0] 1\nState: 1", "[(0] 1\nState: 1", 11),
-    ("[0] 1\nState: 1", "[0] 1 {x}\nState: 1", 11),
-    ("[0] 1\nState: 1", "[0] 1 {1}\nState: 1", 11),
-    ("[0] 1\nState: 1", "[0] 1&0\nState: 1", 11),
-    ("[0] 1\nState: 1", "[0] 1 %\nState: 1", 11),
-    ('State: 1 "seen" {0}', 'State: 1 "seen {0}', 12),
-    ("Acceptance: 1 Inf(0)", "Acceptance: 1 Inf(0", 6),
-    ("Acceptance: 1 Inf(0)", "Acceptance: 1 Inf(1)", 6),
-    ("States: 2", "States: two", 2),
-    ("HOA: v1", "HOA: v2", 1),
-    ('AP: 1 "a"', 'AP: 2 "a" "a"', 4),
-    ("--END--", "--END--\nHOA: v1", 16),
-])
+@pytest.mark.parametrize(
+    "old, new, line",
+    [
+        ("[0] 1\nState: 1", "[0 &] 1\nState: 1", 11),
+        ("[0] 1\nState: 1", "[(0] 1\nState: 1", 11),
+        ("[0] 1\nState: 1", "[0] 1 {x}\nState: 1", 11),
+        ("[0] 1\nState: 1", "[0] 1 {1}\nState: 1", 11),
+        ("[0] 1\nState: 1", "[0] 1&0\nState: 1", 11),
+        ("[0] 1\nState: 1", "[0] 1 %\nState: 1", 11),
+        ('State: 1 "seen" {0}', 'State: 1 "seen {0}', 12),
+        ("Acceptance: 1 Inf(0)", "Acceptance: 1 Inf(0", 6),
+        ("Acceptance: 1 Inf(0)", "Acceptance: 1 Inf(1)", 6),
+        ("States: 2", "States: two", 2),
+        ("HOA: v1", "HOA: v2", 1),
+        ('AP: 1 "a"', 'AP: 2 "a" "a"', 4),
+        ("--END--", "--END--\nHOA: v1", 16),
+    ],
+)
 def test_syntax_errors_have_line_numbers(old, new, line):
     text = STATE_BASED.replace(old, new)
     assert text != STATE_BASED
@@ -733,8 +777,13 @@ def test_hoa_error_is_a_value_error():
 def test_mutated_texts_raise_only_hoa_errors():
     """Random edits of valid texts either read or raise HOAError, nothing else."""
     rng = random.Random(11)
-    sources = [STATE_BASED, IMPLICIT, ALIASES, EPSILON_TEXT,
-               write_hoa(translate("(GFa & FGb) | (FG!a & GF!b)"))]
+    sources = [
+        STATE_BASED,
+        IMPLICIT,
+        ALIASES,
+        EPSILON_TEXT,
+        write_hoa(translate("(GFa & FGb) | (FG!a & GF!b)")),
+    ]
     alphabet = '0123[]{}()!&|@"\\/*t f\n-:abState:Inf(Fin('
     outcomes = {"read": 0, "error": 0}
     for _ in range(1500):
@@ -743,11 +792,11 @@ def test_mutated_texts_raise_only_hoa_errors():
             i = rng.randrange(len(text))
             op = rng.randrange(3)
             if op == 0:
-                text = text[:i] + text[i + 1:]
+                text = text[:i] + text[i + 1 :]
             elif op == 1:
                 text = text[:i] + rng.choice(alphabet) + text[i:]
             else:
-                text = text[:i] + rng.choice(alphabet) + text[i + 1:]
+                text = text[:i] + rng.choice(alphabet) + text[i + 1 :]
         try:
             assert isinstance(read_hoa(text), LDGBA)
             outcomes["read"] += 1
@@ -765,7 +814,8 @@ def test_real_epsilon_file_structure():
     text = path.read_text()
     assert "Acceptance: 2 Inf(1) | Fin(0)" in text
     text = text.replace("acc-name: parity max odd 2", "acc-name: Buchi").replace(
-        "Acceptance: 2 Inf(1) | Fin(0)", "Acceptance: 2 Inf(1)")
+        "Acceptance: 2 Inf(1) | Fin(0)", "Acceptance: 2 Inf(1)"
+    )
     aut = read_hoa(text)
     n_edges = len(re.findall(r"^\s*\[", text, re.M))
     assert aut.aps == ("p0", "p1", "p2", "p3", "p4")
@@ -778,8 +828,10 @@ def test_real_epsilon_file_structure():
 def test_label_too_large_for_dnf():
     aps = " ".join(f'"p{i}"' for i in range(26))
     label = "&".join(f"({2 * i}|{2 * i + 1})" for i in range(13))  # 2^13 cubes
-    text = (f"HOA: v1\nStates: 1\nStart: 0\nAP: 26 {aps}\nAcceptance: 1 Inf(0)\n--BODY--\n"
-            f"State: 0\n[t] 0\n[{label}] 0 {{0}}\n--END--\n")
+    text = (
+        f"HOA: v1\nStates: 1\nStart: 0\nAP: 26 {aps}\nAcceptance: 1 Inf(0)\n--BODY--\n"
+        f"State: 0\n[t] 0\n[{label}] 0 {{0}}\n--END--\n"
+    )
     with pytest.raises(HOAError, match="cubes") as err:
         read_hoa(text)
     assert err.value.line == 9

@@ -14,8 +14,7 @@ from ltlrl.automata.scc import strong_components
 @st.composite
 def graphs(draw):
     n = draw(st.integers(1, 30))
-    edges = draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)),
-                          max_size=4 * n))
+    edges = draw(st.lists(st.tuples(st.integers(0, n - 1), st.integers(0, n - 1)), max_size=4 * n))
     return n, [a for a, _ in edges], [b for _, b in edges]
 
 

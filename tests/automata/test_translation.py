@@ -20,16 +20,31 @@ PAPER_TASKS = {
     "example1": ("G F r1 & G F r2", 2),
     "case1": ("F G t & G !u", 1),
     "case2": ("G F Base1 & G F Base2 & G F Base3 & G !Obs", 3),
-    "case3": ("G F Base1 & G F Base2 & G F Base3 & G !Obs"
-              " & G(Sply -> X(!Sply U (Base1 | Base2 | Base3)))", 3),
+    "case3": (
+        "G F Base1 & G F Base2 & G F Base3 & G !Obs"
+        " & G(Sply -> X(!Sply U (Base1 | Base2 | Base3)))",
+        3,
+    ),
     "office": ("G F S2 & G F S3 & G F S5 & G F S9 & G F S0 & G !Obs", 5),
 }
 
 TRICKY = [
-    "FG(a U b)", "GF(a & Xb)", "G(a -> X(!a U b))", "XXa & GFb", "GFGa", "FGFa",
-    "!(a U (b W c))", "(GFa & FGb) | (FG!a & GF!b)", "F a & FG b", "F a & (FG b | GF a)",
-    "G(a | F b) & G(b | F a)", "a R (b M c)", "(a W b) U (b R a)", "X(a U b) <-> G F a",
-    "G(a -> F(b & X !b))", "F(a & X G !a) | G F a",
+    "FG(a U b)",
+    "GF(a & Xb)",
+    "G(a -> X(!a U b))",
+    "XXa & GFb",
+    "GFGa",
+    "FGFa",
+    "!(a U (b W c))",
+    "(GFa & FGb) | (FG!a & GF!b)",
+    "F a & FG b",
+    "F a & (FG b | GF a)",
+    "G(a | F b) & G(b | F a)",
+    "a R (b M c)",
+    "(a W b) U (b R a)",
+    "X(a U b) <-> G F a",
+    "G(a -> F(b & X !b))",
+    "F(a & X G !a) | G F a",
 ]
 
 
@@ -50,8 +65,11 @@ def random_formula(rng: random.Random, depth: int) -> Formula:
 def random_lasso(rng: random.Random, atoms, max_prefix=4, max_cycle=4):
     def letter():
         return {a for a in atoms if rng.random() < 0.5}
-    return ([letter() for _ in range(rng.randint(0, max_prefix))],
-            [letter() for _ in range(rng.randint(1, max_cycle))])
+
+    return (
+        [letter() for _ in range(rng.randint(0, max_prefix))],
+        [letter() for _ in range(rng.randint(1, max_cycle))],
+    )
 
 
 def all_lassos(atoms, max_len):
@@ -163,7 +181,11 @@ WORKED = [
 def test_worked_example_sizes(text, states, jumps, eps_free, sets):
     s = translate(text).stats()
     assert (s["states"], s["jumps"], s["eps_free_states"], s["acceptance_sets"]) == (
-        states, jumps, eps_free, sets)
+        states,
+        jumps,
+        eps_free,
+        sets,
+    )
 
 
 def test_g_a_implies_f_b_structure():

@@ -27,12 +27,12 @@ def exact(result, model) -> float:
 
 def env_for(env_id: str, recipe: str):
     cfg = resolve(recipe)
-    return toytext_env(env_id, max_episode_steps=episode_steps(
-        cfg, cfg.steps or load_toytext(env_id).horizon))
+    return toytext_env(
+        env_id, max_episode_steps=episode_steps(cfg, cfg.steps or load_toytext(env_id).horizon)
+    )
 
 
-@pytest.mark.parametrize("env_id", ["FrozenLake-v1", "FrozenLake8x8-v1",
-                                    "CliffWalkingSlippery-v1"])
+@pytest.mark.parametrize("env_id", ["FrozenLake-v1", "FrozenLake8x8-v1", "CliffWalkingSlippery-v1"])
 def test_model_based_through_step_reaches_pmax(env_id):
     model = load_toytext(env_id)
     result = learn_env(toytext_env(env_id), model.task, recipe="model-based", seed=1)
@@ -51,8 +51,15 @@ def load_pmax(model) -> float:
 def test_q_learning_runs_through_the_same_path_and_is_scored():
     env_id = "FrozenLake-v1"
     model = load_toytext(env_id)
-    result = learn_env(env_for(env_id, "robust"), model.task, recipe="robust",
-                       episodes=300, model=model, check_every=100, target=None)
+    result = learn_env(
+        env_for(env_id, "robust"),
+        model.task,
+        recipe="robust",
+        episodes=300,
+        model=model,
+        check_every=100,
+        target=None,
+    )
     assert result.episodes == 300 and result.steps == int(result.state.curve("steps").sum())
     assert result.pmax == pytest.approx(load_pmax(model))
     assert result.policy_probability == pytest.approx(exact(result, model))
@@ -66,12 +73,10 @@ def test_same_seed_same_result_and_resume_equals_uninterrupted():
     again = learn_env(env_for("FrozenLake-v1", "paper"), task, episodes=300, **kw)
     assert np.array_equal(whole.q, again.q) and whole.steps == again.steps
     part = learn_env(env_for("FrozenLake-v1", "paper"), task, episodes=170, **kw)
-    rest = learn_env(env_for("FrozenLake-v1", "paper"), task, episodes=130,
-                     resume=part.state, **kw)
+    rest = learn_env(env_for("FrozenLake-v1", "paper"), task, episodes=130, resume=part.state, **kw)
     assert rest.episodes == 300 and rest.steps == whole.steps
     assert np.array_equal(rest.q, whole.q) and np.array_equal(rest.counts, whole.counts)
-    other = learn_env(env_for("FrozenLake-v1", "paper"), task, episodes=300, recipe="paper",
-                      seed=4)
+    other = learn_env(env_for("FrozenLake-v1", "paper"), task, episodes=300, recipe="paper", seed=4)
     assert not np.array_equal(other.q, whole.q)
 
 
@@ -87,15 +92,24 @@ def test_cli_learns_through_the_environment_and_resumes(tmp_path, capsys):
     a, b = np.load(whole / "q.npz"), np.load(part / "q.npz")
     assert np.array_equal(a["q"], b["q"]) and np.array_equal(a["counts"], b["counts"])
     # The saved policy is checked exactly by 'ltlrl check' on the converted PL-MDP.
-    assert main(["check", "gym:FrozenLake-v1", "--policy", str(whole), "--json",
-                 "--quiet"]) == 0
+    assert main(["check", "gym:FrozenLake-v1", "--policy", str(whole), "--json", "--quiet"]) == 0
     checked = json.loads(capsys.readouterr().out)
     assert checked["policy_probability"] == pytest.approx(out[0]["policy_probability"])
 
 
 def test_cli_table_simulator_keeps_the_array_path(capsys):
-    argv = ["learn", "gym:FrozenLake-v1", "--recipe", "paper", "--episodes", "50",
-            "--quiet", "--json", "--simulator", "table"]
+    argv = [
+        "learn",
+        "gym:FrozenLake-v1",
+        "--recipe",
+        "paper",
+        "--episodes",
+        "50",
+        "--quiet",
+        "--json",
+        "--simulator",
+        "table",
+    ]
     assert main(argv) == 0
     data = json.loads(capsys.readouterr().out)
     assert "simulator" not in data and data["episodes"] == 50
@@ -136,33 +150,56 @@ def b_at_2(obs, info):
 
 
 def test_hashable_observations_are_discovered_up_to_capacity():
-    result = learn_env(TupleWalk(), "F b", b_at_2, ("b",), recipe="model-based",
-                       steps=10, capacity=5, step_budget=20_000)
+    result = learn_env(
+        TupleWalk(),
+        "F b",
+        b_at_2,
+        ("b",),
+        recipe="model-based",
+        steps=10,
+        capacity=5,
+        step_budget=20_000,
+    )
     assert result.simulator.discovered == 3 and result.spec.num_states == 5
     assert result.estimated_probability == pytest.approx(1.0)
     with pytest.raises(EnvError, match="more than capacity = 2"):
         learn_env(TupleWalk(), "F b", b_at_2, ("b",), recipe="paper", steps=10, capacity=2)
 
 
-@pytest.mark.parametrize("env,kwargs,error,needle", [
-    (Continuous(), {"steps": 10}, EnvError, "continuous"),
-    (Walk(), {"steps": 10, "labeler": lambda o, i: 1 / 0}, LabelerError,
-     "raised ZeroDivisionError"),
-    (Walk(), {"steps": 10, "labeler": lambda o, i: {"c"}}, LabelerError,
-     "unknown proposition 'c'"),
-    (Walk(), {}, EnvError, "never terminates"),
-    (TupleWalk(), {"steps": 10}, EnvError, "give capacity"),
-])
+@pytest.mark.parametrize(
+    "env,kwargs,error,needle",
+    [
+        (Continuous(), {"steps": 10}, EnvError, "continuous"),
+        (
+            Walk(),
+            {"steps": 10, "labeler": lambda o, i: 1 / 0},
+            LabelerError,
+            "raised ZeroDivisionError",
+        ),
+        (
+            Walk(),
+            {"steps": 10, "labeler": lambda o, i: {"c"}},
+            LabelerError,
+            "unknown proposition 'c'",
+        ),
+        (Walk(), {}, EnvError, "never terminates"),
+        (TupleWalk(), {"steps": 10}, EnvError, "give capacity"),
+    ],
+)
 def test_bad_environments_are_one_clear_error(env, kwargs, error, needle):
     kwargs = {"labeler": b_at_2, **kwargs}
     with pytest.raises(error, match=needle):
         learn_env(env, "F b", propositions=("b",), recipe="paper", **kwargs)
 
 
-@pytest.mark.parametrize("patch,needle", [
-    ("box", "continuous"), ("raises", "raised RuntimeError"),
-    ("unknown", "unknown proposition 'lava'"),
-])
+@pytest.mark.parametrize(
+    "patch,needle",
+    [
+        ("box", "continuous"),
+        ("raises", "raised RuntimeError"),
+        ("unknown", "unknown proposition 'lava'"),
+    ],
+)
 def test_bad_input_through_the_cli_is_one_line(monkeypatch, capsys, patch, needle):
     import ltlrl.envs
     import ltlrl.envs.blackbox as blackbox
@@ -174,8 +211,10 @@ def test_bad_input_through_the_cli_is_one_line(monkeypatch, capsys, patch, needl
             env = real(env_id, **kw)
             env.observation_space = gymnasium.spaces.Box(0.0, 63.0, shape=(1,))
             return env
+
         monkeypatch.setattr(ltlrl.envs, "toytext_env", boxed)
     else:
+
         def labeler_of(env):
             names = toytext_labeler(env)
 
@@ -183,11 +222,23 @@ def test_bad_input_through_the_cli_is_one_line(monkeypatch, capsys, patch, needl
                 if patch == "raises":
                     raise RuntimeError("no label today")
                 return {"lava"} if int(obs) != 0 else names(obs, info)
+
             bad.propositions = names.propositions
             return bad
+
         monkeypatch.setattr(blackbox, "default_labeler", labeler_of)
-    code = main(["learn", "gym:FrozenLake-v1", "--recipe", "paper", "--episodes", "50",
-                 "--quiet", "--no-verify"])
+    code = main(
+        [
+            "learn",
+            "gym:FrozenLake-v1",
+            "--recipe",
+            "paper",
+            "--episodes",
+            "50",
+            "--quiet",
+            "--no-verify",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1 and needle in err

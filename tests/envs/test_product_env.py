@@ -43,24 +43,41 @@ def _check(env: gymnasium.Env) -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env)
-    unexpected = [str(w.message) for w in caught
-                  if "render modes" not in str(w.message)
-                  and "Box observation space" not in str(w.message)
-                  and "Box action spaces" not in str(w.message)]
+    unexpected = [
+        str(w.message)
+        for w in caught
+        if "render modes" not in str(w.message)
+        and "Box observation space" not in str(w.message)
+        and "Box action spaces" not in str(w.message)
+    ]
     assert not unexpected
 
 
-@pytest.mark.parametrize("make", [
-    lambda: ProductEnv(toytext_env("FrozenLake8x8-v1"), TASK),
-    lambda: ProductEnv("gym:FrozenLake8x8-v1", TASK, observation="index"),
-    lambda: ProductEnv(toytext_env("FrozenLake8x8-v1"), TASK, reward="zeta-reach"),
-    lambda: ProductEnv(toytext_env("FrozenLake8x8-v1"), TASK, reward="kc"),
-    lambda: ProductEnv(toytext_env("CliffWalking-v1"), "F goal & G !cliff",
-                       max_steps=toytext.horizon(toytext.make_env("CliffWalking-v1"))),
-    lambda: ProductEnv(gymnasium.make("CartPole-v1"), "G !down", _down, ["down"]),
-    lambda: ProductEnv(gymnasium.make("Pendulum-v1"), "G F up", _up, ["up"]),
-], ids=["frozenlake8x8", "index", "zeta-reach", "kc", "cliffwalking", "cartpole-box",
-        "pendulum-box-actions"])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: ProductEnv(toytext_env("FrozenLake8x8-v1"), TASK),
+        lambda: ProductEnv("gym:FrozenLake8x8-v1", TASK, observation="index"),
+        lambda: ProductEnv(toytext_env("FrozenLake8x8-v1"), TASK, reward="zeta-reach"),
+        lambda: ProductEnv(toytext_env("FrozenLake8x8-v1"), TASK, reward="kc"),
+        lambda: ProductEnv(
+            toytext_env("CliffWalking-v1"),
+            "F goal & G !cliff",
+            max_steps=toytext.horizon(toytext.make_env("CliffWalking-v1")),
+        ),
+        lambda: ProductEnv(gymnasium.make("CartPole-v1"), "G !down", _down, ["down"]),
+        lambda: ProductEnv(gymnasium.make("Pendulum-v1"), "G F up", _up, ["up"]),
+    ],
+    ids=[
+        "frozenlake8x8",
+        "index",
+        "zeta-reach",
+        "kc",
+        "cliffwalking",
+        "cartpole-box",
+        "pendulum-box-actions",
+    ],
+)
 def test_check_env_passes_by_default(make):
     _check(make())
 
@@ -70,9 +87,14 @@ def test_spaces():
     aut = env.automaton
     assert env.propositions == aut.aps == ("goal", "hole")
     assert env.num_q == aut.num_states == 3 and env.sink == 3
-    assert env.observation_space == gymnasium.spaces.Dict({
-        "env": gymnasium.spaces.Discrete(64), "label": gymnasium.spaces.Discrete(4),
-        "q": gymnasium.spaces.Discrete(4), "frontier": gymnasium.spaces.Discrete(2)})
+    assert env.observation_space == gymnasium.spaces.Dict(
+        {
+            "env": gymnasium.spaces.Discrete(64),
+            "label": gymnasium.spaces.Discrete(4),
+            "q": gymnasium.spaces.Discrete(4),
+            "frontier": gymnasium.spaces.Discrete(2),
+        }
+    )
     # Four moves plus the most jumps of any automaton state (state 0 has one).
     assert [len(aut.jumps(q)) for q in range(3)] == [1, 0, 0]
     assert env.action_space == gymnasium.spaces.Discrete(5)
@@ -97,20 +119,33 @@ def test_scripted_episode_to_the_goal():
     for a in TO_GOAL + [LEFT, LEFT, LEFT]:
         obs, r, term, trunc, info = env.step(a)
         assert not term and not trunc
-        stream.append((obs["env"], obs["label"], obs["q"], obs["frontier"], r,
-                       info["discount"], info["accepting"]))
+        stream.append(
+            (
+                obs["env"],
+                obs["label"],
+                obs["q"],
+                obs["frontier"],
+                r,
+                info["discount"],
+                info["accepting"],
+            )
+        )
     acc_r, acc_g, g = 1 - PAPER_R_F, PAPER_R_F, PAPER_GAMMA_F
     goal = 0b01  # bit 0: goal, bit 1: hole
     assert stream == [
-        (4, 0, 0, 1, 0.0, g, False), (8, 0, 0, 1, 0.0, g, False),
-        (9, 0, 0, 1, 0.0, g, False), (10, 0, 0, 1, 0.0, g, False),
+        (4, 0, 0, 1, 0.0, g, False),
+        (8, 0, 0, 1, 0.0, g, False),
+        (9, 0, 0, 1, 0.0, g, False),
+        (10, 0, 0, 1, 0.0, g, False),
         (14, 0, 0, 1, 0.0, g, False),
         # Entering the goal reads the label of cell 14 (frozen): q stays 0.
         (15, goal, 0, 1, 0.0, g, False),
         # The goal is absorbing (the environment would have ended the episode): the
         # next step reads "goal" (0 -> 1, no mark), every later one is accepting.
         (15, goal, 1, 1, 0.0, g, False),
-        (15, goal, 1, 1, acc_r, acc_g, True), (15, goal, 1, 1, acc_r, acc_g, True)]
+        (15, goal, 1, 1, acc_r, acc_g, True),
+        (15, goal, 1, 1, acc_r, acc_g, True),
+    ]
     # The environment's own reward is kept aside.
     assert info["env_reward"] == 0.0 and info["absorbed"]
     # q = 1 has no jumps: only the four moves are valid.
@@ -152,11 +187,15 @@ def _mask_to_frontier(T: int, K: int) -> frozenset[int]:
     return frozenset(k for k in range(K) if T >> k & 1)
 
 
-@pytest.mark.parametrize("env_id,task,episodes,accepts", [
-    ("FrozenLake-v1", TASK, 400, True), ("FrozenLake8x8-v1", TASK, 30, False),
-    ("FrozenLake8x8-v1", "G F goal | G !hole", 30, True)])
-def test_stream_matches_the_exact_product_on_slippery_frozenlake(env_id, task, episodes,
-                                                                 accepts):
+@pytest.mark.parametrize(
+    "env_id,task,episodes,accepts",
+    [
+        ("FrozenLake-v1", TASK, 400, True),
+        ("FrozenLake8x8-v1", TASK, 30, False),
+        ("FrozenLake8x8-v1", "G F goal | G !hole", 30, True),
+    ],
+)
+def test_stream_matches_the_exact_product_on_slippery_frozenlake(env_id, task, episodes, accepts):
     # Random episodes on the slippery maps: every step's reward, discount, accepting flag
     # and successor are those of the exact EP-MDP of the same map (ltlrl.product, built
     # from the environment's own transition table) at the same product state.
@@ -172,8 +211,9 @@ def test_stream_matches_the_exact_product_on_slippery_frozenlake(env_id, task, e
             index[(s, label, q, T)] = x
 
     def product_state(obs, info):
-        return index[(str(obs["env"]), info["label"], obs["q"],
-                      _mask_to_frontier(obs["frontier"], K))]
+        return index[
+            (str(obs["env"]), info["label"], obs["q"], _mask_to_frontier(obs["frontier"], K))
+        ]
 
     rng = np.random.default_rng(0)
     steps = accepting = 0
@@ -190,7 +230,7 @@ def test_stream_matches_the_exact_product_on_slippery_frozenlake(env_id, task, e
             c = int(p.choice_ptr[x]) + a
             assert (r, info["discount"]) == (reward[c], discount[c])
             assert info["accepting"] == p.choice_accepting[c]
-            succ = p.trans_next[p.trans_ptr[c]:p.trans_ptr[c + 1]]
+            succ = p.trans_next[p.trans_ptr[c] : p.trans_ptr[c + 1]]
             x = p.sink if term else product_state(obs, info)
             assert x in succ
             steps += 1
@@ -308,7 +348,7 @@ def test_invalid_actions():
     for a in TO_GOAL + [LEFT]:
         wrap.step(a)
     wrap.step(UP)  # the absorbed goal: the environment stays put
-    obs, r, *_ , info = wrap.step(4)
+    obs, r, *_, info = wrap.step(4)
     assert obs["q"] == 1 and info["accepting"]
     with pytest.raises(InvalidActionError):
         wrap.step(5)  # outside the space: refused even when wrapping
@@ -333,12 +373,14 @@ def test_bad_input_one_clear_error_each():
         ProductEnv(gymnasium.make("CartPole-v1"), "G !down")
     # No TimeLimit and no max_steps: episodes that might never end.
     with pytest.raises(TaskError, match="might never end"):
-        ProductEnv(gymnasium.make("CliffWalking-v1"), "F goal & G !cliff",
-                   toytext_labeler(gymnasium.make("CliffWalking-v1")))
+        ProductEnv(
+            gymnasium.make("CliffWalking-v1"),
+            "F goal & G !cliff",
+            toytext_labeler(gymnasium.make("CliffWalking-v1")),
+        )
     # A continuous observation for a tabular index.
     with pytest.raises(SpaceError, match="needs a Discrete observation space"):
-        ProductEnv(gymnasium.make("CartPole-v1"), "G !down", _down, ["down"],
-                   observation="index")
+        ProductEnv(gymnasium.make("CartPole-v1"), "G !down", _down, ["down"], observation="index")
     # ε-jumps need Discrete actions.
     with pytest.raises(SpaceError, match="need a Discrete action space"):
         ProductEnv(gymnasium.make("Pendulum-v1"), "F G up", _up, ["up"])

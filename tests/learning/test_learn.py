@@ -66,8 +66,7 @@ def test_case1_from_the_start_reaches_probability_one(case1):
     r = learn_paper(case1, episodes=3000, seed=0, target=1.0, tolerance=0, **ROBUST)
     assert r.stop_reason == "verified"
     assert r.policy_probability == pytest.approx(1.0, abs=1e-9)
-    assert policy_probability_product(r.product, r.product_policy) == pytest.approx(1.0,
-                                                                                    abs=1e-9)
+    assert policy_probability_product(r.product, r.product_policy) == pytest.approx(1.0, abs=1e-9)
 
 
 def test_case1_from_r1c2_reaches_0_89(case1):
@@ -90,8 +89,16 @@ def test_same_seed_same_q_other_seed_other_q(case1):
 
 def _same(a, b):
     sa, sb = a.state, b.state
-    for name in ("q", "counts", "init_count", "rng", "progress", "check_episode",
-                 "check_steps", "check_probability"):
+    for name in (
+        "q",
+        "counts",
+        "init_count",
+        "rng",
+        "progress",
+        "check_episode",
+        "check_steps",
+        "check_probability",
+    ):
         assert np.array_equal(getattr(sa, name), getattr(sb, name)), name
     for name in ("value", "reward", "accepting", "steps"):
         assert np.array_equal(sa.curve(name), sb.curve(name)), name
@@ -206,10 +213,12 @@ def test_bad_arguments(case1):
 
 def test_best_policy_is_the_best_checkpoint(case1):
     r = learn_paper(case1, episodes=400, check_every=20, seed=1, tolerance=0)
-    assert r.best_probability == pytest.approx(max(r.check_probability.max(),
-                                                   r.policy_probability), abs=0)
+    assert r.best_probability == pytest.approx(
+        max(r.check_probability.max(), r.policy_probability), abs=0
+    )
     assert policy_probability_product(r.product, r.best_product_policy) == pytest.approx(
-        r.best_probability, abs=1e-12)
+        r.best_probability, abs=1e-12
+    )
     i = int(np.argmax(r.check_probability))
     assert r.best_episode == r.check_episode[i]
 
@@ -222,8 +231,9 @@ def test_recipes_run(example1, name):
         assert r.stop_reason == "verified"
 
 
-@pytest.mark.parametrize("name", ["example1.json", "case1.toml", "case2.toml", "case3.toml",
-                                  "office.json"])
+@pytest.mark.parametrize(
+    "name", ["example1.json", "case1.toml", "case2.toml", "case3.toml", "office.json"]
+)
 @pytest.mark.parametrize("recipe", ["robust", None])
 def test_defaults_reach_one_percent_of_pmax_on_every_bundled_example(name, recipe):
     """The robust Q-learner stops verified within 1 % of Pmax; the default (model-based)
@@ -234,7 +244,8 @@ def test_defaults_reach_one_percent_of_pmax_on_every_bundled_example(name, recip
     assert r.stop_reason == ("verified" if recipe else "converged")
     assert r.policy_probability >= 0.99 * r.pmax - 1e-9
     assert policy_probability_product(r.product, r.product_policy) == pytest.approx(
-        r.policy_probability, abs=1e-12)
+        r.policy_probability, abs=1e-12
+    )
 
 
 def test_default_discounting_is_maximum_probability_on_case3():
@@ -263,28 +274,47 @@ def test_zeta_reach_with_zeta_zero_ends_every_episode_at_its_first_acceptance(ex
 
 def test_k_counter_rewards_grow_with_the_episodes_acceptances(example1):
     U, K = 0.1, 3
-    r = learn(example1, recipe="kc", kc_u=U, kc_k=K, counterfactual=False, episodes=20,
-              steps=40, reset_on_accept=False, verify=False)
+    r = learn(
+        example1,
+        recipe="kc",
+        kc_u=U,
+        kc_k=K,
+        counterfactual=False,
+        episodes=20,
+        steps=40,
+        reset_on_accept=False,
+        verify=False,
+    )
     for n, got in zip(r.curve_accepting, r.curve_reward):
         expect = sum(U * (min(k, K) + 1) / (K + 1) for k in range(int(n)))
         assert got == pytest.approx(expect, rel=1e-12)
 
 
 def test_reset_on_accept_counts_tau_from_the_last_acceptance_up_to_the_cap(example1):
-    r = learn(example1, recipe="robust", steps=5, reset_on_accept=True, max_steps_factor=4,
-              episodes=30, verify=False, target=None)
+    r = learn(
+        example1,
+        recipe="robust",
+        steps=5,
+        reset_on_accept=True,
+        max_steps_factor=4,
+        episodes=30,
+        verify=False,
+        target=None,
+    )
     assert r.curve_steps.max() > 5 and r.curve_steps.max() <= 20
 
 
 def test_model_free_run_reads_nothing_of_the_model_and_settles(case1):
-    r = learn_paper(case1, episodes=20_000, check_every=50, settle=5, verify=False, seed=1,
-                    tolerance=0)
+    r = learn_paper(
+        case1, episodes=20_000, check_every=50, settle=5, verify=False, seed=1, tolerance=0
+    )
     assert r.stop_reason == "settled" and r.episodes < 20_000
     assert r.pmax is None and r.policy_probability is None and r.product is None
     assert r.state.settled_checks == 5 and len(r.check_probability) == 0
     # Resuming a settled run stops at once; the state survives a file round trip.
-    again = learn_paper(case1, episodes=100, check_every=50, settle=5, verify=False,
-                        tolerance=0, resume=r)
+    again = learn_paper(
+        case1, episodes=100, check_every=50, settle=5, verify=False, tolerance=0, resume=r
+    )
     assert again.stop_reason == "settled" and again.episodes_run == 0
 
 

@@ -28,8 +28,10 @@ def _learn(model, **kw):
 def _exact(model, result):
     """(exact probability of the result's policy, Pmax) on the true model."""
     product = build_product(model, result.spec.automaton, frontier=result.spec.frontier)
-    return (policy_probability_of_rows(result.spec, product, result.policy),
-            max_probability_product(product).pmax)
+    return (
+        policy_probability_of_rows(result.spec, product, result.policy),
+        max_probability_product(product).pmax,
+    )
 
 
 def _same_state(a: LearningState, b: LearningState) -> None:
@@ -56,9 +58,22 @@ def case2():
 def test_recipe_is_the_model_based_settings():
     r = RECIPES["model-based"]
     assert isinstance(r, ModelBased)
-    assert (r.m, r.m2, r.p_min, r.delta, r.gap, r.cert_rounds, r.escalate, r.top_up, r.xcap,
-            r.sweep_gap, r.gamma_x, r.max_rounds, r.steps, r.step_budget) == (
-        200, None, 0.01, 0.05, None, 4, True, "choices", 1, 1.0, 0.95, 20, None, None)
+    assert (
+        r.m,
+        r.m2,
+        r.p_min,
+        r.delta,
+        r.gap,
+        r.cert_rounds,
+        r.escalate,
+        r.top_up,
+        r.xcap,
+        r.sweep_gap,
+        r.gamma_x,
+        r.max_rounds,
+        r.steps,
+        r.step_budget,
+    ) == (200, None, 0.01, 0.05, None, 4, True, "choices", 1, 1.0, 0.95, 20, None, None)
     assert r.budget(10, 5) == 5_000_000
     assert r.budget(10_000, 2_000) == 2 * r.top_up_samples(10_000, 2_000) * 10_000
     assert r.target is None and r.check_every == 0
@@ -68,16 +83,16 @@ def test_recipe_is_the_model_based_settings():
     m2 = r.top_up_samples(100, 50)
     assert r.cert_levels(m2) == (200, m2)  # no certificate rounds
     share = r.delta / (2 * 100 * 2) / 2
-    assert min(100, 50) * 0.99 ** m2 <= share < min(100, 50) * 0.99 ** (m2 - 1)
+    assert min(100, 50) * 0.99**m2 <= share < min(100, 50) * 0.99 ** (m2 - 1)
     tight = RECIPES["model-based-tight"]
     assert (tight.top_up, tight.gap) == ("states", 0.01)
     m2 = tight.top_up_samples(100, 50)
     assert tight.cert_levels(m2) == (200, m2, 2 * m2, 4 * m2, 8 * m2)
     share = r.delta / (2 * 100 * 5) / 2
-    assert min(100, 50) * 0.99 ** m2 <= share < min(100, 50) * 0.99 ** (m2 - 1)
+    assert min(100, 50) * 0.99**m2 <= share < min(100, 50) * 0.99 ** (m2 - 1)
     # Labels: one support threshold per state, whatever the count (certificate step 2).
     n = r.label_samples(50, 8)
-    assert min(100, 8) * 0.99 ** n <= r.delta / (2 * 50) / 2 < min(100, 8) * 0.99 ** (n - 1)
+    assert min(100, 8) * 0.99**n <= r.delta / (2 * 50) / 2 < min(100, 8) * 0.99 ** (n - 1)
 
 
 @pytest.mark.parametrize("name", BUNDLED)
@@ -90,8 +105,9 @@ def test_reaches_pmax_on_every_bundled_example_without_verification(name):
     assert pmax == pytest.approx(1.0, abs=1e-9)
     assert p >= 0.99 * pmax
     assert r.state.extra["phase"][PH_ROUNDS] >= 1
-    assert r.steps <= (RECIPES["model-based"].budget(model.num_choices, model.num_states)
-                       + model.horizon)
+    assert r.steps <= (
+        RECIPES["model-based"].budget(model.num_choices, model.num_states) + model.horizon
+    )
 
 
 @pytest.mark.parametrize("name", ["example1.json", "case1.toml"])
@@ -121,8 +137,13 @@ def test_resume_equals_uninterrupted(case2, tmp_path, split):
     path = part.state.save(tmp_path / "state")
     # The part's own budget is spent: give the rest of the full run's (a resume without
     # episodes= would only finish the part's budget).
-    rest = ltlrl.learn(case2, recipe="model-based", verify=False, resume=path,
-                       episodes=RECIPES["model-based"].episodes - split)
+    rest = ltlrl.learn(
+        case2,
+        recipe="model-based",
+        verify=False,
+        resume=path,
+        episodes=RECIPES["model-based"].episodes - split,
+    )
     assert rest.stop_reason == "converged" and rest.episodes == full.episodes
     assert np.array_equal(rest.policy, full.policy)
     assert rest.value == full.value
@@ -192,8 +213,22 @@ def test_with_verification_reports_the_exact_probability(case2):
 def test_cli_learn_and_check(tmp_path, capsys):
     out = tmp_path / "run"
     ex = str(EXAMPLES / "case2.toml")
-    assert main(["learn", ex, "--recipe", "model-based", "--no-verify", "--json", "--quiet",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "learn",
+                ex,
+                "--recipe",
+                "model-based",
+                "--no-verify",
+                "--json",
+                "--quiet",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     data = json.loads(capsys.readouterr().out)
     assert data["learner"] == "model-based" and data["recipe"] == "model-based"
     assert data["stop_reason"] == "converged" and data["policy_probability"] is None
@@ -201,17 +236,19 @@ def test_cli_learn_and_check(tmp_path, capsys):
     check = json.loads(capsys.readouterr().out)
     assert check["policy_probability"] >= 0.99 * check["pmax"]
     # --learner model-based is the same recipe.
-    assert main(["learn", ex, "--learner", "model-based", "--no-verify", "--json",
-                 "--quiet"]) == 0
+    assert main(["learn", ex, "--learner", "model-based", "--no-verify", "--json", "--quiet"]) == 0
     again = json.loads(capsys.readouterr().out)
     assert again["recipe"] == "model-based" and again["steps"] == data["steps"]
 
 
-@pytest.mark.parametrize("argv,match", [
-    (["--recipe", "robust", "--m2", "300"], "--m2 does not apply to recipe robust"),
-    (["--recipe", "model-based", "--r-f", "0.9"], "--r-f does not apply to recipe model"),
-    (["--recipe", "paper", "--learner", "model-based"], "not a recipe of the model-based"),
-])
+@pytest.mark.parametrize(
+    "argv,match",
+    [
+        (["--recipe", "robust", "--m2", "300"], "--m2 does not apply to recipe robust"),
+        (["--recipe", "model-based", "--r-f", "0.9"], "--r-f does not apply to recipe model"),
+        (["--recipe", "paper", "--learner", "model-based"], "not a recipe of the model-based"),
+    ],
+)
 def test_cli_flags_of_another_learner_are_usage_errors(argv, match, capsys):
     assert main(["learn", str(EXAMPLES / "case2.toml"), "--quiet", *argv]) == 2
     err = capsys.readouterr().err

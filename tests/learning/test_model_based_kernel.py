@@ -31,8 +31,7 @@ def _tables(choice_ptr, outcomes, N, mreq):
         for j, (t, n) in enumerate(outs):
             out_s[c, j], out_n[c, j] = t, n
         n_out[c] = len(outs)
-    return (np.asarray(N, dtype=np.int64), np.asarray(mreq, dtype=np.int64), out_s,
-            out_n, n_out)
+    return (np.asarray(N, dtype=np.int64), np.asarray(mreq, dtype=np.int64), out_s, out_n, n_out)
 
 
 # A chain 0 -> 1 -> 2 -> 3 (one choice each, all known) and a branch 1 -> 4 where state
@@ -62,9 +61,9 @@ def test_sweeps_converge_to_the_discounted_distance_to_the_unknown():
     for i in range(2000):
         if explore_sweep(X, V, CHAIN_PTR, N, mreq, out_s, out_n, n_out, g, i % 2) < 1e-14:
             break
-    assert X[5] == 1.0                      # unknown
-    assert X[2] == pytest.approx(g)         # 1 -> 4, whose choice is unknown
-    assert X[0] == pytest.approx(g * g)     # 0 -> 1
+    assert X[5] == 1.0  # unknown
+    assert X[2] == pytest.approx(g)  # 1 -> 4, whose choice is unknown
+    assert X[0] == pytest.approx(g * g)  # 0 -> 1
     assert X[3] == pytest.approx(0.0, abs=1e-9) and X[1] == pytest.approx(0.0, abs=1e-9)
     assert np.array_equal(V, state_values(X, CHAIN_PTR))
 
@@ -83,7 +82,7 @@ def test_exploration_ends_exactly_when_nothing_unknown_is_reachable(name):
         for c in model.choices(s):
             assert N[c] >= x["mreq"][c]
             true_next = set(model.successors(c)[0].tolist())
-            for t in x["out_s"][c, :x["n_out"][c]].tolist():
+            for t in x["out_s"][c, : x["n_out"][c]].tolist():
                 assert t in true_next
                 if t not in seen:
                     seen.add(t)
@@ -114,18 +113,27 @@ def _reference_estimate(spec, N, out_s, out_l, out_n, n_out, init_count):
             if not succ or N[c] == 0:
                 succ = {s: 1}
             total = sum(succ.values())
-            per_state.append((int(spec.choice_action[c]),
-                              {t: n / total for t, n in succ.items()}))
+            per_state.append((int(spec.choice_action[c]), {t: n / total for t, n in succ.items()}))
         choices.append(per_state)
     labels = []
     for s in range(spec.num_states):
         total = int(lab[s].sum())
-        labels.append({int(spec.labels[0]): 1.0} if total == 0 else
-                      {int(spec.labels[i]): int(lab[s, i]) / total
-                       for i in np.nonzero(lab[s])[0]})
+        labels.append(
+            {int(spec.labels[0]): 1.0}
+            if total == 0
+            else {int(spec.labels[i]): int(lab[s, i]) / total for i in np.nonzero(lab[s])[0]}
+        )
     init = None if spec.initial_label < 0 else int(spec.labels[spec.initial_label])
-    return build_plmdp(spec.state_names, spec.action_names, spec.initial_state, choices,
-                       spec.props, labels, initial_label=init, name="estimate")
+    return build_plmdp(
+        spec.state_names,
+        spec.action_names,
+        spec.initial_state,
+        choices,
+        spec.props,
+        labels,
+        initial_label=init,
+        name="estimate",
+    )
 
 
 @pytest.mark.parametrize("episodes", [3, 40, None])
@@ -134,12 +142,30 @@ def test_estimate_equals_the_plain_construction(episodes):
     budget = {} if episodes is None else {"episodes": episodes}
     r = ltlrl.learn(model, recipe="model-based", verify=False, seed=1, **budget)
     x = r.state.extra
-    args = (r.spec, r.state.counts, x["out_s"], x["out_l"], x["out_n"], x["n_out"],
-            r.state.init_count)
+    args = (
+        r.spec,
+        r.state.counts,
+        x["out_s"],
+        x["out_l"],
+        x["out_n"],
+        x["n_out"],
+        r.state.init_count,
+    )
     got, want = estimate_model(*args), _reference_estimate(*args)
     got.validate()
-    for f in ("choice_ptr", "choice_action", "trans_ptr", "trans_next", "trans_prob",
-              "label_ptr", "label_set", "label_prob"):
+    for f in (
+        "choice_ptr",
+        "choice_action",
+        "trans_ptr",
+        "trans_next",
+        "trans_prob",
+        "label_ptr",
+        "label_set",
+        "label_prob",
+    ):
         assert np.array_equal(getattr(got, f), getattr(want, f)), f
-    assert (got.initial, got.initial_label, got.props) == (want.initial, want.initial_label,
-                                                           want.props)
+    assert (got.initial, got.initial_label, got.props) == (
+        want.initial,
+        want.initial_label,
+        want.props,
+    )

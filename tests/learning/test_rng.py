@@ -22,8 +22,10 @@ def _splitmix(seed):
 
 def _xoshiro(s):
     """Reference xoshiro256** on Python ints."""
+
     def rotl(x, k):
         return ((x << k) | (x >> (64 - k))) & M
+
     while True:
         result = (rotl((s[1] * 5) & M, 7) * 9) & M
         t = (s[1] << 17) & M

@@ -44,8 +44,15 @@ def test_alpha_values_and_names():
         as_alpha("power")
 
 
-@pytest.mark.parametrize("alpha", [Alpha.inverse_count(), Alpha.constant(0.3),
-                                   Alpha.power(0.6), Alpha.exponential(0.5, 0.8, 0.2)])
+@pytest.mark.parametrize(
+    "alpha",
+    [
+        Alpha.inverse_count(),
+        Alpha.constant(0.3),
+        Alpha.power(0.6),
+        Alpha.exponential(0.5, 0.8, 0.2),
+    ],
+)
 def test_kernel_applies_the_update_rule(alpha):
     """One state, one action, every step accepting: Q_n = Q + α_n (0.01 + 0.99 Q - Q)."""
     r = learn_paper(loop(), episodes=5, alpha=alpha, tolerance=0, verify=False)
@@ -85,8 +92,11 @@ def test_convergence_stop():
     |U_e - U_j| < 1e-3 · U_e for the 5 previous episodes."""
     r = learn_paper(loop(), episodes=1000, alpha=1.0, tolerance=1e-3, window=5)
     u = 1 - 0.99 ** (10 * np.arange(1, 1001))
-    first = next(e for e in range(6, 1001)
-                 if all(abs(u[e - 1] - u[j]) < 1e-3 * u[e - 1] for j in range(e - 6, e - 1)))
+    first = next(
+        e
+        for e in range(6, 1001)
+        if all(abs(u[e - 1] - u[j]) < 1e-3 * u[e - 1] for j in range(e - 6, e - 1))
+    )
     assert first == 65
     assert r.stop_reason == "converged" and r.episodes == first
     assert r.curve_value == pytest.approx(u[:first], rel=1e-9)

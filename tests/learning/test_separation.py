@@ -11,14 +11,23 @@ import ltlrl.learning as learning
 PACKAGE = Path(learning.__file__).resolve().parent
 SIMULATOR = PACKAGE / "simulator.py"
 LEARNER = sorted(p for p in PACKAGE.glob("*.py") if p != SIMULATOR)
-FORBIDDEN = ("trans_prob", "label_prob", "_alias_tables", "_draw", "_pack_rows", "cut",
-             "alias")
+FORBIDDEN = ("trans_prob", "label_prob", "_alias_tables", "_draw", "_pack_rows", "cut", "alias")
 
 
 def test_learner_modules_exist():
     names = {p.name for p in LEARNER}
-    assert {"kernel.py", "spec.py", "api.py", "state.py", "schedules.py", "rng.py",
-            "loop.py", "qlearning.py", "settings.py", "run_dir.py"} <= names
+    assert {
+        "kernel.py",
+        "spec.py",
+        "api.py",
+        "state.py",
+        "schedules.py",
+        "rng.py",
+        "loop.py",
+        "qlearning.py",
+        "settings.py",
+        "run_dir.py",
+    } <= names
 
 
 def test_learning_never_imports_the_analysis():
@@ -51,8 +60,12 @@ def test_kernel_treats_the_simulator_as_opaque():
     for node in ast.walk(tree):
         if isinstance(node, ast.Name) and node.id == "sim":
             uses.append(node)
-    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)
-             and any(isinstance(a, ast.Name) and a.id == "sim" for a in n.args)]
+    calls = [
+        n
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call)
+        and any(isinstance(a, ast.Name) and a.id == "sim" for a in n.args)
+    ]
     assert {c.func.id for c in calls} == {"sample_reset", "sample_step"}
     # Every use of `sim` is as the first argument of one of those calls.
     assert len(uses) == len(calls)

@@ -37,7 +37,7 @@ def test_automaton_steps_match_the_product(built):
             continue
         s, q, T = int(p.state_s[x]), int(p.state_q[x]), int(p.state_T[x])
         li = spec.label_index(int(p.state_label[x]))
-        succ = p.trans_next[p.trans_ptr[c]:p.trans_ptr[c + 1]]
+        succ = p.trans_next[p.trans_ptr[c] : p.trans_ptr[c + 1]]
         if p.choice_action[c] == EPSILON:
             k = c - p.choice_ptr[x] - spec.num_actions(s, q)[0]
             nqt = int(spec.embedded.qt_jump[spec.embedded.qt_jump_ptr[q * NT + T] + k])
@@ -88,8 +88,9 @@ def test_product_keys_and_choices_are_the_learners_rows(built):
             else:
                 assert p.choice_action[c] == EPSILON
                 assert p.choice_jump[c] == spec.jump_to[spec.jump_ptr[qx] + u - nA]
-    assert np.array_equal(spec.product_policy(p, np.zeros(spec.num_keys, dtype=np.int64)),
-                          p.choice_ptr[:-1])
+    assert np.array_equal(
+        spec.product_policy(p, np.zeros(spec.num_keys, dtype=np.int64)), p.choice_ptr[:-1]
+    )
     last = spec.row_widths() - 1
     assert np.array_equal(spec.product_policy(p, last)[real], p.choice_ptr[1:][real] - 1)
 

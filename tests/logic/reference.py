@@ -56,8 +56,9 @@ def apply_op(kind: str, vals: list[list[bool]], nxt: list[int], i: int) -> bool:
     if kind == fm.RELEASE:  # for every k: b at path[k], or a at some earlier j < k
         return all(b[path[k]] or any(a[p] for p in path[:k]) for k in range(len(path)))
     if kind == fm.STRONG_RELEASE:  # some k with a and b at path[k] and b before it
-        return any(a[path[k]] and b[path[k]] and all(b[p] for p in path[:k])
-                   for k in range(len(path)))
+        return any(
+            a[path[k]] and b[path[k]] and all(b[p] for p in path[:k]) for k in range(len(path))
+        )
     raise ValueError(kind)
 
 

@@ -43,6 +43,7 @@ SRC = Path(__file__).resolve().parents[2] / "src"
 
 # --- hash-consing -------------------------------------------------------------------
 
+
 def test_structurally_equal_formulas_are_identical():
     assert ap("a") is a
     assert And(a, b) is And(b, a)
@@ -104,6 +105,7 @@ def test_accessors_and_helpers():
 
 # --- pickling -----------------------------------------------------------------------
 
+
 @settings(max_examples=100, deadline=None)
 @given(formulas(ALL_ATOMS))
 def test_pickle_and_copy_return_the_identical_object(f):
@@ -124,7 +126,10 @@ def test_pickle_in_a_fresh_process_rebuilds_the_interned_value():
         "print(fs[0])\n"
     )
     out = subprocess.run(
-        [sys.executable, "-c", code], input=data, capture_output=True, check=True,
+        [sys.executable, "-c", code],
+        input=data,
+        capture_output=True,
+        check=True,
         env={**os.environ, "PYTHONPATH": str(SRC)},
     )
     assert out.stdout.decode().strip() == str(f)
@@ -132,22 +137,60 @@ def test_pickle_in_a_fresh_process_rebuilds_the_interned_value():
 
 # --- smart constructors -------------------------------------------------------------
 
+
 @pytest.mark.parametrize(
     "built, expected",
     [
-        (Not(Not(a)), a), (Not(tt), ff), (Not(ff), tt),
-        (And(), tt), (Or(), ff), (And(a), a), (And(a, a), a),
-        (And(a, tt), a), (And(a, ff), ff), (Or(a, tt), tt), (Or(a, ff), a),
-        (And(a, Not(a)), ff), (Or(Not(b), b), tt),
-        (Implies(tt, a), a), (Implies(ff, a), tt), (Implies(a, tt), tt),
-        (Implies(a, a), tt), (Implies(a, ff), Not(a)),
-        (Equiv(a, a), tt), (Equiv(a, tt), a), (Equiv(ff, a), Not(a)),
-        (Xor(a, a), ff), (Xor(a, ff), a), (Xor(tt, a), Not(a)),
-        (X(tt), tt), (X(ff), ff), (F(F(a)), F(a)), (G(G(a)), G(a)), (F(tt), tt), (G(ff), ff),
-        (U(a, tt), tt), (U(a, ff), ff), (U(ff, b), b), (U(a, a), a), (U(tt, b), F(b)),
-        (R(a, tt), tt), (R(a, ff), ff), (R(tt, b), b), (R(a, a), a), (R(ff, b), G(b)),
-        (W(a, tt), tt), (W(tt, b), tt), (W(ff, b), b), (W(a, a), a), (W(a, ff), G(a)),
-        (M(ff, b), ff), (M(a, ff), ff), (M(tt, b), b), (M(a, a), a), (M(a, tt), F(a)),
+        (Not(Not(a)), a),
+        (Not(tt), ff),
+        (Not(ff), tt),
+        (And(), tt),
+        (Or(), ff),
+        (And(a), a),
+        (And(a, a), a),
+        (And(a, tt), a),
+        (And(a, ff), ff),
+        (Or(a, tt), tt),
+        (Or(a, ff), a),
+        (And(a, Not(a)), ff),
+        (Or(Not(b), b), tt),
+        (Implies(tt, a), a),
+        (Implies(ff, a), tt),
+        (Implies(a, tt), tt),
+        (Implies(a, a), tt),
+        (Implies(a, ff), Not(a)),
+        (Equiv(a, a), tt),
+        (Equiv(a, tt), a),
+        (Equiv(ff, a), Not(a)),
+        (Xor(a, a), ff),
+        (Xor(a, ff), a),
+        (Xor(tt, a), Not(a)),
+        (X(tt), tt),
+        (X(ff), ff),
+        (F(F(a)), F(a)),
+        (G(G(a)), G(a)),
+        (F(tt), tt),
+        (G(ff), ff),
+        (U(a, tt), tt),
+        (U(a, ff), ff),
+        (U(ff, b), b),
+        (U(a, a), a),
+        (U(tt, b), F(b)),
+        (R(a, tt), tt),
+        (R(a, ff), ff),
+        (R(tt, b), b),
+        (R(a, a), a),
+        (R(ff, b), G(b)),
+        (W(a, tt), tt),
+        (W(tt, b), tt),
+        (W(ff, b), b),
+        (W(a, a), a),
+        (W(a, ff), G(a)),
+        (M(ff, b), ff),
+        (M(a, ff), ff),
+        (M(tt, b), b),
+        (M(a, a), a),
+        (M(a, tt), F(a)),
     ],
 )
 def test_trivial_simplifications(built, expected):
@@ -176,9 +219,19 @@ def test_constructor_simplifications_are_sound(op, operands, lasso):
     operands = operands[:arity]
     built = op(*operands)
     kind = {
-        Not: fm.NOT, X: fm.NEXT, F: fm.FINALLY, G: fm.GLOBALLY, Implies: fm.IMPLIES,
-        Equiv: fm.EQUIV, Xor: fm.XOR, U: fm.UNTIL, R: fm.RELEASE, W: fm.WEAK_UNTIL,
-        M: fm.STRONG_RELEASE, And: fm.AND, Or: fm.OR,
+        Not: fm.NOT,
+        X: fm.NEXT,
+        F: fm.FINALLY,
+        G: fm.GLOBALLY,
+        Implies: fm.IMPLIES,
+        Equiv: fm.EQUIV,
+        Xor: fm.XOR,
+        U: fm.UNTIL,
+        R: fm.RELEASE,
+        W: fm.WEAK_UNTIL,
+        M: fm.STRONG_RELEASE,
+        And: fm.AND,
+        Or: fm.OR,
     }[op]
     vals = [evaluate_lasso(g, prefix, cycle) for g in operands]
     n = len(prefix) + len(cycle)
@@ -196,21 +249,42 @@ def test_atom_names_are_validated():
 
 # --- printing -----------------------------------------------------------------------
 
+
 @pytest.mark.parametrize(
     "f, text",
     [
-        (tt, "true"), (ff, "false"), (a, "a"),
-        (ap("x y"), '"x y"'), (ap("G"), '"G"'), (ap("Fa"), '"Fa"'), (ap("F1"), "F1"),
-        (ap("true"), '"true"'), (ap("U"), '"U"'), (ap("1"), '"1"'), (ap('q"\\'), r'"q\"\\"'),
-        (Not(a), "!a"), (Not(And(a, b)), "!(a & b)"), (Not(X(a)), "!X a"),
-        (G(F(a)), "G F a"), (X(ap("F1")), "X F1"), (F(U(a, b)), "F (a U b)"),
-        (And(b, a), "a & b"), (Or(a, And(b, c)), "a | b & c"), (And(a, Or(b, c)), "a & (b | c)"),
-        (U(a, U(b, c)), "a U b U c"), (U(U(a, b), c), "(a U b) U c"),
-        (R(a, U(b, c)), "a R (b U c)"), (U(Not(a), b), "!a U b"), (U(F(a), b), "F a U b"),
-        (Implies(a, Implies(b, c)), "a -> b -> c"), (Implies(Implies(a, b), c), "(a -> b) -> c"),
+        (tt, "true"),
+        (ff, "false"),
+        (a, "a"),
+        (ap("x y"), '"x y"'),
+        (ap("G"), '"G"'),
+        (ap("Fa"), '"Fa"'),
+        (ap("F1"), "F1"),
+        (ap("true"), '"true"'),
+        (ap("U"), '"U"'),
+        (ap("1"), '"1"'),
+        (ap('q"\\'), r'"q\"\\"'),
+        (Not(a), "!a"),
+        (Not(And(a, b)), "!(a & b)"),
+        (Not(X(a)), "!X a"),
+        (G(F(a)), "G F a"),
+        (X(ap("F1")), "X F1"),
+        (F(U(a, b)), "F (a U b)"),
+        (And(b, a), "a & b"),
+        (Or(a, And(b, c)), "a | b & c"),
+        (And(a, Or(b, c)), "a & (b | c)"),
+        (U(a, U(b, c)), "a U b U c"),
+        (U(U(a, b), c), "(a U b) U c"),
+        (R(a, U(b, c)), "a R (b U c)"),
+        (U(Not(a), b), "!a U b"),
+        (U(F(a), b), "F a U b"),
+        (Implies(a, Implies(b, c)), "a -> b -> c"),
+        (Implies(Implies(a, b), c), "(a -> b) -> c"),
         (Equiv(a, Implies(b, c)), "a <-> (b -> c)"),
-        (Xor(Xor(a, b), c), "a ^ b ^ c"), (Xor(a, Xor(b, c)), "a ^ (b ^ c)"),
-        (Or(Xor(a, b), c), "a ^ b | c"), (Xor(And(a, b), c), "a & b ^ c"),
+        (Xor(Xor(a, b), c), "a ^ b ^ c"),
+        (Xor(a, Xor(b, c)), "a ^ (b ^ c)"),
+        (Or(Xor(a, b), c), "a ^ b | c"),
+        (Xor(And(a, b), c), "a & b ^ c"),
         (G(Implies(ap("req"), F(ap("grant")))), "G (req -> F grant)"),
     ],
 )

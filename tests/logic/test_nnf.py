@@ -90,8 +90,15 @@ def test_nnf_shape(f):
     assert nnf(g) is g  # idempotent
     assert set(g.atoms()) <= set(f.atoms())
     # NNF only pushes negations down: no new temporal operators beyond duals.
-    temporal = {fm.NEXT, fm.FINALLY, fm.GLOBALLY, fm.UNTIL, fm.RELEASE,
-                fm.WEAK_UNTIL, fm.STRONG_RELEASE}
+    temporal = {
+        fm.NEXT,
+        fm.FINALLY,
+        fm.GLOBALLY,
+        fm.UNTIL,
+        fm.RELEASE,
+        fm.WEAK_UNTIL,
+        fm.STRONG_RELEASE,
+    }
     if not any(s.kind in temporal for s in f.subformulas()):
         assert not any(s.kind in temporal for s in g.subformulas())
 

@@ -149,26 +149,40 @@ def test_whitespace_is_insignificant():
 @pytest.mark.parametrize(
     "text, position, message",
     [
-        ("a &", 3,
-         "expected an atom, a constant, '(' or a prefix operator (! X F G), found end of input"),
+        (
+            "a &",
+            3,
+            "expected an atom, a constant, '(' or a prefix operator (! X F G), found end of input",
+        ),
         ("(a", 2, "expected ')' or a binary operator, found end of input"),
         ("a b", 2, "expected a binary operator or end of input, found 'b'"),
-        (")", 0,
-         "expected an atom, a constant, '(' or a prefix operator (! X F G), found ')'"),
-        ("a $ b", 2,
-         "unexpected character '$': expected an atom, a constant, an operator or a parenthesis"),
+        (")", 0, "expected an atom, a constant, '(' or a prefix operator (! X F G), found ')'"),
+        (
+            "a $ b",
+            2,
+            "unexpected character '$': expected an atom, a constant, an operator or a parenthesis",
+        ),
         ("", 0, "expected a formula, found end of input"),
         ("   ", 0, "expected a formula, found end of input"),
         ('"unterminated', 0, "unterminated quoted atom: expected a closing '\"'"),
         ('a & ""', 4, "empty quoted atom: expected a non-empty name"),
-        ("X", 1,
-         "expected an atom, a constant, '(' or a prefix operator (! X F G), found end of input"),
-        ("a U U b", 4,
-         "expected an atom, a constant, '(' or a prefix operator (! X F G), found 'U'"),
+        (
+            "X",
+            1,
+            "expected an atom, a constant, '(' or a prefix operator (! X F G), found end of input",
+        ),
+        (
+            "a U U b",
+            4,
+            "expected an atom, a constant, '(' or a prefix operator (! X F G), found 'U'",
+        ),
         ("(a))", 3, "expected a binary operator or end of input, found ')'"),
         ("(a b)", 3, "expected ')' or a binary operator, found 'b'"),
-        ("a & ()", 5,
-         "expected an atom, a constant, '(' or a prefix operator (! X F G), found ')'"),
+        (
+            "a & ()",
+            5,
+            "expected an atom, a constant, '(' or a prefix operator (! X F G), found ')'",
+        ),
     ],
 )
 def test_syntax_errors(text, position, message):

@@ -25,8 +25,9 @@ def label_dist(model: PLMDP, state: str) -> dict[frozenset[str], float]:
     return {model.label_names(int(m)): float(p) for m, p in zip(sets, probs)}
 
 
-def reference_motion(rows: int, cols: int, obstacles: set[tuple[int, int]], slip: float,
-                     r: int, c: int, action: str) -> dict[str, float]:
+def reference_motion(
+    rows: int, cols: int, obstacles: set[tuple[int, int]], slip: float, r: int, c: int, action: str
+) -> dict[str, float]:
     """The grid motion model written out cell by cell (independent of the loader)."""
     if action == "R":
         return {f"r{r}c{c}": 1.0}

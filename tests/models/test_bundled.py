@@ -31,8 +31,11 @@ def test_load_model_takes_a_bundled_name_from_any_directory(tmp_path, monkeypatc
     monkeypatch.chdir(tmp_path)
     model = ltlrl.load_model("case1")
     assert model.name == "case1" and model.num_states == 20 and model.task == "F G t & G !u"
-    with pytest.raises(ModelError, match=r"no such model file: nope \(bundled examples: "
-                                         r"case1, case2, case3, example1, office\)"):
+    with pytest.raises(
+        ModelError,
+        match=r"no such model file: nope \(bundled examples: "
+        r"case1, case2, case3, example1, office\)",
+    ):
         ltlrl.load_model("nope")
 
 
@@ -41,16 +44,24 @@ def installed(tmp_path_factory):
     """The package copied as an installation would hold it (the examples folder a real
     folder, nothing of the checkout around it), and an empty working directory."""
     base = tmp_path_factory.mktemp("site")
-    shutil.copytree(ROOT / "src" / "ltlrl", base / "site" / "ltlrl",
-                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(
+        ROOT / "src" / "ltlrl",
+        base / "site" / "ltlrl",
+        ignore=shutil.ignore_patterns("__pycache__"),
+    )
     (base / "empty").mkdir()
     return base
 
 
 def run_installed(installed, *argv):
-    return subprocess.run([sys.executable, "-m", "ltlrl", *argv], capture_output=True,
-                          text=True, cwd=installed / "empty",
-                          env={"PYTHONPATH": str(installed / "site")}, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "ltlrl", *argv],
+        capture_output=True,
+        text=True,
+        cwd=installed / "empty",
+        env={"PYTHONPATH": str(installed / "site")},
+        timeout=600,
+    )
 
 
 def test_every_verb_takes_a_bundled_example_outside_a_checkout(installed):
@@ -62,8 +73,19 @@ def test_every_verb_takes_a_bundled_example_outside_a_checkout(installed):
     proc = run_installed(installed, "check", "case1", "--json")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["pmax"] == pytest.approx(1.0)
-    proc = run_installed(installed, "learn", "example1", "--recipe", "paper", "--episodes",
-                         "50", "--out", "run", "--quiet", "--json")
+    proc = run_installed(
+        installed,
+        "learn",
+        "example1",
+        "--recipe",
+        "paper",
+        "--episodes",
+        "50",
+        "--out",
+        "run",
+        "--quiet",
+        "--json",
+    )
     assert proc.returncode == 0, proc.stderr
     proc = run_installed(installed, "check", "example1", "--policy", "run", "--json")
     assert proc.returncode == 0, proc.stderr
@@ -72,8 +94,7 @@ def test_every_verb_takes_a_bundled_example_outside_a_checkout(installed):
 
 def test_reproduce_works_outside_a_checkout(installed):
     """Before, reproduce looked for its models three folders above its own file."""
-    proc = run_installed(installed, "reproduce", "example1", "--out", "paper",
-                         "--episodes", "50")
+    proc = run_installed(installed, "reproduce", "example1", "--out", "paper", "--episodes", "50")
     assert proc.returncode == 0, proc.stderr
     report = (installed / "empty" / "paper" / "report.md").read_text()
     assert "Example 1" in report

@@ -34,10 +34,16 @@ def test_example_loads_and_validates(name):
     assert parse(m.task) == parse(next(x for x in ltl if x and not x.startswith("#")))
 
 
-@pytest.mark.parametrize("name, horizon, states, start",
-                         [("example1.json", 100, 3, "s0"), ("case1.toml", 100, 20, "r0c0"),
-                          ("case2.toml", 100, 25, "r4c0"), ("case3.toml", 800, 25, "r4c0"),
-                          ("office.json", 150, 10, "S0")])
+@pytest.mark.parametrize(
+    "name, horizon, states, start",
+    [
+        ("example1.json", 100, 3, "s0"),
+        ("case1.toml", 100, 20, "r0c0"),
+        ("case2.toml", 100, 25, "r4c0"),
+        ("case3.toml", 800, 25, "r4c0"),
+        ("office.json", 150, 10, "S0"),
+    ],
+)
 def test_example_sizes(name, horizon, states, start):
     m = load_model(EXAMPLES / name)
     assert m.horizon == horizon
@@ -128,13 +134,25 @@ def test_case1_reach_avoid_values_match_paper():
     assert S == 20
 
 
-CASE2 = {(4, 4): {fs("Base1"): 1.0}, (0, 4): {fs("Base2"): 1.0}, (0, 0): {fs("Base3"): 1.0},
-         (1, 3): {fs("Obs"): 0.9, E: 0.1}, (2, 0): {fs("Obs"): 0.2, E: 0.8},
-         (4, 3): {fs("Obs"): 0.1, E: 0.9}}
-CASE3 = {(4, 4): {fs("Base1"): 1.0}, (0, 4): {fs("Base2"): 1.0}, (0, 0): {fs("Base3"): 1.0},
-         (1, 2): {fs("Obs"): 0.1, E: 0.9}, (3, 0): {fs("Obs"): 0.9, E: 0.1},
-         (4, 2): {fs("Obs"): 0.2, E: 0.8}, (0, 2): {fs("Sply"): 0.5, E: 0.5},
-         (2, 0): {fs("Sply"): 0.2, E: 0.8}, (2, 4): {fs("Sply"): 0.8, E: 0.2}}
+CASE2 = {
+    (4, 4): {fs("Base1"): 1.0},
+    (0, 4): {fs("Base2"): 1.0},
+    (0, 0): {fs("Base3"): 1.0},
+    (1, 3): {fs("Obs"): 0.9, E: 0.1},
+    (2, 0): {fs("Obs"): 0.2, E: 0.8},
+    (4, 3): {fs("Obs"): 0.1, E: 0.9},
+}
+CASE3 = {
+    (4, 4): {fs("Base1"): 1.0},
+    (0, 4): {fs("Base2"): 1.0},
+    (0, 0): {fs("Base3"): 1.0},
+    (1, 2): {fs("Obs"): 0.1, E: 0.9},
+    (3, 0): {fs("Obs"): 0.9, E: 0.1},
+    (4, 2): {fs("Obs"): 0.2, E: 0.8},
+    (0, 2): {fs("Sply"): 0.5, E: 0.5},
+    (2, 0): {fs("Sply"): 0.2, E: 0.8},
+    (2, 4): {fs("Sply"): 0.8, E: 0.2},
+}
 
 
 @pytest.mark.parametrize("name, table", [("case2.toml", CASE2), ("case3.toml", CASE3)])

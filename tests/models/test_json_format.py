@@ -54,11 +54,21 @@ def test_base_model():
 
 
 def test_rows_are_summed_and_choices_follow_the_actions_list():
-    m = load_plmdp_json(variant(
-        actions=["z", "a", "m"],
-        transitions=[["s0", "m", "s1", 0.25], ["s0", "a", "s1", 1.0], ["s0", "m", "s0", 0.5],
-                     ["s0", "m", "s1", 0.25], ["s1", "m", "s1", 1.0], ["s1", "z", "s0", 0.0],
-                     ["s1", "z", "s1", 1.0], ["s0", "z", "s0", 1.0]]))
+    m = load_plmdp_json(
+        variant(
+            actions=["z", "a", "m"],
+            transitions=[
+                ["s0", "m", "s1", 0.25],
+                ["s0", "a", "s1", 1.0],
+                ["s0", "m", "s0", 0.5],
+                ["s0", "m", "s1", 0.25],
+                ["s1", "m", "s1", 1.0],
+                ["s1", "z", "s0", 0.0],
+                ["s1", "z", "s1", 1.0],
+                ["s0", "z", "s0", 1.0],
+            ],
+        )
+    )
     assert m.enabled_actions(0) == ["z", "a", "m"]
     assert m.enabled_actions(1) == ["z", "m"]
     assert successors(m, "s0", "m") == {"s0": 0.5, "s1": 0.5}
@@ -68,10 +78,18 @@ def test_rows_are_summed_and_choices_follow_the_actions_list():
 
 
 def test_labels_props_and_initial_label():
-    m = load_plmdp_json(variant(
-        labels={"s0": [[["q", "p"], 0.5], [["q"], 0.25], [["q"], 0.25]], "s1": [[["r"], 1]]},
-        props=["r", "q", "p", "unused"], initial_label=["p"], task="G F p", horizon=7,
-        name="m", description="text", assumptions=["one", "two"]))
+    m = load_plmdp_json(
+        variant(
+            labels={"s0": [[["q", "p"], 0.5], [["q"], 0.25], [["q"], 0.25]], "s1": [[["r"], 1]]},
+            props=["r", "q", "p", "unused"],
+            initial_label=["p"],
+            task="G F p",
+            horizon=7,
+            name="m",
+            description="text",
+            assumptions=["one", "two"],
+        )
+    )
     assert m.props == ("r", "q", "p", "unused")  # declared order is kept
     assert label_dist(m, "s0") == {fs("p", "q"): 0.5, fs("q"): 0.5}
     assert m.labels(0)[0].tolist() == [0b010, 0b110]  # sorted by bitmask
@@ -80,8 +98,9 @@ def test_labels_props_and_initial_label():
 
 
 def test_default_props_are_sorted_union():
-    m = load_plmdp_json(variant(labels={"s0": [[["z", "b"], 1]], "s1": [[["a"], 1]]},
-                                initial_label=["k"]))
+    m = load_plmdp_json(
+        variant(labels={"s0": [[["z", "b"], 1]], "s1": [[["a"], 1]]}, initial_label=["k"])
+    )
     assert m.props == ("a", "b", "k", "z")
 
 
@@ -103,20 +122,36 @@ def test_missing_file():
 def test_round_trip():
     m = load_plmdp_json(variant(props=["p", "q"], initial_label=[], task="F p", horizon=3))
     again = load_plmdp_json(json.dumps(plmdp_to_dict(m)))
-    for key in ("choice_ptr", "choice_action", "trans_ptr", "trans_next", "trans_prob",
-                "label_ptr", "label_set", "label_prob"):
+    for key in (
+        "choice_ptr",
+        "choice_action",
+        "trans_ptr",
+        "trans_next",
+        "trans_prob",
+        "label_ptr",
+        "label_set",
+        "label_prob",
+    ):
         assert np.array_equal(getattr(m, key), getattr(again, key)), key
-    assert (again.props, again.initial_label, again.task, again.horizon) == (("p", "q"), 0,
-                                                                             "F p", 3)
+    assert (again.props, again.initial_label, again.task, again.horizon) == (
+        ("p", "q"),
+        0,
+        "F p",
+        3,
+    )
 
 
 BAD_JSON = [
     ('{"format": ', r"^<string>: invalid JSON at line 1, column 12: Expecting value$"),
-    ('{\n  "format": "ltlrl-plmdp/1",\n  "states": [,]\n}',
-     r"^<string>: invalid JSON at line 3, column 14: Expecting value$"),
+    (
+        '{\n  "format": "ltlrl-plmdp/1",\n  "states": [,]\n}',
+        r"^<string>: invalid JSON at line 3, column 14: Expecting value$",
+    ),
     ("[1, 2]", r"^<string>: expected a JSON object at the top level$"),
-    (variant(format="ltlrl-plmdp/2"),
-     r"^<string>: format: expected 'ltlrl-plmdp/1', got \"ltlrl-plmdp/2\"$"),
+    (
+        variant(format="ltlrl-plmdp/2"),
+        r"^<string>: format: expected 'ltlrl-plmdp/1', got \"ltlrl-plmdp/2\"$",
+    ),
     (variant(format=DELETE), r"^<string>: missing key 'format'$"),
     (variant(states=DELETE), r"^<string>: missing key 'states'$"),
     (variant(actions=DELETE), r"^<string>: missing key 'actions'$"),
@@ -133,47 +168,83 @@ BAD_JSON = [
     (variant(initial="s9"), r"^<string>: initial: unknown state \"s9\"$"),
     (variant(initial=0), r"^<string>: initial: unknown state 0$"),
     (variant(transitions={}), r"^<string>: transitions: expected a list of "),
-    (variant(transitions=[["s0", "a", "s1", 1.0], ["s9", "b", "s0", 1.0]]),
-     r"^<string>: transitions\[1\]: unknown state \"s9\"$"),
-    (variant(transitions=[["s0", "a", "s1", 1.0], ["s1", "b", "s9", 1.0]]),
-     r"^<string>: transitions\[1\]: unknown state \"s9\"$"),
-    (variant(transitions=[["s0", "a", "s1", 1.0], ["s1", "c", "s0", 1.0]]),
-     r"^<string>: transitions\[1\]: unknown action \"c\"$"),
-    (variant(transitions=[["s0", "a", "s1"]]),
-     r"^<string>: transitions\[0\]: expected \[state, action, next_state, prob\], got "),
-    (variant(transitions=[["s0", "a", "s1", 1.5], ["s1", "b", "s0", 1.0]]),
-     r"^<string>: transitions\[0\]: probability 1.5 outside \[0, 1\]$"),
-    (variant(transitions=[["s0", "a", "s1", -0.5], ["s1", "b", "s0", 1.0]]),
-     r"^<string>: transitions\[0\]: probability -0.5 outside \[0, 1\]$"),
-    (variant(transitions=[["s0", "a", "s1", "1"], ["s1", "b", "s0", 1.0]]),
-     r"^<string>: transitions\[0\]: probability must be a number, got \"1\"$"),
-    (variant(transitions=[["s0", "a", "s1", True], ["s1", "b", "s0", 1.0]]),
-     r"^<string>: transitions\[0\]: probability must be a number, got true$"),
-    ('{"format": "ltlrl-plmdp/1", "states": ["s"], "actions": ["a"], "initial": "s", '
-     '"transitions": [["s", "a", "s", NaN]], "labels": {}}',
-     r"^<string>: transitions\[0\]: probability must be a number, got NaN$"),
-    (variant(transitions=[["s0", "a", "s1", 0.5], ["s0", "a", "s0", 0.4],
-                          ["s1", "b", "s0", 1.0]]),
-     r"^<string>: state 's0', action 'a': transition probabilities sum to 0.9, not 1$"),
-    (variant(transitions=[["s0", "a", "s1", 0.7], ["s0", "a", "s1", 0.7],
-                          ["s1", "b", "s0", 1.0]]),
-     r"^<string>: state 's0', action 'a': transition probabilities sum to 1.4, not 1$"),
-    (variant(transitions=[["s0", "a", "s1", 1.0]]),
-     r"^<string>: state 's1' has no enabled action \(no transition leaves it\)$"),
+    (
+        variant(transitions=[["s0", "a", "s1", 1.0], ["s9", "b", "s0", 1.0]]),
+        r"^<string>: transitions\[1\]: unknown state \"s9\"$",
+    ),
+    (
+        variant(transitions=[["s0", "a", "s1", 1.0], ["s1", "b", "s9", 1.0]]),
+        r"^<string>: transitions\[1\]: unknown state \"s9\"$",
+    ),
+    (
+        variant(transitions=[["s0", "a", "s1", 1.0], ["s1", "c", "s0", 1.0]]),
+        r"^<string>: transitions\[1\]: unknown action \"c\"$",
+    ),
+    (
+        variant(transitions=[["s0", "a", "s1"]]),
+        r"^<string>: transitions\[0\]: expected \[state, action, next_state, prob\], got ",
+    ),
+    (
+        variant(transitions=[["s0", "a", "s1", 1.5], ["s1", "b", "s0", 1.0]]),
+        r"^<string>: transitions\[0\]: probability 1.5 outside \[0, 1\]$",
+    ),
+    (
+        variant(transitions=[["s0", "a", "s1", -0.5], ["s1", "b", "s0", 1.0]]),
+        r"^<string>: transitions\[0\]: probability -0.5 outside \[0, 1\]$",
+    ),
+    (
+        variant(transitions=[["s0", "a", "s1", "1"], ["s1", "b", "s0", 1.0]]),
+        r"^<string>: transitions\[0\]: probability must be a number, got \"1\"$",
+    ),
+    (
+        variant(transitions=[["s0", "a", "s1", True], ["s1", "b", "s0", 1.0]]),
+        r"^<string>: transitions\[0\]: probability must be a number, got true$",
+    ),
+    (
+        '{"format": "ltlrl-plmdp/1", "states": ["s"], "actions": ["a"], "initial": "s", '
+        '"transitions": [["s", "a", "s", NaN]], "labels": {}}',
+        r"^<string>: transitions\[0\]: probability must be a number, got NaN$",
+    ),
+    (
+        variant(
+            transitions=[["s0", "a", "s1", 0.5], ["s0", "a", "s0", 0.4], ["s1", "b", "s0", 1.0]]
+        ),
+        r"^<string>: state 's0', action 'a': transition probabilities sum to 0.9, not 1$",
+    ),
+    (
+        variant(
+            transitions=[["s0", "a", "s1", 0.7], ["s0", "a", "s1", 0.7], ["s1", "b", "s0", 1.0]]
+        ),
+        r"^<string>: state 's0', action 'a': transition probabilities sum to 1.4, not 1$",
+    ),
+    (
+        variant(transitions=[["s0", "a", "s1", 1.0]]),
+        r"^<string>: state 's1' has no enabled action \(no transition leaves it\)$",
+    ),
     (variant(labels=[]), r"^<string>: labels: expected an object mapping state names"),
     (variant(labels={"s9": [[[], 1]]}), r"^<string>: labels: unknown state 's9'$"),
     (variant(labels={"s1": []}), r"^<string>: labels\['s1'\]: empty label distribution$"),
     (variant(labels={"s1": {"p": 1}}), r"^<string>: labels\['s1'\]: expected a list of "),
-    (variant(labels={"s1": [[["p"], 0.5], [[], 0.3]]}),
-     r"^<string>: labels\['s1'\]: label probabilities sum to 0.8, not 1$"),
-    (variant(labels={"s1": [[["p"], 1.5]]}),
-     r"^<string>: labels\['s1'\]\[0\]: probability 1.5 outside \[0, 1\]$"),
-    (variant(labels={"s1": [["p", 1]]}),
-     r"^<string>: labels\['s1'\]\[0\]: expected a list of proposition names, got \"p\"$"),
-    (variant(labels={"s1": [[["p"], 0.5, 3]]}),
-     r"^<string>: labels\['s1'\]\[0\]: expected \[\[prop, \.\.\.\], prob\], got "),
-    (variant(labels={"s1": [[["p", 3], 1]]}),
-     r"^<string>: labels\['s1'\]\[0\]: proposition names must be non-empty strings, got 3$"),
+    (
+        variant(labels={"s1": [[["p"], 0.5], [[], 0.3]]}),
+        r"^<string>: labels\['s1'\]: label probabilities sum to 0.8, not 1$",
+    ),
+    (
+        variant(labels={"s1": [[["p"], 1.5]]}),
+        r"^<string>: labels\['s1'\]\[0\]: probability 1.5 outside \[0, 1\]$",
+    ),
+    (
+        variant(labels={"s1": [["p", 1]]}),
+        r"^<string>: labels\['s1'\]\[0\]: expected a list of proposition names, got \"p\"$",
+    ),
+    (
+        variant(labels={"s1": [[["p"], 0.5, 3]]}),
+        r"^<string>: labels\['s1'\]\[0\]: expected \[\[prop, \.\.\.\], prob\], got ",
+    ),
+    (
+        variant(labels={"s1": [[["p", 3], 1]]}),
+        r"^<string>: labels\['s1'\]\[0\]: proposition names must be non-empty strings, got 3$",
+    ),
     (variant(props=["q"]), r"^<string>: proposition 'p' is used but not declared in props$"),
     (variant(props=["p", "p"]), r"^<string>: props: duplicate proposition 'p'$"),
     (variant(props="p"), r"^<string>: props: expected a list of proposition names"),
@@ -183,10 +254,14 @@ BAD_JSON = [
     (variant(horizon=True), r"^<string>: horizon: expected a positive integer, got true$"),
     (variant(task=3), r"^<string>: task: expected an LTL formula as a string$"),
     (variant(name=3), r"^<string>: name: expected a string$"),
-    (variant(description={"a": 1}),
-     r"^<string>: description: expected a string or a list of strings$"),
-    (variant(labels={"s1": [[[f"p{i}"], 1 / 64] for i in range(64)]}),
-     r"^<string>: props: 64 propositions, at most 63 supported$"),
+    (
+        variant(description={"a": 1}),
+        r"^<string>: description: expected a string or a list of strings$",
+    ),
+    (
+        variant(labels={"s1": [[[f"p{i}"], 1 / 64] for i in range(64)]}),
+        r"^<string>: props: 64 propositions, at most 63 supported$",
+    ),
 ]
 
 
@@ -216,20 +291,44 @@ TINY_JSON = {
     "initial": "r0c0",
     "transitions": [
         # written out by hand, several rows per target where two outcomes coincide
-        ["r0c0", "N", "r0c0", 0.8], ["r0c0", "N", "r0c0", 0.1], ["r0c0", "N", "r0c1", 0.1],
-        ["r0c0", "S", "r0c0", 0.8], ["r0c0", "S", "r0c0", 0.1], ["r0c0", "S", "r0c1", 0.1],
-        ["r0c0", "E", "r0c1", 0.8], ["r0c0", "E", "r0c0", 0.1], ["r0c0", "E", "r0c0", 0.1],
-        ["r0c0", "W", "r0c0", 0.8], ["r0c0", "W", "r0c0", 0.1], ["r0c0", "W", "r0c0", 0.1],
+        ["r0c0", "N", "r0c0", 0.8],
+        ["r0c0", "N", "r0c0", 0.1],
+        ["r0c0", "N", "r0c1", 0.1],
+        ["r0c0", "S", "r0c0", 0.8],
+        ["r0c0", "S", "r0c0", 0.1],
+        ["r0c0", "S", "r0c1", 0.1],
+        ["r0c0", "E", "r0c1", 0.8],
+        ["r0c0", "E", "r0c0", 0.1],
+        ["r0c0", "E", "r0c0", 0.1],
+        ["r0c0", "W", "r0c0", 0.8],
+        ["r0c0", "W", "r0c0", 0.1],
+        ["r0c0", "W", "r0c0", 0.1],
         ["r0c0", "R", "r0c0", 1.0],
-        ["r0c1", "N", "r0c1", 0.8], ["r0c1", "N", "r0c0", 0.1], ["r0c1", "N", "r0c2", 0.1],
-        ["r0c1", "S", "r0c1", 0.8], ["r0c1", "S", "r0c0", 0.1], ["r0c1", "S", "r0c2", 0.1],
-        ["r0c1", "E", "r0c2", 0.8], ["r0c1", "E", "r0c1", 0.1], ["r0c1", "E", "r0c1", 0.1],
-        ["r0c1", "W", "r0c0", 0.8], ["r0c1", "W", "r0c1", 0.1], ["r0c1", "W", "r0c1", 0.1],
+        ["r0c1", "N", "r0c1", 0.8],
+        ["r0c1", "N", "r0c0", 0.1],
+        ["r0c1", "N", "r0c2", 0.1],
+        ["r0c1", "S", "r0c1", 0.8],
+        ["r0c1", "S", "r0c0", 0.1],
+        ["r0c1", "S", "r0c2", 0.1],
+        ["r0c1", "E", "r0c2", 0.8],
+        ["r0c1", "E", "r0c1", 0.1],
+        ["r0c1", "E", "r0c1", 0.1],
+        ["r0c1", "W", "r0c0", 0.8],
+        ["r0c1", "W", "r0c1", 0.1],
+        ["r0c1", "W", "r0c1", 0.1],
         ["r0c1", "R", "r0c1", 1.0],
-        ["r0c2", "N", "r0c2", 0.8], ["r0c2", "N", "r0c1", 0.1], ["r0c2", "N", "r0c2", 0.1],
-        ["r0c2", "S", "r0c2", 0.8], ["r0c2", "S", "r0c1", 0.1], ["r0c2", "S", "r0c2", 0.1],
-        ["r0c2", "E", "r0c2", 0.8], ["r0c2", "E", "r0c2", 0.1], ["r0c2", "E", "r0c2", 0.1],
-        ["r0c2", "W", "r0c1", 0.8], ["r0c2", "W", "r0c2", 0.1], ["r0c2", "W", "r0c2", 0.1],
+        ["r0c2", "N", "r0c2", 0.8],
+        ["r0c2", "N", "r0c1", 0.1],
+        ["r0c2", "N", "r0c2", 0.1],
+        ["r0c2", "S", "r0c2", 0.8],
+        ["r0c2", "S", "r0c1", 0.1],
+        ["r0c2", "S", "r0c2", 0.1],
+        ["r0c2", "E", "r0c2", 0.8],
+        ["r0c2", "E", "r0c2", 0.1],
+        ["r0c2", "E", "r0c2", 0.1],
+        ["r0c2", "W", "r0c1", 0.8],
+        ["r0c2", "W", "r0c2", 0.1],
+        ["r0c2", "W", "r0c2", 0.1],
         ["r0c2", "R", "r0c2", 1.0],
     ],
     "labels": {"r0c1": [[["a", "b"], 0.5], [["b"], 0.5]], "r0c2": [[["a"], 0.25], [[], 0.75]]},
@@ -243,8 +342,7 @@ def test_json_and_toml_give_the_same_arrays():
     assert g.action_names == j.action_names
     assert g.props == j.props == ("a", "b")
     assert g.initial == j.initial == 0
-    for key in ("choice_ptr", "choice_action", "trans_ptr", "trans_next", "label_ptr",
-                "label_set"):
+    for key in ("choice_ptr", "choice_action", "trans_ptr", "trans_next", "label_ptr", "label_set"):
         assert getattr(g, key).dtype == getattr(j, key).dtype, key
         assert np.array_equal(getattr(g, key), getattr(j, key)), key
     assert np.allclose(g.trans_prob, j.trans_prob, rtol=0, atol=1e-15)

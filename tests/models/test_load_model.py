@@ -15,8 +15,14 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 def test_exports():
-    for name in ("PLMDP", "GridInfo", "ModelError", "load_model", "load_plmdp_json",
-                 "load_grid_toml"):
+    for name in (
+        "PLMDP",
+        "GridInfo",
+        "ModelError",
+        "load_model",
+        "load_plmdp_json",
+        "load_grid_toml",
+    ):
         assert name in models.__all__
         assert hasattr(models, name)
 
@@ -39,9 +45,12 @@ def test_missing_file(tmp_path):
 def test_unknown_suffix(tmp_path):
     p = tmp_path / "model.yaml"
     p.write_text("x: 1\n")
-    with pytest.raises(ModelError, match=r"model\.yaml: unknown model file type '\.yaml' "
-                                         r"\(expected one of \.json, \.toml, \.prism, \.pm, "
-                                         r"\.nm\)$"):
+    with pytest.raises(
+        ModelError,
+        match=r"model\.yaml: unknown model file type '\.yaml' "
+        r"\(expected one of \.json, \.toml, \.prism, \.pm, "
+        r"\.nm\)$",
+    ):
         load_model(p)
     q = tmp_path / "model"
     q.write_text("x")

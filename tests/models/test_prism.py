@@ -66,8 +66,20 @@ def label_sets(model) -> list[frozenset[str]]:
 # Mungojerrie models against stormpy's own build
 # ---------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name", ["arbiter1", "anothergrid", "craps", "frozenSmall",
-                                  "twoModules", "penney", "boxes", "knuthYao"])
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "arbiter1",
+        "anothergrid",
+        "craps",
+        "frozenSmall",
+        "twoModules",
+        "penney",
+        "boxes",
+        "knuthYao",
+    ],
+)
 def test_matches_stormpy_build(name):
     path = mungojerrie(name)
     model = load_prism(path)
@@ -97,10 +109,10 @@ def test_arbiter1_names_actions_and_labels():
     model = load_prism(mungojerrie("arbiter1"))
     assert model.name == "arbiter1"
     assert model.state_names[model.initial] == "token=true,c=0"
-    assert set(model.state_names) == {f"token={t},c={c}" for t in ("true", "false")
-                                      for c in (0, 1, 2)}
-    assert set(model.action_names) == {"drop", "grant", "idle", "reset", "cheat", "req",
-                                       "exit"}
+    assert set(model.state_names) == {
+        f"token={t},c={c}" for t in ("true", "false") for c in (0, 1, 2)
+    }
+    assert set(model.action_names) == {"drop", "grant", "idle", "reset", "cheat", "req", "exit"}
     by_name = dict(zip(model.state_names, range(model.num_states)))
     # token & !request (c=0): [drop] of the arbiter, [req] of the client.
     assert sorted(model.enabled_actions(by_name["token=true,c=0"])) == ["drop", "req"]
@@ -179,8 +191,7 @@ def test_unlabelled_and_repeated_actions(tmp_path):
 
 
 def test_deadlocks_get_a_tau_self_loop(tmp_path):
-    path = write(tmp_path, "mdp\nmodule m\n x : [0..1] init 0;\n [go] x=0 -> (x'=1);\n"
-                           "endmodule\n")
+    path = write(tmp_path, "mdp\nmodule m\n x : [0..1] init 0;\n [go] x=0 -> (x'=1);\nendmodule\n")
     model = load_prism(path)
     assert model.enabled_actions(1) == ["tau"]
     assert model.successors(model.choice_ptr[1])[0].tolist() == [1]
@@ -217,8 +228,7 @@ def test_undefined_constant_is_named(tmp_path):
     path = write(tmp_path, DTMC)
     with pytest.raises(ModelError) as e:
         load_prism(path)
-    assert str(e.value) == (f"{path}: undefined constant N: give it a value "
-                            "(constants='N=...')")
+    assert str(e.value) == (f"{path}: undefined constant N: give it a value (constants='N=...')")
 
 
 def test_unknown_constant(tmp_path):
@@ -232,8 +242,7 @@ def test_bad_constant_string(tmp_path):
 
 
 def test_syntax_error_is_one_line(tmp_path):
-    path = write(tmp_path, "mdp\nmodule m\n  x : [0..1] init 0;\n  [a] x=0 -> (x'=1;\n"
-                           "endmodule\n")
+    path = write(tmp_path, "mdp\nmodule m\n  x : [0..1] init 0;\n  [a] x=0 -> (x'=1;\nendmodule\n")
     with pytest.raises(ModelError) as e:
         load_prism(path)
     message = str(e.value)
@@ -248,15 +257,18 @@ def test_missing_file(tmp_path):
 
 
 def test_several_initial_states(tmp_path):
-    path = write(tmp_path, "mdp\nmodule m\n  x : [0..2];\n  [a] true -> (x'=0);\nendmodule\n"
-                           "init x<2 endinit\n")
+    path = write(
+        tmp_path,
+        "mdp\nmodule m\n  x : [0..2];\n  [a] true -> (x'=0);\nendmodule\ninit x<2 endinit\n",
+    )
     with pytest.raises(ModelError, match="the model has 2 initial states; exactly one"):
         load_prism(path)
 
 
 def test_unsupported_model_type(tmp_path):
-    path = write(tmp_path, "ctmc\nmodule m\n  x : [0..1] init 0;\n  [] x=0 -> 2:(x'=1);\n"
-                           "endmodule\n")
+    path = write(
+        tmp_path, "ctmc\nmodule m\n  x : [0..1] init 0;\n  [] x=0 -> 2:(x'=1);\nendmodule\n"
+    )
     with pytest.raises(ModelError, match="ctmc models are not supported"):
         load_prism(path)
 

@@ -34,8 +34,9 @@ def _table_pmax(env_id: str, iters: int = 100_000) -> float:
         for s in range(n):
             if s == goal or bad[s]:
                 continue
-            new[s] = max(sum(p * (0.0 if r == -100 else v[t]) for p, t, r, _ in u.P[s][a])
-                         for a in u.P[s])
+            new[s] = max(
+                sum(p * (0.0 if r == -100 else v[t]) for p, t, r, _ in u.P[s][a]) for a in u.P[s]
+            )
         if np.abs(new - v).max() < 1e-13:
             break
         v = new
@@ -55,10 +56,8 @@ def test_pmax_matches_storm(env_id):
 
     model = load_model(f"gym:{env_id}")
     for task in (model.task, "G F goal", "F (goal | hole | cliff)"):
-        task = task.replace(" | hole", "") if "Cliff" in env_id else task.replace(
-            " | cliff", "")
-        assert max_probability(model, task).pmax == pytest.approx(storm_pmax(model, task),
-                                                             abs=1e-6)
+        task = task.replace(" | hole", "") if "Cliff" in env_id else task.replace(" | cliff", "")
+        assert max_probability(model, task).pmax == pytest.approx(storm_pmax(model, task), abs=1e-6)
 
 
 def test_frozen_lake_structure():
@@ -110,8 +109,9 @@ def _cli(capsys, *argv):
 
 
 def test_cli_check_by_id(capsys):
-    code, out, err = _cli(capsys, "check", "gym:FrozenLake8x8-v1", "--ltl", "F goal & G !hole",
-                             "--json")
+    code, out, err = _cli(
+        capsys, "check", "gym:FrozenLake8x8-v1", "--ltl", "F goal & G !hole", "--json"
+    )
     assert code == 0, err
     assert json.loads(out)["pmax"] == pytest.approx(_table_pmax("FrozenLake8x8-v1"), abs=1e-7)
     code, out, err = _cli(capsys, "check", "gym:Taxi-v4", "--ltl", "F goal")

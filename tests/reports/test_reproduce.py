@@ -86,8 +86,10 @@ def test_office_policy_avoids_s6(tmp_path):
     assert res["pmax_via_s6"] == 0.0 and res["pmax_without_s6"] == 1.0
     _real_png(tmp_path / "office_policy.png")
     assert (tmp_path / "office_policy.svg").is_file()
-    assert "| probability that the learned policy ever enters S6 | 0 (avoids S6) | 0 |" \
+    assert (
+        "| probability that the learned policy ever enters S6 | 0 (avoids S6) | 0 |"
         in res["markdown"]
+    )
 
 
 def test_reproduce_adds_learning_curves_and_run_times(tmp_path):
@@ -124,8 +126,9 @@ def test_jobs_run_the_independent_parts_side_by_side_with_the_same_report(tmp_pa
     cases = ["example1", "office", "reward-density"]
     one = reproduce(cases, tmp_path / "one", episodes=60).read_text()
     term = _Terminal()
-    two = reproduce(cases, tmp_path / "two", episodes=60, jobs=2,
-                    status=Status(stream=term)).read_text()
+    two = reproduce(
+        cases, tmp_path / "two", episodes=60, jobs=2, status=Status(stream=term)
+    ).read_text()
 
     def results(report):
         return report.split("## Run time")[0]
@@ -143,8 +146,9 @@ def test_scalability_rows_are_parts_of_their_own(tmp_path, monkeypatch):
     term = _Terminal()
     from ltlrl.progress import Status
 
-    report = rep.reproduce(["scalability"], tmp_path, episodes=5,
-                           status=Status(stream=term)).read_text()
+    report = rep.reproduce(
+        ["scalability"], tmp_path, episodes=5, status=Status(stream=term)
+    ).read_text()
     assert "| 15 × 15 | 225 (225) |" in report and "| 25 × 25 | 625 (625) |" in report
     assert "reproduce: scalability 15 x 15 (1 of 2)" in term.text
     assert "reproduce: scalability 25 x 25 (2 of 2)" in term.text

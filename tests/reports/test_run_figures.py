@@ -16,8 +16,22 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def test_plot_writes_real_figures(tmp_path, capsys):
     run = tmp_path / "run"
-    assert main(["learn", str(ROOT / "examples" / "case1.toml"), "--episodes", "200",
-                 "--check-every", "20", "--out", str(run), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "learn",
+                str(ROOT / "examples" / "case1.toml"),
+                "--episodes",
+                "200",
+                "--check-every",
+                "20",
+                "--out",
+                str(run),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert main(["plot", str(run)]) == 0
     out = capsys.readouterr().out
     figures = run / "figures"
@@ -34,20 +48,40 @@ def test_plot_writes_real_figures(tmp_path, capsys):
 
 def test_plot_refuses_non_grid_models(tmp_path, capsys):
     run = tmp_path / "run"
-    assert main(["learn", str(ROOT / "examples" / "example1.json"), "--episodes", "20",
-                 "--out", str(run), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "learn",
+                str(ROOT / "examples" / "example1.json"),
+                "--episodes",
+                "20",
+                "--out",
+                str(run),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
-    proc = subprocess.run([sys.executable, "-m", "ltlrl", "plot", str(run)],
-                          capture_output=True, text=True, cwd=ROOT,
-                          env={"PYTHONPATH": str(ROOT / "src")})
+    proc = subprocess.run(
+        [sys.executable, "-m", "ltlrl", "plot", str(run)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT / "src")},
+    )
     assert proc.returncode == 2 and "not a grid world" in proc.stderr
     assert "Traceback" not in proc.stderr
 
 
 def test_plot_needs_a_result(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "ltlrl", "plot", str(tmp_path)],
-                          capture_output=True, text=True, cwd=ROOT,
-                          env={"PYTHONPATH": str(ROOT / "src")})
+    proc = subprocess.run(
+        [sys.executable, "-m", "ltlrl", "plot", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env={"PYTHONPATH": str(ROOT / "src")},
+    )
     assert proc.returncode == 2 and "holds no ltlrl learn result" in proc.stderr
 
 
@@ -82,17 +116,33 @@ def test_plot_bad_results_are_one_line_errors(tmp_path, capsys):
     import shutil
 
     run = tmp_path / "run"
-    assert main(["learn", str(ROOT / "examples" / "case1.toml"), "--episodes", "20",
-                 "--out", str(run), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "learn",
+                str(ROOT / "examples" / "case1.toml"),
+                "--episodes",
+                "20",
+                "--out",
+                str(run),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     # The model path is recorded as given and absolute: plotting works from elsewhere.
     summary = json.loads((run / "result.json").read_text())
     assert Path(summary["model_file"]).is_absolute()
 
     def plot(*extra):
-        proc = subprocess.run([sys.executable, "-m", "ltlrl", "plot", str(run), *extra],
-                              capture_output=True, text=True, cwd=tmp_path,
-                              env={"PYTHONPATH": str(ROOT / "src")})
+        proc = subprocess.run(
+            [sys.executable, "-m", "ltlrl", "plot", str(run), *extra],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+            env={"PYTHONPATH": str(ROOT / "src")},
+        )
         assert "Traceback" not in proc.stderr
         return proc
 
@@ -114,14 +164,35 @@ def test_plot_bad_results_are_one_line_errors(tmp_path, capsys):
 
 def test_a_damaged_q_table_is_named_without_numpy_advice(tmp_path):
     run = tmp_path / "run"
-    assert main(["learn", "case1", "--episodes", "20", "--recipe", "paper", "--out", str(run),
-                 "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "learn",
+                "case1",
+                "--episodes",
+                "20",
+                "--recipe",
+                "paper",
+                "--out",
+                str(run),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     (run / "q.npz").write_text("not an archive")
-    proc = subprocess.run([sys.executable, "-m", "ltlrl", "plot", str(run)],
-                          capture_output=True, text=True, cwd=tmp_path,
-                          env={"PYTHONPATH": str(ROOT / "src")})
-    assert proc.returncode == 2 and "q.npz: it is damaged or not written by ltlrl learn" \
-        in proc.stderr and "pickle" not in proc.stderr
+    proc = subprocess.run(
+        [sys.executable, "-m", "ltlrl", "plot", str(run)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env={"PYTHONPATH": str(ROOT / "src")},
+    )
+    assert (
+        proc.returncode == 2
+        and "q.npz: it is damaged or not written by ltlrl learn" in proc.stderr
+        and "pickle" not in proc.stderr
+    )
 
 
 def _refined(tmp_path, k: int) -> Path:
@@ -148,7 +219,7 @@ def test_a_big_grid_is_one_image_with_block_arrows_and_no_cell_text(tmp_path):
     assert max(fig.get_size_inches()) <= plots.MAX_PANEL_INCHES + 1.5
     assert len(ax.texts) == 0 and len(ax.patches) == 0
     (quiver,) = ax.collections[:1]
-    assert 0 < len(quiver.U) <= plots.MAX_ARROWS_PER_SIDE ** 2
+    assert 0 < len(quiver.U) <= plots.MAX_ARROWS_PER_SIDE**2
     assert "majority action per 8 x 8 cells" in ax.get_title()
     plt.close(fig)
 
@@ -177,8 +248,23 @@ def test_plot_marks_unlearned_cells_and_caps_the_image(tmp_path, capsys, monkeyp
 
     monkeypatch.setitem(matplotlib.rcParams, "svg.fonttype", "none")  # titles as text
     run = tmp_path / "run"
-    assert main(["learn", str(_refined(tmp_path, 8)), "--recipe", "paper", "--episodes",
-                 "30", "--no-verify", "--out", str(run), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "learn",
+                str(_refined(tmp_path, 8)),
+                "--recipe",
+                "paper",
+                "--episodes",
+                "30",
+                "--no-verify",
+                "--out",
+                str(run),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert main(["plot", str(run)]) == 0
     figures = run / "figures"
     img = mpimg.imread(figures / "values.png")
@@ -191,16 +277,32 @@ def test_plot_marks_unlearned_cells_and_caps_the_image(tmp_path, capsys, monkeyp
     capsys.readouterr()
 
 
-def test_plot_leaves_the_exact_panels_out_by_default_only_on_big_grids(tmp_path, capsys,
-                                                                        monkeypatch):
+def test_plot_leaves_the_exact_panels_out_by_default_only_on_big_grids(
+    tmp_path, capsys, monkeypatch
+):
     import matplotlib
 
     from ltlrl.reports import run_figures
 
     monkeypatch.setitem(matplotlib.rcParams, "svg.fonttype", "none")  # titles as text
     run = tmp_path / "run"
-    assert main(["learn", str(_refined(tmp_path, 2)), "--recipe", "paper", "--episodes",
-                 "10", "--no-verify", "--out", str(run), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "learn",
+                str(_refined(tmp_path, 2)),
+                "--recipe",
+                "paper",
+                "--episodes",
+                "10",
+                "--no-verify",
+                "--out",
+                str(run),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert main(["plot", str(run)]) == 0  # 100 states: drawn
     assert "exact Pmax per start cell" in (run / "figures" / "values.svg").read_text()
     monkeypatch.setattr(run_figures, "EXACT_PANELS_UP_TO", 50)  # as if it were big

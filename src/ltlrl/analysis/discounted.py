@@ -60,8 +60,9 @@ def _segments(product: EPMDP) -> np.ndarray:
     return np.asarray(product.choice_ptr[:-1], dtype=np.int64)
 
 
-def _greedy(q: np.ndarray, starts: np.ndarray, current: np.ndarray | None,
-            tol: float) -> tuple[np.ndarray, np.ndarray]:
+def _greedy(
+    q: np.ndarray, starts: np.ndarray, current: np.ndarray | None, tol: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Per state: best Q and a policy switching from ``current`` only on improvements
     by more than ``tol`` (first maximiser otherwise)."""
     best = np.maximum.reduceat(q, starts)
@@ -74,9 +75,15 @@ def _greedy(q: np.ndarray, starts: np.ndarray, current: np.ndarray | None,
     return best, np.where(keep, current, arg)
 
 
-def reward_optimal(product: EPMDP, r_f: float = PAPER_R_F, gamma_f: float = PAPER_GAMMA_F,
-                   tol: float = 1e-10, *, warm_sweeps: int = 200,
-                   max_rounds: int = 10_000) -> DiscountedResult:
+def reward_optimal(
+    product: EPMDP,
+    r_f: float = PAPER_R_F,
+    gamma_f: float = PAPER_GAMMA_F,
+    tol: float = 1e-10,
+    *,
+    warm_sweeps: int = 200,
+    max_rounds: int = 10_000,
+) -> DiscountedResult:
     """Optimal values and greedy policy of the discounted objective (module docstring),
     and that policy's exact satisfaction probability."""
     if not (0.0 < r_f < 1.0 and 0.0 < gamma_f < 1.0):
@@ -104,16 +111,24 @@ def reward_optimal(product: EPMDP, r_f: float = PAPER_R_F, gamma_f: float = PAPE
         pol = new
     u0 = float(np.dot(product.init_probs, V[product.init_states]))
     prob = policy_probability_product(product, pol)
-    return DiscountedResult(values=V, policy=pol, u0=u0, probability=prob, r_f=r_f,
-                            gamma_f=gamma_f, rounds=rounds, seconds=time.perf_counter() - t0)
+    return DiscountedResult(
+        values=V,
+        policy=pol,
+        u0=u0,
+        probability=prob,
+        r_f=r_f,
+        gamma_f=gamma_f,
+        rounds=rounds,
+        seconds=time.perf_counter() - t0,
+    )
 
 
-def gamma_sweep(product: EPMDP, gammas: Iterable[float], r_f: float = PAPER_R_F,
-                tol: float = 1e-10) -> list[SweepPoint]:
+def gamma_sweep(
+    product: EPMDP, gammas: Iterable[float], r_f: float = PAPER_R_F, tol: float = 1e-10
+) -> list[SweepPoint]:
     """For each γ_F: the reward-optimal policy's exact probability and U(x0)."""
     out = []
     for g in gammas:
         res = reward_optimal(product, r_f=r_f, gamma_f=float(g), tol=tol)
-        out.append(SweepPoint(gamma_f=float(g), r_f=r_f, probability=res.probability,
-                              u0=res.u0))
+        out.append(SweepPoint(gamma_f=float(g), r_f=r_f, probability=res.probability, u0=res.u0))
     return out

@@ -23,8 +23,7 @@ from ltlrl.analysis.graph import choice_matrix, choice_owner
 from ltlrl.product import EPMDP
 
 
-def expected_steps(product: EPMDP, region: np.ndarray, strategy: np.ndarray,
-                   P=None) -> np.ndarray:
+def expected_steps(product: EPMDP, region: np.ndarray, strategy: np.ndarray, P=None) -> np.ndarray:
     """Expected steps until ``strategy`` leaves ``region`` (0 outside; the strategy must
     be proper on the region)."""
     P = choice_matrix(product) if P is None else P
@@ -37,8 +36,16 @@ def expected_steps(product: EPMDP, region: np.ndarray, strategy: np.ndarray,
     return E
 
 
-def fastest(product: EPMDP, region: np.ndarray, allowed: np.ndarray, strategy: np.ndarray,
-            *, tol: float = 1e-9, max_rounds: int = 3, P=None) -> np.ndarray:
+def fastest(
+    product: EPMDP,
+    region: np.ndarray,
+    allowed: np.ndarray,
+    strategy: np.ndarray,
+    *,
+    tol: float = 1e-9,
+    max_rounds: int = 3,
+    P=None,
+) -> np.ndarray:
     """A copy of the proper ``strategy`` improved on ``region`` towards the fewest expected
     steps until the region is left, by at most ``max_rounds`` policy-iteration rounds
     (each round keeps the strategy proper, so stopping early is safe; a large value runs

@@ -31,14 +31,17 @@ def choice_matrix(product: EPMDP) -> csr_matrix:
     """
     C, n = product.num_choices, product.num_states
     # Copies: sum_duplicates sorts in place and must not touch the product's arrays.
-    m = csr_matrix((product.trans_prob.copy(), product.trans_next.astype(np.int64),
-                    product.trans_ptr.copy()), shape=(C, n))
+    m = csr_matrix(
+        (product.trans_prob.copy(), product.trans_next.astype(np.int64), product.trans_ptr.copy()),
+        shape=(C, n),
+    )
     m.sum_duplicates()
     return m
 
 
-def choices_inside(product: EPMDP, allowed_states: np.ndarray,
-                   choice_mask: np.ndarray | None = None) -> np.ndarray:
+def choices_inside(
+    product: EPMDP, allowed_states: np.ndarray, choice_mask: np.ndarray | None = None
+) -> np.ndarray:
     """Choices (optionally among ``choice_mask``) owned by an allowed state whose every
     successor is an allowed state."""
     tc = transition_owner(product)
@@ -50,8 +53,10 @@ def choices_inside(product: EPMDP, allowed_states: np.ndarray,
     return ok
 
 
-def _bipartite_reverse(product: EPMDP, choice_mask: np.ndarray,
-                       ) -> tuple[np.ndarray, np.ndarray, int]:
+def _bipartite_reverse(
+    product: EPMDP,
+    choice_mask: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, int]:
     """Edges (sources, destinations) of the reverse bipartite graph, and the root's index.
 
     Nodes 0..n-1 are states, n..n+C-1 choices, n+C a virtual root (its edges to the
@@ -83,8 +88,9 @@ def _search(product: EPMDP, target: np.ndarray, choice_mask: np.ndarray):
     return breadth_first_order(g, root, directed=True, return_predecessors=True)
 
 
-def backward_reachable(product: EPMDP, target: np.ndarray,
-                       choice_mask: np.ndarray | None = None) -> np.ndarray:
+def backward_reachable(
+    product: EPMDP, target: np.ndarray, choice_mask: np.ndarray | None = None
+) -> np.ndarray:
     """States from which some path through allowed choices reaches ``target`` (bool mask,
     target states included)."""
     n = product.num_states
@@ -99,8 +105,9 @@ def backward_reachable(product: EPMDP, target: np.ndarray,
 _STEP = 1e-6  # per-edge cost added to -log p (a tie-break towards fewer steps)
 
 
-def attractor(product: EPMDP, target: np.ndarray, choice_mask: np.ndarray,
-              strategy: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def attractor(
+    product: EPMDP, target: np.ndarray, choice_mask: np.ndarray, strategy: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Positive-probability attractor of ``target`` through allowed choices.
 
     Returns (reached, strategy): ``reached`` marks the states from which a path of
@@ -121,8 +128,9 @@ def attractor(product: EPMDP, target: np.ndarray, choice_mask: np.ndarray,
     # Edge weights must be positive (csgraph drops explicit zeros): a small step cost.
     src = np.concatenate([cols, n + allowed, np.full(len(t), root, dtype=np.int64)])
     dst = np.concatenate([n + rows, choice_owner(product)[allowed], t.astype(np.int64)])
-    w = np.concatenate([np.maximum(-np.log(p), 0.0) + _STEP, np.full(len(allowed), _STEP),
-                        np.full(len(t), _STEP)])
+    w = np.concatenate(
+        [np.maximum(-np.log(p), 0.0) + _STEP, np.full(len(allowed), _STEP), np.full(len(t), _STEP)]
+    )
     g = csr_matrix((w, (src, dst)), shape=(root + 1, root + 1))
     dist, pred = dijkstra(g, directed=True, indices=root, return_predecessors=True)
     reached = np.isfinite(dist[:n])
@@ -132,8 +140,11 @@ def attractor(product: EPMDP, target: np.ndarray, choice_mask: np.ndarray,
     return reached, strat
 
 
-def prob1_max(product: EPMDP, target: np.ndarray, allowed: np.ndarray | None = None,
-              ) -> np.ndarray:
+def prob1_max(
+    product: EPMDP,
+    target: np.ndarray,
+    allowed: np.ndarray | None = None,
+) -> np.ndarray:
     """States where some strategy reaches ``target`` with probability 1 (Prob1E).
 
     Greatest fixpoint: U ← states that reach the target using only choices whose every

@@ -78,6 +78,7 @@ class MECDecomposition:
 
     def components(self) -> list[MEC]:
         """The MECs as :class:`MEC` values, in order of their index."""
+
         def groups(mec_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             members = np.nonzero(mec_of >= 0)[0]
             members = members[np.argsort(mec_of[members], kind="stable")]
@@ -86,10 +87,15 @@ class MECDecomposition:
 
         s_members, s_bounds = groups(self.state_mec)
         c_members, c_bounds = groups(self.choice_mec)
-        return [MEC(states=s_members[s_bounds[i]:s_bounds[i + 1]],
-                    choices=c_members[c_bounds[i]:c_bounds[i + 1]],
-                    marks=int(self.marks[i]), accepting=bool(self.accepting[i]))
-                for i in range(self.count)]
+        return [
+            MEC(
+                states=s_members[s_bounds[i] : s_bounds[i + 1]],
+                choices=c_members[c_bounds[i] : c_bounds[i + 1]],
+                marks=int(self.marks[i]),
+                accepting=bool(self.accepting[i]),
+            )
+            for i in range(self.count)
+        ]
 
 
 def mec_decomposition(product: EPMDP) -> MECDecomposition:
@@ -104,8 +110,7 @@ def mec_decomposition(product: EPMDP) -> MECDecomposition:
     while True:
         rounds += 1
         at = active[tc]
-        g = csr_matrix((np.ones(int(at.sum()), dtype=np.int8), (src_t[at], tn[at])),
-                       shape=(n, n))
+        g = csr_matrix((np.ones(int(at.sum()), dtype=np.int8), (src_t[at], tn[at])), shape=(n, n))
         _, scc = connected_components(g, directed=True, connection="strong")
         leaving = at & (scc[src_t] != scc[tn])
         if not leaving.any():
@@ -123,8 +128,9 @@ def mec_decomposition(product: EPMDP) -> MECDecomposition:
         np.bitwise_or.at(marks, choice_mec[active], product.choice_marks[active])
     full = (1 << product.acceptance_sets) - 1
     accepting = (marks & full) == full
-    return MECDecomposition(state_mec=state_mec, choice_mec=choice_mec, marks=marks,
-                            accepting=accepting, rounds=rounds)
+    return MECDecomposition(
+        state_mec=state_mec, choice_mec=choice_mec, marks=marks, accepting=accepting, rounds=rounds
+    )
 
 
 def maximal_end_components(product: EPMDP) -> list[MEC]:

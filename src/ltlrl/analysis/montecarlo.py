@@ -42,8 +42,7 @@ class MonteCarloResult:
         return self.low <= p <= self.high
 
 
-def wilson_interval(successes: int, trials: int, confidence: float = 0.95
-                    ) -> tuple[float, float]:
+def wilson_interval(successes: int, trials: int, confidence: float = 0.95) -> tuple[float, float]:
     """Wilson score interval for a binomial proportion."""
     if trials <= 0:
         return 0.0, 1.0
@@ -55,9 +54,14 @@ def wilson_interval(successes: int, trials: int, confidence: float = 0.95
     return max(0.0, float(centre - half)), min(1.0, float(centre + half))
 
 
-def monte_carlo_probability(product: EPMDP, policy: np.ndarray, episodes: int = 10_000,
-                            horizon: int = 1000, seed: int | None = 0,
-                            confidence: float = 0.95) -> MonteCarloResult:
+def monte_carlo_probability(
+    product: EPMDP,
+    policy: np.ndarray,
+    episodes: int = 10_000,
+    horizon: int = 1000,
+    seed: int | None = 0,
+    confidence: float = 0.95,
+) -> MonteCarloResult:
     """Estimate the finite-horizon proxy (module docstring) of ``policy``'s probability."""
     if episodes < 1 or horizon < 1:
         raise ValueError("episodes and horizon must be positive")
@@ -85,8 +89,7 @@ def monte_carlo_probability(product: EPMDP, policy: np.ndarray, episodes: int = 
     for t in range(horizon):
         if not valid[x].all():
             bad = x[~valid[x]][0]
-            raise ValueError(f"policy entry of product state {int(bad)} is not one of its "
-                             "choices")
+            raise ValueError(f"policy entry of product state {int(bad)} is not one of its choices")
         c = policy[x]
         if t >= window:
             hit |= accepting[c]
@@ -98,6 +101,13 @@ def monte_carlo_probability(product: EPMDP, policy: np.ndarray, episodes: int = 
         ok = hit & (x != product.sink)  # the sink is absorbing
     k = int(ok.sum())
     low, high = wilson_interval(k, episodes, confidence)
-    return MonteCarloResult(estimate=k / episodes, low=low, high=high, successes=k,
-                            episodes=episodes, horizon=horizon, confidence=confidence,
-                            seconds=time.perf_counter() - t0)
+    return MonteCarloResult(
+        estimate=k / episodes,
+        low=low,
+        high=high,
+        successes=k,
+        episodes=episodes,
+        horizon=horizon,
+        confidence=confidence,
+        seconds=time.perf_counter() - t0,
+    )

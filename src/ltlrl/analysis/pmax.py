@@ -76,19 +76,28 @@ class PmaxResult:
 
     def summary(self) -> dict:
         p = self.product
-        return {"pmax": self.pmax, "product_states": p.num_states,
-                "automaton_states": p.automaton.num_states,
-                "acceptance_sets": p.acceptance_sets, "mec_count": self.mec_count,
-                "seconds": self.seconds}
+        return {
+            "pmax": self.pmax,
+            "product_states": p.num_states,
+            "automaton_states": p.automaton.num_states,
+            "acceptance_sets": p.acceptance_sets,
+            "mec_count": self.mec_count,
+            "seconds": self.seconds,
+        }
 
 
 def _per_mdp_state(product: EPMDP, values: np.ndarray) -> np.ndarray:
     model = product.model
     T0 = (1 << product.acceptance_sets) - 1 if product.frontier else 0
-    fresh = np.nonzero((product.state_s >= 0) & (product.state_q == product.automaton.initial)
-                       & (product.state_T == T0))[0]
-    where = {(int(s), int(lab)): int(x) for x, s, lab in
-             zip(fresh, product.state_s[fresh], product.state_label[fresh])}
+    fresh = np.nonzero(
+        (product.state_s >= 0)
+        & (product.state_q == product.automaton.initial)
+        & (product.state_T == T0)
+    )[0]
+    where = {
+        (int(s), int(lab)): int(x)
+        for x, s, lab in zip(fresh, product.state_s[fresh], product.state_label[fresh])
+    }
     out = np.full(model.num_states, np.nan)
     for s in range(model.num_states):
         labs, probs = model.labels(s)
@@ -111,12 +120,14 @@ def _goal_choices(product: EPMDP, mecs: MECDecomposition) -> np.ndarray:
     cmec = mecs.choice_mec
     has_acc = np.zeros(mecs.count, dtype=bool)
     has_acc[cmec[acc_choice & product.choice_accepting]] = True
-    return acc_choice & (product.choice_accepting
-                         | (~has_acc[np.maximum(cmec, 0)] & (product.choice_marks != 0)))
+    return acc_choice & (
+        product.choice_accepting | (~has_acc[np.maximum(cmec, 0)] & (product.choice_marks != 0))
+    )
 
 
-def _value_one_strategy(product: EPMDP, mecs: MECDecomposition, one: np.ndarray,
-                        strategy: np.ndarray, fast: bool) -> np.ndarray:
+def _value_one_strategy(
+    product: EPMDP, mecs: MECDecomposition, one: np.ndarray, strategy: np.ndarray, fast: bool
+) -> np.ndarray:
     """The strategy on the value-1 states: goal states (owning a goal choice) take it;
     accepting-MEC states move inside their MEC, other value-1 states only to value-1
     states, towards the goal states (an attractor, made fast)."""
@@ -136,8 +147,7 @@ def _value_one_strategy(product: EPMDP, mecs: MECDecomposition, one: np.ndarray,
     return strategy
 
 
-def max_probability_product(product: EPMDP, *, tol: float = 1e-10,
-                            fast: bool = True) -> PmaxResult:
+def max_probability_product(product: EPMDP, *, tol: float = 1e-10, fast: bool = True) -> PmaxResult:
     """Pmax of the EP-MDP's task from its initial distribution (see the module docs).
 
     ``fast``: polish the strategy by a few policy-iteration rounds towards the fewest
@@ -153,13 +163,22 @@ def max_probability_product(product: EPMDP, *, tol: float = 1e-10,
     reach.strategy = strategy
     values = reach.values
     pmax = float(np.dot(product.init_probs, values[product.init_states]))
-    return PmaxResult(pmax=min(max(pmax, 0.0), 1.0), values=values, strategy=strategy,
-                      product=product, mec_count=mecs.count, accepting_mec_states=in_acc,
-                      seconds=time.perf_counter() - t0, mecs=mecs, reach=reach)
+    return PmaxResult(
+        pmax=min(max(pmax, 0.0), 1.0),
+        values=values,
+        strategy=strategy,
+        product=product,
+        mec_count=mecs.count,
+        accepting_mec_states=in_acc,
+        seconds=time.perf_counter() - t0,
+        mecs=mecs,
+        reach=reach,
+    )
 
 
-def max_probability(model: PLMDP, task: Task, *, frontier: bool = True,
-                    tol: float = 1e-10, fast: bool = True) -> PmaxResult:
+def max_probability(
+    model: PLMDP, task: Task, *, frontier: bool = True, tol: float = 1e-10, fast: bool = True
+) -> PmaxResult:
     """Pmax of ``task`` (LTL text, ``Formula`` or ``LDGBA``) on ``model`` from its initial
     state; ``seconds`` includes translation and product construction."""
     t0 = time.perf_counter()
@@ -169,8 +188,9 @@ def max_probability(model: PLMDP, task: Task, *, frontier: bool = True,
     return res
 
 
-def max_probability_each_state(model: PLMDP, task: Task, *, frontier: bool = True,
-                               tol: float = 1e-10) -> np.ndarray:
+def max_probability_each_state(
+    model: PLMDP, task: Task, *, frontier: bool = True, tol: float = 1e-10
+) -> np.ndarray:
     """Pmax when starting in each MDP state s (label drawn from p_L(s, ·); a fixed
     ``initial_label`` of the model is ignored), as an array over MDP states.
 
@@ -178,6 +198,5 @@ def max_probability_each_state(model: PLMDP, task: Task, *, frontier: bool = Tru
     (``build_product(..., starts=...)``), and one analysis answers for all of them.
     """
     aut = task_automaton(task)
-    product = build_product(model, aut, frontier=frontier,
-                            starts=np.arange(model.num_states))
+    product = build_product(model, aut, frontier=frontier, starts=np.arange(model.num_states))
     return max_probability_product(product, tol=tol, fast=False).per_mdp_state()

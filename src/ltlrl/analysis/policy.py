@@ -40,8 +40,9 @@ def _valid(product: EPMDP, policy: np.ndarray) -> np.ndarray:
     return (policy >= product.choice_ptr[:-1]) & (policy < product.choice_ptr[1:])
 
 
-def induced_chain(product: EPMDP, policy: np.ndarray,
-                  starts: np.ndarray | None = None) -> tuple[np.ndarray, csr_matrix]:
+def induced_chain(
+    product: EPMDP, policy: np.ndarray, starts: np.ndarray | None = None
+) -> tuple[np.ndarray, csr_matrix]:
     """The states visited from x0 (or from the product states ``starts``) under
     ``policy`` (sorted) and the induced transition matrix among them. Raises ValueError
     if a visited state's entry is not one of its choices."""
@@ -53,7 +54,7 @@ def induced_chain(product: EPMDP, policy: np.ndarray,
     c = np.where(valid, policy, 0)
     counts = np.where(valid, product.trans_ptr[c + 1] - product.trans_ptr[c], 0)
     ptr = np.zeros(n + 2, dtype=np.int64)  # one extra row: a root linked to x0
-    ptr[1:n + 1] = np.cumsum(counts)
+    ptr[1 : n + 1] = np.cumsum(counts)
     total = int(ptr[n])
     offset = np.repeat(product.trans_ptr[c] - ptr[:n], counts)
     idx = offset + np.arange(total)
@@ -66,15 +67,18 @@ def induced_chain(product: EPMDP, policy: np.ndarray,
     visited = np.sort(order[order < n])
     bad = visited[~valid[visited]]
     if len(bad):
-        raise ValueError(f"policy entry of product state {int(bad[0])} ({policy[bad[0]]}) "
-                         "is not one of its choices")
+        raise ValueError(
+            f"policy entry of product state {int(bad[0])} ({policy[bad[0]]}) "
+            "is not one of its choices"
+        )
     M = g[:n][visited][:, visited]
     M.sum_duplicates()
     return visited, M.tocsr()
 
 
-def policy_state_probabilities(product: EPMDP, policy: np.ndarray,
-                               starts: np.ndarray | None = None) -> np.ndarray:
+def policy_state_probabilities(
+    product: EPMDP, policy: np.ndarray, starts: np.ndarray | None = None
+) -> np.ndarray:
     """Per product state, the probability that ``policy`` satisfies the task from it,
     for the states visited from x0 (or from the product states ``starts``; NaN
     elsewhere)."""
@@ -104,9 +108,14 @@ def _chain_reach(M: csr_matrix, good: np.ndarray) -> np.ndarray:
     rev = M.T.tocsr()
     root = m
     gi = np.nonzero(good)[0]
-    rg = csr_matrix((np.concatenate([rev.data, np.ones(len(gi))]),
-                     np.concatenate([rev.indices, gi]),
-                     np.append(rev.indptr, rev.indptr[-1] + len(gi))), shape=(m + 1, m + 1))
+    rg = csr_matrix(
+        (
+            np.concatenate([rev.data, np.ones(len(gi))]),
+            np.concatenate([rev.indices, gi]),
+            np.append(rev.indptr, rev.indptr[-1] + len(gi)),
+        ),
+        shape=(m + 1, m + 1),
+    )
     order = breadth_first_order(rg, root, directed=True, return_predecessors=False)
     can = np.zeros(m, dtype=bool)
     can[order[order < m]] = True
@@ -154,13 +163,15 @@ def policy_flow(product: EPMDP, policy: np.ndarray, steps: int) -> np.ndarray:
     c = policy[visited]
     counts = product.trans_ptr[c + 1] - product.trans_ptr[c]
     idx = np.repeat(product.trans_ptr[c], counts) + (
-        np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts))
+        np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    )
     src = np.repeat(visited, counts)
     dst = product.trans_next[idx].astype(np.int64)
     prob = product.trans_prob[idx]
     move = np.repeat(product.choice_action[c] >= 0, counts) & (dst != product.sink)
     pair = product.state_s[src].astype(np.int64) * n + np.where(
-        dst == product.sink, 0, product.state_s[np.maximum(dst, 0)]).astype(np.int64)
+        dst == product.sink, 0, product.state_s[np.maximum(dst, 0)]
+    ).astype(np.int64)
     d = np.zeros(product.num_states)
     np.add.at(d, product.init_states, product.init_probs)
     flow = np.zeros(n * n)
@@ -180,8 +191,9 @@ def policy_probability_product(product: EPMDP, policy: np.ndarray) -> float:
     return float(np.clip(np.dot(product.init_probs, vals[product.init_states]), 0.0, 1.0))
 
 
-def policy_probability(model: PLMDP, task: Task, policy: np.ndarray, *,
-                       frontier: bool = True) -> float:
+def policy_probability(
+    model: PLMDP, task: Task, policy: np.ndarray, *, frontier: bool = True
+) -> float:
     """:func:`policy_probability_product` on ``build_product(model, translate(task),
     frontier=frontier)``; ``policy`` indexes that product's choices (the construction is
     deterministic, so a policy computed on an equal build applies)."""

@@ -66,8 +66,9 @@ def _segment_best(q: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.nda
     return best, np.minimum.reduceat(pos, starts)
 
 
-def _solve_policy(P: csr_matrix, strat: np.ndarray, maybe_idx: np.ndarray,
-                  one: np.ndarray) -> np.ndarray:
+def _solve_policy(
+    P: csr_matrix, strat: np.ndarray, maybe_idx: np.ndarray, one: np.ndarray
+) -> np.ndarray:
     """Reachability values of the maybe states under a proper strategy."""
     rows = P[strat[maybe_idx]]
     A = identity(len(maybe_idx), format="csc") - rows[:, maybe_idx].tocsc()
@@ -76,11 +77,18 @@ def _solve_policy(P: csr_matrix, strat: np.ndarray, maybe_idx: np.ndarray,
     return np.atleast_1d(x)
 
 
-def max_reachability(product: EPMDP, target: np.ndarray, *,
-                     target_strategy: np.ndarray | None = None, tol: float = 1e-10,
-                     max_sweeps: int = 100_000, improve_tol: float = 1e-12,
-                     max_improvements: int = 1000, fast: bool = True,
-                     one_strategy: bool = True) -> ReachResult:
+def max_reachability(
+    product: EPMDP,
+    target: np.ndarray,
+    *,
+    target_strategy: np.ndarray | None = None,
+    tol: float = 1e-10,
+    max_sweeps: int = 100_000,
+    improve_tol: float = 1e-12,
+    max_improvements: int = 1000,
+    fast: bool = True,
+    one_strategy: bool = True,
+) -> ReachResult:
     """Maximum probability to reach ``target`` from every state, and an optimal
     deterministic memoryless strategy (see the module docstring).
 
@@ -154,8 +162,14 @@ def max_reachability(product: EPMDP, target: np.ndarray, *,
         np.clip(values, 0.0, 1.0, out=values)
         values[one] = 1.0
         values[zero] = 0.0
-    return ReachResult(values=values, strategy=strategy, zero=zero, one=one, sweeps=sweeps,
-                       improvements=improvements)
+    return ReachResult(
+        values=values,
+        strategy=strategy,
+        zero=zero,
+        one=one,
+        sweeps=sweeps,
+        improvements=improvements,
+    )
 
 
 def max_reach_values(product: EPMDP, target: np.ndarray, **kw) -> np.ndarray:

@@ -57,8 +57,15 @@ def degeneralize(aut: LDGBA) -> LDGBA:
         pos += 1
     names = tuple(
         (aut.names[q] if q < len(aut.names) else str(q)) + ("" if q in qi else f" #{i}")
-        for q, i in order)
-    return LDGBA(aps=aut.aps, edges=tuple(edges), epsilon=tuple(jumps), acceptance_sets=1,
-                 initial=0, initial_component=frozenset(j for j, (q, _) in enumerate(order)
-                                                        if q in qi),
-                 names=names, formula=aut.formula)
+        for q, i in order
+    )
+    return LDGBA(
+        aps=aut.aps,
+        edges=tuple(edges),
+        epsilon=tuple(jumps),
+        acceptance_sets=1,
+        initial=0,
+        initial_component=frozenset(j for j, (q, _) in enumerate(order) if q in qi),
+        names=names,
+        formula=aut.formula,
+    )

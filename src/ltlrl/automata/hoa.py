@@ -46,6 +46,7 @@ def _error(line: int | None, message: str) -> HOAError:
 # Writing
 # ---------------------------------------------------------------------------------
 
+
 def _quote(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
@@ -70,13 +71,13 @@ def _guard_label(guard: Guard, extra: str | None = None) -> str:
     if extra is not None:
         if len(cubes) == 1:
             return "&".join(cubes[0] + [extra])
-        body = " | ".join("&".join(lits) if len(lits) == 1 else "(" + "&".join(lits) + ")"
-                          for lits in cubes)
+        body = " | ".join(
+            "&".join(lits) if len(lits) == 1 else "(" + "&".join(lits) + ")" for lits in cubes
+        )
         return f"({body})&{extra}"
     if len(cubes) == 1:
         return "&".join(cubes[0])
-    return " | ".join(lits[0] if len(lits) == 1 else "(" + "&".join(lits) + ")"
-                      for lits in cubes)
+    return " | ".join(lits[0] if len(lits) == 1 else "(" + "&".join(lits) + ")" for lits in cubes)
 
 
 def write_hoa(aut: LDGBA) -> str:
@@ -86,8 +87,10 @@ def write_hoa(aut: LDGBA) -> str:
     the name is reserved, and the text would not read back as the same automaton.
     """
     if EPSILON in aut.aps:
-        raise HOAError(f'the proposition name "{EPSILON}" is reserved for ε-jumps in HOA '
-                       'output; rename the proposition (or use another --format)')
+        raise HOAError(
+            f'the proposition name "{EPSILON}" is reserved for ε-jumps in HOA '
+            "output; rename the proposition (or use another --format)"
+        )
     k = len(aut.aps)
     K = aut.acceptance_sets
     has_jumps = aut.jump_count > 0
@@ -121,6 +124,7 @@ def write_hoa(aut: LDGBA) -> str:
 # ---------------------------------------------------------------------------------
 # Tokens
 # ---------------------------------------------------------------------------------
+
 
 class _Tok(NamedTuple):
     kind: str  # header, body, end, abort, string, int, ident, alias, punct, eof
@@ -253,6 +257,7 @@ class _Stream:
 # ("and", xs), ("or", xs). Acceptance nodes: ("t",), ("f",), ("Inf"|"Fin", i, negated),
 # ("and", xs), ("or", xs).
 
+
 def _parse_or(s: _Stream, atom) -> tuple:
     items = [_parse_and(s, atom)]
     while s.at("punct", "|"):
@@ -288,17 +293,21 @@ def _label_atom(s: _Stream, n_aps: int, aliases: dict) -> tuple:
         s.next()
         i = int(t.value)
         if i >= n_aps:
-            raise _error(t.line, f"AP index {i} out of range: the automaton has {n_aps} "
-                                 f"APs (0..{n_aps - 1})" if n_aps else
-                         f"AP index {i} out of range: the automaton has no APs")
+            raise _error(
+                t.line,
+                f"AP index {i} out of range: the automaton has {n_aps} APs (0..{n_aps - 1})"
+                if n_aps
+                else f"AP index {i} out of range: the automaton has no APs",
+            )
         return ("ap", i)
     if t.kind == "alias":
         s.next()
         if t.value not in aliases:
             raise _error(t.line, f"undefined alias {t.value}")
         return ("alias", t.value, t.line)
-    raise _error(t.line, f"expected an AP index, t, f, !, ( or an @alias in a label, "
-                         f"found {_describe(t)}")
+    raise _error(
+        t.line, f"expected an AP index, t, f, !, ( or an @alias in a label, found {_describe(t)}"
+    )
 
 
 def _acc_atom(s: _Stream) -> tuple:
@@ -322,8 +331,11 @@ def _acc_atom(s: _Stream) -> tuple:
         i = int(s.expect("int", None, "an acceptance set number").value)
         s.expect("punct", ")", "')'")
         return (t.value, i, negated)
-    raise _error(t.line, f"expected Inf(...), Fin(...), t, f or '(' in the acceptance "
-                         f"condition, found {_describe(t)}")
+    raise _error(
+        t.line,
+        f"expected Inf(...), Fin(...), t, f or '(' in the acceptance "
+        f"condition, found {_describe(t)}",
+    )
 
 
 def _acc_sets(node: tuple) -> set[int]:
@@ -424,6 +436,7 @@ def _drop_bit(x: int, e: int) -> int:
 # Reading
 # ---------------------------------------------------------------------------------
 
+
 @dataclass
 class _RawEdge:
     label: tuple | None
@@ -462,15 +475,21 @@ class _Reader:
             if t.kind == "eof":
                 raise _error(t.line, "missing --BODY--: the text ends inside the header")
             if t.kind != "header":
-                raise _error(t.line, f"expected a header item such as 'States:' or "
-                                     f"'--BODY--', found {_describe(t)}")
+                raise _error(
+                    t.line,
+                    f"expected a header item such as 'States:' or '--BODY--', found {_describe(t)}",
+                )
             vals = []
-            while s.peek() is not None and s.peek().kind not in ("header", "body", "eof",
-                                                                  "end", "abort"):
+            while s.peek() is not None and s.peek().kind not in (
+                "header",
+                "body",
+                "eof",
+                "end",
+                "abort",
+            ):
                 vals.append(s.next())
             if s.at("end") or s.at("abort"):
-                raise _error(s.line, f"missing --BODY--: found {_describe(s.peek())} "
-                                     "in the header")
+                raise _error(s.line, f"missing --BODY--: found {_describe(s.peek())} in the header")
             items.append((t, vals))
         self.n_states: int | None = None
         self.states_line = 0
@@ -485,10 +504,10 @@ class _Reader:
             name, line = tok.value, tok.line
             end_line = vals[-1].line if vals else line
             v = _Stream(vals, end_line)
-            if name in ("HOA", "States", "AP", "acc-name", "Acceptance", "name") and \
-                    name in seen:
-                raise _error(line, f"header item '{name}:' given twice "
-                                   f"(first on line {seen[name]})")
+            if name in ("HOA", "States", "AP", "acc-name", "Acceptance", "name") and name in seen:
+                raise _error(
+                    line, f"header item '{name}:' given twice (first on line {seen[name]})"
+                )
             seen.setdefault(name, line)
             if name == "HOA":
                 ver = v.expect("ident", None, "a format version such as v1")
@@ -498,25 +517,33 @@ class _Reader:
                 self.n_states = int(v.expect("int", None, "the number of states").value)
                 self.states_line = line
                 if not 0 < self.n_states <= _MAX_STATES:
-                    raise _error(line, f"'States: {self.n_states}': ltlrl reads automata "
-                                       f"with 1 to {_MAX_STATES} states")
+                    raise _error(
+                        line,
+                        f"'States: {self.n_states}': ltlrl reads automata "
+                        f"with 1 to {_MAX_STATES} states",
+                    )
             elif name == "Start":
                 if self.start is not None:
-                    raise _error(line, "several initial states (a second 'Start:'): "
-                                       "ltlrl needs exactly one initial state")
+                    raise _error(
+                        line,
+                        "several initial states (a second 'Start:'): "
+                        "ltlrl needs exactly one initial state",
+                    )
                 self.start = int(v.expect("int", None, "an initial state number").value)
                 self.start_line = line
                 if v.at("punct", "&"):
-                    raise _error(line, "conjunctive initial states (alternating automaton) "
-                                       "are not supported")
+                    raise _error(
+                        line, "conjunctive initial states (alternating automaton) are not supported"
+                    )
             elif name == "AP":
                 count = int(v.expect("int", None, "the number of APs").value)
                 names = []
                 while v.at("string"):
                     names.append(v.next().value)
                 if len(names) != count:
-                    raise _error(line, f"'AP: {count}' announces {count} propositions "
-                                       f"but lists {len(names)}")
+                    raise _error(
+                        line, f"'AP: {count}' announces {count} propositions but lists {len(names)}"
+                    )
                 dup = {a for a in names if names.count(a) > 1}
                 if dup:
                     raise _error(line, f"AP {sorted(dup)[0]!r} is listed twice")
@@ -532,7 +559,7 @@ class _Reader:
                 self.acc_count = int(vals[0].value)
                 self.acc_line = line
                 if len(vals) > 1:
-                    self.acc_text = " ".join(self.text[vals[1].start:vals[-1].stop].split())
+                    self.acc_text = " ".join(self.text[vals[1].start : vals[-1].stop].split())
                 else:
                     self.acc_text = ""
                 self.acceptance = _parse_or(v, _acc_atom)
@@ -561,16 +588,22 @@ class _Reader:
             raise _error(self.body_line, "missing 'Acceptance:' header item")
         bad = [i for i in _acc_sets(self.acceptance) if i >= self.acc_count]
         if bad:
-            raise _error(self.acc_line, f"acceptance set {bad[0]} out of range: "
-                                        f"'Acceptance: {self.acc_count}' allows "
-                                        f"0..{self.acc_count - 1}")
+            raise _error(
+                self.acc_line,
+                f"acceptance set {bad[0]} out of range: "
+                f"'Acceptance: {self.acc_count}' allows "
+                f"0..{self.acc_count - 1}",
+            )
         sets = _inf_conjunction(self.acceptance)
         if sets is None:
-            shown = f'"{self.acc_name}" ({self.acc_text})' if self.acc_name else \
-                f'"{self.acc_text}"'
-            raise HOAError(f"unsupported acceptance condition {shown} on line "
-                           f"{self.acc_line}: ltlrl reads Büchi and generalized Büchi only",
-                           self.acc_line)
+            shown = (
+                f'"{self.acc_name}" ({self.acc_text})' if self.acc_name else f'"{self.acc_text}"'
+            )
+            raise HOAError(
+                f"unsupported acceptance condition {shown} on line "
+                f"{self.acc_line}: ltlrl reads Büchi and generalized Büchi only",
+                self.acc_line,
+            )
         used = sorted(set(sets))
         self.set_map = {s: i for i, s in enumerate(used)}
         self.all_accepting = not used  # `t`: every run accepts
@@ -591,10 +624,13 @@ class _Reader:
             t = s.next()
             m = int(t.value)
             if m >= self.acc_count:
-                raise _error(t.line, f"acceptance set {m} out of range: 'Acceptance: "
-                                     f"{self.acc_count}' allows 0..{self.acc_count - 1}"
-                             if self.acc_count else
-                             f"acceptance set {m} out of range: 'Acceptance: 0' has no sets")
+                raise _error(
+                    t.line,
+                    f"acceptance set {m} out of range: 'Acceptance: "
+                    f"{self.acc_count}' allows 0..{self.acc_count - 1}"
+                    if self.acc_count
+                    else f"acceptance set {m} out of range: 'Acceptance: 0' has no sets",
+                )
             out.append(m)
         s.expect("punct", "}", "an acceptance set number or '}'")
         return out
@@ -603,8 +639,10 @@ class _Reader:
         t = self.s.expect("int", None, what)
         q = int(t.value)
         if self.n_states is not None and q >= self.n_states:
-            raise _error(t.line, f"state {q} out of range: 'States: {self.n_states}' "
-                                 f"allows 0..{self.n_states - 1}")
+            raise _error(
+                t.line,
+                f"state {q} out of range: 'States: {self.n_states}' allows 0..{self.n_states - 1}",
+            )
         return q, t.line
 
     def body(self) -> dict[int, _RawState]:
@@ -626,8 +664,7 @@ class _Reader:
             label = self.label() if s.at("punct", "[") else None
             q, line = self.state_index("a state number after 'State:'")
             if q in states:
-                raise _error(line, f"state {q} is defined twice "
-                                   f"(first on line {states[q].line})")
+                raise _error(line, f"state {q} is defined twice (first on line {states[q].line})")
             name = s.next().value if s.at("string") else ""
             marks = self.marks() if s.at("punct", "{") else []
             edges = []
@@ -642,15 +679,18 @@ class _Reader:
                 target, eline = self.state_index("a target state number")
                 self.max_target = max(self.max_target, target)
                 if s.at("punct", "&"):
-                    raise _error(s.line, "universal branching (alternating automaton) is "
-                                         "not supported")
+                    raise _error(
+                        s.line, "universal branching (alternating automaton) is not supported"
+                    )
                 emarks = self.marks() if s.at("punct", "{") else []
                 edges.append(_RawEdge(lab, target, emarks, eline))
             states[q] = _RawState(label, name, marks, edges, line)
         t = s.peek()
         if t.kind != "eof":
-            raise _error(t.line, f"unexpected {_describe(t)} after --END--: ltlrl reads "
-                                 "one automaton per text")
+            raise _error(
+                t.line,
+                f"unexpected {_describe(t)} after --END--: ltlrl reads one automaton per text",
+            )
         return states
 
     # -- assembly ----------------------------------------------------------------
@@ -658,18 +698,21 @@ class _Reader:
         self.header()
         states = self.body()
         if self.start is None:
-            raise _error(self.body_line, "missing 'Start:': ltlrl needs exactly one "
-                                         "initial state")
+            raise _error(self.body_line, "missing 'Start:': ltlrl needs exactly one initial state")
         if self.n_states is None:
             n = max([self.start, self.max_target, *states]) + 1
             if n > _MAX_STATES:
-                raise _error(self.body_line, f"state index {n - 1} is too large without a "
-                                             "'States:' header item")
+                raise _error(
+                    self.body_line,
+                    f"state index {n - 1} is too large without a 'States:' header item",
+                )
         else:
             n = self.n_states
             if self.start >= n:
-                raise _error(self.start_line, f"initial state {self.start} out of range: "
-                                              f"'States: {n}' allows 0..{n - 1}")
+                raise _error(
+                    self.start_line,
+                    f"initial state {self.start} out of range: 'States: {n}' allows 0..{n - 1}",
+                )
         aps = self.aps
         eps = aps.index(EPSILON) if EPSILON in aps else None
         full = (1 << len(aps)) - 1
@@ -681,16 +724,20 @@ class _Reader:
             names[q] = st.name
             if st.label is not None and any(e.label is not None for e in st.edges):
                 bad = next(e for e in st.edges if e.label is not None)
-                raise _error(bad.line, f"state {q} has a state label, so its edges may not "
-                                       "have labels")
+                raise _error(
+                    bad.line, f"state {q} has a state label, so its edges may not have labels"
+                )
             implicit = st.label is None and any(e.label is None for e in st.edges)
             if implicit:
                 if any(e.label is not None for e in st.edges):
                     raise _error(st.line, f"state {q} mixes labelled and unlabelled edges")
                 if len(st.edges) != 1 << len(aps):
-                    raise _error(st.line, f"state {q} has {len(st.edges)} edges with "
-                                          f"implicit labels; {len(aps)} APs need "
-                                          f"{1 << len(aps)}")
+                    raise _error(
+                        st.line,
+                        f"state {q} has {len(st.edges)} edges with "
+                        f"implicit labels; {len(aps)} APs need "
+                        f"{1 << len(aps)}",
+                    )
             for k, e in enumerate(st.edges):
                 if implicit:
                     cubes = [(full, k)]
@@ -699,8 +746,11 @@ class _Reader:
                     try:
                         cubes = labels.dnf(lab)
                     except _TooLarge:
-                        raise _error(e.line, f"the label of this edge of state {q} needs "
-                                             f"more than {_MAX_CUBES} cubes") from None
+                        raise _error(
+                            e.line,
+                            f"the label of this edge of state {q} needs "
+                            f"more than {_MAX_CUBES} cubes",
+                        ) from None
                 if eps is not None:
                     b = 1 << eps
                     letter = [(c, v) for c, v in cubes if not (c & b and v & b)]
@@ -711,8 +761,9 @@ class _Reader:
                 if self.all_accepting:
                     mk = frozenset({0})
                 else:
-                    mk = frozenset(self.set_map[m] for m in (*st.marks, *e.marks)
-                                   if m in self.set_map)
+                    mk = frozenset(
+                        self.set_map[m] for m in (*st.marks, *e.marks) if m in self.set_map
+                    )
                 guard = ((0, 0),) if any(c == 0 for c, _ in cubes) else tuple(sorted(cubes))
                 edges[q].append(Edge(guard, e.target, mk))
         out_aps = tuple(a for a in aps if a != EPSILON)

@@ -164,8 +164,11 @@ class LDGBA:
     def is_deterministic_state(self, q: int) -> bool:
         """No two edges of q share a letter."""
         row = self.edges[q]
-        return not any(_overlap(row[i].guard, row[j].guard)
-                       for i in range(len(row)) for j in range(i + 1, len(row)))
+        return not any(
+            _overlap(row[i].guard, row[j].guard)
+            for i in range(len(row))
+            for j in range(i + 1, len(row))
+        )
 
     def is_limit_deterministic(self) -> bool:
         """Whether products with MDPs keep the maximum probability (a suitable LDBA).
@@ -239,8 +242,9 @@ class LDGBA:
         return labels, ok
 
     # -- words ------------------------------------------------------------------------
-    def accepts_lasso(self, prefix: Sequence[Iterable[str]],
-                      cycle: Sequence[Iterable[str]]) -> bool:
+    def accepts_lasso(
+        self, prefix: Sequence[Iterable[str]], cycle: Sequence[Iterable[str]]
+    ) -> bool:
         """Whether the word prefix · cycle^ω (sets of proposition names) is accepted.
 
         Explores the graph of (state, position) pairs; the word is accepted iff a

@@ -164,7 +164,7 @@ class Propositional:
         i = 0
         while i < len(kept):
             c = kept[i]
-            others = kept[:i] + kept[i + 1:]
+            others = kept[:i] + kept[i + 1 :]
             ct, cl = c & ~lit, c & lit
             ccomp = self.complement(cl)
             cof = [o & lit & ~cl for o in others if (o & ~lit) & ~ct == 0 and not o & ccomp]
@@ -319,8 +319,10 @@ class Propositional:
         hit = memo.get(c)
         if hit is None:
             hit = frozenset(
-                g for i in _bits(c & ~self.lit_mask)
-                for g in self.atoms[i].subformulas() if g.kind in kinds
+                g
+                for i in _bits(c & ~self.lit_mask)
+                for g in self.atoms[i].subformulas()
+                if g.kind in kinds
             )
             memo[c] = hit
         return hit

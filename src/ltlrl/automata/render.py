@@ -52,8 +52,10 @@ def to_text(aut: LDGBA) -> str:
         lines.append(f"state {q} [{part}] {name}".rstrip())
         for e in aut.edges[q]:
             marks = _marks_text(e.marks)
-            lines.append(f"  [{guard_to_text(e.guard, aut.aps)}] -> {e.target}"
-                         + (f"  {marks}" if marks else ""))
+            lines.append(
+                f"  [{guard_to_text(e.guard, aut.aps)}] -> {e.target}"
+                + (f"  {marks}" if marks else "")
+            )
         for t in aut.jumps(q):
             lines.append(f"  [epsilon] -> {t}")
     return "\n".join(lines) + "\n"
@@ -66,8 +68,13 @@ def _dot_escape(text: str) -> str:
 def to_dot(aut: LDGBA) -> str:
     """Graphviz DOT: initial component as ellipses, accepting component as boxes,
     ε-jumps dashed, acceptance marks in braces on the edge labels."""
-    out = ["digraph ldgba {", "  rankdir=LR;", '  node [fontname="Helvetica"];',
-           '  edge [fontname="Helvetica"];', '  init [shape=point, label=""];']
+    out = [
+        "digraph ldgba {",
+        "  rankdir=LR;",
+        '  node [fontname="Helvetica"];',
+        '  edge [fontname="Helvetica"];',
+        '  init [shape=point, label=""];',
+    ]
     for q in aut.states:
         shape = "ellipse" if q in aut.initial_component else "box"
         name = aut.names[q] if q < len(aut.names) else ""

@@ -38,6 +38,7 @@ class TranslationLimitError(LtlrlError, ValueError):
 # The advice substitutions of the Master Theorem
 # ---------------------------------------------------------------------------------
 
+
 class _Advice:
     """φ[X]ν and φ[Y]μ, memoised on the part of X (Y) that can matter."""
 
@@ -50,16 +51,18 @@ class _Advice:
     def mus(self, f: Formula) -> frozenset:
         hit = self._mu_of.get(f)
         if hit is None:
-            hit = frozenset(g for g in f.subformulas()
-                            if g.kind in (fm.UNTIL, fm.STRONG_RELEASE, fm.FINALLY))
+            hit = frozenset(
+                g for g in f.subformulas() if g.kind in (fm.UNTIL, fm.STRONG_RELEASE, fm.FINALLY)
+            )
             self._mu_of[f] = hit
         return hit
 
     def nus(self, f: Formula) -> frozenset:
         hit = self._nu_of.get(f)
         if hit is None:
-            hit = frozenset(g for g in f.subformulas()
-                            if g.kind in (fm.WEAK_UNTIL, fm.RELEASE, fm.GLOBALLY))
+            hit = frozenset(
+                g for g in f.subformulas() if g.kind in (fm.WEAK_UNTIL, fm.RELEASE, fm.GLOBALLY)
+            )
             self._nu_of[f] = hit
         return hit
 
@@ -95,11 +98,17 @@ class _Advice:
         if not f.children or k == fm.NOT:
             r = f
         elif k == fm.WEAK_UNTIL:
-            r = fm.tt if f in ys else fm.U(self.to_cosafety(f.left, ys),
-                                           self.to_cosafety(f.right, ys))
+            r = (
+                fm.tt
+                if f in ys
+                else fm.U(self.to_cosafety(f.left, ys), self.to_cosafety(f.right, ys))
+            )
         elif k == fm.RELEASE:
-            r = fm.tt if f in ys else fm.M(self.to_cosafety(f.left, ys),
-                                           self.to_cosafety(f.right, ys))
+            r = (
+                fm.tt
+                if f in ys
+                else fm.M(self.to_cosafety(f.left, ys), self.to_cosafety(f.right, ys))
+            )
         elif k == fm.GLOBALLY:
             r = fm.tt if f in ys else fm.ff
         else:
@@ -153,6 +162,7 @@ def _subsets(items):
 # The translator
 # ---------------------------------------------------------------------------------
 
+
 class _Translator:
     def __init__(self, phi: Formula, aps: tuple[str, ...], selector: bool = True):
         self.phi = phi
@@ -169,7 +179,8 @@ class _Translator:
             raise TranslationLimitError(
                 f"one automaton state depends on {len(idx)} propositions "
                 f"({', '.join(self.prop.aps[i] for i in idx[:6])}, ...); ltlrl enumerates "
-                f"the letters of a state and supports at most {MAX_STATE_APS}")
+                f"the letters of a state and supports at most {MAX_STATE_APS}"
+            )
         out = []
         for bits in range(1 << len(idx)):
             letter = 0
@@ -218,7 +229,8 @@ class _Translator:
         for g in norm:
             # GF(g) is implied by GF(h) when h ⇒ g; keep one of two equivalent bodies.
             redundant = any(
-                h is not g and prop.implies(dnfs[h], dnfs[g])
+                h is not g
+                and prop.implies(dnfs[h], dnfs[g])
                 and (not prop.implies(dnfs[g], dnfs[h]) or str(h) < str(g))
                 for h in norm
             )
@@ -278,7 +290,8 @@ class _Translator:
                     if gfs is None:
                         continue
                     safety = prop.and_(
-                        rest, *(prop.dnf(fm.G(adv.to_safety(psi, xs))) for psi in ys))
+                        rest, *(prop.dnf(fm.G(adv.to_safety(psi, xs))) for psi in ys)
+                    )
                     safety = prop.unfold(safety)
                     if safety == FALSE:
                         continue
@@ -289,14 +302,17 @@ class _Translator:
     def obligations_imply(self, g1: tuple, g2: tuple) -> bool:
         """⋀ GF over g1 implies ⋀ GF over g2 (each of g2 implied by one of g1)."""
         prop = self.prop
-        return all(any(h is g or prop.implies(prop.dnf(h.operand), prop.dnf(g.operand))
-                       for h in g1) for g in g2)
+        return all(
+            any(h is g or prop.implies(prop.dnf(h.operand), prop.dnf(g.operand)) for h in g1)
+            for g in g2
+        )
 
     def maximal(self, targets) -> list[tuple[frozenset, tuple]]:
         """[P7] drop targets whose language is contained in another target's."""
         prop = self.prop
-        items = sorted(targets, key=lambda t: (len(t[1]), len(t[0]), sorted(t[0]),
-                                               [str(g) for g in t[1]]))
+        items = sorted(
+            targets, key=lambda t: (len(t[1]), len(t[0]), sorted(t[0]), [str(g) for g in t[1]])
+        )
         kept: list[tuple[frozenset, tuple]] = []
         for i, (s1, g1) in enumerate(items):
             dominated = False
@@ -321,8 +337,11 @@ class _Translator:
         for c in conjuncts:
             if c.kind == fm.GLOBALLY and c.operand.kind == fm.FINALLY and is_cosafety(c.operand):
                 gfs.append(c.operand)
-            elif c.kind == fm.GLOBALLY and c.operand.kind == fm.AND and all(
-                    g.kind == fm.FINALLY and is_cosafety(g) for g in c.operand.children):
+            elif (
+                c.kind == fm.GLOBALLY
+                and c.operand.kind == fm.AND
+                and all(g.kind == fm.FINALLY and is_cosafety(g) for g in c.operand.children)
+            ):
                 gfs.extend(c.operand.children)
             elif is_safety(c):
                 safe.append(c)
@@ -373,8 +392,11 @@ class _Translator:
         else:
             q0 = None
             jumps = []
-        k = max([1] + [len(g) for js in jumps for _, g in js]
-                + ([len(start_acc[1])] if start_acc else []))
+        k = max(
+            [1]
+            + [len(g) for js in jumps for _, g in js]
+            + ([len(start_acc[1])] if start_acc else [])
+        )
 
         # Accepting component: explore from the jump targets and the safety states.
         acc_states: list[AccState] = []
@@ -461,15 +483,13 @@ class _Translator:
             initial = n_init
         else:
             initial = None
-        return _assemble(self.phi, prop.aps, succ_rows, jump_rows, cares, names, k,
-                         n_init, initial)
+        return _assemble(self.phi, prop.aps, succ_rows, jump_rows, cares, names, k, n_init, initial)
 
     def acc_name(self, s: AccState) -> str:
         safety, gl, ts = s
         text = str(self.prop.formula(safety))
         if gl:
-            text += " ; " + ", ".join(
-                f"G{g} [{self.prop.formula(t)}]" for g, t in zip(gl, ts))
+            text += " ; " + ", ".join(f"G{g} [{self.prop.formula(t)}]" for g, t in zip(gl, ts))
         return text
 
     def nontransient(self, states, index, edges) -> list[bool]:
@@ -495,9 +515,16 @@ def _assemble(phi, aps, succ_rows, jump_rows, cares, names, k, n_init, initial) 
     """Group letters into guarded edges, drop dead states, renumber, build the LDGBA."""
     n = len(succ_rows)
     if initial is None:
-        return LDGBA(aps=aps, edges=((),), epsilon=((),), acceptance_sets=k,
-                     initial=0, initial_component=frozenset(), names=("false",),
-                     formula=phi)
+        return LDGBA(
+            aps=aps,
+            edges=((),),
+            epsilon=((),),
+            acceptance_sets=k,
+            initial=0,
+            initial_component=frozenset(),
+            names=("false",),
+            formula=phi,
+        )
     live = _live_states(n, succ_rows, jump_rows, k)
     # Keep the initial state even when dead so that the automaton is never empty.
     order = [s for s in _reachable(initial, n, succ_rows, jump_rows) if live[s] or s == initial]
@@ -515,9 +542,16 @@ def _assemble(phi, aps, succ_rows, jump_rows, cares, names, k, n_init, initial) 
         edges.append(tuple(row))
     jumps = tuple(tuple(renum[t] for t in jump_rows[s] if t in renum and live[t]) for s in order)
     qi = frozenset(renum[s] for s in order if s < n_init)
-    return LDGBA(aps=aps, edges=tuple(edges), epsilon=jumps, acceptance_sets=k,
-                 initial=renum[initial], initial_component=qi,
-                 names=tuple(names[s] for s in order), formula=phi)
+    return LDGBA(
+        aps=aps,
+        edges=tuple(edges),
+        epsilon=jumps,
+        acceptance_sets=k,
+        initial=renum[initial],
+        initial_component=qi,
+        names=tuple(names[s] for s in order),
+        formula=phi,
+    )
 
 
 def _reachable(initial, n, succ_rows, jump_rows) -> list[int]:

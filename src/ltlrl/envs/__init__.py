@@ -7,8 +7,18 @@ from ltlrl.envs.absorbing import Absorbing, CliffFall, toytext_env
 from ltlrl.envs.labeling import Labeler, LabelerError, LabelReader
 from ltlrl.envs.product_env import ProductEnv
 
-__all__ = ["Absorbing", "CliffFall", "EnvError", "EnvSimulator", "LabelReader", "Labeler",
-           "LabelerError", "ProductEnv", "learn_env", "toytext_env"]
+__all__ = [
+    "Absorbing",
+    "CliffFall",
+    "EnvError",
+    "EnvSimulator",
+    "LabelReader",
+    "Labeler",
+    "LabelerError",
+    "ProductEnv",
+    "learn_env",
+    "toytext_env",
+]
 
 
 def __getattr__(name: str):  # the learners (numba) only when asked for

@@ -100,29 +100,38 @@ class EnvSimulator(CallbackSimulator):
     module docstring). ``capacity``: the most distinct observations, for observation
     spaces other than ``Discrete``."""
 
-    def __init__(self, env: gymnasium.Env, reader: LabelReader, *, seed: int = 0,
-                 capacity: int | None = None):
+    def __init__(
+        self, env: gymnasium.Env, reader: LabelReader, *, seed: int = 0, capacity: int | None = None
+    ):
         act, obs = env.action_space, env.observation_space
         if not isinstance(act, gymnasium.spaces.Discrete):
-            raise EnvError(f"the environment's actions are {act}; ltlrl's learners need a "
-                           "Discrete action space")
+            raise EnvError(
+                f"the environment's actions are {act}; ltlrl's learners need a "
+                "Discrete action space"
+            )
         if isinstance(obs, gymnasium.spaces.Box):
-            raise EnvError(f"the environment's observations are continuous ({obs}); "
-                           "ltlrl's learners are tabular: give an environment with discrete "
-                           "(Discrete or hashable) observations, e.g. discretise them in a "
-                           "wrapper")
+            raise EnvError(
+                f"the environment's observations are continuous ({obs}); "
+                "ltlrl's learners are tabular: give an environment with discrete "
+                "(Discrete or hashable) observations, e.g. discretise them in a "
+                "wrapper"
+            )
         if isinstance(obs, gymnasium.spaces.Discrete):
             self.discrete, self.start, n = True, int(obs.start), int(obs.n)
         elif capacity is None:
-            raise EnvError(f"the environment's observations are {obs}, not Discrete: give "
-                           "capacity=N, the most distinct observations it can show")
+            raise EnvError(
+                f"the environment's observations are {obs}, not Discrete: give "
+                "capacity=N, the most distinct observations it can show"
+            )
         else:
             self.discrete, self.start, n = False, 0, int(capacity)
         if n < 1:
             raise EnvError(f"need room for at least one state, not {n}")
         if len(reader.props) > MAX_PROPOSITIONS:
-            raise EnvError(f"the labeler has {len(reader.props)} propositions; at most "
-                           f"{MAX_PROPOSITIONS} (the learner's alphabet is every subset)")
+            raise EnvError(
+                f"the labeler has {len(reader.props)} propositions; at most "
+                f"{MAX_PROPOSITIONS} (the learner's alphabet is every subset)"
+            )
         self.env = env if _has_wrapper(env, Absorbing) else Absorbing(env)
         self.reader, self.seed = reader, int(seed)
         self.num_states, self.num_actions = n, int(act.n)
@@ -151,19 +160,25 @@ class EnvSimulator(CallbackSimulator):
             except (TypeError, ValueError):
                 s = -1
             if not 0 <= s < self.num_states:
-                raise EnvError(f"the environment observed {obs!r}, outside its observation "
-                               f"space Discrete({self.num_states}, start={self.start})")
+                raise EnvError(
+                    f"the environment observed {obs!r}, outside its observation "
+                    f"space Discrete({self.num_states}, start={self.start})"
+                )
         else:
             try:
                 s = self.index.get(obs)
             except TypeError:
-                raise EnvError(f"the environment observed {obs!r}, which is not hashable: "
-                               "ltlrl's learners need discrete observations") from None
+                raise EnvError(
+                    f"the environment observed {obs!r}, which is not hashable: "
+                    "ltlrl's learners need discrete observations"
+                ) from None
             if s is None:
                 if len(self.index) >= self.num_states:
-                    raise EnvError(f"the environment showed more than capacity = "
-                                   f"{self.num_states} distinct observations (the latest "
-                                   f"{obs!r}); give a larger capacity")
+                    raise EnvError(
+                        f"the environment showed more than capacity = "
+                        f"{self.num_states} distinct observations (the latest "
+                        f"{obs!r}); give a larger capacity"
+                    )
                 s = self.index[obs] = len(self.index)
         self.seen[s] = True
         return s
@@ -180,18 +195,22 @@ class EnvSimulator(CallbackSimulator):
         else:
             out = self._reset()
             if out[0] != self.initial_state:
-                raise EnvError(f"the environment's reset started in state {out[0]}, not in "
-                               f"its first start state {self.initial_state}: ltlrl's "
-                               "learners need one initial state")
+                raise EnvError(
+                    f"the environment's reset started in state {out[0]}, not in "
+                    f"its first start state {self.initial_state}: ltlrl's "
+                    "learners need one initial state"
+                )
         self.steps, self.truncated = 0, False
         return out
 
     def step(self, choice: int) -> tuple[int, int]:
         """Take MDP choice ``choice`` (state · actions + action): (s', label index)."""
         if self.truncated:
-            raise EnvError(f"the environment truncated its episode after {self.steps} "
-                           "steps, before the learner's episode ended: give a shorter "
-                           "episode (--steps, steps=...) or a longer time limit")
+            raise EnvError(
+                f"the environment truncated its episode after {self.steps} "
+                "steps, before the learner's episode ended: give a shorter "
+                "episode (--steps, steps=...) or a longer time limit"
+            )
         action = int(choice) % self.num_actions
         obs, _, _, truncated, info = self._call(f"step({action})", self.env.step, action)
         self.steps += 1
@@ -211,8 +230,9 @@ class EnvSimulator(CallbackSimulator):
         self._call("generator", setattr, self.env.np_random.bit_generator, "state", rng)
         self.seen[:] = x["env_seen"].astype(bool)
         if not self.discrete:
-            self.index = {_from_json(o): i for i, o in
-                          enumerate(json.loads(bytes(x["env_obs"]).decode()))}
+            self.index = {
+                _from_json(o): i for i, o in enumerate(json.loads(bytes(x["env_obs"]).decode()))
+            }
         if not int(x["env_fresh"][0]):
             self._pending = None
 
@@ -231,8 +251,10 @@ class EnvSimulator(CallbackSimulator):
             try:
                 text = json.dumps(obs)
             except TypeError:
-                raise EnvError("the observations cannot be saved in a checkpoint (only "
-                               "numbers, strings and tuples of them can)") from None
+                raise EnvError(
+                    "the observations cannot be saved in a checkpoint (only "
+                    "numbers, strings and tuples of them can)"
+                ) from None
             state.extra["env_obs"] = np.frombuffer(text.encode(), dtype=np.uint8)
 
     @property
@@ -270,8 +292,10 @@ def default_labeler(env: gymnasium.Env) -> Labeler:
     try:
         return toytext.toytext_labeler(env)
     except LtlrlError:
-        raise LabelerError(f"{type(env.unwrapped).__name__} has no built-in labeler: give "
-                           "labeler=f(obs, info) -> set of proposition names") from None
+        raise LabelerError(
+            f"{type(env.unwrapped).__name__} has no built-in labeler: give "
+            "labeler=f(obs, info) -> set of proposition names"
+        ) from None
 
 
 def episode_steps(cfg: Loop, tau: int) -> int:
@@ -288,24 +312,39 @@ def horizon(env: gymnasium.Env, cfg: Loop) -> int:
     steps = getattr(cfg, "steps", None)
     tau = int(steps) if steps is not None else time_limit(env)
     if tau is None:
-        raise EnvError("the environment has no time limit and no episode length was "
-                       "given: it never terminates; give steps=τ (--steps)")
+        raise EnvError(
+            "the environment has no time limit and no episode length was "
+            "given: it never terminates; give steps=τ (--steps)"
+        )
     limit = time_limit(env)
     need = episode_steps(cfg, tau)
     if limit is not None and limit < need:
-        raise EnvError(f"the environment truncates episodes after {limit} steps, but the "
-                       f"learner's episodes take up to {need}: give a shorter episode "
-                       f"(--steps, steps=...) or make the environment with "
-                       f"max_episode_steps={need}")
+        raise EnvError(
+            f"the environment truncates episodes after {limit} steps, but the "
+            f"learner's episodes take up to {need}: give a shorter episode "
+            f"(--steps, steps=...) or make the environment with "
+            f"max_episode_steps={need}"
+        )
     return tau
 
 
-def learn_env(env: gymnasium.Env, task: Any, labeler: Labeler | None = None,
-              propositions: Any = None, recipe: Loop | str | None = None, *, seed: int = 0,
-              capacity: int | None = None, model: PLMDP | None = None,
-              name: str | None = None, frontier: bool | None = None,
-              resume: Any = None, chunk: int | None = None,
-              callback: Callable | None = None, **overrides: Any) -> LearningResult:
+def learn_env(
+    env: gymnasium.Env,
+    task: Any,
+    labeler: Labeler | None = None,
+    propositions: Any = None,
+    recipe: Loop | str | None = None,
+    *,
+    seed: int = 0,
+    capacity: int | None = None,
+    model: PLMDP | None = None,
+    name: str | None = None,
+    frontier: bool | None = None,
+    resume: Any = None,
+    chunk: int | None = None,
+    callback: Callable | None = None,
+    **overrides: Any,
+) -> LearningResult:
     """Learn a policy for ``task`` (LTL text, a Formula or an LDGBA) on ``env`` through
     its ``step`` (module docstring), with the learner of ``recipe`` (default
     ``"model-based"``; ``overrides`` change its fields, as for :func:`ltlrl.learn`).
@@ -322,32 +361,58 @@ def learn_env(env: gymnasium.Env, task: Any, labeler: Labeler | None = None,
     from ltlrl.verify import ExactVerifier, certify_plan, exact_plan, finish
 
     cfg = resolve(recipe, **overrides)
-    reader = LabelReader(labeler if labeler is not None else default_labeler(env),
-                         propositions)
+    reader = LabelReader(labeler if labeler is not None else default_labeler(env), propositions)
     aut = task_automaton(task)
     reader.check_task(aut.aps)
     tau = horizon(env, cfg)
     sim = EnvSimulator(env, reader, seed=seed, capacity=capacity)
     use_frontier = getattr(cfg, "frontier", True) if frontier is None else frontier
-    spec = LearnerSpec.structure(sim.num_states, sim.action_names(), reader.props,
-                                 sim.labels, aut, initial_state=sim.initial_state,
-                                 state_names=sim.state_names(), frontier=use_frontier)
-    env_name = name or (env.spec.id if getattr(env, "spec", None) is not None
-                        else type(env.unwrapped).__name__)
+    spec = LearnerSpec.structure(
+        sim.num_states,
+        sim.action_names(),
+        reader.props,
+        sim.labels,
+        aut,
+        initial_state=sim.initial_state,
+        state_names=sim.state_names(),
+        frontier=use_frontier,
+    )
+    env_name = name or (
+        env.spec.id if getattr(env, "spec", None) is not None else type(env.unwrapped).__name__
+    )
     from ltlrl.learning.api import _task_id
 
-    identity = {"task": _task_id(task, aut), "seed": int(seed), "model": env_name,
-                "simulator": "env"}
+    identity = {
+        "task": _task_id(task, aut),
+        "seed": int(seed),
+        "model": env_name,
+        "simulator": "env",
+    }
     verify = None
     if model is not None:
+
         def verify(spec: LearnerSpec) -> ExactVerifier:
             v = ExactVerifier(model, spec)
             if not spec.fits(v.product):
-                raise EnvError(f"model {model.name!r} does not have the environment's "
-                               "structure (states, actions, labels)")
+                raise EnvError(
+                    f"model {model.name!r} does not have the environment's "
+                    "structure (states, actions, labels)"
+                )
             return v
-    result = run_learner(spec, sim, cfg, tau, identity, resume=resume, verify=verify,
-                         chunk=chunk, callback=callback, plan=exact_plan,
-                         certify=certify_plan, episodes_given="episodes" in overrides)
+
+    result = run_learner(
+        spec,
+        sim,
+        cfg,
+        tau,
+        identity,
+        resume=resume,
+        verify=verify,
+        chunk=chunk,
+        callback=callback,
+        plan=exact_plan,
+        certify=certify_plan,
+        episodes_given="episodes" in overrides,
+    )
     result.simulator = sim
     return finish(result)

@@ -27,11 +27,12 @@ class LabelerError(LtlrlError, ValueError):
 def vocabulary(labeler: Labeler, propositions: Sequence[str] | None) -> tuple[str, ...]:
     """The propositions ``labeler`` may return: ``propositions``, else its own
     ``propositions`` attribute (``LabelerError`` if neither is given)."""
-    props = propositions if propositions is not None else getattr(labeler, "propositions",
-                                                                  None)
+    props = propositions if propositions is not None else getattr(labeler, "propositions", None)
     if props is None:
-        raise LabelerError("give the labeler's propositions (the names it may return), "
-                           "e.g. propositions=('goal', 'hole')")
+        raise LabelerError(
+            "give the labeler's propositions (the names it may return), "
+            "e.g. propositions=('goal', 'hole')"
+        )
     props = tuple(props)
     if len(set(props)) != len(props) or not all(isinstance(p, str) and p for p in props):
         raise LabelerError(f"propositions must be distinct non-empty names, got {props!r}")
@@ -55,24 +56,29 @@ class LabelReader:
         if unknown:
             raise UnknownPropositionError(
                 f"the task mentions {', '.join(map(repr, unknown))}, which the labeler "
-                f"never returns (its propositions: {', '.join(self.props) or 'none'})")
+                f"never returns (its propositions: {', '.join(self.props) or 'none'})"
+            )
 
     def __call__(self, obs: Any, info: dict) -> int:
         """The label of observation ``obs`` as a bitmask."""
         try:
             names = self.labeler(obs, info)
         except Exception as e:  # the user's code: report it, with the observation
-            raise LabelerError(f"the labeler raised {type(e).__name__}: {e} "
-                               f"(observation {obs!r})") from e
+            raise LabelerError(
+                f"the labeler raised {type(e).__name__}: {e} (observation {obs!r})"
+            ) from e
         if isinstance(names, str) or not isinstance(names, Iterable):
-            raise LabelerError(f"the labeler returned {names!r} for observation {obs!r}; "
-                               "it must return a set of proposition names")
+            raise LabelerError(
+                f"the labeler returned {names!r} for observation {obs!r}; "
+                "it must return a set of proposition names"
+            )
         mask = 0
         for p in names:
             i = self.index.get(p) if isinstance(p, str) else None
             if i is None:
                 raise LabelerError(
                     f"the labeler returned unknown proposition {p!r} for observation "
-                    f"{obs!r} (its propositions: {', '.join(self.props) or 'none'})")
+                    f"{obs!r} (its propositions: {', '.join(self.props) or 'none'})"
+                )
             mask |= 1 << i
         return mask

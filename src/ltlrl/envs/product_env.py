@@ -112,8 +112,9 @@ def valid_mask(n: int, width: int) -> np.ndarray:
     return (np.arange(n) < width).astype(np.int8)
 
 
-def local_action(action: Any, width: int, n: int, mode: str, where: str,
-                 names: Callable[[], Sequence[str]]) -> int:
+def local_action(
+    action: Any, width: int, n: int, mode: str, where: str, names: Callable[[], Sequence[str]]
+) -> int:
     """The valid index 0..width-1 that ``action`` (an index of a space of ``n``) stands
     for: itself, or with ``mode="wrap"`` ``action % width``; an index that is not an
     integer, or invalid under ``"raise"``, or outside the space raises
@@ -122,8 +123,7 @@ def local_action(action: Any, width: int, n: int, mode: str, where: str,
     try:
         a = int(action)
     except (TypeError, ValueError):
-        raise InvalidActionError(f"an action must be an integer index, got {action!r}"
-                                 ) from None
+        raise InvalidActionError(f"an action must be an integer index, got {action!r}") from None
     if a != action:  # e.g. 1.5
         raise InvalidActionError(f"an action must be an integer index, got {action!r}")
     if 0 <= a < width:
@@ -131,8 +131,9 @@ def local_action(action: Any, width: int, n: int, mode: str, where: str,
     if mode == "wrap" and 0 <= a < n:
         return a % width
     listed = ", ".join(f"{i}={name}" for i, name in enumerate(names()))
-    raise InvalidActionError(f"action {a} is not valid in {where}: valid local actions "
-                             f"are 0..{width - 1} ({listed})")
+    raise InvalidActionError(
+        f"action {a} is not valid in {where}: valid local actions are 0..{width - 1} ({listed})"
+    )
 
 
 # -- rewards -------------------------------------------------------------------------
@@ -142,9 +143,11 @@ def reward_settings(reward: str | QLearning) -> QLearning:
     without a reward scheme (the model-based learners)."""
     settings = resolve(reward) if isinstance(reward, str) else reward
     if not isinstance(settings, QLearning):
-        raise SettingsError(f"reward={reward!r} has no reward scheme (a model-based "
-                            "learner plans instead); give a Q-learning recipe (paper, "
-                            "robust, zeta-reach, kc) or QLearning settings")
+        raise SettingsError(
+            f"reward={reward!r} has no reward scheme (a model-based "
+            "learner plans instead); give a Q-learning recipe (paper, "
+            "robust, zeta-reach, kc) or QLearning settings"
+        )
     settings.validate()
     return settings
 
@@ -211,26 +214,33 @@ class ProductEnv(gymnasium.Env):
     ``"dict"`` or ``"index"``.
     """
 
-    def __init__(self, env: gymnasium.Env | str, task: str | Formula | LDGBA,
-                 labeler: Labeler | None = None, propositions: Sequence[str] | None = None,
-                 *, reward: str | QLearning = "paper", max_steps: int | None = None,
-                 invalid_action: str = "wrap", observation: str = "dict"):
+    def __init__(
+        self,
+        env: gymnasium.Env | str,
+        task: str | Formula | LDGBA,
+        labeler: Labeler | None = None,
+        propositions: Sequence[str] | None = None,
+        *,
+        reward: str | QLearning = "paper",
+        max_steps: int | None = None,
+        invalid_action: str = "wrap",
+        observation: str = "dict",
+    ):
         if isinstance(env, str):
             env = _make(env)
         if not isinstance(env, gymnasium.Env):
-            raise EnvError(f"env must be a Gymnasium environment or id, got "
-                           f"{type(env).__name__}")
+            raise EnvError(f"env must be a Gymnasium environment or id, got {type(env).__name__}")
         self.invalid_action = check_invalid_action_mode(invalid_action)
         if observation not in OBSERVATION_MODES:
-            raise EnvError(f"observation must be one of {OBSERVATION_MODES}, got "
-                           f"{observation!r}")
+            raise EnvError(f"observation must be one of {OBSERVATION_MODES}, got {observation!r}")
         self.observation_mode = observation
         if labeler is None:
             try:
                 labeler = toytext.toytext_labeler(env)
             except ModelError as e:
-                raise LabelerError(f"{e} (a labeler(obs, info) -> set of proposition "
-                                   "names)") from None
+                raise LabelerError(
+                    f"{e} (a labeler(obs, info) -> set of proposition names)"
+                ) from None
         self.reader = LabelReader(labeler, propositions)
         self.automaton = task if isinstance(task, LDGBA) else translate(task)
         self.reader.check_task(self.automaton.aps)
@@ -239,8 +249,10 @@ class ProductEnv(gymnasium.Env):
         self._bits = [(self.reader.index[p], j) for j, p in enumerate(self.propositions)]
         # Every letter over the task's propositions: a label index is the letter itself.
         self.embedded = EmbeddedAutomaton.over(
-            self.propositions, np.arange(1 << len(self.propositions), dtype=np.int64),
-            self.automaton)
+            self.propositions,
+            np.arange(1 << len(self.propositions), dtype=np.int64),
+            self.automaton,
+        )
         self.settings = reward_settings(reward)
         self._rewards = _Rewards(self.settings)
 
@@ -248,8 +260,9 @@ class ProductEnv(gymnasium.Env):
         self.reset_on_accept = bool(self.settings.reset_on_accept)
         #: Steps in all after which an episode ends (τ, or τ · max_steps_factor when τ
         #: counts since the last acceptance, as the Q-learner has it).
-        self.episode_cap = self.max_steps * (self.settings.max_steps_factor
-                                             if self.reset_on_accept else 1)
+        self.episode_cap = self.max_steps * (
+            self.settings.max_steps_factor if self.reset_on_accept else 1
+        )
         self.env = env if _find(env, Absorbing) is not None else Absorbing(env)
 
         emb = self.embedded
@@ -270,25 +283,32 @@ class ProductEnv(gymnasium.Env):
             raise SpaceError(
                 f"the task's automaton has ε-jumps (up to {max_jumps} per state), which "
                 f"need a Discrete action space; the environment's is {act}: use a task "
-                "without jumps (e.g. safety & G F co-safety) or a Discrete action space")
+                "without jumps (e.g. safety & G F co-safety) or a Discrete action space"
+            )
         obs = env.observation_space
         if observation == "index":
             if not isinstance(obs, spaces.Discrete):
                 raise SpaceError(
                     f"observation='index' (a tabular learner's table index) needs a Discrete "
                     f"observation space; the environment's is {obs}: use observation='dict' "
-                    "with a function approximator, or discretise the observations")
+                    "with a function approximator, or discretise the observations"
+                )
             self._obs_start = int(obs.start)
             self._sizes = (int(obs.n), n_labels, self.num_q + 1, n_front)
             self.observation_space = spaces.Discrete(int(np.prod(self._sizes)))
         else:
-            self.observation_space = spaces.Dict({
-                "env": obs, "label": spaces.Discrete(n_labels),
-                "q": spaces.Discrete(self.num_q + 1), "frontier": spaces.Discrete(n_front)})
+            self.observation_space = spaces.Dict(
+                {
+                    "env": obs,
+                    "label": spaces.Discrete(n_labels),
+                    "q": spaces.Discrete(self.num_q + 1),
+                    "frontier": spaces.Discrete(n_front),
+                }
+            )
         if self._n_env is not None:  # the valid actions of each q, the sink's last
-            self._masks = [valid_mask(self.action_space.n, self._n_env + int(j))
-                           for j in self._jumps] + [valid_mask(self.action_space.n,
-                                                               self._n_env)]
+            self._masks = [
+                valid_mask(self.action_space.n, self._n_env + int(j)) for j in self._jumps
+            ] + [valid_mask(self.action_space.n, self._n_env)]
         self._labels: dict[int, tuple[frozenset[str], int]] = {}
         self.metadata = dict(env.metadata)
         self.render_mode = env.render_mode
@@ -310,7 +330,8 @@ class ProductEnv(gymnasium.Env):
             raise TaskError(
                 f"{env} has no time limit and no episode length was given: an episode "
                 "might never end; pass max_steps=N (or wrap the environment in "
-                "gymnasium.wrappers.TimeLimit)")
+                "gymnasium.wrappers.TimeLimit)"
+            )
         if int(max_steps) < 1:
             raise EnvError(f"max_steps must be at least 1, got {max_steps}")
         return int(max_steps)
@@ -340,8 +361,10 @@ class ProductEnv(gymnasium.Env):
         """Names of the valid actions now: ``env:i`` and ``eps->q'``."""
         self._require_reset()
         e = self.embedded
-        jumps = [f"eps->{int(t)}" for t in
-                 e.jump_to[e.jump_ptr[self._q]:e.jump_ptr[self._q] + self.num_jumps()]]
+        jumps = [
+            f"eps->{int(t)}"
+            for t in e.jump_to[e.jump_ptr[self._q] : e.jump_ptr[self._q] + self.num_jumps()]
+        ]
         return [f"env:{i}" for i in range(self._n_env or 0)] + jumps
 
     def decode(self, index: int) -> tuple[int, int, int, int]:
@@ -363,8 +386,10 @@ class ProductEnv(gymnasium.Env):
         known = self._labels.get(mask)
         if known is None:
             names = frozenset(p for p, i in self.reader.index.items() if mask >> i & 1)
-            known = self._labels[mask] = (names, sum(1 << j for i, j in self._bits
-                                                     if mask >> i & 1))
+            known = self._labels[mask] = (
+                names,
+                sum(1 << j for i, j in self._bits if mask >> i & 1),
+            )
         self._names, self._li = known
 
     def _observation(self) -> Any:
@@ -382,18 +407,20 @@ class ProductEnv(gymnasium.Env):
         mask = self._masks[self._q].copy()
         own = env_info.get("action_mask")
         if own is not None and np.shape(own) == (self._n_env,):
-            mask[:self._n_env] &= np.asarray(own, dtype=np.int8)
+            mask[: self._n_env] &= np.asarray(own, dtype=np.int8)
         return mask
 
     def _info(self, env_info: dict) -> dict[str, Any]:
         info = dict(env_info)
-        info.update(action_mask=self._mask(env_info), label=self._names,
-                    q=self._q, frontier=self._T)
+        info.update(
+            action_mask=self._mask(env_info), label=self._names, q=self._q, frontier=self._T
+        )
         return info
 
     # ---- Gymnasium API -----------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[Any, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
         super().reset(seed=seed)
         obs, env_info = self.env.reset(seed=seed, options=options)
         self._obs = obs
@@ -416,8 +443,14 @@ class ProductEnv(gymnasium.Env):
             a, env_action = 0, action
         else:
             width = self._n_env + self.num_jumps()
-            a = local_action(action, width, self.action_space.n, self.invalid_action,
-                             f"automaton state {self._q}", self.action_names)
+            a = local_action(
+                action,
+                width,
+                self.action_space.n,
+                self.invalid_action,
+                f"automaton state {self._q}",
+                self.action_names,
+            )
             env_action = self._act_start + a
         self._t += 1
         self._since += 1
@@ -441,8 +474,9 @@ class ProductEnv(gymnasium.Env):
                 if accepting and self.reset_on_accept:
                     self._since = 0
         self._last_env_info = env_info
-        truncated = not ends and (bool(env_trunc) or self._since >= self.max_steps
-                                  or self._t >= self.episode_cap)
+        truncated = not ends and (
+            bool(env_trunc) or self._since >= self.max_steps or self._t >= self.episode_cap
+        )
         info = self._info(env_info)
         info.update(discount=discount, accepting=accepting, env_reward=float(env_reward))
         return self._observation(), reward, ends, truncated, info
@@ -456,5 +490,13 @@ class ProductEnv(gymnasium.Env):
         super().close()
 
 
-__all__ = ["EnvError", "InvalidActionError", "ProductEnv", "SpaceError",
-           "check_invalid_action_mode", "local_action", "reward_settings", "valid_mask"]
+__all__ = [
+    "EnvError",
+    "InvalidActionError",
+    "ProductEnv",
+    "SpaceError",
+    "check_invalid_action_mode",
+    "local_action",
+    "reward_settings",
+    "valid_mask",
+]

@@ -30,24 +30,59 @@ import importlib
 #: Public name -> the submodule that defines it, imported on first use (PEP 562), so
 #: that reading the settings (e.g. for the command line's flags) does not load numba.
 _EXPORTS = {
-    "LEARNERS": "api", "learn": "api", "run_learner": "api",
-    "STOP_REASONS": "loop", "Learner": "loop", "Progress": "loop", "Verifier": "loop",
+    "LEARNERS": "api",
+    "learn": "api",
+    "run_learner": "api",
+    "STOP_REASONS": "loop",
+    "Learner": "loop",
+    "Progress": "loop",
+    "Verifier": "loop",
     "train": "loop",
-    "ModelBasedLearner": "model_based", "Planner": "model_based",
-    "QLearner": "qlearning", "LearningResult": "result",
-    "Alpha": "schedules", "Epsilon": "schedules", "as_alpha": "schedules",
+    "ModelBasedLearner": "model_based",
+    "Planner": "model_based",
+    "QLearner": "qlearning",
+    "LearningResult": "result",
+    "Alpha": "schedules",
+    "Epsilon": "schedules",
+    "as_alpha": "schedules",
     "as_epsilon": "schedules",
-    "DEFAULT_RECIPE": "settings", "RECIPES": "settings", "Loop": "settings",
-    "ModelBased": "settings", "QLearning": "settings", "resolve": "settings",
-    "Simulator": "simulator", "LearnerSpec": "spec", "LearningState": "state",
+    "DEFAULT_RECIPE": "settings",
+    "RECIPES": "settings",
+    "Loop": "settings",
+    "ModelBased": "settings",
+    "QLearning": "settings",
+    "resolve": "settings",
+    "Simulator": "simulator",
+    "LearnerSpec": "spec",
+    "LearningState": "state",
 }
 
 __all__ = [
-    "DEFAULT_RECIPE", "LEARNERS", "RECIPES", "STOP_REASONS", "Alpha", "Epsilon", "Learner",
+    "DEFAULT_RECIPE",
+    "LEARNERS",
+    "RECIPES",
+    "STOP_REASONS",
+    "Alpha",
+    "Epsilon",
+    "Learner",
     "LearnerSpec",
-    "LearningResult", "LearningState", "Loop", "ModelBased", "ModelBasedLearner", "Planner",
-    "Progress", "QLearner", "QLearning", "Simulator", "Verifier", "as_alpha", "as_epsilon",
-    "learn", "resolve", "run_learner", "train",
+    "LearningResult",
+    "LearningState",
+    "Loop",
+    "ModelBased",
+    "ModelBasedLearner",
+    "Planner",
+    "Progress",
+    "QLearner",
+    "QLearning",
+    "Simulator",
+    "Verifier",
+    "as_alpha",
+    "as_epsilon",
+    "learn",
+    "resolve",
+    "run_learner",
+    "train",
 ]
 
 
@@ -61,4 +96,3 @@ def __getattr__(name: str):
 
 def __dir__() -> list[str]:
     return sorted({*globals(), *_EXPORTS})
-

@@ -61,8 +61,10 @@ from ltlrl.learning.state import LearningState
 from ltlrl.models.plmdp import PLMDP
 
 #: The learners, by the settings class that configures them.
-LEARNERS: dict[type[Loop], Callable[..., Any]] = {QLearning: QLearner,
-                                                   ModelBased: ModelBasedLearner}
+LEARNERS: dict[type[Loop], Callable[..., Any]] = {
+    QLearning: QLearner,
+    ModelBased: ModelBasedLearner,
+}
 
 
 def _task_id(task, aut: LDGBA) -> str:
@@ -83,12 +85,21 @@ def _resolve_state(resume) -> LearningState | None:
     return LearningState.load(resume)
 
 
-def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: int = 0,
-          verify: Callable[[LearnerSpec], Verifier] | None = None,
-          chunk: int | None = None, callback: Callable[[Progress], object] | None = None,
-          resume: LearningState | LearningResult | str | os.PathLike[str] | None = None,
-          simulator: Simulator | None = None, plan: Planner | None = None,
-          certify: Certifier | None = None, **overrides: Any) -> LearningResult:
+def learn(
+    model: PLMDP,
+    task=None,
+    recipe: Loop | str | None = None,
+    *,
+    seed: int = 0,
+    verify: Callable[[LearnerSpec], Verifier] | None = None,
+    chunk: int | None = None,
+    callback: Callable[[Progress], object] | None = None,
+    resume: LearningState | LearningResult | str | os.PathLike[str] | None = None,
+    simulator: Simulator | None = None,
+    plan: Planner | None = None,
+    certify: Certifier | None = None,
+    **overrides: Any,
+) -> LearningResult:
     """Learn a policy for ``task`` on ``model`` from samples.
 
     Parameters
@@ -135,29 +146,50 @@ def learn(model: PLMDP, task=None, recipe: Loop | str | None = None, *, seed: in
         raise SettingsError(f"the episode length τ (steps) must be at least 1, not {steps}")
     tau = steps if steps is not None else model.horizon
     if not tau or int(tau) < 1:
-        raise TaskError(f"model {model.name!r} records no episode length (horizon); "
-                        "pass steps=...")
+        raise TaskError(f"model {model.name!r} records no episode length (horizon); pass steps=...")
     aut = task_automaton(task)
     check_propositions(aut.aps, model)
     spec = LearnerSpec.build(model, aut, frontier=getattr(cfg, "frontier", True))
     sim = simulator if simulator is not None else Simulator(model, spec.labels)
-    if (sim.num_states != spec.num_states
-            or not (sim.model.choice_ptr == spec.choice_ptr).all()
-            or not (sim.labels == spec.labels).all()
-            or sim.model.initial != spec.initial_state):
+    if (
+        sim.num_states != spec.num_states
+        or not (sim.model.choice_ptr == spec.choice_ptr).all()
+        or not (sim.labels == spec.labels).all()
+        or sim.model.initial != spec.initial_state
+    ):
         raise ValueError("the simulator's model does not have the learner's structure")
     identity = {"task": _task_id(task, aut), "seed": int(seed), "model": model.name}
-    return run_learner(spec, sim, cfg, int(tau), identity, resume=resume, verify=verify,
-                       chunk=chunk, callback=callback, plan=plan, certify=certify,
-                       episodes_given="episodes" in overrides)
+    return run_learner(
+        spec,
+        sim,
+        cfg,
+        int(tau),
+        identity,
+        resume=resume,
+        verify=verify,
+        chunk=chunk,
+        callback=callback,
+        plan=plan,
+        certify=certify,
+        episodes_given="episodes" in overrides,
+    )
 
 
-def run_learner(spec: LearnerSpec, sim: Any, cfg: Loop, tau: int, identity: dict, *,
-                resume: LearningState | LearningResult | str | os.PathLike[str] | None = None,
-                verify: Callable[[LearnerSpec], Verifier] | None = None,
-                chunk: int | None = None, callback: Callable[[Progress], object] | None = None,
-                plan: Planner | None = None, certify: Certifier | None = None,
-                episodes_given: bool = False) -> LearningResult:
+def run_learner(
+    spec: LearnerSpec,
+    sim: Any,
+    cfg: Loop,
+    tau: int,
+    identity: dict,
+    *,
+    resume: LearningState | LearningResult | str | os.PathLike[str] | None = None,
+    verify: Callable[[LearnerSpec], Verifier] | None = None,
+    chunk: int | None = None,
+    callback: Callable[[Progress], object] | None = None,
+    plan: Planner | None = None,
+    certify: Certifier | None = None,
+    episodes_given: bool = False,
+) -> LearningResult:
     """The learner for ``cfg`` on structure ``spec`` with samples from ``sim`` (a
     :class:`Simulator`, or a Python simulator of :mod:`.callback`), run by the shared
     loop: what :func:`learn` does once it has them. ``identity``: what a resumed state
@@ -166,12 +198,20 @@ def run_learner(spec: LearnerSpec, sim: Any, cfg: Loop, tau: int, identity: dict
     make = LEARNERS.get(type(cfg))
     if make is None:
         raise TypeError(f"no learner for settings of type {type(cfg).__name__}")
-    learner = make(spec, sim, cfg, int(tau), identity, _resolve_state(resume), plan=plan,
-                   certify=certify)
+    learner = make(
+        spec, sim, cfg, int(tau), identity, _resolve_state(resume), plan=plan, certify=certify
+    )
     verifier = verify(spec) if verify is not None else None
     state = learner.state
     budget = cfg.episodes
     if resume is not None and not episodes_given and state.episodes_target:
         budget = max(0, state.episodes_target - state.episodes)  # finish its own budget
-    return train(learner, cfg, budget=budget, verifier=verifier, chunk=chunk,
-                 callback=callback, prepare=lambda: learner.run(state.episodes))
+    return train(
+        learner,
+        cfg,
+        budget=budget,
+        verifier=verifier,
+        chunk=chunk,
+        callback=callback,
+        prepare=lambda: learner.run(state.episodes),
+    )

@@ -77,10 +77,10 @@ def rebind(kernel: Callable) -> Callable:
     process (not cached on disk: object-mode code cannot be)."""
     if kernel not in _REBOUND:
         py = kernel.py_func
-        scope = dict(py.__globals__, sample_reset=py_sample_reset,
-                     sample_step=py_sample_step)
-        fn = types.FunctionType(py.__code__, scope, py.__name__ + "_py", py.__defaults__,
-                                py.__closure__)
+        scope = dict(py.__globals__, sample_reset=py_sample_reset, sample_step=py_sample_step)
+        fn = types.FunctionType(
+            py.__code__, scope, py.__name__ + "_py", py.__defaults__, py.__closure__
+        )
         fn.__doc__ = py.__doc__
         _REBOUND[kernel] = njit(fn)
     return _REBOUND[kernel]
@@ -120,6 +120,7 @@ class CallbackSimulator:
                     return fn(*args)
                 finally:
                     self.sync()
+
         return call
 
     def attach(self, state: Any) -> None:

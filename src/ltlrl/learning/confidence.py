@@ -45,12 +45,14 @@ def support_samples(p_min: float, delta: float, outcomes: int) -> int:
 
 def support_error(p_min: float, n: np.ndarray, outcomes: int) -> np.ndarray:
     """K (1 - p_min)^n per entry of ``n``: the bound on missing an outcome."""
-    return support_size(p_min, outcomes) * np.exp(np.asarray(n, dtype=np.float64)
-                                                  * math.log1p(-p_min))
+    return support_size(p_min, outcomes) * np.exp(
+        np.asarray(n, dtype=np.float64) * math.log1p(-p_min)
+    )
 
 
-def clopper_pearson(k: np.ndarray, n: np.ndarray, alpha: np.ndarray) -> tuple[np.ndarray,
-                                                                            np.ndarray]:
+def clopper_pearson(
+    k: np.ndarray, n: np.ndarray, alpha: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Exact two-sided binomial intervals [lo, hi] for k successes in n trials, each
     missing the true probability with probability at most ``alpha``."""
     k = np.asarray(k, dtype=np.float64)

@@ -176,15 +176,51 @@ def converged(curve_value, e, tol, window):
 
 
 @njit(cache=True)
-def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, qt_accepting,
-                 reachable_qt, Q, cnt, init_count, rs, progress,
-                 curve_value, curve_reward, curve_accepting, curve_steps, stop_episode,
-                 L, QNT, W, s0, qt0,
-                 scheme, r_f, gamma_f, zeta, kc_u, kc_k,
-                 tau, reset_on_accept, max_steps,
-                 eps_kind, eps_a, eps_b, eps_c,
-                 alpha_kind0, alpha_a0, alpha_b, alpha_c,
-                 counterfactual, tol, window):
+def run_episodes(
+    sim,
+    choice_ptr,
+    state_actions,
+    qt_jump_ptr,
+    qt_jump,
+    qt_next,
+    qt_accepting,
+    reachable_qt,
+    Q,
+    cnt,
+    init_count,
+    rs,
+    progress,
+    curve_value,
+    curve_reward,
+    curve_accepting,
+    curve_steps,
+    stop_episode,
+    L,
+    QNT,
+    W,
+    s0,
+    qt0,
+    scheme,
+    r_f,
+    gamma_f,
+    zeta,
+    kc_u,
+    kc_k,
+    tau,
+    reset_on_accept,
+    max_steps,
+    eps_kind,
+    eps_a,
+    eps_b,
+    eps_c,
+    alpha_kind0,
+    alpha_a0,
+    alpha_b,
+    alpha_c,
+    counterfactual,
+    tol,
+    window,
+):
     """Run episodes until ``progress[P_EPISODES] == stop_episode`` or convergence.
 
     The structure arguments are :meth:`LearnerSpec.kernel_arrays
@@ -205,7 +241,7 @@ def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, 
         eps = epsilon_value(eps_kind, eps_a, eps_b, eps_c, e + 1)
         if alpha_kind0 == ALPHA_EPISODE:  # one α for the whole episode
             alpha_kind = ALPHA_CONSTANT
-            alpha_a = max(alpha_c, alpha_a0 * alpha_b ** e)
+            alpha_a = max(alpha_c, alpha_a0 * alpha_b**e)
         else:
             alpha_kind = alpha_kind0
             alpha_a = alpha_a0
@@ -311,8 +347,7 @@ def run_episodes(sim, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next, 
         curve_reward[e - 1] = ret
         curve_accepting[e - 1] = n_acc
         curve_steps[e - 1] = n_steps
-        curve_value[e - 1] = value_x0(Q, init_count, state_actions, qt_jump_ptr, L, QNT, W,
-                                      s0, qt0)
+        curve_value[e - 1] = value_x0(Q, init_count, state_actions, qt_jump_ptr, L, QNT, W, s0, qt0)
         progress[P_EPISODES] = e
         progress[P_STEPS] += n_steps
         progress[P_UPDATES] += updates

@@ -75,15 +75,15 @@ class Verifier(Protocol):
 class Progress:
     """What :func:`train` passes to its callback after every chunk."""
 
-    episode: int           # episodes done (all runs of this state)
-    episodes_target: int   # the episode this call runs to at most
-    steps: int             # steps done (all runs)
+    episode: int  # episodes done (all runs of this state)
+    episodes_target: int  # the episode this call runs to at most
+    steps: int  # steps done (all runs)
     epsilon: float | None  # exploration of the last episode, where the learner has one
-    value: float           # U(x0)
+    value: float  # U(x0)
     steps_per_second: float  # of this call's learning time
-    seconds: float         # wall time of this call so far
+    seconds: float  # wall time of this call so far
     pmax: float | None
-    probability: float | None       # exact probability at the last checkpoint
+    probability: float | None  # exact probability at the last checkpoint
     best_probability: float | None  # best so far
 
 
@@ -96,10 +96,16 @@ def reached_keys(spec: LearnerSpec, counts: np.ndarray, rows: np.ndarray) -> np.
     return np.nonzero(c[np.arange(len(rows)), rows] > 0)[0]
 
 
-def train(learner: Learner, settings: Loop, *, budget: int,
-          verifier: Verifier | None = None, chunk: int | None = None,
-          callback: Callable[[Progress], object] | None = None,
-          prepare: Callable[[], None] | None = None) -> LearningResult:
+def train(
+    learner: Learner,
+    settings: Loop,
+    *,
+    budget: int,
+    verifier: Verifier | None = None,
+    chunk: int | None = None,
+    callback: Callable[[Progress], object] | None = None,
+    prepare: Callable[[], None] | None = None,
+) -> LearningResult:
     """Run ``learner`` for at most ``budget`` more episodes under ``settings``' stops.
 
     ``prepare`` runs once before the first chunk (e.g. numba compilation; timed as
@@ -128,8 +134,12 @@ def train(learner: Learner, settings: Loop, *, budget: int,
         return float(state.check_probability[i]), int(state.check_episode[i])
 
     def verified() -> bool:
-        return (target is not None and pmax is not None and len(state.check_probability) > 0
-                and state.check_probability[-1] >= target * pmax - 1e-9)
+        return (
+            target is not None
+            and pmax is not None
+            and len(state.check_probability) > 0
+            and state.check_probability[-1] >= target * pmax - 1e-9
+        )
 
     def checkpoint() -> bool:
         """Look at the greedy policy; True when a stop rule fires."""
@@ -140,8 +150,9 @@ def train(learner: Learner, settings: Loop, *, budget: int,
             fired = verified()
         if settle:
             keys = reached_keys(learner.spec, learner.tables()[1], rows)
-            same = (len(state.last_policy) == len(rows)
-                    and np.array_equal(state.last_policy[keys], rows[keys]))
+            same = len(state.last_policy) == len(rows) and np.array_equal(
+                state.last_policy[keys], rows[keys]
+            )
             state.settled_checks = state.settled_checks + 1 if same else 0
             state.last_policy = np.asarray(rows, dtype=np.int32).copy()
             fired = fired or state.settled_checks >= settle
@@ -182,13 +193,19 @@ def train(learner: Learner, settings: Loop, *, budget: int,
                 run_steps = state.steps - start_steps
                 explore = getattr(learner, "exploration", None)
                 prog = Progress(
-                    episode=state.episodes, episodes_target=end_episode, steps=state.steps,
-                    epsilon=None if explore is None else explore(), value=learner.value(),
+                    episode=state.episodes,
+                    episodes_target=end_episode,
+                    steps=state.steps,
+                    epsilon=None if explore is None else explore(),
+                    value=learner.value(),
                     steps_per_second=run_steps / learn_seconds if learn_seconds > 0 else 0.0,
-                    seconds=time.perf_counter() - t_start, pmax=pmax,
-                    probability=(float(state.check_probability[-1])
-                                 if len(state.check_probability) else None),
-                    best_probability=b)
+                    seconds=time.perf_counter() - t_start,
+                    pmax=pmax,
+                    probability=(
+                        float(state.check_probability[-1]) if len(state.check_probability) else None
+                    ),
+                    best_probability=b,
+                )
                 if callback(prog) and reason is None:
                     reason = "callback"
     except KeyboardInterrupt:
@@ -215,14 +232,31 @@ def train(learner: Learner, settings: Loop, *, budget: int,
     steps_run = state.steps - start_steps
     q, counts = learner.tables()
     return LearningResult(
-        spec=learner.spec, state=state, learner=learner.name, settings=settings,
-        q=q, counts=counts,
-        policy=policy, value=learner.value(), stop_reason=reason, episodes=state.episodes,
-        steps=state.steps, episodes_run=state.episodes - start_episode, steps_run=steps_run,
-        seconds=time.perf_counter() - t_start, kernel_seconds=learn_seconds,
+        spec=learner.spec,
+        state=state,
+        learner=learner.name,
+        settings=settings,
+        q=q,
+        counts=counts,
+        policy=policy,
+        value=learner.value(),
+        stop_reason=reason,
+        episodes=state.episodes,
+        steps=state.steps,
+        episodes_run=state.episodes - start_episode,
+        steps_run=steps_run,
+        seconds=time.perf_counter() - t_start,
+        kernel_seconds=learn_seconds,
         compile_seconds=compile_seconds,
         steps_per_second=steps_run / learn_seconds if learn_seconds > 0 else 0.0,
-        pmax=pmax, policy_probability=final_p, best_probability=b, best_episode=be,
-        product=product, product_policy=product_policy, best_policy=best_rows,
-        best_product_policy=None if product is None or best_rows is None
-        else learner.spec.product_policy(product, best_rows))
+        pmax=pmax,
+        policy_probability=final_p,
+        best_probability=b,
+        best_episode=be,
+        product=product,
+        product_policy=product_policy,
+        best_policy=best_rows,
+        best_product_policy=None
+        if product is None or best_rows is None
+        else learner.spec.product_policy(product, best_rows),
+    )

@@ -83,18 +83,36 @@ Planner = Callable[[PLMDP, LearnerSpec], tuple[np.ndarray, np.ndarray, float]]
 #: holds one of ``levels`` draws) on the probability of ``rows`` and on Pmax, holding with
 #: probability >= 1 - delta; :func:`ltlrl.verify.certify_plan` is the one
 #: ``ltlrl.learn`` passes.
-Certifier = Callable[[LearnerSpec, LearningState, tuple, np.ndarray, float, float],
-                     tuple[float, float]]
+Certifier = Callable[
+    [LearnerSpec, LearningState, tuple, np.ndarray, float, float], tuple[float, float]
+]
 
 #: Escalate when the estimate's Pmax is below this.
 ESCALATE_BELOW = 1.0 - 1e-9
 
-_TABLES = ("mreq", "out_s", "out_l", "out_n", "n_out", "live", "phase", "value", "rows",
-           "values", "cert")
+_TABLES = (
+    "mreq",
+    "out_s",
+    "out_l",
+    "out_n",
+    "n_out",
+    "live",
+    "phase",
+    "value",
+    "rows",
+    "values",
+    "cert",
+)
 
 
-def label_counts(spec: LearnerSpec, out_s: np.ndarray, out_l: np.ndarray,
-                 out_n: np.ndarray, n_out: np.ndarray, init_count: np.ndarray) -> np.ndarray:
+def label_counts(
+    spec: LearnerSpec,
+    out_s: np.ndarray,
+    out_l: np.ndarray,
+    out_n: np.ndarray,
+    n_out: np.ndarray,
+    init_count: np.ndarray,
+) -> np.ndarray:
     """Labels seen on entering each state, (S, L) counts; the initial labels count for s0
     unless the model fixes l0 (then they are no sample of p_L(s0))."""
     lab = np.zeros((spec.num_states, spec.num_labels), dtype=np.int64)
@@ -105,8 +123,15 @@ def label_counts(spec: LearnerSpec, out_s: np.ndarray, out_l: np.ndarray,
     return lab
 
 
-def estimate_model(spec: LearnerSpec, N: np.ndarray, out_s: np.ndarray, out_l: np.ndarray,
-                   out_n: np.ndarray, n_out: np.ndarray, init_count: np.ndarray) -> PLMDP:
+def estimate_model(
+    spec: LearnerSpec,
+    N: np.ndarray,
+    out_s: np.ndarray,
+    out_l: np.ndarray,
+    out_n: np.ndarray,
+    n_out: np.ndarray,
+    init_count: np.ndarray,
+) -> PLMDP:
     """The learner's own estimate of the PL-MDP, with the model's structure (states,
     choices, initial state and label): sample frequencies as probabilities (module
     docstring, step 2)."""
@@ -119,8 +144,8 @@ def estimate_model(spec: LearnerSpec, N: np.ndarray, out_s: np.ndarray, out_l: n
     # Never tried (or nothing stored): a self-loop of probability 1.
     loops = np.nonzero(~tried)[0]
     cc = np.concatenate([cc, loops])
-    ss = np.concatenate([out_s[cc[:len(jj)], jj], owner[loops]]).astype(np.int64)
-    nn = np.concatenate([out_n[cc[:len(jj)], jj], np.ones(len(loops), dtype=np.int64)])
+    ss = np.concatenate([out_s[cc[: len(jj)], jj], owner[loops]]).astype(np.int64)
+    nn = np.concatenate([out_n[cc[: len(jj)], jj], np.ones(len(loops), dtype=np.int64)])
     # Pool the outcomes of a choice over labels: one entry per (c, s').
     pair = cc.astype(np.int64) * spec.num_states + ss
     uniq, inv = np.unique(pair, return_inverse=True)
@@ -135,10 +160,21 @@ def estimate_model(spec: LearnerSpec, N: np.ndarray, out_s: np.ndarray, out_l: n
     label_ptr[1:] = np.cumsum(np.bincount(ls, minlength=spec.num_states))
     init_label = None if spec.initial_label < 0 else int(spec.labels[spec.initial_label])
     return plmdp_from_counts(
-        spec.state_names, spec.action_names, spec.initial_state, spec.choice_ptr,
-        spec.choice_action, trans_ptr, uniq % spec.num_states, counts, spec.props,
-        label_ptr, np.asarray(spec.labels, dtype=np.int64)[li], lab[ls, li],
-        initial_label=init_label, name="estimate")
+        spec.state_names,
+        spec.action_names,
+        spec.initial_state,
+        spec.choice_ptr,
+        spec.choice_action,
+        trans_ptr,
+        uniq % spec.num_states,
+        counts,
+        spec.props,
+        label_ptr,
+        np.asarray(spec.labels, dtype=np.int64)[li],
+        lab[ls, li],
+        initial_label=init_label,
+        name="estimate",
+    )
 
 
 class ModelBasedLearner:
@@ -147,24 +183,42 @@ class ModelBasedLearner:
 
     name = "model-based"
 
-    def __init__(self, spec: LearnerSpec, simulator: Simulator, settings: ModelBased,
-                 tau: int, identity: dict, state: LearningState | None = None,
-                 plan: Planner | None = None, certify: Certifier | None = None):
+    def __init__(
+        self,
+        spec: LearnerSpec,
+        simulator: Simulator,
+        settings: ModelBased,
+        tau: int,
+        identity: dict,
+        state: LearningState | None = None,
+        plan: Planner | None = None,
+        certify: Certifier | None = None,
+    ):
         if plan is None:
-            raise ValueError("the model-based learner needs a planner: pass "
-                             "plan=ltlrl.verify.exact_plan (ltlrl.learn does)")
+            raise ValueError(
+                "the model-based learner needs a planner: pass "
+                "plan=ltlrl.verify.exact_plan (ltlrl.learn does)"
+            )
         self.spec, self.sim, self.settings, self.tau = spec, simulator, settings, int(tau)
         self.plan, self.certify = plan, certify
         fields = learning_fields(settings)
         fields.pop("steps")
-        record = {**fields, "tau": self.tau, "learner": self.name, "explore": "mdp/2",
-                  "num_keys": spec.num_keys, "width": spec.width,
-                  "labels": [int(x) for x in spec.labels], "num_states": spec.num_states,
-                  **identity}
+        record = {
+            **fields,
+            "tau": self.tau,
+            "learner": self.name,
+            "explore": "mdp/2",
+            "num_keys": spec.num_keys,
+            "width": spec.width,
+            "labels": [int(x) for x in spec.labels],
+            "num_states": spec.num_states,
+            **identity,
+        }
         nc = len(spec.choice_action)
         if state is None:
-            state = LearningState.fresh(nc, spec.num_labels,
-                                        seed_state(int(identity.get("seed", 0))), record)
+            state = LearningState.fresh(
+                nc, spec.num_labels, seed_state(int(identity.get("seed", 0))), record
+            )
             state.q[:] = 1.0  # every choice unknown
             K = settings.max_outcomes
             phase = np.zeros(PH_SIZE, dtype=np.int64)
@@ -185,8 +239,9 @@ class ModelBasedLearner:
             }
         else:
             missing = [k for k in _TABLES if k not in state.extra]
-            state.require_compatible(record, ["it holds no model-based learner's sample "
-                                              "tables"] if missing else [])
+            state.require_compatible(
+                record, ["it holds no model-based learner's sample tables"] if missing else []
+            )
         self.state = state
         simulator.attach(state)
         self._kernel = simulator.bind(explore_episodes)
@@ -223,8 +278,15 @@ class ModelBasedLearner:
         if x["phase"][PH_ROUNDS] == 0:
             if self._early is None or self._early[0] != self.state.steps:
                 st = self.state
-                estimate = estimate_model(self.spec, st.counts, x["out_s"], x["out_l"],
-                                          x["out_n"], x["n_out"], st.init_count)
+                estimate = estimate_model(
+                    self.spec,
+                    st.counts,
+                    x["out_s"],
+                    x["out_l"],
+                    x["out_n"],
+                    x["n_out"],
+                    st.init_count,
+                )
                 rows, _, value = self.plan(estimate, self.spec)
                 self._early = (st.steps, np.asarray(rows, dtype=np.int32), float(value))
             return self._early[1].copy()
@@ -260,29 +322,56 @@ class ModelBasedLearner:
     def _explore(self, stop_episode: int) -> int:
         st, spec, cfg, x = self.state, self.spec, self.settings, self.state.extra
         return self._kernel(
-            self.sim.data, spec.choice_ptr, spec.initial_state, st.q, st.counts, x["mreq"],
-            x["out_s"], x["out_l"], x["out_n"], x["n_out"], x["live"], st.init_count,
-            st.rng, st.progress, x["phase"], x["value"], st.curve_value, st.curve_reward,
-            st.curve_accepting, st.curve_steps, stop_episode, self.tau, self.budget,
-            cfg.gamma_x, cfg.xcap, cfg.xtol, int(cfg.sweep_gap * len(st.counts)))
+            self.sim.data,
+            spec.choice_ptr,
+            spec.initial_state,
+            st.q,
+            st.counts,
+            x["mreq"],
+            x["out_s"],
+            x["out_l"],
+            x["out_n"],
+            x["n_out"],
+            x["live"],
+            st.init_count,
+            st.rng,
+            st.progress,
+            x["phase"],
+            x["value"],
+            st.curve_value,
+            st.curve_reward,
+            st.curve_accepting,
+            st.curve_steps,
+            stop_episode,
+            self.tau,
+            self.budget,
+            cfg.gamma_x,
+            cfg.xcap,
+            cfg.xtol,
+            int(cfg.sweep_gap * len(st.counts)),
+        )
 
     def _plan_round(self) -> None:
         """Plan on the estimate, then escalate, top up or finish (module docstring)."""
         st, spec, cfg, x = self.state, self.spec, self.settings, self.state.extra
         phase, N, mreq = x["phase"], st.counts, x["mreq"]
-        estimate = estimate_model(spec, N, x["out_s"], x["out_l"], x["out_n"], x["n_out"],
-                                  st.init_count)
+        estimate = estimate_model(
+            spec, N, x["out_s"], x["out_l"], x["out_n"], x["n_out"], st.init_count
+        )
         rows, values, value = self.plan(estimate, spec)
         rows = np.asarray(rows, dtype=np.int32)
         if rows.shape != (spec.num_keys,) or np.shape(values) != (spec.num_keys,):
-            raise ValueError(f"the planner returned {rows.shape} rows and "
-                             f"{np.shape(values)} values, not ({spec.num_keys},)")
+            raise ValueError(
+                f"the planner returned {rows.shape} rows and "
+                f"{np.shape(values)} values, not ({spec.num_keys},)"
+            )
         x["rows"][:] = rows
         x["values"][:] = values
         x["value"][0] = float(value)
         phase[PH_ROUNDS] += 1
-        out_of_budget = (int(st.progress[P_STEPS]) >= self.budget
-                         or phase[PH_ROUNDS] >= cfg.max_rounds)
+        out_of_budget = (
+            int(st.progress[P_STEPS]) >= self.budget or phase[PH_ROUNDS] >= cfg.max_rounds
+        )
         explore_again = False
         if cfg.escalate and not phase[PH_ESCALATED] and value < ESCALATE_BELOW:
             phase[PH_ESCALATED] = 1
@@ -313,11 +402,13 @@ class ModelBasedLearner:
         if self.certify is None or cfg.gap is None:
             return False
         r = int(x["cert"][3])
-        lower, upper = self.certify(self.spec, self.state, self.levels, rows, cfg.p_min,
-                                    cfg.delta)
+        lower, upper = self.certify(self.spec, self.state, self.levels, rows, cfg.p_min, cfg.delta)
         x["cert"][:] = (lower, upper, cfg.delta, r + 1)
-        if upper - lower <= cfg.gap or r + 1 >= cfg.cert_rounds or (
-                cfg.certify_target is not None and lower >= cfg.certify_target):
+        if (
+            upper - lower <= cfg.gap
+            or r + 1 >= cfg.cert_rounds
+            or (cfg.certify_target is not None and lower >= cfg.certify_target)
+        ):
             return False
         level = self.m2 << (r + 1)
         want = self._states_of(self._plan_choices(rows)[0]) & (self.state.counts < level)
@@ -334,10 +425,10 @@ class ModelBasedLearner:
         spec, x = self.spec, self.state.extra
         states = np.zeros(spec.num_states, dtype=bool)
         states[spec.decode(np.nonzero(reached)[0])[0]] = True
-        drawn = label_counts(spec, x["out_s"], x["out_l"], x["out_n"], x["n_out"],
-                             self.state.init_count).sum(axis=1)
-        rare = states & (drawn < self.settings.label_samples(spec.num_states,
-                                                             spec.num_labels))
+        drawn = label_counts(
+            spec, x["out_s"], x["out_l"], x["out_n"], x["n_out"], self.state.init_count
+        ).sum(axis=1)
+        rare = states & (drawn < self.settings.label_samples(spec.num_states, spec.num_labels))
         used = np.arange(x["out_s"].shape[1])[None, :] < x["n_out"][:, None]
         into = (rare[x["out_s"]] & used).any(axis=1)
         return into & (self.state.counts < self.m2)
@@ -352,8 +443,12 @@ class ModelBasedLearner:
         """Whether each MDP choice is used by ``rows`` from x0 in the estimate, and
         whether each key is reached."""
         spec, x = self.spec, self.state.extra
-        seen = label_counts(spec, x["out_s"], x["out_l"], x["out_n"], x["n_out"],
-                            self.state.init_count) > 0
+        seen = (
+            label_counts(
+                spec, x["out_s"], x["out_l"], x["out_n"], x["n_out"], self.state.init_count
+            )
+            > 0
+        )
         s0 = spec.initial_state
         if spec.initial_label >= 0:
             start = np.array([spec.initial_label], dtype=np.int64)
@@ -362,7 +457,20 @@ class ModelBasedLearner:
             if len(start) == 0:
                 start = np.zeros(1, dtype=np.int64)
         e = spec.embedded
-        return plan_choices(rows, seen, spec.choice_ptr, spec.state_actions, e.qt_jump_ptr,
-                            e.qt_jump, e.qt_next, spec.num_labels,
-                            spec.num_q * spec.num_frontiers, s0, start, spec.initial_qt,
-                            self.state.counts, x["out_s"], x["n_out"])
+        return plan_choices(
+            rows,
+            seen,
+            spec.choice_ptr,
+            spec.state_actions,
+            e.qt_jump_ptr,
+            e.qt_jump,
+            e.qt_next,
+            spec.num_labels,
+            spec.num_q * spec.num_frontiers,
+            s0,
+            start,
+            spec.initial_qt,
+            self.state.counts,
+            x["out_s"],
+            x["n_out"],
+        )

@@ -44,14 +44,14 @@ from ltlrl.learning.rng import below_t, load, store
 from ltlrl.learning.simulator import sample_reset, sample_step
 
 # Layout of the learner's phase counters (``phase``).
-PH_CHANGED = 0    # some choice became known since the last sweeps
-PH_DONE = 1       # the exploration phase ended: 0 no, 1 nothing unknown reachable, 2 budget
-PH_ROUNDS = 2     # plan rounds done
+PH_CHANGED = 0  # some choice became known since the last sweeps
+PH_DONE = 1  # the exploration phase ended: 0 no, 1 nothing unknown reachable, 2 budget
+PH_ROUNDS = 2  # plan rounds done
 PH_ESCALATED = 3  # the escalation has happened
-PH_FINISHED = 4   # the learner is done (the last plan is final)
-PH_SWEEPS = 5     # sweeps done so far (their direction alternates)
-PH_SWEPT = 6      # the step count at the last sweeps
-PH_IDLE = 7       # the last episode took no unknown choice
+PH_FINISHED = 4  # the learner is done (the last plan is final)
+PH_SWEEPS = 5  # sweeps done so far (their direction alternates)
+PH_SWEPT = 6  # the step count at the last sweeps
+PH_IDLE = 7  # the last episode took no unknown choice
 PH_SIZE = 8
 
 DONE_EXHAUSTED, DONE_BUDGET = 1, 2
@@ -150,10 +150,35 @@ def live_states(choice_ptr, N, mreq, out_s, n_out, live):
 
 
 @njit(cache=True)
-def explore_episodes(sim, choice_ptr, s0, X, N, mreq, out_s, out_l, out_n, n_out, live,
-                     init_count, rs, progress, phase, value, curve_value, curve_reward,
-                     curve_accepting, curve_steps, stop_episode, tau, step_budget, gx,
-                     xcap, xtol, sweep_gap):
+def explore_episodes(
+    sim,
+    choice_ptr,
+    s0,
+    X,
+    N,
+    mreq,
+    out_s,
+    out_l,
+    out_n,
+    n_out,
+    live,
+    init_count,
+    rs,
+    progress,
+    phase,
+    value,
+    curve_value,
+    curve_reward,
+    curve_accepting,
+    curve_steps,
+    stop_episode,
+    tau,
+    step_budget,
+    gx,
+    xcap,
+    xtol,
+    sweep_gap,
+):
     """Run exploration episodes until episode ``stop_episode`` or the end of the phase
     (``phase[PH_DONE]`` set: nothing unknown reachable from s0, or the step budget).
     Returns the episodes run.
@@ -177,8 +202,21 @@ def explore_episodes(sim, choice_ptr, s0, X, N, mreq, out_s, out_l, out_n, n_out
             for _ in range(xcap):
                 progress[P_UPDATES] += 1
                 phase[PH_SWEEPS] += 1
-                if explore_sweep(X, V, choice_ptr, N, mreq, out_s, out_n, n_out, gx,
-                                 phase[PH_SWEEPS] % 2 == 0) < xtol:
+                if (
+                    explore_sweep(
+                        X,
+                        V,
+                        choice_ptr,
+                        N,
+                        mreq,
+                        out_s,
+                        out_n,
+                        n_out,
+                        gx,
+                        phase[PH_SWEEPS] % 2 == 0,
+                    )
+                    < xtol
+                ):
                     break
             live_states(choice_ptr, N, mreq, out_s, n_out, live)
             for s in range(len(live)):
@@ -257,8 +295,23 @@ def explore_episodes(sim, choice_ptr, s0, X, N, mreq, out_s, out_l, out_n, n_out
 
 
 @njit(cache=True)
-def plan_choices(rows, seen_label, choice_ptr, state_actions, qt_jump_ptr, qt_jump, qt_next,
-                 L, QNT, s0, start_labels, qt0, N, out_s, n_out):
+def plan_choices(
+    rows,
+    seen_label,
+    choice_ptr,
+    state_actions,
+    qt_jump_ptr,
+    qt_jump,
+    qt_next,
+    L,
+    QNT,
+    s0,
+    start_labels,
+    qt0,
+    N,
+    out_s,
+    n_out,
+):
     """Whether each MDP choice is taken by ``rows`` somewhere reachable from x0 in the
     estimate, and whether each key is reached: successors s' of choice c are its stored
     outcomes (c itself if never tried: a self-loop), labels of s' those with

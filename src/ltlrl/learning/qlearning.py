@@ -26,8 +26,7 @@ from ltlrl.learning.simulator import Simulator
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.learning.state import LearningState
 
-_SCHEMES = {"discount": SCHEME_DISCOUNT, "zeta-reach": SCHEME_ZETA,
-            "k-counter": SCHEME_COUNTER}
+_SCHEMES = {"discount": SCHEME_DISCOUNT, "zeta-reach": SCHEME_ZETA, "k-counter": SCHEME_COUNTER}
 
 
 class QLearner:
@@ -40,21 +39,39 @@ class QLearner:
 
     name = "q-learning"
 
-    def __init__(self, spec: LearnerSpec, simulator: Simulator, settings: QLearning,
-                 tau: int, identity: dict, state: LearningState | None = None,
-                 plan: object = None, certify: object = None):
+    def __init__(
+        self,
+        spec: LearnerSpec,
+        simulator: Simulator,
+        settings: QLearning,
+        tau: int,
+        identity: dict,
+        state: LearningState | None = None,
+        plan: object = None,
+        certify: object = None,
+    ):
         self.spec, self.sim, self.settings, self.tau = spec, simulator, settings, int(tau)
         self.eps = as_epsilon(settings.epsilon)
         self.alp = as_alpha(settings.alpha)
         fields = learning_fields(settings)
         fields.pop("steps")
-        record = {**fields, "tau": self.tau, "learner": self.name,
-                  "num_keys": spec.num_keys, "width": spec.width,
-                  "labels": [int(x) for x in spec.labels], "num_states": spec.num_states,
-                  **identity}
+        record = {
+            **fields,
+            "tau": self.tau,
+            "learner": self.name,
+            "num_keys": spec.num_keys,
+            "width": spec.width,
+            "labels": [int(x) for x in spec.labels],
+            "num_states": spec.num_states,
+            **identity,
+        }
         if state is None:
-            state = LearningState.fresh(spec.num_keys * spec.width, spec.num_labels,
-                                        seed_state(int(identity.get("seed", 0))), record)
+            state = LearningState.fresh(
+                spec.num_keys * spec.width,
+                spec.num_labels,
+                seed_state(int(identity.get("seed", 0))),
+                record,
+            )
             state.q[:] = settings.q_init
         else:
             state.require_compatible(record)
@@ -70,15 +87,44 @@ class QLearner:
         alpha_kind, alpha_a, alpha_b, alpha_c = self.alp.code()
         max_steps = self.tau * (cfg.max_steps_factor if cfg.reset_on_accept else 1)
         return self._kernel(
-            self.sim.data, *spec.kernel_arrays(), st.q, st.counts, st.init_count, st.rng,
-            st.progress, st.curve_value, st.curve_reward, st.curve_accepting,
-            st.curve_steps, stop_episode,
-            spec.num_labels, spec.num_q * spec.num_frontiers, spec.width,
-            spec.initial_state, spec.initial_qt,
-            _SCHEMES[cfg.reward], cfg.r_f, cfg.gamma_f, cfg.zeta, cfg.kc_u, cfg.kc_k,
-            self.tau, cfg.reset_on_accept, max_steps,
-            eps_kind, eps_a, eps_b, eps_c, alpha_kind, alpha_a, alpha_b, alpha_c,
-            cfg.counterfactual, cfg.tolerance, cfg.window)
+            self.sim.data,
+            *spec.kernel_arrays(),
+            st.q,
+            st.counts,
+            st.init_count,
+            st.rng,
+            st.progress,
+            st.curve_value,
+            st.curve_reward,
+            st.curve_accepting,
+            st.curve_steps,
+            stop_episode,
+            spec.num_labels,
+            spec.num_q * spec.num_frontiers,
+            spec.width,
+            spec.initial_state,
+            spec.initial_qt,
+            _SCHEMES[cfg.reward],
+            cfg.r_f,
+            cfg.gamma_f,
+            cfg.zeta,
+            cfg.kc_u,
+            cfg.kc_k,
+            self.tau,
+            cfg.reset_on_accept,
+            max_steps,
+            eps_kind,
+            eps_a,
+            eps_b,
+            eps_c,
+            alpha_kind,
+            alpha_a,
+            alpha_b,
+            alpha_c,
+            cfg.counterfactual,
+            cfg.tolerance,
+            cfg.window,
+        )
 
     @property
     def converged(self) -> bool:

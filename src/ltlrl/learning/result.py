@@ -29,24 +29,24 @@ class LearningResult:
 
     spec: LearnerSpec
     state: LearningState
-    learner: str                 # the learner's name ("q-learning", ...)
-    settings: Loop               # the settings it ran with
+    learner: str  # the learner's name ("q-learning", ...)
+    settings: Loop  # the settings it ran with
     q: np.ndarray
     counts: np.ndarray
     policy: np.ndarray
-    value: float                 # U(x0) = max_u Q(x0, u), the estimated probability
+    value: float  # U(x0) = max_u Q(x0, u), the estimated probability
     stop_reason: str
-    episodes: int                # total (all runs of the state)
+    episodes: int  # total (all runs of the state)
     steps: int
-    episodes_run: int            # in this call
+    episodes_run: int  # in this call
     steps_run: int
-    seconds: float               # wall time of this call
-    kernel_seconds: float        # time inside the kernel in this call
-    compile_seconds: float       # numba compilation / cache load in this call
-    steps_per_second: float      # steps_run / kernel_seconds
+    seconds: float  # wall time of this call
+    kernel_seconds: float  # time inside the kernel in this call
+    compile_seconds: float  # numba compilation / cache load in this call
+    steps_per_second: float  # steps_run / kernel_seconds
     pmax: float | None = None
     policy_probability: float | None = None  # exact, of the final greedy policy
-    best_probability: float | None = None    # best checkpoint so far
+    best_probability: float | None = None  # best checkpoint so far
     best_episode: int | None = None
     product: EPMDP | None = field(default=None, repr=False)
     product_policy: np.ndarray | None = field(default=None, repr=False)
@@ -100,7 +100,7 @@ class LearningResult:
         T = spec.full_frontier if T is None else T
         key = int(spec.encode(s, spec.label_index(label), q, T))
         a, j = spec.num_actions(s, q)
-        return self.q[key, :a + j].copy()
+        return self.q[key, : a + j].copy()
 
     def action(self, s: int, label: int, q: int, T: int | None = None) -> str:
         """Name of the greedy action at (s, label bitmask, q, T)."""
@@ -116,14 +116,22 @@ class LearningResult:
     def summary(self) -> dict:
         """JSON-ready numbers (the ``ltlrl learn --json`` fields and more)."""
         return {
-            "estimated_probability": self.value, "policy_probability": self.policy_probability,
-            "pmax": self.pmax, "best_probability": self.best_probability,
-            "best_episode": self.best_episode, "stop_reason": self.stop_reason,
-            "episodes": self.episodes, "steps": self.steps,
-            "episodes_run": self.episodes_run, "steps_run": self.steps_run,
-            "steps_per_second": self.steps_per_second, "seconds": self.seconds,
-            "kernel_seconds": self.kernel_seconds, "compile_seconds": self.compile_seconds,
+            "estimated_probability": self.value,
+            "policy_probability": self.policy_probability,
+            "pmax": self.pmax,
+            "best_probability": self.best_probability,
+            "best_episode": self.best_episode,
+            "stop_reason": self.stop_reason,
+            "episodes": self.episodes,
+            "steps": self.steps,
+            "episodes_run": self.episodes_run,
+            "steps_run": self.steps_run,
+            "steps_per_second": self.steps_per_second,
+            "seconds": self.seconds,
+            "kernel_seconds": self.kernel_seconds,
+            "compile_seconds": self.compile_seconds,
             "learner": self.learner,
             "product_states": None if self.product is None else self.product.num_states,
-            "q_table_rows": int(self.q.shape[0]), "q_table_width": int(self.q.shape[1]),
+            "q_table_rows": int(self.q.shape[0]),
+            "q_table_width": int(self.q.shape[1]),
         }

@@ -54,16 +54,25 @@ def write_run(out: Path, result: LearningResult, model: PLMDP | None, summary: d
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     spec = result.spec
-    atomic_write(out / "result.json",
-                 lambda fh: fh.write((json.dumps(summary, indent=1) + "\n").encode()))
+    atomic_write(
+        out / "result.json", lambda fh: fh.write((json.dumps(summary, indent=1) + "\n").encode())
+    )
     keys = np.arange(result.q.shape[0])
     s, li, q, T = spec.decode(keys)
 
     def write_q(fh):
         extra = {} if result.best_policy is None else {"best_policy": result.best_policy}
-        np.savez_compressed(fh, q=result.q, counts=result.counts, policy=result.policy,
-                            state=s, label=spec.labels[li], automaton_state=q, frontier=T,
-                            **extra)
+        np.savez_compressed(
+            fh,
+            q=result.q,
+            counts=result.counts,
+            policy=result.policy,
+            state=s,
+            label=spec.labels[li],
+            automaton_state=q,
+            frontier=T,
+            **extra,
+        )
 
     atomic_write(out / "q.npz", write_q)
     visited = np.nonzero(result.counts.sum(axis=1) > 0)[0]
@@ -71,27 +80,54 @@ def write_run(out: Path, result: LearningResult, model: PLMDP | None, summary: d
     def policy_rows():
         for k in visited:
             mask = int(spec.labels[li[k]])
-            label = "{" + ",".join(sorted(p for i, p in enumerate(spec.props)
-                                          if mask >> i & 1)) + "}"
-            frontier = "{" + ",".join(str(i) for i in range(spec.acceptance_sets)
-                                      if T[k] >> i & 1) + "}"
-            yield [spec.state_names[s[k]], label, int(q[k]), frontier,
-                   spec.action_name(int(s[k]), int(q[k]), int(result.policy[k])),
-                   f"{result.q[k, result.policy[k]]:.6g}"]
+            label = (
+                "{" + ",".join(sorted(p for i, p in enumerate(spec.props) if mask >> i & 1)) + "}"
+            )
+            frontier = (
+                "{" + ",".join(str(i) for i in range(spec.acceptance_sets) if T[k] >> i & 1) + "}"
+            )
+            yield [
+                spec.state_names[s[k]],
+                label,
+                int(q[k]),
+                frontier,
+                spec.action_name(int(s[k]), int(q[k]), int(result.policy[k])),
+                f"{result.q[k, result.policy[k]]:.6g}",
+            ]
 
-    atomic_write(out / "policy.csv", lambda fh: fh.write(_csv_bytes(
-        ["state", "label", "automaton_state", "frontier", "action", "q_value"],
-        policy_rows())))
-    curves = ([i, int(a), f"{b:.6g}", int(c), f"{d:.8g}"] for i, (a, b, c, d) in enumerate(
-        zip(result.curve_steps, result.curve_reward, result.curve_accepting,
-            result.curve_value), start=1))
-    atomic_write(out / "curves.csv", lambda fh: fh.write(_csv_bytes(
-        ["episode", "steps", "reward", "accepting_steps", "value"], curves)))
+    atomic_write(
+        out / "policy.csv",
+        lambda fh: fh.write(
+            _csv_bytes(
+                ["state", "label", "automaton_state", "frontier", "action", "q_value"],
+                policy_rows(),
+            )
+        ),
+    )
+    curves = (
+        [i, int(a), f"{b:.6g}", int(c), f"{d:.8g}"]
+        for i, (a, b, c, d) in enumerate(
+            zip(
+                result.curve_steps, result.curve_reward, result.curve_accepting, result.curve_value
+            ),
+            start=1,
+        )
+    )
+    atomic_write(
+        out / "curves.csv",
+        lambda fh: fh.write(
+            _csv_bytes(["episode", "steps", "reward", "accepting_steps", "value"], curves)
+        ),
+    )
     if len(result.check_episode):
-        checks = ([int(e), int(st), f"{pr:.10g}"] for e, st, pr in zip(
-            result.check_episode, result.check_steps, result.check_probability))
-        atomic_write(out / "checkpoints.csv", lambda fh: fh.write(_csv_bytes(
-            ["episode", "steps", "policy_probability"], checks)))
+        checks = (
+            [int(e), int(st), f"{pr:.10g}"]
+            for e, st, pr in zip(result.check_episode, result.check_steps, result.check_probability)
+        )
+        atomic_write(
+            out / "checkpoints.csv",
+            lambda fh: fh.write(_csv_bytes(["episode", "steps", "policy_probability"], checks)),
+        )
     result.state.save(out / "checkpoint.npz")  # atomic by itself
 
 
@@ -101,8 +137,8 @@ class Run:
 
     path: Path
     summary: dict
-    q: np.ndarray        # (keys, width)
-    policy: np.ndarray   # greedy row entry per key
+    q: np.ndarray  # (keys, width)
+    policy: np.ndarray  # greedy row entry per key
     best_policy: np.ndarray | None
     counts: np.ndarray | None = None  # visits per (key, row entry), when saved
 
@@ -135,22 +171,24 @@ class Run:
         fit it (another model, task or product)."""
         labels = self.summary.get("labels")  # an environment's run: its own alphabet
         try:
-            spec = LearnerSpec.build(model, self.automaton(task),
-                                     frontier=bool(self.summary.get("frontier", True)),
-                                     labels=None if labels is None else np.asarray(labels))
+            spec = LearnerSpec.build(
+                model,
+                self.automaton(task),
+                frontier=bool(self.summary.get("frontier", True)),
+                labels=None if labels is None else np.asarray(labels),
+            )
         except ValueError as exc:
-            raise RunDirError(f"the policy in {self.path} does not fit this model: {exc}"
-                              ) from None
+            raise RunDirError(f"the policy in {self.path} does not fit this model: {exc}") from None
         if self.q.shape != (spec.num_keys, spec.width) or self.policy.shape != (spec.num_keys,):
             raise RunDirError(
                 f"the policy in {self.path} does not fit this model and task: it has "
                 f"{self.q.shape[0]:,} product keys x {self.q.shape[1]} actions, the model "
                 f"with task {self.task if task is None else task!r} has "
-                f"{spec.num_keys:,} x {spec.width}")
+                f"{spec.num_keys:,} x {spec.width}"
+            )
         widths = spec.row_widths()
         if (self.policy < 0).any() or (self.policy >= widths).any():
-            raise RunDirError(f"the policy in {self.path} picks actions this model does "
-                              "not have")
+            raise RunDirError(f"the policy in {self.path} picks actions this model does not have")
         return spec
 
 
@@ -170,7 +208,7 @@ def read_run(path: str | Path) -> Run:
             best = z["best_policy"] if "best_policy" in z else None
             counts = z["counts"] if "counts" in z else None
     except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile):
-        raise RunDirError(f"cannot read {path / 'q.npz'}: it is damaged or not written by "
-                          "ltlrl learn") from None
-    return Run(path=path, summary=summary, q=q, policy=policy, best_policy=best,
-               counts=counts)
+        raise RunDirError(
+            f"cannot read {path / 'q.npz'}: it is damaged or not written by ltlrl learn"
+        ) from None
+    return Run(path=path, summary=summary, q=q, policy=policy, best_policy=best, counts=counts)

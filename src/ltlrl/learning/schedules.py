@@ -60,16 +60,16 @@ class Epsilon:
         return cls("constant", float(value))
 
     @classmethod
-    def exponential(cls, start: float = 1.0, decay: float = 0.99,
-                    minimum: float = 0.0) -> Epsilon:
+    def exponential(cls, start: float = 1.0, decay: float = 0.99, minimum: float = 0.0) -> Epsilon:
         """ε = max(minimum, start · decay^(episode-1))."""
         if not (0.0 <= start <= 1.0 and 0.0 < decay <= 1.0 and 0.0 <= minimum <= 1.0):
             raise SettingsError("exponential ε needs start, minimum in [0, 1], decay in (0, 1]")
         return cls("exponential", float(start), float(decay), float(minimum))
 
     def code(self) -> tuple[int, float, float, float]:
-        kind = {"constant": EPS_CONSTANT, "inverse": EPS_INVERSE,
-                "exponential": EPS_EXPONENTIAL}[self.kind]
+        kind = {"constant": EPS_CONSTANT, "inverse": EPS_INVERSE, "exponential": EPS_EXPONENTIAL}[
+            self.kind
+        ]
         return kind, self.a, self.b, self.c
 
     def value(self, episode: int) -> float:
@@ -116,17 +116,21 @@ class Alpha:
         return cls("power", float(omega))
 
     @classmethod
-    def exponential(cls, start: float = 0.1, decay: float = 0.9999,
-                    minimum: float = 0.0) -> Alpha:
+    def exponential(cls, start: float = 0.1, decay: float = 0.9999, minimum: float = 0.0) -> Alpha:
         """α = max(minimum, start · decay^(episode-1)) for every pair in that episode."""
         if not (0.0 < start <= 1.0 and 0.0 < decay <= 1.0 and 0.0 <= minimum <= 1.0):
-            raise SettingsError("exponential α needs start in (0, 1], decay in (0, 1], "
-                             "minimum in [0, 1]")
+            raise SettingsError(
+                "exponential α needs start in (0, 1], decay in (0, 1], minimum in [0, 1]"
+            )
         return cls("exponential", float(start), float(decay), float(minimum))
 
     def code(self) -> tuple[int, float, float, float]:
-        kind = {"inverse": ALPHA_INVERSE, "constant": ALPHA_CONSTANT,
-                "power": ALPHA_POWER, "exponential": ALPHA_EPISODE}[self.kind]
+        kind = {
+            "inverse": ALPHA_INVERSE,
+            "constant": ALPHA_CONSTANT,
+            "power": ALPHA_POWER,
+            "exponential": ALPHA_EPISODE,
+        }[self.kind]
         return kind, self.a, self.b, self.c
 
     def value(self, count: int, episode: int = 1) -> float:
@@ -137,7 +141,7 @@ class Alpha:
         if self.kind == "constant":
             return self.a
         if self.kind == "power":
-            return count ** -self.a
+            return count**-self.a
         return max(self.c, self.a * self.b ** (episode - 1))
 
     def describe(self) -> str:
@@ -181,8 +185,10 @@ def as_epsilon(spec: Epsilon | str | float | int) -> Epsilon:
             return Epsilon.constant(nums[0])
         if name == "exponential":
             return Epsilon.exponential(*nums)
-    raise SettingsError(f"unknown ε schedule {spec!r} (use inverse, constant:X, "
-                     "exponential:START,DECAY,MIN or a number)")
+    raise SettingsError(
+        f"unknown ε schedule {spec!r} (use inverse, constant:X, "
+        "exponential:START,DECAY,MIN or a number)"
+    )
 
 
 def as_alpha(spec: Alpha | str | float | int) -> Alpha:
@@ -205,5 +211,7 @@ def as_alpha(spec: Alpha | str | float | int) -> Alpha:
             return Alpha.power(nums[0])
         if name == "exponential":
             return Alpha.exponential(*nums)
-    raise SettingsError(f"unknown α schedule {spec!r} (use inverse, constant:X, power:OMEGA, "
-                     "exponential:START,DECAY,MIN or a number)")
+    raise SettingsError(
+        f"unknown α schedule {spec!r} (use inverse, constant:X, power:OMEGA, "
+        "exponential:START,DECAY,MIN or a number)"
+    )

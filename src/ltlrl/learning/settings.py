@@ -30,11 +30,23 @@ from ltlrl.learning.schedules import as_alpha, as_epsilon
 from ltlrl.product import PAPER_GAMMA_F, PAPER_R_F
 
 
-def setting(default: Any, help: str, *, symbol: str = "", learning: bool = False,
-            choices: tuple[str, ...] | None = None, flag_type: Any = None) -> Any:
+def setting(
+    default: Any,
+    help: str,
+    *,
+    symbol: str = "",
+    learning: bool = False,
+    choices: tuple[str, ...] | None = None,
+    flag_type: Any = None,
+) -> Any:
     """A settings field: its default and the text its command-line flag shows."""
-    meta = {"help": help, "symbol": symbol, "learning": learning, "choices": choices,
-            "flag_type": flag_type}
+    meta = {
+        "help": help,
+        "symbol": symbol,
+        "learning": learning,
+        "choices": choices,
+        "flag_type": flag_type,
+    }
     return field(default=default, metadata=meta)
 
 
@@ -57,16 +69,28 @@ def _optional_float(text: str) -> float | None:
 class Loop:
     """Settings of the shared training loop (:func:`ltlrl.learning.loop.train`)."""
 
-    episodes: int = setting(50_000, "episode budget of a fresh run (a resumed run adds "
-                            "--episodes more, or finishes its own budget)")
-    check_every: int = setting(50, "look at the greedy policy every N episodes: its exact "
-                               "probability when a verifier is given, and the settled "
-                               "stop rule")
-    target: float | None = setting(0.99, "stop once a checkpoint's exact probability "
-                                   "reaches TARGET · Pmax (needs the model; 0: never)",
-                                   flag_type=float)
-    settle: int = setting(0, "stop once the greedy policy, on the keys it reaches, has "
-                          "not changed for SETTLE checkpoints in a row (0: never)")
+    episodes: int = setting(
+        50_000,
+        "episode budget of a fresh run (a resumed run adds "
+        "--episodes more, or finishes its own budget)",
+    )
+    check_every: int = setting(
+        50,
+        "look at the greedy policy every N episodes: its exact "
+        "probability when a verifier is given, and the settled "
+        "stop rule",
+    )
+    target: float | None = setting(
+        0.99,
+        "stop once a checkpoint's exact probability "
+        "reaches TARGET · Pmax (needs the model; 0: never)",
+        flag_type=float,
+    )
+    settle: int = setting(
+        0,
+        "stop once the greedy policy, on the keys it reaches, has "
+        "not changed for SETTLE checkpoints in a row (0: never)",
+    )
 
     def replace(self, **changes: Any) -> Loop:
         """A copy with some fields changed (unknown names raise TypeError)."""
@@ -96,41 +120,79 @@ class QLearning(Loop):
     an episode earns U (min(k, K) + 1) / (K + 1) and is discounted by 1 minus that).
     """
 
-    reward: str = setting("discount", "reward scheme: discount (the paper's eqs. 6-7), "
-                          "zeta-reach (Hahn et al. 2019), k-counter (Shao & Kwiatkowska "
-                          "2023)", learning=True,
-                          choices=("discount", "zeta-reach", "k-counter"))
-    r_f: float = setting(0.9999, "reward 1 - r_F and discount r_F of an accepting step "
-                         "(discount scheme)", symbol="r_F", learning=True)
-    gamma_f: float = setting(1 - 1e-8, "discount of every other step", symbol="γ_F",
-                             learning=True)
-    zeta: float = setting(0.99, "probability that an accepting step does not end the "
-                          "episode (zeta-reach)", symbol="ζ", learning=True)
-    kc_u: float = setting(0.1, "largest reward of an accepting step (k-counter)",
-                          symbol="U", learning=True)
-    kc_k: int = setting(10, "accepting steps after which the reward stops growing "
-                        "(k-counter)", symbol="K", learning=True)
-    epsilon: float | str = setting(0.1, "exploration: 'inverse' (1/episode), "
-                                   "'exponential:START,DECAY,MIN' or a constant",
-                                   symbol="ε", learning=True, flag_type=_number_or_text)
-    alpha: float | str = setting("exponential:0.1,0.9998,0.001", "learning rate: 'inverse' "
-                                 "(1/Count), 'power:W', 'exponential:START,DECAY,MIN' (per "
-                                 "episode) or a constant", symbol="α", learning=True,
-                                 flag_type=_number_or_text)
-    q_init: float = setting(0.5, "initial value of every Q entry", symbol="Q_0",
-                            learning=True)
-    counterfactual: bool = setting(True, "update every reachable (q, T) from each sampled "
-                                   "MDP transition", learning=True)
-    frontier: bool = setting(True, "learn on the E-LDGBA product (with the frontier T)",
-                             learning=True)
-    steps: int | None = setting(None, "episode length τ (default: the model's horizon)",
-                                symbol="τ", learning=True, flag_type=_optional_int)
-    reset_on_accept: bool = setting(False, "count τ from the last accepting step instead "
-                                    "of the episode's start", learning=True)
-    max_steps_factor: int = setting(10, "with reset-on-accept, end an episode after "
-                                    "this many times τ steps in all", learning=True)
-    tolerance: float = setting(0.0, "converged when U(x0) moved by less than TOLERANCE · "
-                               "U(x0) over --window episodes (0: never)")
+    reward: str = setting(
+        "discount",
+        "reward scheme: discount (the paper's eqs. 6-7), "
+        "zeta-reach (Hahn et al. 2019), k-counter (Shao & Kwiatkowska "
+        "2023)",
+        learning=True,
+        choices=("discount", "zeta-reach", "k-counter"),
+    )
+    r_f: float = setting(
+        0.9999,
+        "reward 1 - r_F and discount r_F of an accepting step (discount scheme)",
+        symbol="r_F",
+        learning=True,
+    )
+    gamma_f: float = setting(1 - 1e-8, "discount of every other step", symbol="γ_F", learning=True)
+    zeta: float = setting(
+        0.99,
+        "probability that an accepting step does not end the episode (zeta-reach)",
+        symbol="ζ",
+        learning=True,
+    )
+    kc_u: float = setting(
+        0.1, "largest reward of an accepting step (k-counter)", symbol="U", learning=True
+    )
+    kc_k: int = setting(
+        10,
+        "accepting steps after which the reward stops growing (k-counter)",
+        symbol="K",
+        learning=True,
+    )
+    epsilon: float | str = setting(
+        0.1,
+        "exploration: 'inverse' (1/episode), 'exponential:START,DECAY,MIN' or a constant",
+        symbol="ε",
+        learning=True,
+        flag_type=_number_or_text,
+    )
+    alpha: float | str = setting(
+        "exponential:0.1,0.9998,0.001",
+        "learning rate: 'inverse' "
+        "(1/Count), 'power:W', 'exponential:START,DECAY,MIN' (per "
+        "episode) or a constant",
+        symbol="α",
+        learning=True,
+        flag_type=_number_or_text,
+    )
+    q_init: float = setting(0.5, "initial value of every Q entry", symbol="Q_0", learning=True)
+    counterfactual: bool = setting(
+        True, "update every reachable (q, T) from each sampled MDP transition", learning=True
+    )
+    frontier: bool = setting(
+        True, "learn on the E-LDGBA product (with the frontier T)", learning=True
+    )
+    steps: int | None = setting(
+        None,
+        "episode length τ (default: the model's horizon)",
+        symbol="τ",
+        learning=True,
+        flag_type=_optional_int,
+    )
+    reset_on_accept: bool = setting(
+        False, "count τ from the last accepting step instead of the episode's start", learning=True
+    )
+    max_steps_factor: int = setting(
+        10,
+        "with reset-on-accept, end an episode after this many times τ steps in all",
+        learning=True,
+    )
+    tolerance: float = setting(
+        0.0,
+        "converged when U(x0) moved by less than TOLERANCE · "
+        "U(x0) over --window episodes (0: never)",
+    )
     window: int = setting(1000, "convergence window in episodes")
 
     def validate(self) -> None:
@@ -146,8 +208,9 @@ class QLearning(Loop):
         if self.window < 1:
             raise SettingsError("window must be >= 1")
         if self.steps is not None and self.steps < 1:
-            raise SettingsError(f"the episode length τ (steps) must be at least 1, not "
-                             f"{self.steps}")
+            raise SettingsError(
+                f"the episode length τ (steps) must be at least 1, not {self.steps}"
+            )
         if self.max_steps_factor < 1:
             raise SettingsError("max_steps_factor must be >= 1")
         as_epsilon(self.epsilon)
@@ -164,51 +227,98 @@ class ModelBased(Loop):
     Its own stop (``converged``) ends a run; the loop's ``episodes`` budget is only a cap.
     """
 
-    m: int = setting(200, "samples of an MDP choice before it counts as known (first "
-                     "exploration)", symbol="m", learning=True)
-    m2: int | None = setting(None, "samples of each choice the plan uses (top-up), and of "
-                             "every choice after an escalation (default: what a "
-                             "certificate at p_min and δ needs, at least 1000)", symbol="m2",
-                             learning=True, flag_type=_optional_int)
-    p_min: float = setting(0.01, "assumed lower bound on every non-zero transition and "
-                           "label probability (the certificate's assumption)",
-                           symbol="p_min", learning=True)
-    delta: float = setting(0.05, "the certificate holds with probability at least 1 - δ",
-                           symbol="δ", learning=True)
-    gap: float | None = setting(None, "certificate rounds: stop once the certified lower "
-                                "bound of the plan is within this of the upper bound on "
-                                "Pmax, else double the samples of the plan's states "
-                                "(default 'none': one certificate at the end, no rounds; "
-                                "e.g. 0.01 with --top-up states to bound Pmax tightly)",
-                                learning=True, flag_type=_optional_float)
+    m: int = setting(
+        200,
+        "samples of an MDP choice before it counts as known (first exploration)",
+        symbol="m",
+        learning=True,
+    )
+    m2: int | None = setting(
+        None,
+        "samples of each choice the plan uses (top-up), and of "
+        "every choice after an escalation (default: what a "
+        "certificate at p_min and δ needs, at least 1000)",
+        symbol="m2",
+        learning=True,
+        flag_type=_optional_int,
+    )
+    p_min: float = setting(
+        0.01,
+        "assumed lower bound on every non-zero transition and "
+        "label probability (the certificate's assumption)",
+        symbol="p_min",
+        learning=True,
+    )
+    delta: float = setting(
+        0.05, "the certificate holds with probability at least 1 - δ", symbol="δ", learning=True
+    )
+    gap: float | None = setting(
+        None,
+        "certificate rounds: stop once the certified lower "
+        "bound of the plan is within this of the upper bound on "
+        "Pmax, else double the samples of the plan's states "
+        "(default 'none': one certificate at the end, no rounds; "
+        "e.g. 0.01 with --top-up states to bound Pmax tightly)",
+        learning=True,
+        flag_type=_optional_float,
+    )
     cert_rounds: int = setting(4, "at most this many certificate rounds", learning=True)
-    certify_target: float | None = setting(None, "also stop once the certified lower "
-                                           "bound reaches this", learning=True,
-                                           flag_type=_optional_float)
-    escalate: bool = setting(True, "once, if the estimate's Pmax is below 1, require m2 "
-                             "samples of every choice and explore again", learning=True)
-    top_up: str = setting("choices", "what the top-up tops up: the plan's choices "
-                          "('choices': what certifies the policy) or every choice of the "
-                          "states the plan passes ('states': also what bounds Pmax)",
-                          learning=True, choices=("choices", "states"))
-    xcap: int = setting(1, "Gauss-Seidel sweeps of the exploration table X before an "
-                        "episode that follows a choice becoming known", learning=True)
-    xtol: float = setting(1e-6, "those sweeps stop early once no entry moves by more",
-                          learning=True)
-    sweep_gap: float = setting(1.0, "those sweeps wait for this many steps per MDP choice "
-                               "since the last ones (unless an episode found nothing "
-                               "unknown)", learning=True)
-    gamma_x: float = setting(0.95, "discount of the exploration table X", symbol="γ_x",
-                             learning=True)
+    certify_target: float | None = setting(
+        None,
+        "also stop once the certified lower bound reaches this",
+        learning=True,
+        flag_type=_optional_float,
+    )
+    escalate: bool = setting(
+        True,
+        "once, if the estimate's Pmax is below 1, require m2 "
+        "samples of every choice and explore again",
+        learning=True,
+    )
+    top_up: str = setting(
+        "choices",
+        "what the top-up tops up: the plan's choices "
+        "('choices': what certifies the policy) or every choice of the "
+        "states the plan passes ('states': also what bounds Pmax)",
+        learning=True,
+        choices=("choices", "states"),
+    )
+    xcap: int = setting(
+        1,
+        "Gauss-Seidel sweeps of the exploration table X before an "
+        "episode that follows a choice becoming known",
+        learning=True,
+    )
+    xtol: float = setting(
+        1e-6, "those sweeps stop early once no entry moves by more", learning=True
+    )
+    sweep_gap: float = setting(
+        1.0,
+        "those sweeps wait for this many steps per MDP choice "
+        "since the last ones (unless an episode found nothing "
+        "unknown)",
+        learning=True,
+    )
+    gamma_x: float = setting(
+        0.95, "discount of the exploration table X", symbol="γ_x", learning=True
+    )
     max_rounds: int = setting(20, "at most this many plan rounds", learning=True)
-    max_outcomes: int = setting(64, "distinct outcomes (s', l') stored per choice",
-                                learning=True)
-    steps: int | None = setting(None, "episode length τ (default: the model's horizon)",
-                                symbol="τ", learning=True, flag_type=_optional_int)
-    step_budget: int | None = setting(None, "total simulator steps of a run (default: "
-                                      "twice m2 per MDP choice, at least 5,000,000); the "
-                                      "phase running when it is spent ends with a last plan",
-                                      learning=True, flag_type=_optional_int)
+    max_outcomes: int = setting(64, "distinct outcomes (s', l') stored per choice", learning=True)
+    steps: int | None = setting(
+        None,
+        "episode length τ (default: the model's horizon)",
+        symbol="τ",
+        learning=True,
+        flag_type=_optional_int,
+    )
+    step_budget: int | None = setting(
+        None,
+        "total simulator steps of a run (default: "
+        "twice m2 per MDP choice, at least 5,000,000); the "
+        "phase running when it is spent ends with a last plan",
+        learning=True,
+        flag_type=_optional_int,
+    )
 
     def cert_levels(self, m2: int) -> tuple[int, ...]:
         """The fixed sample counts a known choice can hold: m, m2 and, with rounds,
@@ -224,8 +334,9 @@ class ModelBased(Loop):
         if self.m2 is not None:
             return self.m2
         levels = len(self.cert_levels(1))
-        need = support_samples(self.p_min, choice_share(self.delta, num_choices, levels),
-                               num_states)
+        need = support_samples(
+            self.p_min, choice_share(self.delta, num_choices, levels), num_states
+        )
         return max(self.m, 1000, need)
 
     def label_samples(self, num_states: int, num_labels: int) -> int:
@@ -251,18 +362,23 @@ class ModelBased(Loop):
         if self.certify_target is not None and not 0.0 < self.certify_target <= 1.0:
             raise SettingsError(f"need 0 < certify_target <= 1, not {self.certify_target}")
         if not (0.0 < self.p_min < 1.0 and 0.0 < self.delta < 1.0):
-            raise SettingsError(f"need 0 < p_min < 1 and 0 < δ < 1, not p_min={self.p_min}, "
-                             f"δ={self.delta}")
+            raise SettingsError(
+                f"need 0 < p_min < 1 and 0 < δ < 1, not p_min={self.p_min}, δ={self.delta}"
+            )
         if self.xcap < 0 or not self.xtol >= 0.0:
             raise SettingsError("need xcap >= 0 and xtol >= 0")
         if not 0.0 < self.gamma_x < 1.0:
             raise SettingsError(f"need 0 < γ_x < 1, not {self.gamma_x}")
-        if (self.max_rounds < 1 or self.max_outcomes < 1
-                or (self.step_budget is not None and self.step_budget < 1)):
+        if (
+            self.max_rounds < 1
+            or self.max_outcomes < 1
+            or (self.step_budget is not None and self.step_budget < 1)
+        ):
             raise SettingsError("need max_rounds, max_outcomes and step_budget >= 1")
         if self.steps is not None and self.steps < 1:
-            raise SettingsError(f"the episode length τ (steps) must be at least 1, not "
-                             f"{self.steps}")
+            raise SettingsError(
+                f"the episode length τ (steps) must be at least 1, not {self.steps}"
+            )
 
 
 @dataclass(frozen=True)
@@ -272,12 +388,16 @@ class Source:
     ids), or the PL-MDP converted from its transition table (the only choice for other
     models). Not a learning field: the checkpoint records it beside the task."""
 
-    simulator: str | None = setting(None, "where a gym: model's samples come from: env "
-                                    "(the environment's own step, the default for gym: "
-                                    "ids; the converted PL-MDP then only scores the "
-                                    "policy) or table (the converted PL-MDP, the only "
-                                    "choice for other models)", choices=("env", "table"),
-                                    flag_type=str)
+    simulator: str | None = setting(
+        None,
+        "where a gym: model's samples come from: env "
+        "(the environment's own step, the default for gym: "
+        "ids; the converted PL-MDP then only scores the "
+        "policy) or table (the converted PL-MDP, the only "
+        "choice for other models)",
+        choices=("env", "table"),
+        flag_type=str,
+    )
 
 
 #: Named settings (the default: :data:`DEFAULT_RECIPE`). ``robust``: the best Q-learning
@@ -290,21 +410,51 @@ class Source:
 #: bounds on the policy and on Pmax are within 0.01.
 RECIPES: dict[str, Loop] = {
     "robust": QLearning(),
-    "paper": QLearning(r_f=PAPER_R_F, gamma_f=PAPER_GAMMA_F, epsilon="inverse", alpha="inverse",
-                       q_init=0.0, counterfactual=False, target=None, tolerance=1e-3,
-                       episodes=2000),
+    "paper": QLearning(
+        r_f=PAPER_R_F,
+        gamma_f=PAPER_GAMMA_F,
+        epsilon="inverse",
+        alpha="inverse",
+        q_init=0.0,
+        counterfactual=False,
+        target=None,
+        tolerance=1e-3,
+        episodes=2000,
+    ),
     # Mungojerrie 1.0's defaults: 20,000 episodes of 30 steps counted since the last
     # acceptance, discount 0.99999.
-    "zeta-reach": QLearning(reward="zeta-reach", zeta=0.99, gamma_f=0.99999, epsilon=0.1,
-                            alpha=0.1, q_init=0.0, counterfactual=False, steps=30,
-                            reset_on_accept=True, episodes=20_000, target=None),
+    "zeta-reach": QLearning(
+        reward="zeta-reach",
+        zeta=0.99,
+        gamma_f=0.99999,
+        epsilon=0.1,
+        alpha=0.1,
+        q_init=0.0,
+        counterfactual=False,
+        steps=30,
+        reset_on_accept=True,
+        episodes=20_000,
+        target=None,
+    ),
     # Episodes end after 300 steps without acceptance; Q_0 = 2U.
-    "kc": QLearning(reward="k-counter", kc_u=0.1, kc_k=10, gamma_f=0.99, q_init=0.2,
-                    epsilon=0.1, alpha=0.1, counterfactual=True, steps=300,
-                    reset_on_accept=True, episodes=10_000, target=None),
+    "kc": QLearning(
+        reward="k-counter",
+        kc_u=0.1,
+        kc_k=10,
+        gamma_f=0.99,
+        q_init=0.2,
+        epsilon=0.1,
+        alpha=0.1,
+        counterfactual=True,
+        steps=300,
+        reset_on_accept=True,
+        episodes=10_000,
+        target=None,
+    ),
     "model-based": ModelBased(episodes=500_000, check_every=0, target=None),
-    "model-based-tight": ModelBased(episodes=500_000, check_every=0, target=None,
-                                    top_up="states", gap=0.01),
+    "model-based-tight": ModelBased(
+        episodes=500_000, check_every=0, target=None, top_up="states", gap=0.01
+    ),
 }
 
 
@@ -328,8 +478,10 @@ def resolve(recipe: str | Loop | None = None, **overrides: Any) -> Loop:
     names = {f.name for f in dataclasses.fields(base)}
     unknown = sorted(set(overrides) - names)
     if unknown:
-        raise UnknownSettingError(f"unknown learning setting(s) {', '.join(unknown)} for "
-                        f"{type(base).__name__} (have: {', '.join(sorted(names))})")
+        raise UnknownSettingError(
+            f"unknown learning setting(s) {', '.join(unknown)} for "
+            f"{type(base).__name__} (have: {', '.join(sorted(names))})"
+        )
     out = dataclasses.replace(base, **overrides)
     out.validate()
     return out
@@ -350,8 +502,9 @@ def learning_fields(settings: Loop) -> dict[str, Any]:
 
 
 # -- the command line --------------------------------------------------------------------
-def add_arguments(parser: argparse.ArgumentParser, cls: type[Loop] = QLearning, *,
-                  skip: Collection[str] = ()) -> set[str]:
+def add_arguments(
+    parser: argparse.ArgumentParser, cls: type[Loop] = QLearning, *, skip: Collection[str] = ()
+) -> set[str]:
     """One ``--flag`` per field of ``cls`` (default None: the recipe's value applies),
     with the field's help, symbol and the default recipe's value. Fields named in
     ``skip`` (flags another class already added) are left out; returns the names added."""
@@ -367,12 +520,20 @@ def add_arguments(parser: argparse.ArgumentParser, cls: type[Loop] = QLearning, 
         sym = f"{meta['symbol']}: " if meta.get("symbol") else ""
         help_ = f"{sym}{meta['help']} (default {default})".replace("%", "%%")
         if isinstance(default, bool):
-            parser.add_argument(flag, dest=f.name, action=argparse.BooleanOptionalAction,
-                                default=None, help=help_)
+            parser.add_argument(
+                flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None, help=help_
+            )
             continue
         kind = meta.get("flag_type") or type(default)
-        parser.add_argument(flag, dest=f.name, type=kind, default=None,
-                            choices=meta.get("choices"), help=help_, metavar=f.name.upper())
+        parser.add_argument(
+            flag,
+            dest=f.name,
+            type=kind,
+            default=None,
+            choices=meta.get("choices"),
+            help=help_,
+            metavar=f.name.upper(),
+        )
     return added
 
 
@@ -388,15 +549,19 @@ def overrides_from(args: argparse.Namespace, cls: type[Loop] = QLearning) -> dic
     return out
 
 
-def foreign_flags(args: argparse.Namespace, cls: type[Loop],
-                  classes: Iterable[type[Loop]]) -> list[str]:
+def foreign_flags(
+    args: argparse.Namespace, cls: type[Loop], classes: Iterable[type[Loop]]
+) -> list[str]:
     """The flags given on the command line that belong to one of ``classes`` but not to
     ``cls`` (the chosen recipe's class), as ``--flag`` names."""
     own = {f.name for f in dataclasses.fields(cls)}
     out = []
     for other in classes:
         for f in dataclasses.fields(other):
-            if (f.name not in own and getattr(args, f.name, None) is not None
-                    and "--" + f.name.replace("_", "-") not in out):
+            if (
+                f.name not in own
+                and getattr(args, f.name, None) is not None
+                and "--" + f.name.replace("_", "-") not in out
+            ):
                 out.append("--" + f.name.replace("_", "-"))
     return out

@@ -31,36 +31,58 @@ MAX_TABLE_ENTRIES = 1 << 28
 
 @dataclass(frozen=True, eq=False)
 class LearnerSpec:
-    num_states: int          # S
-    choice_ptr: np.ndarray   # int64, S+1: choices of s are choice_ptr[s]:choice_ptr[s+1]
+    num_states: int  # S
+    choice_ptr: np.ndarray  # int64, S+1: choices of s are choice_ptr[s]:choice_ptr[s+1]
     choice_action: np.ndarray  # int32, action index of each choice
     action_names: tuple[str, ...]
     state_names: tuple[str, ...]
     props: tuple[str, ...]
-    initial_state: int       # s0
-    initial_label: int       # label index of a fixed l0, or -1 (l0 is sampled)
+    initial_state: int  # s0
+    initial_label: int  # label index of a fixed l0, or -1 (l0 is sampled)
     embedded: EmbeddedAutomaton
     keys: KeySpace
-    width: int               # max_s A(s) + max_q J(q)
+    width: int  # max_s A(s) + max_q J(q)
     state_actions: np.ndarray  # int32, S: A(s)
 
     @classmethod
-    def build(cls, model: PLMDP, automaton: LDGBA, *, frontier: bool = True,
-              labels: np.ndarray | None = None) -> LearnerSpec:
+    def build(
+        cls,
+        model: PLMDP,
+        automaton: LDGBA,
+        *,
+        frontier: bool = True,
+        labels: np.ndarray | None = None,
+    ) -> LearnerSpec:
         """The structure of ``model`` (over its own labels, or over the alphabet
         ``labels``, a superset: e.g. the one an environment's learner used)."""
         emb = EmbeddedAutomaton.build(model, automaton, frontier=frontier, labels=labels)
         init_label = -1
         if model.initial_label is not None:
             init_label = emb.label_index(model.initial_label)
-        return cls._make(emb, model.choice_ptr, model.choice_action, model.action_names,
-                         model.state_names, model.props, int(model.initial), init_label)
+        return cls._make(
+            emb,
+            model.choice_ptr,
+            model.choice_action,
+            model.action_names,
+            model.state_names,
+            model.props,
+            int(model.initial),
+            init_label,
+        )
 
     @classmethod
-    def structure(cls, num_states: int, action_names: tuple[str, ...],
-                  props: tuple[str, ...], labels: np.ndarray, automaton: LDGBA, *,
-                  initial_state: int = 0, state_names: tuple[str, ...] | None = None,
-                  frontier: bool = True) -> LearnerSpec:
+    def structure(
+        cls,
+        num_states: int,
+        action_names: tuple[str, ...],
+        props: tuple[str, ...],
+        labels: np.ndarray,
+        automaton: LDGBA,
+        *,
+        initial_state: int = 0,
+        state_names: tuple[str, ...] | None = None,
+        frontier: bool = True,
+    ) -> LearnerSpec:
         """A structure without a model: ``num_states`` states each with every action of
         ``action_names`` (in that order), the sorted label alphabet ``labels`` (bitmasks
         over ``props``), l0 sampled. What a learner on an environment knows
@@ -68,30 +90,53 @@ class LearnerSpec:
         emb = EmbeddedAutomaton.over(props, labels, automaton, frontier=frontier)
         nA = len(action_names)
         names = state_names if state_names is not None else tuple(map(str, range(num_states)))
-        return cls._make(emb, np.arange(num_states + 1, dtype=np.int64) * nA,
-                         np.tile(np.arange(nA, dtype=np.int32), num_states),
-                         tuple(action_names), tuple(names), tuple(props), int(initial_state),
-                         -1)
+        return cls._make(
+            emb,
+            np.arange(num_states + 1, dtype=np.int64) * nA,
+            np.tile(np.arange(nA, dtype=np.int32), num_states),
+            tuple(action_names),
+            tuple(names),
+            tuple(props),
+            int(initial_state),
+            -1,
+        )
 
     @classmethod
-    def _make(cls, emb: EmbeddedAutomaton, choice_ptr, choice_action, action_names,
-              state_names, props, initial_state: int, initial_label: int) -> LearnerSpec:
+    def _make(
+        cls,
+        emb: EmbeddedAutomaton,
+        choice_ptr,
+        choice_action,
+        action_names,
+        state_names,
+        props,
+        initial_state: int,
+        initial_label: int,
+    ) -> LearnerSpec:
         choice_ptr = np.ascontiguousarray(choice_ptr, dtype=np.int64)
         num_states = len(choice_ptr) - 1
         width = int(np.diff(choice_ptr).max()) + int(np.diff(emb.jump_ptr).max(initial=0))
         spec = cls(
-            num_states=num_states, choice_ptr=choice_ptr,
+            num_states=num_states,
+            choice_ptr=choice_ptr,
             choice_action=np.ascontiguousarray(choice_action, dtype=np.int32),
-            action_names=tuple(action_names), state_names=tuple(state_names),
-            props=tuple(props), initial_state=initial_state, initial_label=initial_label,
-            embedded=emb, keys=emb.keys(num_states), width=width,
-            state_actions=np.diff(choice_ptr).astype(np.int32))
+            action_names=tuple(action_names),
+            state_names=tuple(state_names),
+            props=tuple(props),
+            initial_state=initial_state,
+            initial_label=initial_label,
+            embedded=emb,
+            keys=emb.keys(num_states),
+            width=width,
+            state_actions=np.diff(choice_ptr).astype(np.int32),
+        )
         if spec.num_keys * width > MAX_TABLE_ENTRIES:
             raise ValueError(
                 f"the dense Q-table would have {spec.num_keys * width:,} entries "
                 f"({spec.num_states} states x {spec.num_labels} labels x {spec.num_q} "
                 f"automaton states x {spec.num_frontiers} frontiers x {width} actions), "
-                f"more than {MAX_TABLE_ENTRIES:,}")
+                f"more than {MAX_TABLE_ENTRIES:,}"
+            )
         return spec
 
     # -- the embedded automaton ----------------------------------------------------------
@@ -168,8 +213,10 @@ class LearnerSpec:
 
     def num_actions(self, s: int, q: int) -> tuple[int, int]:
         """(A(s), J(q)): MDP choices of s and ε-jumps of q; row entries 0..A+J-1."""
-        return (int(self.choice_ptr[s + 1] - self.choice_ptr[s]),
-                int(self.jump_ptr[q + 1] - self.jump_ptr[q]))
+        return (
+            int(self.choice_ptr[s + 1] - self.choice_ptr[s]),
+            int(self.jump_ptr[q + 1] - self.jump_ptr[q]),
+        )
 
     def row_widths(self) -> np.ndarray:
         """A(s) + J(q) of every key."""
@@ -196,15 +243,19 @@ class LearnerSpec:
         scores it may use fewer), so that each product state has a key here whose row
         entries are its choices."""
         e, f = self.embedded, product.embedded
-        if not (product.model.num_states == self.num_states
-                and np.array_equal(product.model.choice_ptr, self.choice_ptr)
-                and e.frontier == f.frontier and np.isin(f.labels, e.labels).all()
-                and np.array_equal(e.qt_jump_ptr, f.qt_jump_ptr)
-                and np.array_equal(e.qt_jump, f.qt_jump)):
+        if not (
+            product.model.num_states == self.num_states
+            and np.array_equal(product.model.choice_ptr, self.choice_ptr)
+            and e.frontier == f.frontier
+            and np.isin(f.labels, e.labels).all()
+            and np.array_equal(e.qt_jump_ptr, f.qt_jump_ptr)
+            and np.array_equal(e.qt_jump, f.qt_jump)
+        ):
             return False
         cols = np.searchsorted(e.labels, f.labels)
-        return np.array_equal(e.qt_next.reshape(-1, e.num_labels)[:, cols],
-                              f.qt_next.reshape(-1, f.num_labels))
+        return np.array_equal(
+            e.qt_next.reshape(-1, e.num_labels)[:, cols], f.qt_next.reshape(-1, f.num_labels)
+        )
 
     def keys_of(self, product) -> np.ndarray:
         """This structure's key of every product state of ``product`` (-1: the sink);
@@ -214,16 +265,19 @@ class LearnerSpec:
             return key
         real = key >= 0
         _, li, q, T = product.embedded.keys(self.num_states).decode(np.maximum(key, 0))
-        mine = self.encode(np.asarray(product.state_s, dtype=np.int64),
-                           np.searchsorted(self.labels, product.embedded.labels[li]), q, T)
+        mine = self.encode(
+            np.asarray(product.state_s, dtype=np.int64),
+            np.searchsorted(self.labels, product.embedded.labels[li]),
+            q,
+            T,
+        )
         return np.where(real, mine, -1)
 
     def product_policy(self, product, rows: np.ndarray) -> np.ndarray:
         """Global choice indices of ``product`` from row entries per key (``rows``); the
         sink keeps its only choice. ValueError if the product does not :meth:`fit`."""
         if not self.fits(product):
-            raise ValueError("the product is not built over the learner's structure "
-                             "and automaton")
+            raise ValueError("the product is not built over the learner's structure and automaton")
         key = self.keys_of(product)
         local = np.where(key >= 0, np.asarray(rows)[np.maximum(key, 0)], 0)
         return product.choice_ptr[:-1] + local
@@ -231,5 +285,12 @@ class LearnerSpec:
     def kernel_arrays(self) -> tuple:
         """The structure arrays the learning kernel takes, in its order."""
         e = self.embedded
-        return (self.choice_ptr, self.state_actions, e.qt_jump_ptr, e.qt_jump,
-                e.qt_next, e.qt_accepting, e.reachable_qt)
+        return (
+            self.choice_ptr,
+            self.state_actions,
+            e.qt_jump_ptr,
+            e.qt_jump,
+            e.qt_next,
+            e.qt_accepting,
+            e.reachable_qt,
+        )

@@ -33,11 +33,11 @@ _CURVES = ("value", "reward", "accepting", "steps")
 
 @dataclass(eq=False)
 class LearningState:
-    q: np.ndarray            # float64, num_keys * width (flat)
-    counts: np.ndarray       # int64, same shape
-    init_count: np.ndarray   # int64, per label index: episodes that started with it
-    rng: np.ndarray          # uint64[4], xoshiro256** state
-    progress: np.ndarray     # int64[4]: episodes, steps, converged flag, Q updates
+    q: np.ndarray  # float64, num_keys * width (flat)
+    counts: np.ndarray  # int64, same shape
+    init_count: np.ndarray  # int64, per label index: episodes that started with it
+    rng: np.ndarray  # uint64[4], xoshiro256** state
+    progress: np.ndarray  # int64[4]: episodes, steps, converged flag, Q updates
     settings: dict
     # Per-episode curves (capacity may exceed the episodes done; see ``curve``).
     curve_value: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -65,11 +65,17 @@ class LearningState:
     origin: str = field(default="", repr=False)  # the file it was loaded from, if any
 
     @classmethod
-    def fresh(cls, num_entries: int, num_labels: int, rng: np.ndarray,
-              settings: dict) -> LearningState:
-        return cls(q=np.zeros(num_entries), counts=np.zeros(num_entries, dtype=np.int64),
-                   init_count=np.zeros(num_labels, dtype=np.int64), rng=rng.copy(),
-                   progress=np.zeros(4, dtype=np.int64), settings=dict(settings))
+    def fresh(
+        cls, num_entries: int, num_labels: int, rng: np.ndarray, settings: dict
+    ) -> LearningState:
+        return cls(
+            q=np.zeros(num_entries),
+            counts=np.zeros(num_entries, dtype=np.int64),
+            init_count=np.zeros(num_labels, dtype=np.int64),
+            rng=rng.copy(),
+            progress=np.zeros(4, dtype=np.int64),
+            settings=dict(settings),
+        )
 
     # -- counters ----------------------------------------------------------------------
     @property
@@ -92,7 +98,7 @@ class LearningState:
         """The per-episode curve ``name`` (value, reward, accepting, steps), trimmed."""
         if name not in _CURVES:
             raise ValueError(f"no curve {name!r}; curves are {', '.join(_CURVES)}")
-        return getattr(self, "curve_" + name)[:self.episodes]
+        return getattr(self, "curve_" + name)[: self.episodes]
 
     def reserve(self, episodes: int) -> None:
         """Make room in the curves for ``episodes`` episodes in total."""
@@ -100,7 +106,7 @@ class LearningState:
             arr = getattr(self, "curve_" + name)
             if len(arr) < episodes:
                 new = np.zeros(episodes, dtype=arr.dtype)
-                new[:self.episodes] = arr[:self.episodes]
+                new[: self.episodes] = arr[: self.episodes]
                 setattr(self, "curve_" + name, new)
 
     def add_checkpoint(self, probability: float, policy: np.ndarray) -> None:
@@ -116,12 +122,17 @@ class LearningState:
 
     def copy(self) -> LearningState:
         arrays = {k: getattr(self, k).copy() for k in _ARRAYS}
-        return LearningState(settings=json.loads(json.dumps(self.settings)),
-                             kernel_seconds=self.kernel_seconds,
-                             stop_reason=self.stop_reason, settled_checks=self.settled_checks,
-                             last_check=self.last_check,
-                             episodes_target=self.episodes_target, origin=self.origin,
-                             extra={k: v.copy() for k, v in self.extra.items()}, **arrays)
+        return LearningState(
+            settings=json.loads(json.dumps(self.settings)),
+            kernel_seconds=self.kernel_seconds,
+            stop_reason=self.stop_reason,
+            settled_checks=self.settled_checks,
+            last_check=self.last_check,
+            episodes_target=self.episodes_target,
+            origin=self.origin,
+            extra={k: v.copy() for k, v in self.extra.items()},
+            **arrays,
+        )
 
     # -- files -------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -141,14 +152,20 @@ class LearningState:
             arrays["curve_" + name] = self.curve(name)
         arrays.update({_EXTRA + k: v for k, v in self.extra.items()})
         arrays = {k: np.asarray(v) for k, v in arrays.items()}
-        meta = {"format": FORMAT, "settings": self.settings,
-                "kernel_seconds": self.kernel_seconds, "stop_reason": self.stop_reason,
-                "settled_checks": self.settled_checks, "last_check": self.last_check,
-                "episodes_target": self.episodes_target,
-                "dtypes": {k: v.dtype.str for k, v in arrays.items()}}
+        meta = {
+            "format": FORMAT,
+            "settings": self.settings,
+            "kernel_seconds": self.kernel_seconds,
+            "stop_reason": self.stop_reason,
+            "settled_checks": self.settled_checks,
+            "last_check": self.last_check,
+            "episodes_target": self.episodes_target,
+            "dtypes": {k: v.dtype.str for k, v in arrays.items()},
+        }
         packed = {k: _compact(v) for k, v in arrays.items()}
-        return atomic_write(path, lambda fh: np.savez_compressed(
-            fh, meta=np.array(json.dumps(meta)), **packed))
+        return atomic_write(
+            path, lambda fh: np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **packed)
+        )
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> LearningState:
@@ -157,8 +174,10 @@ class LearningState:
         path = Path(path)
         if not path.is_file():
             raise CheckpointError(f"no checkpoint at {path}")
-        damaged = (f"{path} is damaged or not an ltlrl checkpoint (it is written by "
-                   "'ltlrl learn --out DIR' as DIR/checkpoint.npz); start a new run")
+        damaged = (
+            f"{path} is damaged or not an ltlrl checkpoint (it is written by "
+            "'ltlrl learn --out DIR' as DIR/checkpoint.npz); start a new run"
+        )
         try:
             with np.load(path, allow_pickle=False) as z:
                 meta = json.loads(str(z["meta"]))
@@ -172,14 +191,17 @@ class LearningState:
                     return arr.astype(np.dtype(dtypes[name])) if name in dtypes else arr.copy()
 
                 arrays = {k: read(k) for k in _ARRAYS if k in files}
-                extra = {k[len(_EXTRA):]: read(k) for k in z.files if k.startswith(_EXTRA)}
-            state = cls(settings=meta["settings"],
-                        kernel_seconds=float(meta["kernel_seconds"]),
-                        stop_reason=meta.get("stop_reason", ""),
-                        settled_checks=int(meta.get("settled_checks", 0)),
-                        last_check=int(meta.get("last_check", -1)),
-                        episodes_target=int(meta.get("episodes_target", 0)),
-                        extra=extra, **arrays)
+                extra = {k[len(_EXTRA) :]: read(k) for k in z.files if k.startswith(_EXTRA)}
+            state = cls(
+                settings=meta["settings"],
+                kernel_seconds=float(meta["kernel_seconds"]),
+                stop_reason=meta.get("stop_reason", ""),
+                settled_checks=int(meta.get("settled_checks", 0)),
+                last_check=int(meta.get("last_check", -1)),
+                episodes_target=int(meta.get("episodes_target", 0)),
+                extra=extra,
+                **arrays,
+            )
         except CheckpointError:
             raise
         except (OSError, EOFError, KeyError, TypeError, ValueError, zipfile.BadZipFile):
@@ -192,20 +214,31 @@ class LearningState:
         that would resume it), in the user's terms: the model or task it was learned
         on, the learner, the episode length, or a learning setting by its flag."""
         out = []
-        shape = [k for k in _STRUCTURE if k in self.settings
-                 and self.settings.get(k) != settings.get(k)]
+        shape = [
+            k for k in _STRUCTURE if k in self.settings and self.settings.get(k) != settings.get(k)
+        ]
         if shape:
+
             def size(s: dict) -> str:
-                return (f"{s.get('num_states', 0):,} MDP states, "
-                        f"{len(s.get('labels') or ()):,} distinct labels, "
-                        f"{s.get('num_keys', 0):,} learning states (with the task's "
-                        f"automaton) of up to {s.get('width', 0)} actions")
-            out.append(f"it was learned on another model or task ({size(self.settings)}; "
-                       f"this model and task: {size(settings)}); resume it with the "
-                       "model and task it was learned on")
+                return (
+                    f"{s.get('num_states', 0):,} MDP states, "
+                    f"{len(s.get('labels') or ()):,} distinct labels, "
+                    f"{s.get('num_keys', 0):,} learning states (with the task's "
+                    f"automaton) of up to {s.get('width', 0)} actions"
+                )
+
+            out.append(
+                f"it was learned on another model or task ({size(self.settings)}; "
+                f"this model and task: {size(settings)}); resume it with the "
+                "model and task it was learned on"
+            )
         for k in sorted(set(self.settings) | set(settings)):
-            if (k in FREE_SETTINGS or k in _STRUCTURE or k not in self.settings
-                    or self.settings.get(k) == settings.get(k)):
+            if (
+                k in FREE_SETTINGS
+                or k in _STRUCTURE
+                or k not in self.settings
+                or self.settings.get(k) == settings.get(k)
+            ):
                 continue  # older states lack new fields
             was, now = self.settings.get(k), settings.get(k)
             if k == "task":
@@ -240,8 +273,11 @@ def _compact(arr: np.ndarray) -> np.ndarray:
                 return small
         return arr
     lo, hi = int(arr.min()), int(arr.max())
-    for dt in ((np.uint8, np.uint16, np.uint32, np.uint64) if lo >= 0
-               else (np.int8, np.int16, np.int32, np.int64)):
+    for dt in (
+        (np.uint8, np.uint16, np.uint32, np.uint64)
+        if lo >= 0
+        else (np.int8, np.int16, np.int32, np.int64)
+    ):
         info = np.iinfo(dt)
         if info.min <= lo and hi <= info.max:
             return arr.astype(dt) if np.dtype(dt).itemsize < arr.dtype.itemsize else arr
@@ -251,6 +287,19 @@ def _compact(arr: np.ndarray) -> np.ndarray:
 #: Settings that fix the shape of the tables: another model or task.
 _STRUCTURE = ("num_keys", "width", "labels", "num_states")
 _EXTRA = "extra_"  # prefix of a learner's own arrays in the saved file
-_ARRAYS = ("q", "counts", "init_count", "rng", "progress", "curve_value", "curve_reward",
-           "curve_accepting", "curve_steps", "check_episode", "check_steps",
-           "check_probability", "best_policy", "last_policy")
+_ARRAYS = (
+    "q",
+    "counts",
+    "init_count",
+    "rng",
+    "progress",
+    "curve_value",
+    "curve_reward",
+    "curve_accepting",
+    "curve_steps",
+    "check_episode",
+    "check_steps",
+    "check_probability",
+    "best_policy",
+    "last_policy",
+)

@@ -14,7 +14,15 @@ from collections.abc import Iterator
 
 # Operator kinds. Binary temporal operators take (left, right) in Spot's order.
 TRUE, FALSE, AP, NOT, AND, OR, IMPLIES, EQUIV, XOR = (
-    "true", "false", "ap", "!", "&", "|", "->", "<->", "^",
+    "true",
+    "false",
+    "ap",
+    "!",
+    "&",
+    "|",
+    "->",
+    "<->",
+    "^",
 )
 NEXT, FINALLY, GLOBALLY = "X", "F", "G"
 UNTIL, RELEASE, WEAK_UNTIL, STRONG_RELEASE = "U", "R", "W", "M"
@@ -25,9 +33,19 @@ _COMMUTATIVE = (AND, OR, EQUIV, XOR)
 
 # Printing precedence, Spot's (higher binds tighter).
 _PRECEDENCE = {
-    IMPLIES: 1, EQUIV: 1, OR: 2, XOR: 3, AND: 4,
-    UNTIL: 5, RELEASE: 5, WEAK_UNTIL: 5, STRONG_RELEASE: 5,
-    NOT: 6, NEXT: 6, FINALLY: 6, GLOBALLY: 6,
+    IMPLIES: 1,
+    EQUIV: 1,
+    OR: 2,
+    XOR: 3,
+    AND: 4,
+    UNTIL: 5,
+    RELEASE: 5,
+    WEAK_UNTIL: 5,
+    STRONG_RELEASE: 5,
+    NOT: 6,
+    NEXT: 6,
+    FINALLY: 6,
+    GLOBALLY: 6,
 }
 _PLAIN_ATOM = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 _KEYWORDS = {"true", "false", "U", "R", "W", "M", "V", "X", "F", "G", "xor"}
@@ -283,9 +301,19 @@ def M(a: Formula, b: Formula) -> Formula:
 
 
 CONSTRUCTORS = {
-    NOT: Not, AND: And, OR: Or, IMPLIES: Implies, EQUIV: Equiv, XOR: Xor,
-    NEXT: X, FINALLY: F, GLOBALLY: G,
-    UNTIL: U, RELEASE: R, WEAK_UNTIL: W, STRONG_RELEASE: M,
+    NOT: Not,
+    AND: And,
+    OR: Or,
+    IMPLIES: Implies,
+    EQUIV: Equiv,
+    XOR: Xor,
+    NEXT: X,
+    FINALLY: F,
+    GLOBALLY: G,
+    UNTIL: U,
+    RELEASE: R,
+    WEAK_UNTIL: W,
+    STRONG_RELEASE: M,
 }
 
 
@@ -297,6 +325,7 @@ def rebuild(kind: str, children) -> Formula:
 # ---------------------------------------------------------------------------------
 # Printing in Spot syntax
 # ---------------------------------------------------------------------------------
+
 
 def quote_atom(name: str) -> str:
     """An atom as Spot writes it: bare when that re-reads as the same atom."""

@@ -8,8 +8,15 @@ from ltlrl.logic import formula as fm
 from ltlrl.logic.formula import Formula
 
 _DUAL = {
-    fm.AND: fm.Or, fm.OR: fm.And, fm.NEXT: fm.X, fm.FINALLY: fm.G, fm.GLOBALLY: fm.F,
-    fm.UNTIL: fm.R, fm.RELEASE: fm.U, fm.WEAK_UNTIL: fm.M, fm.STRONG_RELEASE: fm.W,
+    fm.AND: fm.Or,
+    fm.OR: fm.And,
+    fm.NEXT: fm.X,
+    fm.FINALLY: fm.G,
+    fm.GLOBALLY: fm.F,
+    fm.UNTIL: fm.R,
+    fm.RELEASE: fm.U,
+    fm.WEAK_UNTIL: fm.M,
+    fm.STRONG_RELEASE: fm.W,
 }
 
 

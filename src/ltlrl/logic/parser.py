@@ -38,16 +38,52 @@ class _Tok:
 
 # Multi-character symbols first so that the longest match wins.
 _SYMBOLS = [
-    ("<->", "<->"), ("<=>", "<->"), ("->", "->"), ("=>", "->"), ("[]", "G"), ("<>", "F"),
-    ("&&", "&"), ("||", "|"), ("/\\", "&"), ("\\/", "|"),
-    ("!", "!"), ("~", "!"), ("&", "&"), ("|", "|"), ("^", "^"), ("(", "("), (")", ")"),
-    ("\u00ac", "!"), ("\u2227", "&"), ("\u2228", "|"), ("\u2192", "->"), ("\u2194", "<->"),
-    ("\u25ef", "X"), ("\u25cb", "X"), ("\u25c7", "F"), ("\u22c4", "F"), ("\u25a1", "G"),
-    ("\u2295", "^"), ("\u22a4", "true"), ("\u22a5", "false"),
+    ("<->", "<->"),
+    ("<=>", "<->"),
+    ("->", "->"),
+    ("=>", "->"),
+    ("[]", "G"),
+    ("<>", "F"),
+    ("&&", "&"),
+    ("||", "|"),
+    ("/\\", "&"),
+    ("\\/", "|"),
+    ("!", "!"),
+    ("~", "!"),
+    ("&", "&"),
+    ("|", "|"),
+    ("^", "^"),
+    ("(", "("),
+    (")", ")"),
+    ("\u00ac", "!"),
+    ("\u2227", "&"),
+    ("\u2228", "|"),
+    ("\u2192", "->"),
+    ("\u2194", "<->"),
+    ("\u25ef", "X"),
+    ("\u25cb", "X"),
+    ("\u25c7", "F"),
+    ("\u22c4", "F"),
+    ("\u25a1", "G"),
+    ("\u2295", "^"),
+    ("\u22a4", "true"),
+    ("\u22a5", "false"),
 ]
-_WORDS = {"true": "true", "false": "false", "1": "true", "0": "false",
-          "U": "U", "R": "R", "W": "W", "M": "M", "V": "R", "xor": "^",
-          "X": "X", "F": "F", "G": "G"}
+_WORDS = {
+    "true": "true",
+    "false": "false",
+    "1": "true",
+    "0": "false",
+    "U": "U",
+    "R": "R",
+    "W": "W",
+    "M": "M",
+    "V": "R",
+    "xor": "^",
+    "X": "X",
+    "F": "F",
+    "G": "G",
+}
 
 
 def _is_ident_start(ch: str) -> bool:
@@ -75,9 +111,7 @@ def tokenize(text: str) -> list[_Tok]:
                 buf.append(text[j])
                 j += 1
             if j >= n:
-                raise LTLSyntaxError(
-                    text, i, "unterminated quoted atom: expected a closing '\"'"
-                )
+                raise LTLSyntaxError(text, i, "unterminated quoted atom: expected a closing '\"'")
             if not buf:
                 raise LTLSyntaxError(text, i, "empty quoted atom: expected a non-empty name")
             toks.append(_Tok("atom", "".join(buf), i))
@@ -112,7 +146,8 @@ def tokenize(text: str) -> list[_Tok]:
                 i = j
             else:
                 raise LTLSyntaxError(
-                    text, i,
+                    text,
+                    i,
                     f"unexpected character {ch!r}: expected an atom, a constant, "
                     "an operator or a parenthesis",
                 )
@@ -128,8 +163,17 @@ _LEVELS: list[tuple[tuple[str, ...], bool]] = [
     (("&",), False),
     (("U", "R", "W", "M"), True),
 ]
-_BINARY = {"->": fm.Implies, "<->": fm.Equiv, "|": fm.Or, "^": fm.Xor, "&": fm.And,
-           "U": fm.U, "R": fm.R, "W": fm.W, "M": fm.M}
+_BINARY = {
+    "->": fm.Implies,
+    "<->": fm.Equiv,
+    "|": fm.Or,
+    "^": fm.Xor,
+    "&": fm.And,
+    "U": fm.U,
+    "R": fm.R,
+    "W": fm.W,
+    "M": fm.M,
+}
 _PREFIX = {"!": fm.Not, "X": fm.X, "F": fm.F, "G": fm.G}
 
 

@@ -27,13 +27,17 @@ def _merge(children, junction):
     """Group operands by the operator shape they share and merge each group."""
     conj = junction is fm.And
     shapes = (
-        [(lambda f: f.kind == fm.GLOBALLY and not _is_gf(f), lambda f: f.operand, fm.G),
-         (_is_fg, lambda f: f.operand.operand, lambda x: fm.F(fm.G(x))),
-         (lambda f: f.kind == fm.NEXT, lambda f: f.operand, fm.X)]
-        if conj else
-        [(lambda f: f.kind == fm.FINALLY and not _is_fg(f), lambda f: f.operand, fm.F),
-         (_is_gf, lambda f: f.operand.operand, lambda x: fm.G(fm.F(x))),
-         (lambda f: f.kind == fm.NEXT, lambda f: f.operand, fm.X)]
+        [
+            (lambda f: f.kind == fm.GLOBALLY and not _is_gf(f), lambda f: f.operand, fm.G),
+            (_is_fg, lambda f: f.operand.operand, lambda x: fm.F(fm.G(x))),
+            (lambda f: f.kind == fm.NEXT, lambda f: f.operand, fm.X),
+        ]
+        if conj
+        else [
+            (lambda f: f.kind == fm.FINALLY and not _is_fg(f), lambda f: f.operand, fm.F),
+            (_is_gf, lambda f: f.operand.operand, lambda x: fm.G(fm.F(x))),
+            (lambda f: f.kind == fm.NEXT, lambda f: f.operand, fm.X),
+        ]
     )
     rest = list(children)
     out = []

@@ -15,8 +15,9 @@ PRISM_SUFFIXES = (".prism", ".pm", ".nm")
 SUFFIXES = (".json", ".toml") + PRISM_SUFFIXES
 
 
-def load_model(path: str | os.PathLike[str],
-               constants: Mapping[str, object] | str | None = None) -> PLMDP:
+def load_model(
+    path: str | os.PathLike[str], constants: Mapping[str, object] | str | None = None
+) -> PLMDP:
     """Load a model file, choosing the loader by suffix (.json, .toml, .prism/.pm/.nm),
     a bundled example by name (``"case1"``; :func:`ltlrl.models.bundled.names`), or a
     Gymnasium toy-text map by id (``"gym:FrozenLake8x8-v1"``; :mod:`.toytext`).
@@ -37,24 +38,27 @@ def load_model(path: str | os.PathLike[str],
         found = bundled.model_path(str(path)) if a_name else None
         if found is None:
             listing = ", ".join(bundled.names()) if a_name else ""
-            raise ModelError(f"no such model file: {p}"
-                             + (f" (bundled examples: {listing})" if listing else ""))
+            raise ModelError(
+                f"no such model file: {p}" + (f" (bundled examples: {listing})" if listing else "")
+            )
         p = found
     suffix = p.suffix.lower()
     if suffix not in SUFFIXES:
-        raise ModelError(f"{p}: unknown model file type {p.suffix or '(no suffix)'!r} "
-                         f"(expected one of {', '.join(SUFFIXES)})")
+        raise ModelError(
+            f"{p}: unknown model file type {p.suffix or '(no suffix)'!r} "
+            f"(expected one of {', '.join(SUFFIXES)})"
+        )
     if suffix in PRISM_SUFFIXES:
         try:
             from ltlrl.models.prism import load_prism
         except ModuleNotFoundError as e:
             if e.name == "stormpy":
-                raise ModelError(f"{p}: reading PRISM files needs stormpy "
-                                 "(pip install 'ltlrl[prism]')") from None
+                raise ModelError(
+                    f"{p}: reading PRISM files needs stormpy (pip install 'ltlrl[prism]')"
+                ) from None
             if e.name != "ltlrl.models.prism":
                 raise
-            raise ModelError(f"{p}: PRISM import is not available in this installation"
-                             ) from None
+            raise ModelError(f"{p}: PRISM import is not available in this installation") from None
         return load_prism(p, constants)
     if constants:
         raise ModelError(f"{p}: constants can only be given for PRISM models")

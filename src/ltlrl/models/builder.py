@@ -150,12 +150,18 @@ def plmdp_from_counts(
     t_total = np.bincount(t_owner, weights=trans_count, minlength=len(trans_ptr) - 1)
     l_total = np.bincount(l_owner, weights=label_count, minlength=len(label_ptr) - 1)
     return PLMDP(
-        state_names=tuple(state_names), action_names=tuple(action_names),
-        initial=int(initial), choice_ptr=np.asarray(choice_ptr, dtype=np.int64),
+        state_names=tuple(state_names),
+        action_names=tuple(action_names),
+        initial=int(initial),
+        choice_ptr=np.asarray(choice_ptr, dtype=np.int64),
         choice_action=np.asarray(choice_action, dtype=np.int32),
         trans_ptr=np.asarray(trans_ptr, dtype=np.int64),
         trans_next=np.asarray(trans_next, dtype=np.int32),
-        trans_prob=trans_count / t_total[t_owner], props=tuple(props),
+        trans_prob=trans_count / t_total[t_owner],
+        props=tuple(props),
         label_ptr=np.asarray(label_ptr, dtype=np.int64),
         label_set=np.asarray(label_set, dtype=np.int64),
-        label_prob=label_count / l_total[l_owner], initial_label=initial_label, name=name)
+        label_prob=label_count / l_total[l_owner],
+        initial_label=initial_label,
+        name=name,
+    )

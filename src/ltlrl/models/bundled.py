@@ -28,8 +28,9 @@ def names() -> list[str]:
     folder = _folder()
     if not folder.is_dir():
         return []
-    return sorted(Path(e.name).stem for e in folder.iterdir()
-                  if Path(e.name).suffix in MODEL_SUFFIXES)
+    return sorted(
+        Path(e.name).stem for e in folder.iterdir() if Path(e.name).suffix in MODEL_SUFFIXES
+    )
 
 
 def path(filename: str) -> Path:

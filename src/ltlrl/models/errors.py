@@ -13,12 +13,12 @@ class MissingConstantsError(ModelError):
 
     def __init__(self, where: str, names: list[str]):
         self.where, self.names = where, list(names)
-        super().__init__(f"{where}: {self.what()}: give {self.pronoun()} a value "
-                         f"(constants='{self.example()}')")
+        super().__init__(
+            f"{where}: {self.what()}: give {self.pronoun()} a value (constants='{self.example()}')"
+        )
 
     def what(self) -> str:
-        return (f"undefined constant{'s' * (len(self.names) > 1)} "
-                f"{', '.join(self.names)}")
+        return f"undefined constant{'s' * (len(self.names) > 1)} {', '.join(self.names)}"
 
     def pronoun(self) -> str:
         return "them" if len(self.names) > 1 else "it"

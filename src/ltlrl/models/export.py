@@ -32,9 +32,13 @@ def to_prism(model: PLMDP, initial_label_index: int = 0, safe_names: bool = True
     labels = distinct_labels(model)
     lab_index = np.searchsorted(labels, model.label_set)
     S, L = model.num_states, len(labels)
-    out = ["mdp", "", "module plmdp",
-           f"  s : [0..{S - 1}] init {model.initial};",
-           f"  lab : [0..{L - 1}] init {initial_label_index};"]
+    out = [
+        "mdp",
+        "",
+        "module plmdp",
+        f"  s : [0..{S - 1}] init {model.initial};",
+        f"  lab : [0..{L - 1}] init {initial_label_index};",
+    ]
     for s in range(S):
         for c in model.choices(s):
             a = int(model.choice_action[c])

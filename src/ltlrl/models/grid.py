@@ -95,8 +95,23 @@ ACTIONS = ("N", "S", "E", "W", "R")
 _DELTA = {"N": (-1, 0), "S": (1, 0), "E": (0, 1), "W": (0, -1)}
 _SIDES = {"N": ("W", "E"), "S": ("W", "E"), "E": ("N", "S"), "W": ("N", "S")}
 _CORNERS = ("top-left", "top-right", "bottom-left", "bottom-right")
-_KEYS = ("name", "description", "assumptions", "task", "horizon", "rows", "cols", "start",
-         "slip", "refine", "start_corner", "obstacles", "map", "legend", "label")
+_KEYS = (
+    "name",
+    "description",
+    "assumptions",
+    "task",
+    "horizon",
+    "rows",
+    "cols",
+    "start",
+    "slip",
+    "refine",
+    "start_corner",
+    "obstacles",
+    "map",
+    "legend",
+    "label",
+)
 _LABEL_KEYS = ("cell", "cells", "props", "dist")
 TOLERANCE = 1e-9
 
@@ -109,8 +124,7 @@ def _fmt(x: float) -> str:
 
 def _hint(key: str, table: str) -> str:
     if key in _KEYS:
-        return (f"; {key!r} is a top-level key: put it before the first table, "
-                f"not after {table}")
+        return f"; {key!r} is a top-level key: put it before the first table, not after {table}"
     return ""
 
 
@@ -175,8 +189,7 @@ def _explicit(entries: Any, where: str) -> _Spec:
             raise ModelError(f"{w}: expected [[prop, ...], probability], got {e!r}")
         for p in e[0]:
             if not isinstance(p, str) or not p:
-                raise ModelError(f"{w}: proposition names must be non-empty strings, "
-                                 f"got {p!r}")
+                raise ModelError(f"{w}: proposition names must be non-empty strings, got {p!r}")
         s = frozenset(e[0])
         dist[s] = dist.get(s, 0.0) + _probability(e[1], w)
     total = sum(dist.values())
@@ -192,18 +205,21 @@ def _spec(value: Any, where: str) -> _Spec:
         return _independent(value, where)
     if isinstance(value, list):
         return _explicit(value, where)
-    raise ModelError(f"{where}: expected a table {{prop = probability, ...}} or a list "
-                     f"[[[prop, ...], probability], ...], got {value!r}")
+    raise ModelError(
+        f"{where}: expected a table {{prop = probability, ...}} or a list "
+        f"[[[prop, ...], probability], ...], got {value!r}"
+    )
 
 
 def _cell(value: Any, where: str, rows: int, cols: int) -> tuple[int, int]:
-    if (not isinstance(value, list) or len(value) != 2
-            or not all(_is_int(v) for v in value)):
+    if not isinstance(value, list) or len(value) != 2 or not all(_is_int(v) for v in value):
         raise ModelError(f"{where}: expected a cell [row, col], got {value!r}")
     r, c = value
     if not (0 <= r < rows and 0 <= c < cols):
-        raise ModelError(f"{where}: cell [{r}, {c}] outside the {rows} x {cols} grid "
-                         f"(rows 0..{rows - 1}, cols 0..{cols - 1})")
+        raise ModelError(
+            f"{where}: cell [{r}, {c}] outside the {rows} x {cols} grid "
+            f"(rows 0..{rows - 1}, cols 0..{cols - 1})"
+        )
     return r, c
 
 
@@ -216,13 +232,13 @@ def _parse_map(text: Any, src: str) -> list[str]:
         raise ModelError(f"{src}: map: the map is empty")
     for i, line in enumerate(lines):
         if len(line) != len(lines[0]):
-            raise ModelError(f"{src}: map: row {i} has {len(line)} cells, row 0 has "
-                             f"{len(lines[0])}")
+            raise ModelError(
+                f"{src}: map: row {i} has {len(line)} cells, row 0 has {len(lines[0])}"
+            )
     return lines
 
 
-def load_grid_toml(path_or_text: str | os.PathLike[str], *, refine: int | None = None
-                   ) -> PLMDP:
+def load_grid_toml(path_or_text: str | os.PathLike[str], *, refine: int | None = None) -> PLMDP:
     """Load a grid world from TOML (a file path or the TOML text); see the module doc.
 
     ``refine``, when given, replaces the file's ``refine``.
@@ -235,8 +251,9 @@ def load_grid_toml(path_or_text: str | os.PathLike[str], *, refine: int | None =
     return grid_from_dict(doc, src, default_name=stem, refine=refine)
 
 
-def grid_from_dict(doc: Mapping[str, Any], src: str = "<dict>", default_name: str = "",
-                   refine: int | None = None) -> PLMDP:
+def grid_from_dict(
+    doc: Mapping[str, Any], src: str = "<dict>", default_name: str = "", refine: int | None = None
+) -> PLMDP:
     """Build a grid world from an already parsed TOML document."""
     for key in doc:
         if key not in _KEYS:
@@ -247,8 +264,10 @@ def grid_from_dict(doc: Mapping[str, Any], src: str = "<dict>", default_name: st
         rows = _positive_int(doc, "rows", src, len(grid_map))
         cols = _positive_int(doc, "cols", src, len(grid_map[0]))
         if (rows, cols) != (len(grid_map), len(grid_map[0])):
-            raise ModelError(f"{src}: map: the map is {len(grid_map)} x {len(grid_map[0])} "
-                             f"but rows = {rows}, cols = {cols}")
+            raise ModelError(
+                f"{src}: map: the map is {len(grid_map)} x {len(grid_map[0])} "
+                f"but rows = {rows}, cols = {cols}"
+            )
     else:
         rows = _positive_int(doc, "rows", src, None)
         cols = _positive_int(doc, "cols", src, None)
@@ -258,8 +277,9 @@ def grid_from_dict(doc: Mapping[str, Any], src: str = "<dict>", default_name: st
     slip = _probability(doc.get("slip", 0.0), f"{src}: slip")
     corner = doc.get("start_corner", "top-left")
     if corner not in _CORNERS:
-        raise ModelError(f"{src}: start_corner: expected one of {', '.join(_CORNERS)}, "
-                         f"got {corner!r}")
+        raise ModelError(
+            f"{src}: start_corner: expected one of {', '.join(_CORNERS)}, got {corner!r}"
+        )
 
     obstacles = np.zeros((rows, cols), dtype=bool)
     obs_list = doc.get("obstacles", [])
@@ -277,11 +297,11 @@ def grid_from_dict(doc: Mapping[str, Any], src: str = "<dict>", default_name: st
     legend_spec: dict[str, int] = {}
     for ch, value in legend.items():
         if len(ch) != 1 or ch.isspace():
-            raise ModelError(f"{src}: legend: key {ch!r} must be a single character"
-                             + _hint(ch, "[legend]"))
+            raise ModelError(
+                f"{src}: legend: key {ch!r} must be a single character" + _hint(ch, "[legend]")
+            )
         if ch in ".#":
-            raise ModelError(f"{src}: legend: {ch!r} is reserved ('.' free cell, "
-                             "'#' obstacle)")
+            raise ModelError(f"{src}: legend: {ch!r} is reserved ('.' free cell, '#' obstacle)")
         specs.append(_spec(value, f"{src}: legend.{ch}"))
         legend_spec[ch] = len(specs) - 1
     if grid_map is None and legend:
@@ -293,8 +313,10 @@ def grid_from_dict(doc: Mapping[str, Any], src: str = "<dict>", default_name: st
                     obstacles[r, c] = True
                 elif ch != ".":
                     if ch not in legend_spec:
-                        raise ModelError(f"{src}: map: row {r}, col {c}: character {ch!r} "
-                                         "is not in [legend] ('.' free, '#' obstacle)")
+                        raise ModelError(
+                            f"{src}: map: row {r}, col {c}: character {ch!r} "
+                            "is not in [legend] ('.' free, '#' obstacle)"
+                        )
                     cell_specs.setdefault((r, c), []).append(legend_spec[ch])
 
     label_tables = doc.get("label", [])
@@ -306,8 +328,10 @@ def grid_from_dict(doc: Mapping[str, Any], src: str = "<dict>", default_name: st
             raise ModelError(f"{where}: expected a table")
         for key in t:
             if key not in _LABEL_KEYS:
-                raise ModelError(f"{where}: unknown key {key!r} (known keys: "
-                                 f"{', '.join(_LABEL_KEYS)})" + _hint(key, "[[label]]"))
+                raise ModelError(
+                    f"{where}: unknown key {key!r} (known keys: "
+                    f"{', '.join(_LABEL_KEYS)})" + _hint(key, "[[label]]")
+                )
         if ("cell" in t) == ("cells" in t):
             raise ModelError(f"{where}: give exactly one of 'cell' and 'cells'")
         if ("props" in t) == ("dist" in t):
@@ -317,8 +341,7 @@ def grid_from_dict(doc: Mapping[str, Any], src: str = "<dict>", default_name: st
         else:
             if not isinstance(t["cells"], list) or not t["cells"]:
                 raise ModelError(f"{where}.cells: expected a non-empty list of cells")
-            cells = [_cell(v, f"{where}.cells[{j}]", rows, cols)
-                     for j, v in enumerate(t["cells"])]
+            cells = [_cell(v, f"{where}.cells[{j}]", rows, cols) for j, v in enumerate(t["cells"])]
         if "props" in t:
             if not isinstance(t["props"], dict):
                 raise ModelError(f"{where}.props: expected a table {{prop = probability}}")
@@ -346,9 +369,11 @@ def grid_from_dict(doc: Mapping[str, Any], src: str = "<dict>", default_name: st
             for i in key:
                 for p in sorted(specs[i].mentioned):
                     if p in seen:
-                        raise ModelError(f"{src}: cell [{r}, {c}]: proposition {p!r} is "
-                                         f"given twice ({seen[p]} and "
-                                         f"{specs[i].where.removeprefix(src + ': ')})")
+                        raise ModelError(
+                            f"{src}: cell [{r}, {c}]: proposition {p!r} is "
+                            f"given twice ({seen[p]} and "
+                            f"{specs[i].where.removeprefix(src + ': ')})"
+                        )
                     seen[p] = specs[i].where.removeprefix(src + ": ")
             classes[key] = len(classes)
         label_class[r, c] = classes[key]
@@ -380,9 +405,21 @@ def grid_from_dict(doc: Mapping[str, Any], src: str = "<dict>", default_name: st
         if key in doc and not isinstance(doc[key], str):
             raise ModelError(f"{src}: {key}: expected a string")
 
-    model = build_grid(rows, cols, start, slip=slip, obstacles=obstacles,
-                       label_class=label_class, class_dists=class_dists, props=used,
-                       refine=k, start_corner=corner, task=task, horizon=horizon, name=name)
+    model = build_grid(
+        rows,
+        cols,
+        start,
+        slip=slip,
+        obstacles=obstacles,
+        label_class=label_class,
+        class_dists=class_dists,
+        props=used,
+        refine=k,
+        start_corner=corner,
+        task=task,
+        horizon=horizon,
+        name=name,
+    )
     try:
         model.validate()
     except ModelError as e:
@@ -479,8 +516,13 @@ def build_grid(
     label_prob = np.asarray(cprob, dtype=np.float64)[gather]
 
     orr, occ = np.nonzero(obs)
-    grid = GridInfo(rows=R, cols=C, cell_row=rr.astype(np.int32), cell_col=cc.astype(np.int32),
-                    obstacles=tuple(zip(orr.tolist(), occ.tolist())))
+    grid = GridInfo(
+        rows=R,
+        cols=C,
+        cell_row=rr.astype(np.int32),
+        cell_col=cc.astype(np.int32),
+        obstacles=tuple(zip(orr.tolist(), occ.tolist())),
+    )
     return PLMDP(
         state_names=tuple(f"r{r}c{c}" for r, c in zip(rr.tolist(), cc.tolist())),
         action_names=ACTIONS,

@@ -70,8 +70,7 @@ def _names(doc: dict[str, Any], key: str, src: str, what: str) -> list[str]:
     seen: set[str] = set()
     for i, n in enumerate(value):
         if not isinstance(n, str) or not n:
-            raise ModelError(f"{src}: {key}[{i}]: expected a non-empty string, "
-                             f"got {json.dumps(n)}")
+            raise ModelError(f"{src}: {key}[{i}]: expected a non-empty string, got {json.dumps(n)}")
         if n in seen:
             raise ModelError(f"{src}: {key}[{i}]: duplicate {what} name {n!r}")
         seen.add(n)
@@ -80,12 +79,12 @@ def _names(doc: dict[str, Any], key: str, src: str, what: str) -> list[str]:
 
 def _prop_list(value: Any, where: str) -> list[str]:
     if not isinstance(value, list):
-        raise ModelError(f"{where}: expected a list of proposition names, got "
-                         f"{json.dumps(value)}")
+        raise ModelError(f"{where}: expected a list of proposition names, got {json.dumps(value)}")
     for p in value:
         if not isinstance(p, str) or not p:
-            raise ModelError(f"{where}: proposition names must be non-empty strings, "
-                             f"got {json.dumps(p)}")
+            raise ModelError(
+                f"{where}: proposition names must be non-empty strings, got {json.dumps(p)}"
+            )
     return value
 
 
@@ -95,8 +94,9 @@ def load_plmdp_json(path_or_text: str | os.PathLike[str]) -> PLMDP:
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as e:
-        raise ModelError(f"{src}: invalid JSON at line {e.lineno}, column {e.colno}: "
-                         f"{e.msg}") from None
+        raise ModelError(
+            f"{src}: invalid JSON at line {e.lineno}, column {e.colno}: {e.msg}"
+        ) from None
     return plmdp_from_dict(doc, src, default_name=stem)
 
 
@@ -109,8 +109,9 @@ def plmdp_from_dict(doc: Any, src: str = "<dict>", default_name: str = "") -> PL
             raise ModelError(f"{src}: missing key {key!r}")
     for key in doc:
         if key not in _REQUIRED and key not in _OPTIONAL:
-            raise ModelError(f"{src}: unknown key {key!r} (known keys: "
-                             f"{', '.join(_REQUIRED + _OPTIONAL)})")
+            raise ModelError(
+                f"{src}: unknown key {key!r} (known keys: {', '.join(_REQUIRED + _OPTIONAL)})"
+            )
     if doc["format"] != FORMAT:
         raise ModelError(f"{src}: format: expected {FORMAT!r}, got {json.dumps(doc['format'])}")
 
@@ -126,14 +127,16 @@ def plmdp_from_dict(doc: Any, src: str = "<dict>", default_name: str = "") -> PL
     # transitions: (state, action) -> {next: prob}
     rows = doc["transitions"]
     if not isinstance(rows, list):
-        raise ModelError(f"{src}: transitions: expected a list of "
-                         "[state, action, next_state, prob]")
+        raise ModelError(
+            f"{src}: transitions: expected a list of [state, action, next_state, prob]"
+        )
     succ: dict[tuple[int, int], dict[int, float]] = {}
     for i, row in enumerate(rows):
         where = f"{src}: transitions[{i}]"
         if not isinstance(row, list) or len(row) != 4:
-            raise ModelError(f"{where}: expected [state, action, next_state, prob], "
-                             f"got {json.dumps(row)}")
+            raise ModelError(
+                f"{where}: expected [state, action, next_state, prob], got {json.dumps(row)}"
+            )
         s, a, t, p = row
         if not isinstance(s, str) or s not in sidx:
             raise ModelError(f"{where}: unknown state {json.dumps(s)}")
@@ -147,21 +150,25 @@ def plmdp_from_dict(doc: Any, src: str = "<dict>", default_name: str = "") -> PL
     for (s, a), d in sorted(succ.items()):
         total = math.fsum(d.values())
         if abs(total - 1.0) > TOLERANCE:
-            raise ModelError(f"{src}: state {states[s]!r}, action {actions[a]!r}: "
-                             f"transition probabilities sum to {_fmt(total)}, not 1")
+            raise ModelError(
+                f"{src}: state {states[s]!r}, action {actions[a]!r}: "
+                f"transition probabilities sum to {_fmt(total)}, not 1"
+            )
     choices: list[list[tuple[int, dict[int, float]]]] = [[] for _ in states]
     for (s, a), d in sorted(succ.items()):
         choices[s].append((a, d))
     for s, cs in enumerate(choices):
         if not cs:
-            raise ModelError(f"{src}: state {states[s]!r} has no enabled action "
-                             "(no transition leaves it)")
+            raise ModelError(
+                f"{src}: state {states[s]!r} has no enabled action (no transition leaves it)"
+            )
 
     # labels
     labels_doc = doc["labels"]
     if not isinstance(labels_doc, dict):
-        raise ModelError(f"{src}: labels: expected an object mapping state names to "
-                         "[[[prop, ...], prob], ...]")
+        raise ModelError(
+            f"{src}: labels: expected an object mapping state names to [[[prop, ...], prob], ...]"
+        )
     raw: dict[int, list[tuple[list[str], float]]] = {}
     used: set[str] = set()
     for s, entries in labels_doc.items():
@@ -197,8 +204,9 @@ def plmdp_from_dict(doc: Any, src: str = "<dict>", default_name: str = "") -> PL
             raise ModelError(f"{src}: props: duplicate proposition {dup!r}")
         undeclared = sorted(used - set(props))
         if undeclared:
-            raise ModelError(f"{src}: proposition {undeclared[0]!r} is used but not "
-                             "declared in props")
+            raise ModelError(
+                f"{src}: proposition {undeclared[0]!r} is used but not declared in props"
+            )
     else:
         props = sorted(used)
     check_props(props, f"{src}: props")
@@ -217,21 +225,32 @@ def plmdp_from_dict(doc: Any, src: str = "<dict>", default_name: str = "") -> PL
     if task is not None and not isinstance(task, str):
         raise ModelError(f"{src}: task: expected an LTL formula as a string")
     horizon = doc.get("horizon")
-    if horizon is not None and (not isinstance(horizon, int) or isinstance(horizon, bool)
-                                or horizon < 1):
-        raise ModelError(f"{src}: horizon: expected a positive integer, got "
-                         f"{json.dumps(horizon)}")
+    if horizon is not None and (
+        not isinstance(horizon, int) or isinstance(horizon, bool) or horizon < 1
+    ):
+        raise ModelError(f"{src}: horizon: expected a positive integer, got {json.dumps(horizon)}")
     name = doc.get("name", default_name)
     if not isinstance(name, str):
         raise ModelError(f"{src}: name: expected a string")
     for key in ("description", "assumptions"):
         v = doc.get(key)
-        if v is not None and not (isinstance(v, str) or
-                                  (isinstance(v, list) and all(isinstance(x, str) for x in v))):
+        if v is not None and not (
+            isinstance(v, str) or (isinstance(v, list) and all(isinstance(x, str) for x in v))
+        ):
             raise ModelError(f"{src}: {key}: expected a string or a list of strings")
 
-    model = build_plmdp(states, actions, sidx[initial], choices, props, labels,
-                        initial_label=initial_label, task=task, horizon=horizon, name=name)
+    model = build_plmdp(
+        states,
+        actions,
+        sidx[initial],
+        choices,
+        props,
+        labels,
+        initial_label=initial_label,
+        task=task,
+        horizon=horizon,
+        name=name,
+    )
     try:
         model.validate()
     except ModelError as e:
@@ -253,12 +272,17 @@ def plmdp_to_dict(model: PLMDP) -> dict[str, Any]:
         sets, probs = model.labels(s)
         if len(sets) == 1 and sets[0] == 0:
             continue
-        labels[S[s]] = [[sorted(model.label_names(int(m))), float(p)]
-                        for m, p in zip(sets, probs)]
-    doc: dict[str, Any] = {"format": FORMAT, "name": model.name, "states": list(S),
-                           "actions": list(A), "initial": S[model.initial],
-                           "props": list(model.props), "transitions": transitions,
-                           "labels": labels}
+        labels[S[s]] = [[sorted(model.label_names(int(m))), float(p)] for m, p in zip(sets, probs)]
+    doc: dict[str, Any] = {
+        "format": FORMAT,
+        "name": model.name,
+        "states": list(S),
+        "actions": list(A),
+        "initial": S[model.initial],
+        "props": list(model.props),
+        "transitions": transitions,
+        "labels": labels,
+    }
     if model.initial_label is not None:
         doc["initial_label"] = sorted(model.label_names(model.initial_label))
     if model.task is not None:

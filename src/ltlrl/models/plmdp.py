@@ -34,17 +34,17 @@ class PLMDP:
     state_names: tuple[str, ...]
     action_names: tuple[str, ...]
     initial: int
-    choice_ptr: np.ndarray   # int64, S+1
+    choice_ptr: np.ndarray  # int64, S+1
     choice_action: np.ndarray  # int32, C
-    trans_ptr: np.ndarray    # int64, C+1
-    trans_next: np.ndarray   # int32, T
-    trans_prob: np.ndarray   # float64, T
+    trans_ptr: np.ndarray  # int64, C+1
+    trans_next: np.ndarray  # int32, T
+    trans_prob: np.ndarray  # float64, T
     props: tuple[str, ...]
-    label_ptr: np.ndarray    # int64, S+1
-    label_set: np.ndarray    # int64, total label entries (bitmask over props)
-    label_prob: np.ndarray   # float64
+    label_ptr: np.ndarray  # int64, S+1
+    label_set: np.ndarray  # int64, total label entries (bitmask over props)
+    label_prob: np.ndarray  # float64
     initial_label: int | None = None  # a bitmask, or None: drawn from p_L(initial)
-    task: str | None = None   # the LTL task recorded in the model file
+    task: str | None = None  # the LTL task recorded in the model file
     horizon: int | None = None  # the episode length τ recorded in the model file
     name: str = ""
     grid: GridInfo | None = field(default=None, repr=False)
@@ -99,14 +99,17 @@ class PLMDP:
                 raise ModelError(
                     f"state {self.state_names[s]!r}, action "
                     f"{self.action_names[self.choice_action[c]]!r}: probabilities sum to "
-                    f"{float(total):.12g}, not 1")
+                    f"{float(total):.12g}, not 1"
+                )
         lsums = np.add.reduceat(self.label_prob, self.label_ptr[:-1])
         for s in range(S):
             if self.label_ptr[s + 1] == self.label_ptr[s]:
                 raise ModelError(f"state {self.state_names[s]!r} has an empty label distribution")
             if abs(lsums[s] - 1.0) > 1e-9:
-                raise ModelError(f"state {self.state_names[s]!r}: label probabilities sum to "
-                                 f"{float(lsums[s]):.12g}, not 1")
+                raise ModelError(
+                    f"state {self.state_names[s]!r}: label probabilities sum to "
+                    f"{float(lsums[s]):.12g}, not 1"
+                )
         if (self.trans_prob < 0).any() or (self.trans_prob > 1).any():
             raise ModelError("a transition probability lies outside [0, 1]")
         if (self.label_prob < 0).any() or (self.label_prob > 1).any():

@@ -76,6 +76,7 @@ def load_prism(
 # Parsing and constants
 # --------------------------------------------------------------------------------------
 
+
 @contextmanager
 def _quiet(stormpy):
     """Silence Storm's own log output; errors reach the caller as ModelError instead."""
@@ -100,8 +101,10 @@ def _normalise_constants(constants, where: str) -> dict[str, str]:
             name, eq, value = part.partition("=")
             name, value = name.strip(), value.strip()
             if not eq or not _NAME.match(name) or not value:
-                raise ModelError(f"{where}: bad constant definition {part.strip()!r} "
-                                 "(expected NAME=VALUE, e.g. 'N=3,p=0.5')")
+                raise ModelError(
+                    f"{where}: bad constant definition {part.strip()!r} "
+                    "(expected NAME=VALUE, e.g. 'N=3,p=0.5')"
+                )
             out[name] = value
         return out
     if not isinstance(constants, Mapping):
@@ -118,8 +121,10 @@ def _normalise_constants(constants, where: str) -> dict[str, str]:
         elif isinstance(value, str) and value.strip():
             text = value.strip()
         else:
-            raise ModelError(f"{where}: constant {name!r} has unsupported value {value!r} "
-                             "(use a bool, int, float or PRISM expression text)")
+            raise ModelError(
+                f"{where}: constant {name!r} has unsupported value {value!r} "
+                "(use a bool, int, float or PRISM expression text)"
+            )
         out[name] = text
     return out
 
@@ -202,8 +207,10 @@ def _parse(stormpy, p: Path, where: str, definitions: dict[str, str]):
         unknown = [n for n in definitions if n not in declared]
         if unknown:
             listing = ", ".join(declared) or "none"
-            raise ModelError(f"{where}: unknown constant{'s' * (len(unknown) > 1)} "
-                             f"{', '.join(unknown)} (the model declares: {listing})")
+            raise ModelError(
+                f"{where}: unknown constant{'s' * (len(unknown) > 1)} "
+                f"{', '.join(unknown)} (the model declares: {listing})"
+            )
         overridden = [n for n in definitions if declared[n].defined]
         if overridden:
             program = _parse_without_defaults(stormpy, source, overridden, where)
@@ -211,14 +218,15 @@ def _parse(stormpy, p: Path, where: str, definitions: dict[str, str]):
         try:
             program, _ = stormpy.instantiate_constants(program, spec)
         except Exception as e:
-            detail = _storm_message(e, where)[len(where) + 2:]
+            detail = _storm_message(e, where)[len(where) + 2 :]
             raise ModelError(f"{where}: constants: {detail}") from None
     if program.has_undefined_constants:
         raise MissingConstantsError(where, [c.name for c in program.get_undefined_constants()])
     model_type = str(program.model_type).rsplit(".", 1)[-1]
     if model_type not in ("MDP", "DTMC"):
-        raise ModelError(f"{where}: {model_type.lower()} models are not supported "
-                         "(only mdp and dtmc)")
+        raise ModelError(
+            f"{where}: {model_type.lower()} models are not supported (only mdp and dtmc)"
+        )
     return program
 
 
@@ -231,16 +239,17 @@ def _parse_without_defaults(stormpy, source: str, names: list[str], where: str):
 
     text = source
     for name in names:
-        pat = re.compile(
-            rf"(\bconst\s+(?:(?:int|double|bool)\s+)?{re.escape(name)})\s*=([^;]*);")
+        pat = re.compile(rf"(\bconst\s+(?:(?:int|double|bool)\s+)?{re.escape(name)})\s*=([^;]*);")
         hits = [m for m in pat.finditer(text) if not in_comment(m.start())]
         if len(hits) != 1:
-            raise ModelError(f"{where}: cannot override constant {name!r}: its declaration "
-                             "'const ... = ...;' was not found")
+            raise ModelError(
+                f"{where}: cannot override constant {name!r}: its declaration "
+                "'const ... = ...;' was not found"
+            )
         m = hits[0]
         # Keep the line structure so that Storm's line numbers stay right.
         replacement = m.group(1) + ";" + "\n" * m.group(0).count("\n")
-        text = text[:m.start()] + replacement + text[m.end():]
+        text = text[: m.start()] + replacement + text[m.end() :]
         comments = [m.span() for m in re.finditer(r"//[^\n]*", text)]
     fd, tmp = tempfile.mkstemp(suffix=".prism", prefix="ltlrl-")
     try:
@@ -281,20 +290,24 @@ def _fractional_inits(program) -> str:
             found.append(f"{var.name} starts at {var.initial_value_expression} = {value:g}")
     if not found:
         return ""
-    return (f" ({'; '.join(found)}, not an integer: in PRISM '/' is real division; "
-            "use floor(...) or override the constant)")
+    return (
+        f" ({'; '.join(found)}, not an integer: in PRISM '/' is real division; "
+        "use floor(...) or override the constant)"
+    )
 
 
 # --------------------------------------------------------------------------------------
 # Copying Storm's sparse model into PLMDP arrays
 # --------------------------------------------------------------------------------------
 
+
 def _to_plmdp(model, program, p: Path, where: str, builtin_labels: bool) -> PLMDP:
     S = model.nr_states
     initial = list(model.initial_states)
     if len(initial) != 1:
-        raise ModelError(f"{where}: the model has {len(initial)} initial states; "
-                         "exactly one is needed")
+        raise ModelError(
+            f"{where}: the model has {len(initial)} initial states; exactly one is needed"
+        )
     matrix = model.transition_matrix
     C = matrix.nr_rows
 
@@ -363,8 +376,9 @@ def _set_bits(bitvector) -> np.ndarray:
     return np.fromiter(iter(bitvector), dtype=np.int64)
 
 
-def _action_names(model, choice_ptr: np.ndarray, C: int,
-                  where: str) -> tuple[tuple[str, ...], np.ndarray]:
+def _action_names(
+    model, choice_ptr: np.ndarray, C: int, where: str
+) -> tuple[tuple[str, ...], np.ndarray]:
     """Name each choice by its command label; disambiguate repeats within a state."""
     base_names: list[str] = []
     base = np.full(C, -1, dtype=np.int64)
@@ -412,8 +426,10 @@ def _action_names(model, choice_ptr: np.ndarray, C: int,
         b, r = divmod(int(u), int(rank.max(initial=0)) + 1)
         names.append(base_names[b] if r == 0 else f"{base_names[b]}#{r + 1}")
     if len(set(names)) != len(names):  # a real action is called like a suffixed one
-        raise ModelError(f"{where}: action names collide after disambiguation: "
-                         + ", ".join(sorted(n for n in names if names.count(n) > 1)))
+        raise ModelError(
+            f"{where}: action names collide after disambiguation: "
+            + ", ".join(sorted(n for n in names if names.count(n) > 1))
+        )
     return tuple(names), position[inverse.ravel()].astype(np.int32)
 
 

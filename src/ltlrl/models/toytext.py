@@ -50,10 +50,10 @@ class Family:
 
 
 FAMILIES = {
-    "FrozenLake": Family(("start", "frozen", "hole", "goal"),
-                         ("LEFT", "DOWN", "RIGHT", "UP"), "F goal & G !hole"),
-    "CliffWalking": Family(("cliff", "goal"), ("UP", "RIGHT", "DOWN", "LEFT"),
-                           "F goal & G !cliff"),
+    "FrozenLake": Family(
+        ("start", "frozen", "hole", "goal"), ("LEFT", "DOWN", "RIGHT", "UP"), "F goal & G !hole"
+    ),
+    "CliffWalking": Family(("cliff", "goal"), ("UP", "RIGHT", "DOWN", "LEFT"), "F goal & G !cliff"),
 }
 _LETTERS = {b"S": "start", b"F": "frozen", b"H": "hole", b"G": "goal"}
 
@@ -64,8 +64,10 @@ def family_of(env: Any) -> str:
     for fam in FAMILIES:
         if name.startswith(fam):
             return fam
-    raise ModelError(f"no built-in labeller for {name} (toy-text maps with one: "
-                     f"{', '.join(FAMILIES)}); give your own labeler")
+    raise ModelError(
+        f"no built-in labeller for {name} (toy-text maps with one: "
+        f"{', '.join(FAMILIES)}); give your own labeler"
+    )
 
 
 def make_env(env_id: str, **kwargs: Any) -> Any:
@@ -75,10 +77,10 @@ def make_env(env_id: str, **kwargs: Any) -> Any:
     try:
         return gymnasium.make(env_id, **kwargs)
     except gymnasium.error.Error as e:
-        known = sorted(k for k in gymnasium.registry
-                       if any(k.startswith(f) for f in FAMILIES))
-        raise ModelError(f"{PREFIX}{env_id}: {e} (toy-text maps with a built-in "
-                         f"labeller: {', '.join(known)})") from None
+        known = sorted(k for k in gymnasium.registry if any(k.startswith(f) for f in FAMILIES))
+        raise ModelError(
+            f"{PREFIX}{env_id}: {e} (toy-text maps with a built-in labeller: {', '.join(known)})"
+        ) from None
 
 
 def _shape(env: Any) -> tuple[int, int]:
@@ -120,12 +122,17 @@ def fall_cell(env: Any, s: int) -> int:
     next to it (``ModelError`` on a map where that is ambiguous)."""
     rows, cols = _shape(env)
     r, c = divmod(s, cols)
-    near = [(r + dr) * cols + c + dc for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1))
-            if 0 <= r + dr < rows and 0 <= c + dc < cols]
+    near = [
+        (r + dr) * cols + c + dc
+        for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1))
+        if 0 <= r + dr < rows and 0 <= c + dc < cols
+    ]
     cliffs = [t for t in near if _is_cliff(env, t)]
     if len(cliffs) != 1:
-        raise ModelError(f"cell {s} falls off the cliff but has {len(cliffs)} cliff "
-                         "cells next to it: which one it entered is ambiguous")
+        raise ModelError(
+            f"cell {s} falls off the cliff but has {len(cliffs)} cliff "
+            "cells next to it: which one it entered is ambiguous"
+        )
     return cliffs[0]
 
 
@@ -164,29 +171,39 @@ def toytext_model(env: Any, name: str = "") -> PLMDP:
     n = rows * cols
     start = np.flatnonzero(np.asarray(u.initial_state_distrib) > 0)
     if len(start) != 1:
-        raise ModelError(f"{name or type(u).__name__}: {len(start)} start cells; a PL-MDP "
-                         "has one initial state")
-    tables = [[_outcomes(env, s, u.P[s][a]) for a in range(len(fam.actions))]
-              for s in range(n)]
+        raise ModelError(
+            f"{name or type(u).__name__}: {len(start)} start cells; a PL-MDP has one initial state"
+        )
+    tables = [[_outcomes(env, s, u.P[s][a]) for a in range(len(fam.actions))] for s in range(n)]
     terminal = set().union(*(t for row in tables for _, t in row))
-    choices = [[(a, {s: 1.0} if s in terminal else succ)
-                for a, (succ, _) in enumerate(tables[s])] for s in range(n)]
+    choices = [
+        [(a, {s: 1.0} if s in terminal else succ) for a, (succ, _) in enumerate(tables[s])]
+        for s in range(n)
+    ]
     labeler = toytext_labeler(env)
     index = {p: i for i, p in enumerate(fam.props)}
     labels = [{label_mask(index, labeler(s, {})): 1.0} for s in range(n)]
     cells = np.arange(n)
-    grid = GridInfo(rows, cols, (cells // cols).astype(np.int32),
-                    (cells % cols).astype(np.int32))
-    model = build_plmdp([str(s) for s in range(n)], fam.actions, int(start[0]), choices,
-                        fam.props, labels, task=fam.task, horizon=horizon(env),
-                        name=name, grid=grid)
+    grid = GridInfo(rows, cols, (cells // cols).astype(np.int32), (cells % cols).astype(np.int32))
+    model = build_plmdp(
+        [str(s) for s in range(n)],
+        fam.actions,
+        int(start[0]),
+        choices,
+        fam.props,
+        labels,
+        task=fam.task,
+        horizon=horizon(env),
+        name=name,
+        grid=grid,
+    )
     model.validate()
     return model
 
 
 def load_toytext(ref: str) -> PLMDP:
     """The PL-MDP of ``gym:ID`` (or a bare ``ID``): e.g. ``"gym:FrozenLake8x8-v1"``."""
-    env_id = ref[len(PREFIX):] if ref.startswith(PREFIX) else ref
+    env_id = ref[len(PREFIX) :] if ref.startswith(PREFIX) else ref
     env = make_env(env_id)
     try:
         return toytext_model(env, name=env_id)

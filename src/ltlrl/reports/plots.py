@@ -118,10 +118,21 @@ def _draw_actions(ax, model: PLMDP, actions) -> int:
     move = np.array([n in _ARROWS for n in names], dtype=bool)
     if move.any():
         d = np.array([_ARROWS[n] for n in names[move]], dtype=float) / 0.3 * 0.7 * block
-        ax.quiver(cols[move] - d[:, 0] / 2, rows[move] - d[:, 1] / 2, d[:, 0], d[:, 1],
-                  angles="xy", scale_units="xy", scale=1, color="red",
-                  width=min(0.006, max(0.0025, 0.03 / max(g.rows, g.cols))),
-                  headwidth=3.5, headlength=3.5, headaxislength=3, zorder=3)
+        ax.quiver(
+            cols[move] - d[:, 0] / 2,
+            rows[move] - d[:, 1] / 2,
+            d[:, 0],
+            d[:, 1],
+            angles="xy",
+            scale_units="xy",
+            scale=1,
+            color="red",
+            width=min(0.006, max(0.0025, 0.03 / max(g.rows, g.cols))),
+            headwidth=3.5,
+            headlength=3.5,
+            headaxislength=3,
+            zorder=3,
+        )
     rest = names == "R"
     if rest.any():
         ax.scatter(cols[rest], rows[rest], s=12 if block == 1 else 6, color="red", zorder=3)
@@ -135,10 +146,22 @@ def _draw_actions(ax, model: PLMDP, actions) -> int:
     return block
 
 
-def grid_figure(model: PLMDP, values, actions=None, *, title: str = "",
-                vmin: float = 0.0, vmax: float = 1.0, ax=None, colorbar: bool = True,
-                show_values: bool = True, cmap: str = "viridis", text_color: str | None = None,
-                missing: str = "", missing_color: str = "0.82"):
+def grid_figure(
+    model: PLMDP,
+    values,
+    actions=None,
+    *,
+    title: str = "",
+    vmin: float = 0.0,
+    vmax: float = 1.0,
+    ax=None,
+    colorbar: bool = True,
+    show_values: bool = True,
+    cmap: str = "viridis",
+    text_color: str | None = None,
+    missing: str = "",
+    missing_color: str = "0.82",
+):
     """Heat map of ``values`` per state; ``actions`` (one name per state) as arrows,
     R as a dot, an automaton jump as ε; on small grids the cells' propositions and
     values written in (black or white, whichever reads on the cell; ``text_color``
@@ -155,8 +178,9 @@ def grid_figure(model: PLMDP, values, actions=None, *, title: str = "",
     g = model.grid
     colormap = plt.get_cmap(cmap).with_extremes(bad=missing_color)
     shown = np.ma.masked_invalid(grid)
-    img = ax.imshow(shown, cmap=colormap, vmin=vmin, vmax=vmax, origin="upper",
-                    interpolation="nearest")
+    img = ax.imshow(
+        shown, cmap=colormap, vmin=vmin, vmax=vmax, origin="upper", interpolation="nearest"
+    )
     if len(g.obstacles):  # one image layer, not a patch per cell
         walls = np.zeros((g.rows, g.cols, 4))
         rr, cc = np.asarray(g.obstacles, dtype=np.int64).T
@@ -172,12 +196,18 @@ def grid_figure(model: PLMDP, values, actions=None, *, title: str = "",
             return text_color or colours[r, c]
 
         for (r, c), text in _cell_labels(model).items():
-            ax.text(c - 0.45, r - 0.45, text, fontsize=7, color=colour(r, c), va="top",
-                    ha="left")
+            ax.text(c - 0.45, r - 0.45, text, fontsize=7, color=colour(r, c), va="top", ha="left")
         for s in range(model.num_states if show_values else 0):
             r, c = int(g.cell_row[s]), int(g.cell_col[s])
-            ax.text(c + 0.45, r + 0.45, "–" if np.isnan(grid[r, c]) else f"{grid[r, c]:.2f}",
-                    fontsize=7, color=colour(r, c), ha="right", va="bottom")
+            ax.text(
+                c + 0.45,
+                r + 0.45,
+                "–" if np.isnan(grid[r, c]) else f"{grid[r, c]:.2f}",
+                fontsize=7,
+                color=colour(r, c),
+                ha="right",
+                va="bottom",
+            )
     block = 1
     if actions is not None:
         block = _draw_actions(ax, model, actions)
@@ -191,8 +221,7 @@ def grid_figure(model: PLMDP, values, actions=None, *, title: str = "",
         notes.append(f"arrows: majority action per {block} x {block} cells")
     if missing and np.isnan(grid[g.cell_row, g.cell_col]).any():
         notes.append(f"grey: {missing}")
-    ax.set_title(title + "".join(f"\n({n})" for n in notes),
-                 fontsize=10 if notes else None)
+    ax.set_title(title + "".join(f"\n({n})" for n in notes), fontsize=10 if notes else None)
     if colorbar:
         fig.colorbar(img, ax=ax, fraction=0.046, pad=0.04)
     return fig
@@ -205,8 +234,16 @@ def trajectory_figure(model: PLMDP, states, *, title: str = "", ax=None):
         fig, ax = plt.subplots(figsize=panel_size(model))
     else:
         fig = ax.figure
-    grid_figure(model, np.zeros(model.num_states), title=title, ax=ax, colorbar=False,
-                show_values=False, cmap="Greys", text_color="black")
+    grid_figure(
+        model,
+        np.zeros(model.num_states),
+        title=title,
+        ax=ax,
+        colorbar=False,
+        show_values=False,
+        cmap="Greys",
+        text_color="black",
+    )
     g = model.grid
     if max(g.rows, g.cols) <= MAX_ARROWS_PER_SIDE:
         ax.grid(True, color="0.85", linewidth=0.5)
@@ -215,24 +252,39 @@ def trajectory_figure(model: PLMDP, states, *, title: str = "", ax=None):
     jitter = np.linspace(-0.15, 0.15, len(rows)) if len(rows) > 1 else np.zeros(1)
     ax.plot(cols + jitter, rows + jitter, "-o", color="orange", markersize=3, linewidth=1.5)
     ax.plot(cols[0], rows[0], "s", color="lime", markersize=9, markeredgecolor="black")
-    ax.annotate("start", (cols[0], rows[0]), xytext=(8, -10), textcoords="offset points",
-                fontsize=7)
+    ax.annotate(
+        "start", (cols[0], rows[0]), xytext=(8, -10), textcoords="offset points", fontsize=7
+    )
     return fig
 
 
-def learning_curve_figure(episodes, probabilities, pmax: float | None, *, title: str = "",
-                          values=None):
+def learning_curve_figure(
+    episodes, probabilities, pmax: float | None, *, title: str = "", values=None
+):
     """Exact probability of the greedy policy at checkpoints, with the Pmax line, and
     optionally the estimate U(x0) per episode."""
     fig, ax = plt.subplots(figsize=(6, 3.5))
-    ax.step(episodes, probabilities, where="post", marker="o", markersize=3, zorder=3,
-            label="exact P(greedy policy)")
+    ax.step(
+        episodes,
+        probabilities,
+        where="post",
+        marker="o",
+        markersize=3,
+        zorder=3,
+        label="exact P(greedy policy)",
+    )
     if values is not None:
-        ax.plot(np.arange(1, len(values) + 1), values, color="0.5", linewidth=0.8,
-                label="U(x0) (estimate)")
+        ax.plot(
+            np.arange(1, len(values) + 1),
+            values,
+            color="0.5",
+            linewidth=0.8,
+            label="U(x0) (estimate)",
+        )
     if pmax is not None:
-        ax.axhline(pmax, color="red", linestyle="--", linewidth=1, zorder=1,
-                   label=f"Pmax = {pmax:.4g}")
+        ax.axhline(
+            pmax, color="red", linestyle="--", linewidth=1, zorder=1, label=f"Pmax = {pmax:.4g}"
+        )
     ax.set_xlabel("episode")
     ax.set_ylabel("probability")
     ax.set_ylim(-0.03, 1.08)
@@ -242,9 +294,17 @@ def learning_curve_figure(episodes, probabilities, pmax: float | None, *, title:
     return fig
 
 
-def graph_figure(model: PLMDP, flow, *, positions: dict[str, tuple[float, float]] | None = None,
-                 node_values=None, value_label: str = "", title: str = "",
-                 highlight: tuple[str, ...] = (), ax=None):
+def graph_figure(
+    model: PLMDP,
+    flow,
+    *,
+    positions: dict[str, tuple[float, float]] | None = None,
+    node_values=None,
+    value_label: str = "",
+    title: str = "",
+    highlight: tuple[str, ...] = (),
+    ax=None,
+):
     """A PL-MDP drawn as a graph of its states: every possible move as a thin grey line,
     and ``flow[s, s']`` (e.g. expected moves under a policy) as arrows whose width grows
     with it; nodes coloured by ``node_values`` (0-1), ``highlight`` nodes outlined red.
@@ -258,8 +318,7 @@ def graph_figure(model: PLMDP, flow, *, positions: dict[str, tuple[float, float]
     names = model.state_names
     if positions is None:
         angle = 2 * np.pi * np.arange(n) / max(n, 1)
-        positions = {names[s]: (float(np.cos(angle[s])), float(np.sin(angle[s])))
-                     for s in range(n)}
+        positions = {names[s]: (float(np.cos(angle[s])), float(np.sin(angle[s]))) for s in range(n)}
     xy = np.array([positions[name] for name in names], dtype=float)
     flow = np.asarray(flow, dtype=float)
     for s in range(n):
@@ -272,18 +331,44 @@ def graph_figure(model: PLMDP, flow, *, positions: dict[str, tuple[float, float]
         if s == t:
             continue
         width = 0.8 + 5.0 * flow[s, t] / top
-        ax.annotate("", xy=xy[t], xytext=xy[s], zorder=2,
-                    arrowprops=dict(arrowstyle="-|>", color="tab:blue", lw=width,
-                                    shrinkA=16, shrinkB=16, mutation_scale=12,
-                                    connectionstyle="arc3,rad=0.12", alpha=0.8))
+        ax.annotate(
+            "",
+            xy=xy[t],
+            xytext=xy[s],
+            zorder=2,
+            arrowprops=dict(
+                arrowstyle="-|>",
+                color="tab:blue",
+                lw=width,
+                shrinkA=16,
+                shrinkB=16,
+                mutation_scale=12,
+                connectionstyle="arc3,rad=0.12",
+                alpha=0.8,
+            ),
+        )
     vals = np.zeros(n) if node_values is None else np.asarray(node_values, dtype=float)
     cmap = plt.get_cmap("viridis")
     for s in range(n):
         edge = "red" if names[s] in highlight else "black"
-        ax.scatter(*xy[s], s=900, color=cmap(float(np.clip(vals[s], 0, 1))), zorder=3,
-                   edgecolors=edge, linewidths=2.5 if names[s] in highlight else 1)
-        ax.text(*xy[s], names[s], ha="center", va="center", fontsize=9, zorder=4,
-                color="white" if vals[s] < 0.6 else "black", fontweight="bold")
+        ax.scatter(
+            *xy[s],
+            s=900,
+            color=cmap(float(np.clip(vals[s], 0, 1))),
+            zorder=3,
+            edgecolors=edge,
+            linewidths=2.5 if names[s] in highlight else 1,
+        )
+        ax.text(
+            *xy[s],
+            names[s],
+            ha="center",
+            va="center",
+            fontsize=9,
+            zorder=4,
+            color="white" if vals[s] < 0.6 else "black",
+            fontweight="bold",
+        )
     pad = 0.6
     ax.set_xlim(xy[:, 0].min() - pad, xy[:, 0].max() + pad)
     ax.set_ylim(xy[:, 1].min() - pad, xy[:, 1].max() + pad)
@@ -303,26 +388,43 @@ def curves_figure(curves, *, title: str = "", columns: int = 3):
     k = max(len(curves), 1)
     cols = min(columns, k)
     rows = -(-k // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.7 * rows + 0.6),
-                             squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 2.7 * rows + 0.6), squeeze=False)
     for ax, (label, episodes, probs, pmax, *rest) in zip(axes.flat, curves):
         values = rest[0] if rest else None
         if values is not None and len(values):
-            ax.plot(np.arange(1, len(values) + 1), values, color="0.55", linewidth=0.8,
-                    label="U(x0), the learner's estimate")
+            ax.plot(
+                np.arange(1, len(values) + 1),
+                values,
+                color="0.55",
+                linewidth=0.8,
+                label="U(x0), the learner's estimate",
+            )
         if len(episodes):
-            ax.step(episodes, probs, where="post", marker="o", markersize=3,
-                    label="exact P of the greedy policy")
+            ax.step(
+                episodes,
+                probs,
+                where="post",
+                marker="o",
+                markersize=3,
+                label="exact P of the greedy policy",
+            )
         if pmax is not None:
             ax.axhline(pmax, color="red", linestyle="--", linewidth=1, label="Pmax")
-            ax.text(0.02, pmax - 0.03, f"Pmax = {pmax:.4g}", transform=ax.get_yaxis_transform(),
-                    color="red", fontsize=7, va="top")
+            ax.text(
+                0.02,
+                pmax - 0.03,
+                f"Pmax = {pmax:.4g}",
+                transform=ax.get_yaxis_transform(),
+                color="red",
+                fontsize=7,
+                va="top",
+            )
         ax.set_xscale("log")
         ax.set_ylim(-0.03, 1.08)
         ax.set_xlabel("episode (log scale)")
         ax.set_ylabel("probability")
         ax.set_title(label, fontsize=10)
-    for ax in list(axes.flat)[len(curves):]:
+    for ax in list(axes.flat)[len(curves) :]:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)

@@ -21,8 +21,7 @@ from ltlrl.atomic import write_text
 from ltlrl.reports import plots
 
 CASE1_PUBLISHED = [[1, 1, 0, 1], [1, 1, 0.9, 1], [1, 1, 0, 1], [1, 1, 1, 1], [1, 0, 0.9, 0]]
-CASES = ("example1", "case1", "case2", "case3", "office", "reward-density",
-         "scalability")
+CASES = ("example1", "case1", "case2", "case3", "office", "reward-density", "scalability")
 
 
 def _example(name: str) -> Path:
@@ -36,8 +35,10 @@ def _best_memoryless(product) -> float:
     """Exact best probability over every memoryless deterministic policy (small products)."""
     from ltlrl.analysis import policy_probability_product
 
-    ranges = [range(int(product.choice_ptr[x]), int(product.choice_ptr[x + 1]))
-              for x in range(product.num_states)]
+    ranges = [
+        range(int(product.choice_ptr[x]), int(product.choice_ptr[x + 1]))
+        for x in range(product.num_states)
+    ]
     total = int(np.prod([len(r) for r in ranges], dtype=np.float64))
     if total > 1 << 16:
         raise ValueError(f"{total} policies: too many to enumerate")
@@ -59,25 +60,43 @@ def reproduce_example1(out: Path, seed: int = 0, episodes: int = 500) -> dict:
     pmax = max_probability(model, aut).pmax
     plain = _best_memoryless(build_product(model, aut, frontier=False))
     ep = _best_memoryless(build_product(model, aut, frontier=True))
-    res = learn(model, aut, "paper", seed=seed, **{"episodes": episodes,
-                                          "check_every": 10})
-    fig = plots.learning_curve_figure(res.check_episode, res.check_probability, pmax,
-                                      values=res.curve_value, title=f"example 1: {model.task}")
+    res = learn(model, aut, "paper", seed=seed, **{"episodes": episodes, "check_every": 10})
+    fig = plots.learning_curve_figure(
+        res.check_episode,
+        res.check_probability,
+        pmax,
+        values=res.curve_value,
+        title=f"example 1: {model.task}",
+    )
     plots.save(fig, out / "example1_learning_curve")
-    rows = [("Pmax (with memory)", "1", f"{pmax:.6g}"),
-            ("best memoryless policy, plain product (no frontier)", "0", f"{plain:.6g}"),
-            ("best memoryless policy, EP-MDP (frontier)", "1", f"{ep:.6g}"),
-            (f"learned policy, exact probability ({res.episodes} episodes, seed {seed})", "1",
-             f"{res.policy_probability:.6g}")]
-    md = ["## Example 1 (Fig. 1): why the frontier is needed", "",
-          f"Task `{model.task}` on the 3-state MDP of Fig. 1.", "",
-          "| quantity | paper | ltlrl |", "|---|---:|---:|"]
+    rows = [
+        ("Pmax (with memory)", "1", f"{pmax:.6g}"),
+        ("best memoryless policy, plain product (no frontier)", "0", f"{plain:.6g}"),
+        ("best memoryless policy, EP-MDP (frontier)", "1", f"{ep:.6g}"),
+        (
+            f"learned policy, exact probability ({res.episodes} episodes, seed {seed})",
+            "1",
+            f"{res.policy_probability:.6g}",
+        ),
+    ]
+    md = [
+        "## Example 1 (Fig. 1): why the frontier is needed",
+        "",
+        f"Task `{model.task}` on the 3-state MDP of Fig. 1.",
+        "",
+        "| quantity | paper | ltlrl |",
+        "|---|---:|---:|",
+    ]
     md += [f"| {a} | {b} | {c} |" for a, b, c in rows]
     md += ["", "![learning curve](example1_learning_curve.png)", ""]
-    return {"markdown": "\n".join(md), "pmax": pmax, "plain_memoryless": plain,
-            "ep_memoryless": ep, "learned": res.policy_probability,
-            "curves": [("example 1", res.check_episode, res.check_probability, pmax,
-                        res.curve_value)]}
+    return {
+        "markdown": "\n".join(md),
+        "pmax": pmax,
+        "plain_memoryless": plain,
+        "ep_memoryless": ep,
+        "learned": res.policy_probability,
+        "curves": [("example 1", res.check_episode, res.check_probability, pmax, res.curve_value)],
+    }
 
 
 def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
@@ -108,35 +127,70 @@ def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
     g = model.grid
     fig, axes = plt.subplots(1, 3, figsize=(3.3 * g.cols + 4, 1.1 * g.rows + 1))
     plots.grid_figure(model, exact, title="case 1: exact Pmax per start cell", ax=axes[0])
-    plots.grid_figure(model, learned_u, actions, ax=axes[1], vmax=max(1e-9, learned_u.max()),
-                      title="learned U per start cell (estimate), greedy policy")
-    plots.grid_figure(model, learned_p, ax=axes[2],
-                      title="exact P of the policy learned from each cell")
+    plots.grid_figure(
+        model,
+        learned_u,
+        actions,
+        ax=axes[1],
+        vmax=max(1e-9, learned_u.max()),
+        title="learned U per start cell (estimate), greedy policy",
+    )
+    plots.grid_figure(
+        model, learned_p, ax=axes[2], title="exact P of the policy learned from each cell"
+    )
     plots.save(fig, out / "case1_values")
-    fig = plots.learning_curve_figure(first.check_episode, first.check_probability,
-                                      float(exact[model.initial]), values=first.curve_value,
-                                      title="case 1 from (0,0)")
+    fig = plots.learning_curve_figure(
+        first.check_episode,
+        first.check_probability,
+        float(exact[model.initial]),
+        values=first.curve_value,
+        title="case 1 from (0,0)",
+    )
     plots.save(fig, out / "case1_learning_curve")
     published = np.array(CASE1_PUBLISHED, dtype=float)
     grid_exact = plots.cell_grid(model, exact)
     grid_learned = plots.cell_grid(model, learned_p)
-    md = ["## Case 1 (Fig. 2): maximum satisfaction probability per start cell", "",
-          f"Task `{model.task}`; cells (row, col), row 0 at the top. Each cell: published "
-          "/ exact (ltlrl) / exact probability of the policy learned from that cell "
-          f"(robust recipe, ≤ {episodes} episodes, seed {seed}).", "",
-          "| row | " + " | ".join(f"col {c}" for c in range(g.cols)) + " |",
-          "|---|" + "---|" * g.cols]
+    md = [
+        "## Case 1 (Fig. 2): maximum satisfaction probability per start cell",
+        "",
+        f"Task `{model.task}`; cells (row, col), row 0 at the top. Each cell: published "
+        "/ exact (ltlrl) / exact probability of the policy learned from that cell "
+        f"(robust recipe, ≤ {episodes} episodes, seed {seed}).",
+        "",
+        "| row | " + " | ".join(f"col {c}" for c in range(g.cols)) + " |",
+        "|---|" + "---|" * g.cols,
+    ]
     for r in range(g.rows):
-        cells = [f"{published[r, c]:g} / {grid_exact[r, c]:.4g} / {grid_learned[r, c]:.4g}"
-                 for c in range(g.cols)]
+        cells = [
+            f"{published[r, c]:g} / {grid_exact[r, c]:.4g} / {grid_learned[r, c]:.4g}"
+            for c in range(g.cols)
+        ]
         md.append(f"| {r} | " + " | ".join(cells) + " |")
     agree = bool(np.allclose(grid_exact, published, atol=1e-9))
-    md += ["", f"Exact values equal the published table: **{'yes' if agree else 'NO'}**.", "",
-           "![values](case1_values.png)", "", "![learning curve](case1_learning_curve.png)", ""]
-    return {"markdown": "\n".join(md), "exact": grid_exact.tolist(),
-            "learned": grid_learned.tolist(), "agrees_with_published": agree,
-            "curves": [("case 1 from (0,0)", first.check_episode, first.check_probability,
-                        float(exact[model.initial]), first.curve_value)]}
+    md += [
+        "",
+        f"Exact values equal the published table: **{'yes' if agree else 'NO'}**.",
+        "",
+        "![values](case1_values.png)",
+        "",
+        "![learning curve](case1_learning_curve.png)",
+        "",
+    ]
+    return {
+        "markdown": "\n".join(md),
+        "exact": grid_exact.tolist(),
+        "learned": grid_learned.tolist(),
+        "agrees_with_published": agree,
+        "curves": [
+            (
+                "case 1 from (0,0)",
+                first.check_episode,
+                first.check_probability,
+                float(exact[model.initial]),
+                first.curve_value,
+            )
+        ],
+    }
 
 
 def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
@@ -149,10 +203,8 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
 
     model = load_model(_example(f"{name}.toml"))
     aut = translate(model.task)
-    res = learn(model, aut, "robust", seed=seed, **{"episodes": episodes,
-                                          "check_every": 10})
-    policy = res.best_product_policy if res.best_product_policy is not None \
-        else res.product_policy
+    res = learn(model, aut, "robust", seed=seed, **{"episodes": episodes, "check_every": 10})
+    policy = res.best_product_policy if res.best_product_policy is not None else res.product_policy
     best = res.best_probability if res.best_probability is not None else res.policy_probability
     import matplotlib.pyplot as plt
 
@@ -163,59 +215,109 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
     long_path = greedy_trajectory(res.product, policy, model.horizon, seed)
     opt_path = greedy_trajectory(exact.product, exact.strategy, model.horizon, seed)
     arrivals = _base_arrivals(model, policy_flow(res.product, policy, model.horizon))
-    opt_arrivals = _base_arrivals(model, policy_flow(exact.product, exact.strategy,
-                                                     model.horizon))
+    opt_arrivals = _base_arrivals(model, policy_flow(exact.product, exact.strategy, model.horizon))
     runs = 200
     all_bases = _all_bases_within(model, res.product, policy, model.horizon, runs, seed)
-    opt_all_bases = _all_bases_within(model, exact.product, exact.strategy, model.horizon,
-                                      runs, seed)
+    opt_all_bases = _all_bases_within(
+        model, exact.product, exact.strategy, model.horizon, runs, seed
+    )
     g = model.grid
     fig, axes = plt.subplots(1, 3, figsize=(3.3 * g.cols + 3, 1.1 * g.rows + 1.4))
-    plots.trajectory_figure(model, path, title=f"{name}: 25 steps of the learned policy",
-                            ax=axes[0])
-    plots.trajectory_figure(model, long_path, ax=axes[1],
-                            title=f"learned policy, {model.horizon} steps (P = {best:.3g})")
-    plots.trajectory_figure(model, opt_path, ax=axes[2],
-                            title=f"exact optimal strategy, {model.horizon} steps "
-                                  f"(P = {exact.pmax:.3g})")
+    plots.trajectory_figure(
+        model, path, title=f"{name}: 25 steps of the learned policy", ax=axes[0]
+    )
+    plots.trajectory_figure(
+        model,
+        long_path,
+        ax=axes[1],
+        title=f"learned policy, {model.horizon} steps (P = {best:.3g})",
+    )
+    plots.trajectory_figure(
+        model,
+        opt_path,
+        ax=axes[2],
+        title=f"exact optimal strategy, {model.horizon} steps (P = {exact.pmax:.3g})",
+    )
     fig.tight_layout()
     plots.save(fig, out / f"{name}_trajectory")
-    fig = plots.learning_curve_figure(res.check_episode, res.check_probability, res.pmax,
-                                      values=res.curve_value, title=f"{name}: {model.task}")
+    fig = plots.learning_curve_figure(
+        res.check_episode,
+        res.check_probability,
+        res.pmax,
+        values=res.curve_value,
+        title=f"{name}: {model.task}",
+    )
     plots.save(fig, out / f"{name}_learning_curve")
-    md = [f"## {name.capitalize()[:-1]} {name[-1]} (Fig. 3): label uncertainty", "",
-          f"Task `{model.task}`, τ = {model.horizon}; learned with the robust recipe "
-          f"(seed {seed}), stopped: {res.stop_reason} after {res.episodes} episodes, "
-          f"{res.steps:,} steps, {res.seconds:.2f} s.", "",
-          "| quantity | paper | ltlrl |", "|---|---:|---:|",
-          f"| exact Pmax from the start | 1 | {res.pmax:.6g} |",
-          f"| exact probability of the learned policy | – | {best:.6g} |", "",
-          f"Expected arrivals at each base in τ = {model.horizon} steps (exact, from the "
-          "policy's chain): learned policy "
-          + ", ".join(f"{b} {n:.2f}" for b, n in arrivals.items())
-          + "; the exact optimal strategy of `ltlrl check` "
-          + ", ".join(f"{b} {n:.2f}" for b, n in opt_arrivals.items())
-          + f". Runs (of {runs} simulated) that visit every base within τ steps: learned "
-          f"{all_bases:.0%}, exact optimal {opt_all_bases:.0%}. Probability is all the "
-          "objective rewards once γ_F → 1, not speed, so a learned policy may be as safe as "
-          "the optimum and much slower; and where every direct move risks a cell that may "
-          "carry Obs, a maximum-probability policy pushes against a wall and waits for a "
-          "slip" + (": case 2 leaves Base1 at (4,4) that way, since moving W enters (4,3) "
-                    "(Obs 0.1) and moving N may slip there." if name == "case2" else "."), "",
-          f"![trajectory]({name}_trajectory.png)", "",
-          f"![learning curve]({name}_learning_curve.png)", ""]
-    return {"markdown": "\n".join(md), "pmax": res.pmax, "learned": best, "path": path,
-            "arrivals": arrivals, "optimal_arrivals": opt_arrivals,
-            "all_bases_within_tau": all_bases, "optimal_all_bases_within_tau": opt_all_bases,
-            "curves": [(name.replace("case", "case "), res.check_episode,
-                        res.check_probability, res.pmax, res.curve_value)]}
+    md = [
+        f"## {name.capitalize()[:-1]} {name[-1]} (Fig. 3): label uncertainty",
+        "",
+        f"Task `{model.task}`, τ = {model.horizon}; learned with the robust recipe "
+        f"(seed {seed}), stopped: {res.stop_reason} after {res.episodes} episodes, "
+        f"{res.steps:,} steps, {res.seconds:.2f} s.",
+        "",
+        "| quantity | paper | ltlrl |",
+        "|---|---:|---:|",
+        f"| exact Pmax from the start | 1 | {res.pmax:.6g} |",
+        f"| exact probability of the learned policy | – | {best:.6g} |",
+        "",
+        f"Expected arrivals at each base in τ = {model.horizon} steps (exact, from the "
+        "policy's chain): learned policy "
+        + ", ".join(f"{b} {n:.2f}" for b, n in arrivals.items())
+        + "; the exact optimal strategy of `ltlrl check` "
+        + ", ".join(f"{b} {n:.2f}" for b, n in opt_arrivals.items())
+        + f". Runs (of {runs} simulated) that visit every base within τ steps: learned "
+        f"{all_bases:.0%}, exact optimal {opt_all_bases:.0%}. Probability is all the "
+        "objective rewards once γ_F → 1, not speed, so a learned policy may be as safe as "
+        "the optimum and much slower; and where every direct move risks a cell that may "
+        "carry Obs, a maximum-probability policy pushes against a wall and waits for a "
+        "slip"
+        + (
+            ": case 2 leaves Base1 at (4,4) that way, since moving W enters (4,3) "
+            "(Obs 0.1) and moving N may slip there."
+            if name == "case2"
+            else "."
+        ),
+        "",
+        f"![trajectory]({name}_trajectory.png)",
+        "",
+        f"![learning curve]({name}_learning_curve.png)",
+        "",
+    ]
+    return {
+        "markdown": "\n".join(md),
+        "pmax": res.pmax,
+        "learned": best,
+        "path": path,
+        "arrivals": arrivals,
+        "optimal_arrivals": opt_arrivals,
+        "all_bases_within_tau": all_bases,
+        "optimal_all_bases_within_tau": opt_all_bases,
+        "curves": [
+            (
+                name.replace("case", "case "),
+                res.check_episode,
+                res.check_probability,
+                res.pmax,
+                res.curve_value,
+            )
+        ],
+    }
 
 
 #: Fig. 5's floor plan, roughly: S1 along the top, S8 along the bottom, S6 on the right
 #: beside Obs, S0 on the left.
-OFFICE_LAYOUT = {"S0": (0.0, 0.0), "S1": (1.5, 1.2), "S3": (0.9, 2.4), "S2": (2.1, 2.4),
-                 "S5": (3.3, 2.4), "S6": (4.0, 0.0), "Obs": (5.3, 0.0), "S8": (1.5, -1.2),
-                 "S7": (0.9, -2.4), "S9": (2.1, -2.4)}
+OFFICE_LAYOUT = {
+    "S0": (0.0, 0.0),
+    "S1": (1.5, 1.2),
+    "S3": (0.9, 2.4),
+    "S2": (2.1, 2.4),
+    "S5": (3.3, 2.4),
+    "S6": (4.0, 0.0),
+    "Obs": (5.3, 0.0),
+    "S8": (1.5, -1.2),
+    "S7": (0.9, -2.4),
+    "S9": (2.1, -2.4),
+}
 
 
 def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
@@ -231,8 +333,7 @@ def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
     model = load_model(_example("office.json"))
     aut = translate(model.task)
     res = learn(model, aut, "robust", seed=seed, episodes=episodes, check_every=10)
-    policy = res.best_product_policy if res.best_product_policy is not None \
-        else res.product_policy
+    policy = res.best_product_policy if res.best_product_policy is not None else res.product_policy
     s6 = model.state_names.index("S6")
     p_s6 = policy_visit_probability(res.product, policy, [s6])
     flow = policy_flow(res.product, policy, model.horizon)
@@ -244,46 +345,73 @@ def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
     best = res.best_probability if res.best_probability is not None else res.policy_probability
     positions = OFFICE_LAYOUT if set(OFFICE_LAYOUT) == set(model.state_names) else None
     fig = plots.graph_figure(
-        model, flow, positions=positions, highlight=("S6", "Obs"),
+        model,
+        flow,
+        positions=positions,
+        highlight=("S6", "Obs"),
         node_values=np.minimum(visits / max(visits.max(), 1e-12), 1.0),
         value_label="expected visits (relative to the most visited)",
         title=f"office: the learned policy's moves in τ = {model.horizon} steps\n"
-              f"(arrow width ∝ expected count); P(ever enters S6) = {p_s6:.3g}, "
-              f"P(task) = {best:.3g}")
+        f"(arrow width ∝ expected count); P(ever enters S6) = {p_s6:.3g}, "
+        f"P(task) = {best:.3g}",
+    )
     plots.save(fig, out / "office_policy")
-    fig = plots.learning_curve_figure(res.check_episode, res.check_probability, res.pmax,
-                                      values=res.curve_value, title=f"office: {model.task}")
+    fig = plots.learning_curve_figure(
+        res.check_episode,
+        res.check_probability,
+        res.pmax,
+        values=res.curve_value,
+        title=f"office: {model.task}",
+    )
     plots.save(fig, out / "office_learning_curve")
     names = model.state_names
-    top = sorted(((flow[a, b], names[a], names[b]) for a, b in zip(*np.nonzero(flow > 1e-9))),
-                 reverse=True)[:8]
-    md = ["## Office (Fig. 5): the policy avoids corridor S6", "",
-          f"Task `{model.task}`, τ = {model.horizon}, on the abstract PL-MDP of "
-          "`examples/office.json` (its `assumptions` field lists every reading of Fig. 5). "
-          f"Learned with the default recipe (seed {seed}), stopped: {res.stop_reason} after "
-          f"{res.episodes} episodes.", "",
-          "| quantity | paper | ltlrl |", "|---|---:|---:|",
-          f"| exact Pmax from S0 | – | {res.pmax:.6g} |",
-          f"| exact probability of the learned policy | – | {best:.6g} |",
-          f"| probability that the learned policy ever enters S6 | 0 (avoids S6) | "
-          f"{p_s6:.6g} |",
-          f"| Pmax of the task ∧ G F S6 (use S6 forever) | 0 | {via_s6:.6g} |",
-          f"| Pmax of the task ∧ G ¬S6 (never S6) | – | {without_s6:.6g} |", "",
-          f"Most frequent moves of the learned policy in its first {model.horizon} steps "
-          "(expected count): " + ", ".join(f"{a}→{b} {w:.1f}" for w, a, b in top) + ".", "",
-          "![office policy](office_policy.png)", "",
-          "![learning curve](office_learning_curve.png)", ""]
-    return {"markdown": "\n".join(md), "pmax": res.pmax, "learned": best,
-            "p_enter_s6": p_s6, "pmax_via_s6": via_s6, "pmax_without_s6": without_s6,
-            "curves": [("office", res.check_episode, res.check_probability, res.pmax,
-                        res.curve_value)]}
+    top = sorted(
+        ((flow[a, b], names[a], names[b]) for a, b in zip(*np.nonzero(flow > 1e-9))), reverse=True
+    )[:8]
+    md = [
+        "## Office (Fig. 5): the policy avoids corridor S6",
+        "",
+        f"Task `{model.task}`, τ = {model.horizon}, on the abstract PL-MDP of "
+        "`examples/office.json` (its `assumptions` field lists every reading of Fig. 5). "
+        f"Learned with the default recipe (seed {seed}), stopped: {res.stop_reason} after "
+        f"{res.episodes} episodes.",
+        "",
+        "| quantity | paper | ltlrl |",
+        "|---|---:|---:|",
+        f"| exact Pmax from S0 | – | {res.pmax:.6g} |",
+        f"| exact probability of the learned policy | – | {best:.6g} |",
+        f"| probability that the learned policy ever enters S6 | 0 (avoids S6) | {p_s6:.6g} |",
+        f"| Pmax of the task ∧ G F S6 (use S6 forever) | 0 | {via_s6:.6g} |",
+        f"| Pmax of the task ∧ G ¬S6 (never S6) | – | {without_s6:.6g} |",
+        "",
+        f"Most frequent moves of the learned policy in its first {model.horizon} steps "
+        "(expected count): " + ", ".join(f"{a}→{b} {w:.1f}" for w, a, b in top) + ".",
+        "",
+        "![office policy](office_policy.png)",
+        "",
+        "![learning curve](office_learning_curve.png)",
+        "",
+    ]
+    return {
+        "markdown": "\n".join(md),
+        "pmax": res.pmax,
+        "learned": best,
+        "p_enter_s6": p_s6,
+        "pmax_via_s6": via_s6,
+        "pmax_without_s6": without_s6,
+        "curves": [("office", res.check_episode, res.check_probability, res.pmax, res.curve_value)],
+    }
 
 
 def _bases(model) -> dict[str, np.ndarray]:
     """BaseN -> mask of the MDP states that surely carry it."""
-    return {prop: np.array([all(m >> i & 1 for m in model.labels(s)[0].tolist())
-                            for s in range(model.num_states)])
-            for i, prop in enumerate(model.props) if prop.startswith("Base")}
+    return {
+        prop: np.array(
+            [all(m >> i & 1 for m in model.labels(s)[0].tolist()) for s in range(model.num_states)]
+        )
+        for i, prop in enumerate(model.props)
+        if prop.startswith("Base")
+    }
 
 
 def _base_arrivals(model, flow) -> dict[str, float]:
@@ -323,14 +451,29 @@ def density_cells(seed: int = 0, episodes: int = 1000, runs: int = 100) -> list:
     the LDBA, each keeping its reward-per-episode curve."""
     from ltlrl.sweep import Cell
 
-    return [Cell.make("case2", None, "paper", seed + i,
-                      {**DENSITY_SETTINGS, "episodes": episodes}, automaton=aut,
-                      curves=("curve_reward",))
-            for aut in DENSITY_AUTOMATA.values() for i in range(runs)]
+    return [
+        Cell.make(
+            "case2",
+            None,
+            "paper",
+            seed + i,
+            {**DENSITY_SETTINGS, "episodes": episodes},
+            automaton=aut,
+            curves=("curve_reward",),
+        )
+        for aut in DENSITY_AUTOMATA.values()
+        for i in range(runs)
+    ]
 
 
-def reproduce_reward_density(out: Path, seed: int = 0, episodes: int = 1000, runs: int = 100,
-                             jobs: int = 1, ray: str | None = None) -> dict:
+def reproduce_reward_density(
+    out: Path,
+    seed: int = 0,
+    episodes: int = 1000,
+    runs: int = 100,
+    jobs: int = 1,
+    ray: str | None = None,
+) -> dict:
     """Fig. 4: reward per episode on case 2, E-LDGBA (3 sets) against the LDBA (1 set,
     round counter), mean ± std over ``runs`` runs with the paper's defaults.
 
@@ -348,18 +491,26 @@ def reproduce_reward_density(out: Path, seed: int = 0, episodes: int = 1000, run
     eldgba = translate(model.task)
     ldba = degeneralize(eldgba)
     cells = density_cells(seed, episodes, runs)
-    swept = run_sweep(cells, out / "sweeps" / "reward-density", jobs=jobs, ray=ray,
-                      models={"case2": model}, force=True,
-                      spec={"study": "reward-density", "seed": seed, "episodes": episodes,
-                            "runs": runs})
+    swept = run_sweep(
+        cells,
+        out / "sweeps" / "reward-density",
+        jobs=jobs,
+        ray=ray,
+        models={"case2": model},
+        force=True,
+        spec={"study": "reward-density", "seed": seed, "episodes": episodes, "runs": runs},
+    )
     failed = [r for r in swept["records"] if r["status"] != "ok"]
     if failed:
         from ltlrl.errors import ReportError
 
         raise ReportError(f"{len(failed)} reward-density runs failed: {failed[0]['error']}")
-    curves = {name: np.array([r["curves"]["curve_reward"] for r in swept["records"]
-                              if r["automaton"] == aut])
-              for name, aut in DENSITY_AUTOMATA.items()}
+    curves = {
+        name: np.array(
+            [r["curves"]["curve_reward"] for r in swept["records"] if r["automaton"] == aut]
+        )
+        for name, aut in DENSITY_AUTOMATA.items()
+    }
     fig, ax = plt.subplots(figsize=(6.5, 3.8))
     x = np.arange(1, episodes + 1)
     sets = {"E-LDGBA": eldgba.acceptance_sets, "LDBA": ldba.acceptance_sets}
@@ -374,19 +525,28 @@ def reproduce_reward_density(out: Path, seed: int = 0, episodes: int = 1000, run
     fig.tight_layout()
     plots.save(fig, out / "reward_density")
     marks = [e for e in (100, 400, 500, 1000) if e <= episodes]
-    md = ["## Reward density (Fig. 4): E-LDGBA against LDBA", "",
-          f"Case 2, {runs} runs × {episodes} episodes (τ = {model.horizon}), paper's "
-          "defaults; mean reward per episode (± std) at selected episodes. Published shape: "
-          "E-LDGBA about 0.10 by episode 500; LDBA near 0 until about episode 400 and about "
-          "0.01 by episode 1000.", "",
-          "| episode | " + " | ".join(curves) + " |", "|---:|" + "---:|" * len(curves)]
+    md = [
+        "## Reward density (Fig. 4): E-LDGBA against LDBA",
+        "",
+        f"Case 2, {runs} runs × {episodes} episodes (τ = {model.horizon}), paper's "
+        "defaults; mean reward per episode (± std) at selected episodes. Published shape: "
+        "E-LDGBA about 0.10 by episode 500; LDBA near 0 until about episode 400 and about "
+        "0.01 by episode 1000.",
+        "",
+        "| episode | " + " | ".join(curves) + " |",
+        "|---:|" + "---:|" * len(curves),
+    ]
     for e in marks:
-        md.append(f"| {e} | " + " | ".join(
-            f"{curves[n][:, e - 1].mean():.4f} ± {curves[n][:, e - 1].std():.4f}"
-            for n in curves) + " |")
+        md.append(
+            f"| {e} | "
+            + " | ".join(
+                f"{curves[n][:, e - 1].mean():.4f} ± {curves[n][:, e - 1].std():.4f}"
+                for n in curves
+            )
+            + " |"
+        )
     md += ["", "![reward density](reward_density.png)", ""]
-    return {"markdown": "\n".join(md),
-            "mean": {n: curves[n].mean(axis=0).tolist() for n in curves}}
+    return {"markdown": "\n".join(md), "mean": {n: curves[n].mean(axis=0).tolist() for n in curves}}
 
 
 PAPER_SCALABILITY = {15: (225, 800), 25: (625, 2000), 40: (1600, 5000)}
@@ -406,26 +566,42 @@ def scalability_side(side: int, seed: int = 0, episodes: int = 20_000) -> dict:
     model = load_grid_toml(_example("case2.toml"), refine=side // 5)
     aut = translate(model.task)
     tau = model.horizon * (side // 5)  # episodes long enough to cross the refined map
-    res = learn(model, aut, "robust", seed=seed,
-                **{"episodes": episodes, "check_every": 100, "steps": tau})
+    res = learn(
+        model, aut, "robust", seed=seed, **{"episodes": episodes, "check_every": 100, "steps": tau}
+    )
     optimum = reward_optimal(res.product, res.settings.r_f, res.settings.gamma_f).probability
     obs = model.props.index("Obs")
-    risky = [s for s in range(model.num_states)
-             if any(m >> obs & 1 for m in model.labels(s)[0].tolist())]
+    risky = [
+        s for s in range(model.num_states) if any(m >> obs & 1 for m in model.labels(s)[0].tolist())
+    ]
     p_obs = policy_visit_probability(res.product, res.product_policy, risky)
-    p_sink = policy_reach_probability(res.product, res.product_policy,
-                                      [res.product.sink])
+    p_sink = policy_reach_probability(res.product, res.product_policy, [res.product.sink])
     p_loop = max(0.0, 1.0 - p_sink - res.policy_probability)
-    curve = (f"case 2 on {side} × {side}", res.check_episode, res.check_probability,
-             res.pmax, res.curve_value)
+    curve = (
+        f"case 2 on {side} × {side}",
+        res.check_episode,
+        res.check_probability,
+        res.pmax,
+        res.curve_value,
+    )
     paper = PAPER_SCALABILITY.get(side)
     best = res.best_probability or 0.0
-    row = {"side": side, "tau": tau, "mdp_states": model.num_states,
-           "product_states": res.product.num_states, "pmax": res.pmax,
-           "episodes": res.episodes, "steps": res.steps, "seconds": res.seconds,
-           "best_probability": best, "stop_reason": res.stop_reason,
-           "discounted_optimum_probability": optimum, "p_obs_cell": p_obs,
-           "p_violated": p_sink, "p_loop": p_loop}
+    row = {
+        "side": side,
+        "tau": tau,
+        "mdp_states": model.num_states,
+        "product_states": res.product.num_states,
+        "pmax": res.pmax,
+        "episodes": res.episodes,
+        "steps": res.steps,
+        "seconds": res.seconds,
+        "best_probability": best,
+        "stop_reason": res.stop_reason,
+        "discounted_optimum_probability": optimum,
+        "p_obs_cell": p_obs,
+        "p_violated": p_sink,
+        "p_loop": p_loop,
+    }
     # The default learner beside it: online from the start state, the model a simulator
     # only; its policy scored exactly afterwards, its certificate from its own samples.
     from ltlrl.verify import policy_probability_of_rows
@@ -433,70 +609,90 @@ def scalability_side(side: int, seed: int = 0, episodes: int = 20_000) -> dict:
     mb = learn(model, aut, "model-based", seed=seed, verify=False, steps=tau)
     cert = mb.certificate or {}
     row["model_based"] = {
-        "steps": mb.steps, "seconds": mb.seconds, "stop_reason": mb.stop_reason,
+        "steps": mb.steps,
+        "seconds": mb.seconds,
+        "stop_reason": mb.stop_reason,
         "probability": policy_probability_of_rows(mb.spec, res.product, mb.policy),
-        "lower_bound": cert.get("lower_bound"), "upper_bound": cert.get("upper_bound"),
-        "certificate_seconds": cert.get("seconds")}
-    line = (f"| {side} × {side} | {model.num_states} ({paper[0] if paper else '–'}) | "
-              f"{res.product.num_states} | {res.pmax:.4g} | {paper[1] if paper else '–'} | "
-              f"{tau} | {res.episodes} | {res.steps:,} | {res.seconds:.2f} | {best:.4g} | "
-              f"{res.stop_reason} | {optimum:.4g} | {p_obs:.4g} | {p_sink:.4g} | "
-              f"{p_loop:.4g} |")
+        "lower_bound": cert.get("lower_bound"),
+        "upper_bound": cert.get("upper_bound"),
+        "certificate_seconds": cert.get("seconds"),
+    }
+    line = (
+        f"| {side} × {side} | {model.num_states} ({paper[0] if paper else '–'}) | "
+        f"{res.product.num_states} | {res.pmax:.4g} | {paper[1] if paper else '–'} | "
+        f"{tau} | {res.episodes} | {res.steps:,} | {res.seconds:.2f} | {best:.4g} | "
+        f"{res.stop_reason} | {optimum:.4g} | {p_obs:.4g} | {p_sink:.4g} | "
+        f"{p_loop:.4g} |"
+    )
     return {"row": row, "line": line, "curve": curve}
 
 
-def reproduce_scalability(out: Path, seed: int = 0, episodes: int = 20_000,
-                          sides=SCALABILITY_SIDES) -> dict:
+def reproduce_scalability(
+    out: Path, seed: int = 0, episodes: int = 20_000, sides=SCALABILITY_SIDES
+) -> dict:
     """Table I: case 2's task on refined maps; episodes, steps and seconds until the greedy
     policy reaches 0.99·Pmax (robust recipe), beside the paper's numbers; and, to tell
     learning from the objective apart, the exact probability of the exact optimum of the
     same discounted objective and how likely the learned policy walks into a cell that
     may carry Obs."""
-    return scalability_report([scalability_side(s, seed, episodes) for s in sides], seed,
-                              episodes)
+    return scalability_report([scalability_side(s, seed, episodes) for s in sides], seed, episodes)
 
 
 def scalability_report(parts: list[dict], seed: int, episodes: int) -> dict:
     """The Table I section from its rows (:func:`scalability_side`), in order."""
     rows = [p["row"] for p in parts]
     curves = [p["curve"] for p in parts]
-    md = ["## Scalability (Table I): refined case-2 maps", "",
-          f"Default (robust) recipe, seed {seed}, budget {episodes} episodes, stop at "
-          "0.99·Pmax; episode length τ = 100 × the refinement factor (the paper does not "
-          "say). \"Discounted optimum P\": exact satisfaction probability of the exact "
-          "optimum of the discounted objective the learner maximises (same r_F, γ_F). "
-          "Where the final greedy policy's probability goes: \"P(Obs cell)\" that it "
-          "ever enters a cell that may carry Obs, \"P(violated)\" that it ever sees Obs "
-          "(the task is then lost at a finite point), \"P(loop)\" that it instead ends "
-          "up circling forever without visiting every base.", "",
-          "| grid | MDP states (paper) | EP-MDP states | Pmax | paper: steps to converge "
-          "| τ | episodes | steps | seconds | exact P reached | stop | discounted optimum P "
-          "| P(Obs cell) | P(violated) | P(loop) |",
-          "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|"]
+    md = [
+        "## Scalability (Table I): refined case-2 maps",
+        "",
+        f"Default (robust) recipe, seed {seed}, budget {episodes} episodes, stop at "
+        "0.99·Pmax; episode length τ = 100 × the refinement factor (the paper does not "
+        'say). "Discounted optimum P": exact satisfaction probability of the exact '
+        "optimum of the discounted objective the learner maximises (same r_F, γ_F). "
+        'Where the final greedy policy\'s probability goes: "P(Obs cell)" that it '
+        'ever enters a cell that may carry Obs, "P(violated)" that it ever sees Obs '
+        '(the task is then lost at a finite point), "P(loop)" that it instead ends '
+        "up circling forever without visiting every base.",
+        "",
+        "| grid | MDP states (paper) | EP-MDP states | Pmax | paper: steps to converge "
+        "| τ | episodes | steps | seconds | exact P reached | stop | discounted optimum P "
+        "| P(Obs cell) | P(violated) | P(loop) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|",
+    ]
     md += [p["line"] for p in parts]
     if any(r["best_probability"] < 0.99 * r["pmax"] for r in rows):
-        md += ["", "Where the learned policy falls short, the objective is not to blame: its "
-               "exact optimum satisfies the task with the probability shown. Either the "
-               "policy takes routes next to cells that may carry Obs, where a sideways slip "
-               "risks the task a little on every round (over an infinite run that makes the "
-               "probability 0; the Q-values of the safe and the risky route differ by about "
-               "that small risk, less than the estimation noise after this budget), or, on "
-               "the larger maps, the value of the far bases has not propagated back yet and "
-               "the greedy policy circles without reaching them."]
-    md += ["", "The default learner (`--recipe model-based`) on the same maps, online from "
-           "the start state with the model as a simulator only (no verification), its "
-           "returned policy scored exactly afterwards; the certificate is its own, from "
-           "its samples alone (confidence 0.95, every non-zero probability assumed >= "
-           "0.01; ltlrl.certificate).", "",
-           "| grid | Pmax | steps | seconds | exact P of its policy | certified P >= "
-           "| certified Pmax <= | stop |", "|---|---:|---:|---:|---:|---:|---:|---|"]
+        md += [
+            "",
+            "Where the learned policy falls short, the objective is not to blame: its "
+            "exact optimum satisfies the task with the probability shown. Either the "
+            "policy takes routes next to cells that may carry Obs, where a sideways slip "
+            "risks the task a little on every round (over an infinite run that makes the "
+            "probability 0; the Q-values of the safe and the risky route differ by about "
+            "that small risk, less than the estimation noise after this budget), or, on "
+            "the larger maps, the value of the far bases has not propagated back yet and "
+            "the greedy policy circles without reaching them.",
+        ]
+    md += [
+        "",
+        "The default learner (`--recipe model-based`) on the same maps, online from "
+        "the start state with the model as a simulator only (no verification), its "
+        "returned policy scored exactly afterwards; the certificate is its own, from "
+        "its samples alone (confidence 0.95, every non-zero probability assumed >= "
+        "0.01; ltlrl.certificate).",
+        "",
+        "| grid | Pmax | steps | seconds | exact P of its policy | certified P >= "
+        "| certified Pmax <= | stop |",
+        "|---|---:|---:|---:|---:|---:|---:|---|",
+    ]
     for r in rows:
         m = r["model_based"]
-        md.append(f"| {r['side']} × {r['side']} | {r['pmax']:.4g} | {m['steps']:,} | "
-                  f"{m['seconds']:.2f} | {m['probability']:.4g} | "
-                  f"{'–' if m['lower_bound'] is None else format(m['lower_bound'], '.4g')} | "
-                  f"{'–' if m['upper_bound'] is None else format(m['upper_bound'], '.4g')} | "
-                  f"{m['stop_reason']} |")
+        md.append(
+            f"| {r['side']} × {r['side']} | {r['pmax']:.4g} | {m['steps']:,} | "
+            f"{m['seconds']:.2f} | {m['probability']:.4g} | "
+            f"{'–' if m['lower_bound'] is None else format(m['lower_bound'], '.4g')} | "
+            f"{'–' if m['upper_bound'] is None else format(m['upper_bound'], '.4g')} | "
+            f"{m['stop_reason']} |"
+        )
     md.append("")
     return {"markdown": "\n".join(md), "rows": rows, "curves": curves}
 
@@ -522,8 +718,16 @@ def _run_part(name: str, side: int | None, out: Path, kwargs: dict) -> tuple[dic
     return result, time.perf_counter() - t0
 
 
-def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = None,
-              jobs: int = 1, ray: str | None = None, status=None) -> Path:
+def reproduce(
+    cases,
+    out: str | Path,
+    *,
+    seed: int = 0,
+    episodes: int | None = None,
+    jobs: int = 1,
+    ray: str | None = None,
+    status=None,
+) -> Path:
     """Run the named cases, write figures and ``report.md`` into ``out``; return the report.
 
     Every independent part (each case, each row of the scalability table) runs in one of
@@ -560,15 +764,19 @@ def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = N
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(_run_part, n, s, out, k): i
-                       for i, (n, s, k) in enumerate(parts)}
+            futures = {pool.submit(_run_part, n, s, out, k): i for i, (n, s, k) in enumerate(parts)}
             status.phase(f"reproduce: {len(parts)} parts on {jobs} processes")
             for done, future in enumerate(as_completed(futures), start=1):
                 results[futures[future]] = future.result()
                 running = [label(parts[futures[f]]) for f in futures if not f.done()]
-                status.phase(f"reproduce: {done} of {len(parts)} parts done"
-                             + (f", running {', '.join(running[:3])}"
-                                + (" ..." if len(running) > 3 else "") if running else ""))
+                status.phase(
+                    f"reproduce: {done} of {len(parts)} parts done"
+                    + (
+                        f", running {', '.join(running[:3])}" + (" ..." if len(running) > 3 else "")
+                        if running
+                        else ""
+                    )
+                )
     else:
         for i, part in enumerate(parts):
             status.phase(f"reproduce: {label(part)} ({i + 1} of {len(parts)})")
@@ -583,20 +791,28 @@ def reproduce(cases, out: str | Path, *, seed: int = 0, episodes: int | None = N
         timing[name] = sum(results[i][1] for i in mine)
         if name == "scalability":
             kwargs = parts[mine[0]][2]
-            result = scalability_report([results[i][0] for i in mine], kwargs["seed"],
-                                        kwargs.get("episodes", 20_000))
+            result = scalability_report(
+                [results[i][0] for i in mine], kwargs["seed"], kwargs.get("episodes", 20_000)
+            )
         else:
             result = results[mine[0]][0]
         sections.append(result["markdown"])
         curves += result.get("curves", [])
     if curves:
-        fig = plots.curves_figure(curves, title="exact probability of the greedy policy "
-                                  "at checkpoints, against Pmax (dashed)")
+        fig = plots.curves_figure(
+            curves,
+            title="exact probability of the greedy policy at checkpoints, against Pmax (dashed)",
+        )
         plots.save(fig, out / "learning_curves")
-        sections += ["## Learning curves", "",
-                     "Exact satisfaction probability of the greedy policy at each checkpoint "
-                     "(the learning curve against Pmax), for every case above.", "",
-                     "![learning curves](learning_curves.png)", ""]
+        sections += [
+            "## Learning curves",
+            "",
+            "Exact satisfaction probability of the greedy policy at each checkpoint "
+            "(the learning curve against Pmax), for every case above.",
+            "",
+            "![learning curves](learning_curves.png)",
+            "",
+        ]
     sections += ["## Run time", "", "| case | seconds |", "|---|---:|"]
     sections += [f"| {name} | {sec:.1f} |" for name, sec in timing.items()]
     sections += [f"| total | {sum(timing.values()):.1f} |"]

@@ -49,8 +49,11 @@ def greedy_trajectory_on_model(model, spec, rows, steps: int, seed: int = 0) -> 
         return spec.label_index(int(sets[rng.choice(len(sets), p=probs)]))
 
     s = int(model.initial)
-    li = (spec.label_index(int(model.initial_label)) if model.initial_label is not None
-          else label_index(s))
+    li = (
+        spec.label_index(int(model.initial_label))
+        if model.initial_label is not None
+        else label_index(s)
+    )
     q, T = spec.q0, spec.full_frontier
     path = [s]
     for _ in range(steps * 4 + 8):  # ε-steps do not count; a bound all the same
@@ -82,8 +85,9 @@ def start_cell_probabilities(model, product, choice) -> np.ndarray:
     q0 = product.automaton.initial
     full = (1 << product.acceptance_sets) - 1 if product.frontier else 0
     index = {}
-    for x in np.nonzero((product.state_q == q0) & (product.state_T == full)
-                        & (product.state_s >= 0))[0].tolist():
+    for x in np.nonzero(
+        (product.state_q == q0) & (product.state_T == full) & (product.state_s >= 0)
+    )[0].tolist():
         index[(int(product.state_s[x]), int(product.state_label[x]))] = x
     starts = np.array(sorted(index.values()), dtype=np.int64)
     vals = policy_state_probabilities(product, choice, starts)
@@ -101,8 +105,15 @@ def start_cell_probabilities(model, product, choice) -> np.ndarray:
 EXACT_PANELS_UP_TO = 20_000
 
 
-def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int = 25,
-             seed: int = 0, exact: bool | None = None, status=None) -> list[Path]:
+def plot_run(
+    run_dir: str | Path,
+    *,
+    model_path: str | None = None,
+    steps: int = 25,
+    seed: int = 0,
+    exact: bool | None = None,
+    status=None,
+) -> list[Path]:
     """Heat maps (exact Pmax and learned U per start cell, greedy policy arrows), a
     ``steps``-step trajectory of the greedy policy, the learning curve and the automaton
     (DOT), written to ``run_dir/figures/``. Returns the files written.
@@ -125,8 +136,10 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
     if model_path is None:
         model_path = record.model_path()
         if model_path is None:
-            raise ReportError(f"the model file {summary['model']!r} recorded in "
-                             f"{run / 'result.json'} is not here; give it with --model")
+            raise ReportError(
+                f"the model file {summary['model']!r} recorded in "
+                f"{run / 'result.json'} is not here; give it with --model"
+            )
     status.phase(f"loading {model_path}")
     model = load_model(model_path)
     if model.grid is None:
@@ -143,20 +156,30 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
     cell_of_entry = np.repeat(np.arange(model.num_states), n_lab)
     li = np.searchsorted(spec.labels, model.label_set)
     keys = spec.encode(cell_of_entry, li, aut.initial, spec.full_frontier).astype(np.int64)
-    width = (np.diff(spec.choice_ptr)[cell_of_entry]
-             + int(spec.jump_ptr[aut.initial + 1] - spec.jump_ptr[aut.initial]))
+    width = np.diff(spec.choice_ptr)[cell_of_entry] + int(
+        spec.jump_ptr[aut.initial + 1] - spec.jump_ptr[aut.initial]
+    )
     masked = np.where(np.arange(q.shape[1])[None, :] < width[:, None], q[keys], -np.inf)
-    u = np.bincount(cell_of_entry, weights=model.label_prob * masked.max(axis=1),
-                    minlength=model.num_states)
-    tried = (np.bincount(cell_of_entry, weights=counts[keys].sum(axis=1),
-                         minlength=model.num_states) > 0) if counts is not None else None
+    u = np.bincount(
+        cell_of_entry, weights=model.label_prob * masked.max(axis=1), minlength=model.num_states
+    )
+    tried = (
+        (
+            np.bincount(cell_of_entry, weights=counts[keys].sum(axis=1), minlength=model.num_states)
+            > 0
+        )
+        if counts is not None
+        else None
+    )
     best_entry = np.zeros(model.num_states, dtype=np.int64)  # the likeliest label's entry
     order = np.lexsort((-model.label_prob, cell_of_entry))
     first = np.ones(len(order), dtype=bool)
     first[1:] = cell_of_entry[order][1:] != cell_of_entry[order][:-1]
     best_entry[cell_of_entry[order][first]] = order[first]
-    actions = [spec.action_name(s, aut.initial, int(policy[keys[best_entry[s]]]))
-               for s in range(model.num_states)]
+    actions = [
+        spec.action_name(s, aut.initial, int(policy[keys[best_entry[s]]]))
+        for s in range(model.num_states)
+    ]
     never = "start cells the run never learned from (its policy there is untrained)"
     if tried is not None:
         u = np.where(tried, u, np.nan)
@@ -168,13 +191,18 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
     if exact is None:
         exact = model.num_states <= EXACT_PANELS_UP_TO
         if not exact:
-            status.phase(f"exact panels left out on {model.num_states:,} states "
-                        "(--exact draws them: about a minute of exact analysis at 300 x 300)")
+            status.phase(
+                f"exact panels left out on {model.num_states:,} states "
+                "(--exact draws them: about a minute of exact analysis at 300 x 300)"
+            )
     if exact:
-        status.phase(f"building the product ({model.num_states:,} states x "
-                     f"{aut.num_states} automaton states)")
-        product = build_product(model, aut, frontier=spec.frontier,
-                                starts=np.arange(model.num_states))
+        status.phase(
+            f"building the product ({model.num_states:,} states x "
+            f"{aut.num_states} automaton states)"
+        )
+        product = build_product(
+            model, aut, frontier=spec.frontier, starts=np.arange(model.num_states)
+        )
         choice = spec.product_policy(product, policy)
         status.phase(f"exact Pmax per start cell on {product.num_states:,} product states")
         pmax = max_probability_product(product, fast=False).per_mdp_state()
@@ -186,24 +214,38 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
 
     status.phase("drawing")
     w, h = plots.panel_size(model)
-    fig, axes = plt.subplots(1, 3 if exact else 1, figsize=((3 if exact else 1) * w, h),
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        1, 3 if exact else 1, figsize=((3 if exact else 1) * w, h), squeeze=False
+    )
     axes = axes[0]
     hi = max(1e-9, float(np.nanmax(u))) if np.isfinite(u).any() else 1.0
-    plots.grid_figure(model, u, actions, title="learned U per start cell (estimate), "
-                      "greedy policy", ax=axes[1 if exact else 0], vmax=hi, missing=never)
+    plots.grid_figure(
+        model,
+        u,
+        actions,
+        title="learned U per start cell (estimate), greedy policy",
+        ax=axes[1 if exact else 0],
+        vmax=hi,
+        missing=never,
+    )
     if exact:
         plots.grid_figure(model, pmax, title="exact Pmax per start cell", ax=axes[0])
-        plots.grid_figure(model, learned, ax=axes[2], missing=never,
-                          title="exact P of the learned policy per start cell")
+        plots.grid_figure(
+            model,
+            learned,
+            ax=axes[2],
+            missing=never,
+            title="exact P of the learned policy per start cell",
+        )
     written += plots.save(fig, out / "values")
     # A trajectory of the greedy policy on the exact EP-MDP.
     if exact:
         path = greedy_trajectory(product, choice, steps, seed)
     else:
         path = greedy_trajectory_on_model(model, spec, policy, steps, seed)
-    fig = plots.trajectory_figure(model, path, title=f"{len(path) - 1}-step trajectory of the "
-                                  "greedy policy")
+    fig = plots.trajectory_figure(
+        model, path, title=f"{len(path) - 1}-step trajectory of the greedy policy"
+    )
     written += plots.save(fig, out / "trajectory")
     checks = _read_csv(run / "checkpoints.csv")
     curves = _read_csv(run / "curves.csv")
@@ -211,8 +253,9 @@ def plot_run(run_dir: str | Path, *, model_path: str | None = None, steps: int =
         ep = [int(r["episode"]) for r in checks]
         pr = [float(r["policy_probability"]) for r in checks]
         values = [float(r["value"]) for r in curves] if curves else None
-        fig = plots.learning_curve_figure(ep, pr, summary.get("pmax"), values=values,
-                                          title=summary["task"])
+        fig = plots.learning_curve_figure(
+            ep, pr, summary.get("pmax"), values=values, title=summary["task"]
+        )
         written += plots.save(fig, out / "learning_curve")
     written.append(write_text(out / "automaton.dot", aut.to_dot()))
     status.clear()

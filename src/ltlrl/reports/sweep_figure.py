@@ -34,8 +34,14 @@ def summary_figure(records: Sequence[dict], path: str | os.PathLike[str]) -> Pat
     ax = axes[0]
     for g in groups:
         ok = [r for r in records if _group(r) == g and r.get("status") == "ok"]
-        ax.scatter([r["pmax"] for r in ok], [r["policy_probability"] for r in ok], s=18,
-                   alpha=0.6, color=colors[g], label=g)
+        ax.scatter(
+            [r["pmax"] for r in ok],
+            [r["policy_probability"] for r in ok],
+            s=18,
+            alpha=0.6,
+            color=colors[g],
+            label=g,
+        )
     ax.plot([0, 1], [0, 1], color="grey", lw=0.8, ls="--")
     ax.set_xlim(-0.03, 1.03)
     ax.set_ylim(-0.03, 1.03)
@@ -52,27 +58,40 @@ def summary_figure(records: Sequence[dict], path: str | os.PathLike[str]) -> Pat
         rate = sum(bool(r.get("success")) for r in mine) / len(mine)
         rates.append(rate)
         labels.append(g)
-        ax.text(i, rate + 0.02, f"{rate:.0%}" + (f"\n{failed} failed" if failed else ""),
-                ha="center", va="bottom", fontsize=8)
+        ax.text(
+            i,
+            rate + 0.02,
+            f"{rate:.0%}" + (f"\n{failed} failed" if failed else ""),
+            ha="center",
+            va="bottom",
+            fontsize=8,
+        )
     ax.bar(range(len(groups)), rates, color=[colors[g] for g in groups])
     ax.set_xticks(range(len(groups)), labels, rotation=20, ha="right", fontsize=8)
     ax.set_ylim(0, 1.15)
     ax.set_ylabel("share of cells with p >= 0.99 Pmax")
     ax.set_title(f"success rate ({len(records)} cells)")
     ax = axes[2]
-    steps = [[r["steps"] for r in records
-              if _group(r) == g and r.get("status") == "ok" and r.get("steps")]
-             for g in groups]
+    steps = [
+        [
+            r["steps"]
+            for r in records
+            if _group(r) == g and r.get("status") == "ok" and r.get("steps")
+        ]
+        for g in groups
+    ]
     shown = [i for i, s in enumerate(steps) if s]
     if shown:
-        box = ax.boxplot([steps[i] for i in shown], positions=range(len(shown)),
-                         patch_artist=True, widths=0.6)
+        box = ax.boxplot(
+            [steps[i] for i in shown], positions=range(len(shown)), patch_artist=True, widths=0.6
+        )
         for patch, i in zip(box["boxes"], shown):
             patch.set_facecolor(colors[groups[i]])
             patch.set_alpha(0.6)
         ax.set_yscale("log")
-        ax.set_xticks(range(len(shown)), [groups[i] for i in shown], rotation=20,
-                      ha="right", fontsize=8)
+        ax.set_xticks(
+            range(len(shown)), [groups[i] for i in shown], rotation=20, ha="right", fontsize=8
+        )
     ax.set_ylabel("simulator steps per run")
     ax.set_title("learning effort")
     fig.tight_layout()

@@ -25,6 +25,19 @@ from ltlrl.sweep.engine import (
 )
 from ltlrl.sweep.spec import Sweep, load_sweep
 
-__all__ = ["AUTOMATA", "CELL_COLUMNS", "RESULT_COLUMNS", "SUCCESS_RATIO", "Cell", "Sweep",
-           "check_cells", "columns", "load_sweep", "model_digest", "read_records",
-           "run_cell", "run_sweep", "write_table"]
+__all__ = [
+    "AUTOMATA",
+    "CELL_COLUMNS",
+    "RESULT_COLUMNS",
+    "SUCCESS_RATIO",
+    "Cell",
+    "Sweep",
+    "check_cells",
+    "columns",
+    "load_sweep",
+    "model_digest",
+    "read_records",
+    "run_cell",
+    "run_sweep",
+    "write_table",
+]

@@ -54,13 +54,35 @@ FORMAT = "ltlrl-sweep/1"
 #: follow these).
 CELL_COLUMNS = ("id", "model", "task", "recipe", "seed", "automaton", "settings")
 RESULT_COLUMNS = (
-    "status", "error", "pmax", "policy_probability", "success", "estimated_probability",
-    "value_error", "episodes", "steps", "stop_reason", "seconds", "compile_seconds",
-    "wall_seconds", "learner", "acceptance_sets", "product_states", "model_states",
-    "lower_bound", "upper_bound", "delta", "p_min", "samples", "true_p_min",
-    "missed_support", "host")
-RESERVED = frozenset(CELL_COLUMNS + RESULT_COLUMNS + ("model_digest", "curves",
-                                                       "traceback", "max_seconds"))
+    "status",
+    "error",
+    "pmax",
+    "policy_probability",
+    "success",
+    "estimated_probability",
+    "value_error",
+    "episodes",
+    "steps",
+    "stop_reason",
+    "seconds",
+    "compile_seconds",
+    "wall_seconds",
+    "learner",
+    "acceptance_sets",
+    "product_states",
+    "model_states",
+    "lower_bound",
+    "upper_bound",
+    "delta",
+    "p_min",
+    "samples",
+    "true_p_min",
+    "missed_support",
+    "host",
+)
+RESERVED = frozenset(
+    CELL_COLUMNS + RESULT_COLUMNS + ("model_digest", "curves", "traceback", "max_seconds")
+)
 
 
 @dataclass(frozen=True)
@@ -87,19 +109,41 @@ class Cell:
     max_seconds: float | None = None
 
     @classmethod
-    def make(cls, model: str, task: str | None, recipe: str, seed: int,
-             settings: Mapping[str, Any] | None = None, *,
-             tags: Mapping[str, Any] | None = None, **kw: Any) -> Cell:
+    def make(
+        cls,
+        model: str,
+        task: str | None,
+        recipe: str,
+        seed: int,
+        settings: Mapping[str, Any] | None = None,
+        *,
+        tags: Mapping[str, Any] | None = None,
+        **kw: Any,
+    ) -> Cell:
         """A cell from plain dicts of settings and tags."""
-        return cls(model, task, recipe, int(seed), tuple(sorted((settings or {}).items())),
-                   tags=tuple(sorted((tags or {}).items())), **kw)
+        return cls(
+            model,
+            task,
+            recipe,
+            int(seed),
+            tuple(sorted((settings or {}).items())),
+            tags=tuple(sorted((tags or {}).items())),
+            **kw,
+        )
 
     def identity(self) -> dict[str, Any]:
         """Everything that determines the cell's result except the model's content."""
-        return {"model": self.model, "task": self.task, "recipe": self.recipe,
-                "seed": self.seed, "settings": [list(p) for p in self.settings],
-                "automaton": self.automaton, "curves": list(self.curves),
-                "tags": [list(p) for p in self.tags], "max_seconds": self.max_seconds}
+        return {
+            "model": self.model,
+            "task": self.task,
+            "recipe": self.recipe,
+            "seed": self.seed,
+            "settings": [list(p) for p in self.settings],
+            "automaton": self.automaton,
+            "curves": list(self.curves),
+            "tags": [list(p) for p in self.tags],
+            "max_seconds": self.max_seconds,
+        }
 
     def key(self, model_digest: str) -> str:
         """The cell's id: a hash of :meth:`identity` and the model's content digest."""
@@ -117,11 +161,23 @@ def model_digest(model: PLMDP) -> str:
     """A hash of what learning and scoring read of a model (structure, probabilities,
     labels, task, horizon; not its name or map layout)."""
     h = hashlib.sha1()
-    for part in (model.state_names, model.action_names, model.props,
-                 (model.initial, model.initial_label, model.task, model.horizon)):
+    for part in (
+        model.state_names,
+        model.action_names,
+        model.props,
+        (model.initial, model.initial_label, model.task, model.horizon),
+    ):
         h.update(repr(part).encode())
-    for arr in (model.choice_ptr, model.choice_action, model.trans_ptr, model.trans_next,
-                model.trans_prob, model.label_ptr, model.label_set, model.label_prob):
+    for arr in (
+        model.choice_ptr,
+        model.choice_action,
+        model.trans_ptr,
+        model.trans_next,
+        model.trans_prob,
+        model.label_ptr,
+        model.label_set,
+        model.label_prob,
+    ):
         a = np.ascontiguousarray(arr)
         h.update(f"{a.dtype.str}{a.shape}".encode())
         h.update(a.tobytes())
@@ -171,16 +227,21 @@ def missed_support(model: PLMDP, state) -> int:
     known = np.nonzero((state.counts >= x["mreq"]) & (state.counts > 0))[0]
     missed = 0
     for c in known.tolist():
-        true = set(model.trans_next[model.trans_ptr[c]:model.trans_ptr[c + 1]].tolist())
-        seen = set(x["out_s"][c, :x["n_out"][c]].tolist())
+        true = set(model.trans_next[model.trans_ptr[c] : model.trans_ptr[c + 1]].tolist())
+        seen = set(x["out_s"][c, : x["n_out"][c]].tolist())
         missed += seen != true
     return missed
 
 
 def _cell_columns(cell: Cell) -> dict[str, Any]:
-    rec: dict[str, Any] = {"model": cell.model, "task": cell.task, "recipe": cell.recipe,
-                           "seed": cell.seed, "automaton": cell.automaton,
-                           "settings": json.dumps(dict(cell.settings), sort_keys=True)}
+    rec: dict[str, Any] = {
+        "model": cell.model,
+        "task": cell.task,
+        "recipe": cell.recipe,
+        "seed": cell.seed,
+        "automaton": cell.automaton,
+        "settings": json.dumps(dict(cell.settings), sort_keys=True),
+    }
     rec.update({f"setting_{k}": v for k, v in cell.settings})
     rec.update(dict(cell.tags))
     return rec
@@ -211,9 +272,15 @@ def run_cell(cell: Cell, model: PLMDP | None = None, digest: str | None = None) 
         rec["task"] = task
         aut = _automaton(task, cell.automaton)
         cap = cell.max_seconds
-        result = learn(model, aut, cell.recipe, seed=cell.seed, verify=False,
-                       callback=None if cap is None else (lambda p: p.seconds > cap),
-                       **dict(cell.settings))
+        result = learn(
+            model,
+            aut,
+            cell.recipe,
+            seed=cell.seed,
+            verify=False,
+            callback=None if cap is None else (lambda p: p.seconds > cap),
+            **dict(cell.settings),
+        )
         if result.stop_reason == "interrupted":  # learn() caught Ctrl-C: not a result
             raise KeyboardInterrupt
         product, pmax = _scored_product(model, digest, task, cell.automaton, result.spec)
@@ -221,22 +288,36 @@ def run_cell(cell: Cell, model: PLMDP | None = None, digest: str | None = None) 
 
         p = policy_probability_of_rows(result.spec, product, result.policy)
         compile_s = float(result.compile_seconds or 0.0)
-        rec.update(status="ok", pmax=pmax, policy_probability=p,
-                   success=bool(p >= SUCCESS_RATIO * pmax - 1e-9),
-                   estimated_probability=float(result.value),
-                   value_error=abs(float(result.value) - p), episodes=int(result.episodes),
-                   steps=int(result.steps), stop_reason=result.stop_reason,
-                   seconds=float(result.seconds) - compile_s, compile_seconds=compile_s,
-                   learner=result.learner, acceptance_sets=int(result.spec.acceptance_sets),
-                   product_states=int(product.num_states), model_states=model.num_states,
-                   true_p_min=float(min(model.trans_prob.min(), model.label_prob.min())))
+        rec.update(
+            status="ok",
+            pmax=pmax,
+            policy_probability=p,
+            success=bool(p >= SUCCESS_RATIO * pmax - 1e-9),
+            estimated_probability=float(result.value),
+            value_error=abs(float(result.value) - p),
+            episodes=int(result.episodes),
+            steps=int(result.steps),
+            stop_reason=result.stop_reason,
+            seconds=float(result.seconds) - compile_s,
+            compile_seconds=compile_s,
+            learner=result.learner,
+            acceptance_sets=int(result.spec.acceptance_sets),
+            product_states=int(product.num_states),
+            model_states=model.num_states,
+            true_p_min=float(min(model.trans_prob.min(), model.label_prob.min())),
+        )
         if result.certificate is not None:  # the model-based learner's, from its samples
-            rec.update({k: result.certificate.get(k) for k in
-                        ("lower_bound", "upper_bound", "delta", "p_min", "samples")})
+            rec.update(
+                {
+                    k: result.certificate.get(k)
+                    for k in ("lower_bound", "upper_bound", "delta", "p_min", "samples")
+                }
+            )
             rec["missed_support"] = missed_support(model, result.state)
         if cell.curves:
-            rec["curves"] = {name: np.asarray(getattr(result, name)).tolist()
-                             for name in cell.curves}
+            rec["curves"] = {
+                name: np.asarray(getattr(result, name)).tolist() for name in cell.curves
+            }
     except Exception as exc:  # the cell failed: recorded, the sweep goes on
         rec["error"] = f"{type(exc).__name__}: {exc}"
         rec["traceback"] = traceback.format_exc(limit=-8)
@@ -309,8 +390,11 @@ def _ray(todo: Work, models, address: str, jobs: int) -> Iterable[tuple[str, dic
     ray = _ray_module()
     started = False
     if not ray.is_initialized():
-        kwargs: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False,
-                                  "configure_logging": False}
+        kwargs: dict[str, Any] = {
+            "include_dashboard": False,
+            "log_to_driver": False,
+            "configure_logging": False,
+        }
         try:
             if address == "local":
                 ray.init(num_cpus=jobs if jobs > 1 else None, **kwargs)
@@ -318,8 +402,10 @@ def _ray(todo: Work, models, address: str, jobs: int) -> Iterable[tuple[str, dic
                 ray.init(address=address, **kwargs)
         except Exception as exc:  # no cluster there, a bad address, ...
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-            raise SweepError(f"cannot start Ray at {address!r}: {type(exc).__name__}"
-                             + (f": {first}" if first else "")) from None
+            raise SweepError(
+                f"cannot start Ray at {address!r}: {type(exc).__name__}"
+                + (f": {first}" if first else "")
+            ) from None
         started = True
     try:
         refs = {name: ray.put(m) for name, m in models.items()}  # each model sent once
@@ -333,10 +419,14 @@ def _ray(todo: Work, models, address: str, jobs: int) -> Iterable[tuple[str, dic
                     try:
                         rec = ray.get(ref)
                     except Exception as exc:  # the worker died (out of memory, a node lost)
-                        rec = {**_cell_columns(cell), **dict.fromkeys(RESULT_COLUMNS),
-                               "status": "failed", "success": False,
-                               "error": f"ray: {type(exc).__name__}: "
-                                        f"{str(exc).strip().splitlines()[0][:300]}"}
+                        rec = {
+                            **_cell_columns(cell),
+                            **dict.fromkeys(RESULT_COLUMNS),
+                            "status": "failed",
+                            "success": False,
+                            "error": f"ray: {type(exc).__name__}: "
+                            f"{str(exc).strip().splitlines()[0][:300]}",
+                        }
                     yield cid, rec
         except BaseException:
             for ref in pending:
@@ -382,10 +472,15 @@ def _prepare_out(out: Path, ids: list[str], spec: Any, force: bool) -> None:
             old_ids = None
         if old_ids != set(ids):
             if not force:
-                what = ("an unreadable sweep.json" if old_ids is None else
-                        f"another sweep ({len(old_ids ^ set(ids))} cells differ)")
-                raise SweepError(f"{out} holds {what}; --force starts this sweep afresh "
-                                 "there, or choose another --out")
+                what = (
+                    "an unreadable sweep.json"
+                    if old_ids is None
+                    else f"another sweep ({len(old_ids ^ set(ids))} cells differ)"
+                )
+                raise SweepError(
+                    f"{out} holds {what}; --force starts this sweep afresh "
+                    "there, or choose another --out"
+                )
             import shutil
 
             shutil.rmtree(_cells_dir(out), ignore_errors=True)
@@ -411,7 +506,7 @@ def columns(records: Sequence[dict]) -> list[str]:
                 extra[k] = None
     settings = sorted(k for k in extra if k.startswith("setting_"))
     tags = [k for k in extra if not k.startswith("setting_")]
-    return [*fixed[:len(CELL_COLUMNS)], *settings, *tags, *fixed[len(CELL_COLUMNS):]]
+    return [*fixed[: len(CELL_COLUMNS)], *settings, *tags, *fixed[len(CELL_COLUMNS) :]]
 
 
 def write_table(out: Path, records: Sequence[dict]) -> list[Path]:
@@ -431,8 +526,7 @@ def write_table(out: Path, records: Sequence[dict]) -> list[Path]:
         return written
     rows = [{k: r.get(k) for k in cols} for r in records]
     for k in cols:  # a column of mixed kinds (a setting 0.1 here, "inverse" there): text
-        kinds = {float if type(r[k]) is int else type(r[k]) for r in rows
-                 if r[k] is not None}
+        kinds = {float if type(r[k]) is int else type(r[k]) for r in rows if r[k] is not None}
         if len(kinds) > 1:
             for r in rows:
                 r[k] = None if r[k] is None else str(r[k])
@@ -451,16 +545,19 @@ def describe(rec: dict) -> str:
     what = f"{rec.get('model')} {rec.get('recipe')}{aut} seed {rec.get('seed')}{extra}"
     if rec.get("status") != "ok":
         return f"{what}: FAILED: {rec.get('error')}"
-    return (f"{what}: P {rec['policy_probability']:.4g} of Pmax {rec['pmax']:.4g}, "
-            f"{rec['steps']:,} steps, {rec['seconds']:.2f} s")
+    return (
+        f"{what}: P {rec['policy_probability']:.4g} of Pmax {rec['pmax']:.4g}, "
+        f"{rec['steps']:,} steps, {rec['seconds']:.2f} s"
+    )
 
 
 # -- the sweep ------------------------------------------------------------------------------
 Progress = Callable[[dict, int, int], object]
 
 
-def _resolve_models(cells: Sequence[Cell], models: Mapping[str, PLMDP] | None
-                    ) -> dict[str, tuple[PLMDP, str]]:
+def _resolve_models(
+    cells: Sequence[Cell], models: Mapping[str, PLMDP] | None
+) -> dict[str, tuple[PLMDP, str]]:
     """Every model the cells name, loaded once, with its digest (LtlrlError for a bad
     one, naming it)."""
     from ltlrl.models import load_model
@@ -489,8 +586,9 @@ def check_cells(cells: Sequence[Cell]) -> None:
         except LtlrlError as exc:
             raise SweepError(f"{c.label()}: {exc}") from None
         if c.automaton not in AUTOMATA:
-            raise SweepError(f"{c.label()}: no automaton {c.automaton!r} "
-                             f"(have: {', '.join(AUTOMATA)})")
+            raise SweepError(
+                f"{c.label()}: no automaton {c.automaton!r} (have: {', '.join(AUTOMATA)})"
+            )
         for name in c.curves:
             if not name.startswith("curve_") or not hasattr(LearningResult, name):
                 raise SweepError(f"{c.label()}: no learning curve {name!r}")
@@ -503,11 +601,20 @@ def check_cells(cells: Sequence[Cell]) -> None:
         seen[ident] = None
 
 
-def run_sweep(cells: Sequence[Cell], out: str | os.PathLike[str], *, jobs: int = 1,
-              ray: str | None = None, models: Mapping[str, PLMDP] | None = None,
-              spec: Any = None, force: bool = False, retry_failed: bool = False,
-              progress: Progress | None = None, log: Callable[[str], object] | None = None,
-              figure: bool = True) -> dict:
+def run_sweep(
+    cells: Sequence[Cell],
+    out: str | os.PathLike[str],
+    *,
+    jobs: int = 1,
+    ray: str | None = None,
+    models: Mapping[str, PLMDP] | None = None,
+    spec: Any = None,
+    force: bool = False,
+    retry_failed: bool = False,
+    progress: Progress | None = None,
+    log: Callable[[str], object] | None = None,
+    figure: bool = True,
+) -> dict:
     """Run ``cells`` into the folder ``out``; return the summary (``cells``, ``done``,
     ``failed``, ``skipped``, ``ran``, ``seconds``, ``out``, ``records``: every cell's
     record in the order of ``cells``).
@@ -532,15 +639,25 @@ def run_sweep(cells: Sequence[Cell], out: str | os.PathLike[str], *, jobs: int =
     if ray is not None:
         _ray_module()  # fail now (one line), not after the first cells
     kept = read_records(out)
-    todo = [(i, c) for i, c in zip(ids, cells) if i not in kept
-            or (retry_failed and kept[i].get("status") != "ok")]
+    todo = [
+        (i, c)
+        for i, c in zip(ids, cells)
+        if i not in kept or (retry_failed and kept[i].get("status") != "ok")
+    ]
     skipped = len(cells) - len(todo)
     if log is not None:
-        where = (f"on Ray ({ray})" if ray is not None else
-                 "in this process" if jobs == 1 else f"on {jobs} processes")
-        log(f"sweep: {len(cells)} cells, {skipped} already done, running {len(todo)} "
-            f"{where}; records in {_cells_dir(out)}")
-    runs = (_ray(todo, loaded, ray, jobs) if ray is not None else _local(todo, loaded, jobs))
+        where = (
+            f"on Ray ({ray})"
+            if ray is not None
+            else "in this process"
+            if jobs == 1
+            else f"on {jobs} processes"
+        )
+        log(
+            f"sweep: {len(cells)} cells, {skipped} already done, running {len(todo)} "
+            f"{where}; records in {_cells_dir(out)}"
+        )
+    runs = _ray(todo, loaded, ray, jobs) if ray is not None else _local(todo, loaded, jobs)
     ran = 0
     model_of = dict(zip(ids, (c.model for c in cells)))
 
@@ -570,11 +687,31 @@ def run_sweep(cells: Sequence[Cell], out: str | os.PathLike[str], *, jobs: int =
 
         summary_figure(records, out / "summary.png")
     failed = sum(r.get("status") != "ok" for r in records)
-    return {"cells": len(cells), "done": len(records) - failed, "failed": failed,
-            "skipped": skipped, "ran": ran, "seconds": round(time.perf_counter() - t0, 3),
-            "out": str(out), "records": records}
+    return {
+        "cells": len(cells),
+        "done": len(records) - failed,
+        "failed": failed,
+        "skipped": skipped,
+        "ran": ran,
+        "seconds": round(time.perf_counter() - t0, 3),
+        "out": str(out),
+        "records": records,
+    }
 
 
-__all__ = ["AUTOMATA", "CELL_COLUMNS", "RESULT_COLUMNS", "SUCCESS_RATIO", "Cell",
-           "check_cells", "columns", "describe", "missed_support", "model_digest", "read_records",
-           "run_cell", "run_sweep", "write_table"]
+__all__ = [
+    "AUTOMATA",
+    "CELL_COLUMNS",
+    "RESULT_COLUMNS",
+    "SUCCESS_RATIO",
+    "Cell",
+    "check_cells",
+    "columns",
+    "describe",
+    "missed_support",
+    "model_digest",
+    "read_records",
+    "run_cell",
+    "run_sweep",
+    "write_table",
+]

@@ -39,8 +39,17 @@ from ltlrl.errors import LtlrlError, SweepError
 from ltlrl.models.plmdp import PLMDP
 from ltlrl.sweep.engine import AUTOMATA, Cell
 
-KEYS = ("models", "tasks", "recipes", "seeds", "automata", "max_seconds", "curves",
-        "settings", "vary")
+KEYS = (
+    "models",
+    "tasks",
+    "recipes",
+    "seeds",
+    "automata",
+    "max_seconds",
+    "curves",
+    "settings",
+    "vary",
+)
 
 
 @dataclass(frozen=True)
@@ -76,9 +85,12 @@ def _seeds(doc: dict, where: str) -> list[int]:
         if value < 1:
             raise SweepError(f"{where}: 'seeds' must be at least 1 (or a list), not {value}")
         return list(range(value))
-    if (isinstance(value, list) and value and all(isinstance(v, int) and not isinstance(v, bool)
-                                                   and v >= 0 for v in value)
-            and len(set(value)) == len(value)):
+    if (
+        isinstance(value, list)
+        and value
+        and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value)
+        and len(set(value)) == len(value)
+    ):
         return value
     raise SweepError(f"{where}: 'seeds' must be a count or a list of distinct seeds >= 0")
 
@@ -125,8 +137,9 @@ def load_sweep(path: str | os.PathLike[str]) -> Sweep:
         raise SweepError(f"{where}: not valid TOML: {exc}") from None
     unknown = [k for k in doc if k not in KEYS]
     if unknown:
-        raise SweepError(f"{where}: unknown key(s) {', '.join(map(repr, unknown))} "
-                         f"(known: {', '.join(KEYS)})")
+        raise SweepError(
+            f"{where}: unknown key(s) {', '.join(map(repr, unknown))} (known: {', '.join(KEYS)})"
+        )
     model_refs = _strings(doc, "models", where, required=True)
     tasks = _strings(doc, "tasks", where)
     for i, t in enumerate(tasks or ()):
@@ -137,18 +150,19 @@ def load_sweep(path: str | os.PathLike[str]) -> Sweep:
     recipes = _strings(doc, "recipes", where) or [DEFAULT_RECIPE]
     bad = [r for r in recipes if r not in RECIPES]
     if bad:
-        raise SweepError(f"{where}: no recipe {', '.join(map(repr, bad))} "
-                         f"(have: {', '.join(RECIPES)})")
+        raise SweepError(
+            f"{where}: no recipe {', '.join(map(repr, bad))} (have: {', '.join(RECIPES)})"
+        )
     automata = _strings(doc, "automata", where) or ["e-ldgba"]
     bad = [a for a in automata if a not in AUTOMATA]
     if bad:
-        raise SweepError(f"{where}: no automaton {', '.join(map(repr, bad))} "
-                         f"(have: {', '.join(AUTOMATA)})")
+        raise SweepError(
+            f"{where}: no automaton {', '.join(map(repr, bad))} (have: {', '.join(AUTOMATA)})"
+        )
     curves = tuple(_strings(doc, "curves", where) or ())
     seeds = _seeds(doc, where)
     cap = doc.get("max_seconds")
-    if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int | float)
-                            or cap <= 0):
+    if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int | float) or cap <= 0):
         raise SweepError(f"{where}: 'max_seconds' must be a positive number")
     fixed = doc.get("settings", {})
     vary = doc.get("vary", {})
@@ -180,11 +194,32 @@ def load_sweep(path: str | os.PathLike[str]) -> Sweep:
         if tasks is None and model.task is None:
             raise SweepError(f"{where}: model {ref!r} records no task; list one in 'tasks'")
     cells = tuple(
-        Cell.make(ref, task, recipe, seed, settings, automaton=aut, curves=curves,
-                  max_seconds=None if cap is None else float(cap))
-        for ref in model_refs for task in (tasks or [None]) for recipe in recipes
-        for aut in automata for settings in overrides[recipe] for seed in seeds)
-    norm = {"models": model_refs, "tasks": tasks, "recipes": recipes, "seeds": seeds,
-            "automata": automata, "max_seconds": cap, "curves": list(curves),
-            "settings": fixed, "vary": vary}
+        Cell.make(
+            ref,
+            task,
+            recipe,
+            seed,
+            settings,
+            automaton=aut,
+            curves=curves,
+            max_seconds=None if cap is None else float(cap),
+        )
+        for ref in model_refs
+        for task in (tasks or [None])
+        for recipe in recipes
+        for aut in automata
+        for settings in overrides[recipe]
+        for seed in seeds
+    )
+    norm = {
+        "models": model_refs,
+        "tasks": tasks,
+        "recipes": recipes,
+        "seeds": seeds,
+        "automata": automata,
+        "max_seconds": cap,
+        "curves": list(curves),
+        "settings": fixed,
+        "vary": vary,
+    }
     return Sweep(cells, models, norm)
