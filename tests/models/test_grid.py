@@ -455,7 +455,8 @@ BAD_TOML = [
     ),
     (
         OK + "[[label]]\ncells = [[2, 3], [2, 3]]\nprops = {a = 0.5}\n",
-        r"cell \[2, 3\]: proposition 'a' is given twice \(label\[0\]\.props and label\[0\]\.props\)",
+        r"cell \[2, 3\]: proposition 'a' is given twice "
+        r"\(label\[0\]\.props and label\[0\]\.props\)",
     ),
     (
         OK + "[[label]]\ncell = [0, 0]\nprops = {a = 0.5}\n[[label]]\ncell = [0, 0]\n"
