@@ -176,12 +176,12 @@ def _tokenize(text: str) -> list[_Tok]:
             if text[i] == '"':
                 raise _error(line, "unterminated string: expected a closing '\"'")
             if text.startswith("--", i):
-                word = re.match(r"--[A-Za-z_]*-*", text[i:]).group(0)
+                word = re.match(r"--[A-Za-z_]*-*", text[i:]).group(0)  # type: ignore[union-attr]
                 raise _error(line, f"unexpected {word!r}: expected --BODY-- or --END--")
             if text[i] == "@":
                 raise _error(line, "'@' must be followed by an alias name")
             raise _error(line, f"unexpected character {text[i]!r}")
-        kind, j = m.lastgroup, m.end()
+        kind, j = m.lastgroup or "", m.end()
         if kind == "nl":
             line += 1
         elif kind == "comment":
@@ -231,6 +231,11 @@ class _Stream:
             raise _error(self.end_line, "unexpected end of header item")
         self.i += 1
         return t
+
+    def here(self) -> _Tok:
+        """The current token; past the last one, an end-of-item token."""
+        t = self.peek()
+        return t if t is not None else _Tok("eof", "", self.end_line, -1, -1)
 
     @property
     def line(self) -> int:
@@ -480,7 +485,7 @@ class _Reader:
                     f"expected a header item such as 'States:' or '--BODY--', found {_describe(t)}",
                 )
             vals = []
-            while s.peek() is not None and s.peek().kind not in (
+            while s.peek() is not None and s.here().kind not in (
                 "header",
                 "body",
                 "eof",
@@ -489,7 +494,7 @@ class _Reader:
             ):
                 vals.append(s.next())
             if s.at("end") or s.at("abort"):
-                raise _error(s.line, f"missing --BODY--: found {_describe(s.peek())} in the header")
+                raise _error(s.line, f"missing --BODY--: found {_describe(s.here())} in the header")
             items.append((t, vals))
         self.n_states: int | None = None
         self.states_line = 0
@@ -566,11 +571,12 @@ class _Reader:
             else:  # name:, tool:, properties:, controllable-AP:, unknown items
                 continue
             if v.peek() is not None:
-                raise _error(v.line, f"unexpected {_describe(v.peek())} in '{name}:'")
+                raise _error(v.line, f"unexpected {_describe(v.here())} in '{name}:'")
         if self.aps is None:
             self.aps = []
+        self.ap_names: list[str] = self.aps
         self.aliases: dict[str, tuple] = {}
-        named = []
+        named: list[tuple[int, str, _Stream]] = []
         for line, v in alias_items:
             a = v.expect("alias", None, "an alias name such as @a").value
             if any(a == b for _, b, _ in named):
@@ -578,9 +584,9 @@ class _Reader:
             named.append((line, a, v))
         known = {a: ("t",) for _, a, _ in named}
         for _line, a, v in named:
-            self.aliases[a] = _parse_or(v, lambda st: _label_atom(st, len(self.aps), known))
+            self.aliases[a] = _parse_or(v, lambda st: _label_atom(st, len(self.ap_names), known))
             if v.peek() is not None:
-                raise _error(v.line, f"unexpected {_describe(v.peek())} in 'Alias:'")
+                raise _error(v.line, f"unexpected {_describe(v.here())} in 'Alias:'")
         self.check_acceptance()
 
     def check_acceptance(self) -> None:
@@ -612,7 +618,7 @@ class _Reader:
     def label(self) -> tuple:
         s = self.s
         s.expect("punct", "[", "'['")
-        node = _parse_or(s, lambda st: _label_atom(st, len(self.aps), self.aliases))
+        node = _parse_or(s, lambda st: _label_atom(st, len(self.ap_names), self.aliases))
         s.expect("punct", "]", "']' closing the label")
         return node
 
@@ -650,7 +656,7 @@ class _Reader:
         states: dict[int, _RawState] = {}
         self.max_target = -1
         while True:
-            t = s.peek()
+            t = s.here()
             if t.kind == "end":
                 s.next()
                 break
@@ -669,7 +675,7 @@ class _Reader:
             marks = self.marks() if s.at("punct", "{") else []
             edges = []
             while True:
-                t = s.peek()
+                t = s.here()
                 if t.kind == "punct" and t.value == "[":
                     lab = self.label()
                 elif t.kind == "int":
@@ -685,7 +691,7 @@ class _Reader:
                 emarks = self.marks() if s.at("punct", "{") else []
                 edges.append(_RawEdge(lab, target, emarks, eline))
             states[q] = _RawState(label, name, marks, edges, line)
-        t = s.peek()
+        t = s.here()
         if t.kind != "eof":
             raise _error(
                 t.line,
@@ -713,7 +719,7 @@ class _Reader:
                     self.start_line,
                     f"initial state {self.start} out of range: 'States: {n}' allows 0..{n - 1}",
                 )
-        aps = self.aps
+        aps = self.ap_names
         eps = aps.index(EPSILON) if EPSILON in aps else None
         full = (1 << len(aps)) - 1
         labels = _Labels(self.aliases)
@@ -743,6 +749,7 @@ class _Reader:
                     cubes = [(full, k)]
                 else:
                     lab = st.label if st.label is not None else e.label
+                    assert lab is not None  # not implicit: the state or every edge is labelled
                     try:
                         cubes = labels.dnf(lab)
                     except _TooLarge:

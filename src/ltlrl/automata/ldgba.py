@@ -289,13 +289,13 @@ class LDGBA:
         labels = strong_components(n, rows, cols)
         full = (1 << self.acceptance_sets) - 1
         cover: dict[int, int] = {}
-        for r, c, mk, le in zip(rows, cols, marks, letter_edge):
+        for r, c, bits, le in zip(rows, cols, marks, letter_edge):
             if labels[r] == labels[c]:
                 lab = int(labels[r])
                 if le:
-                    cover[lab] = cover.get(lab, 0) | mk | (1 << 62)
+                    cover[lab] = cover.get(lab, 0) | bits | (1 << 62)
                 else:
-                    cover[lab] = cover.get(lab, 0) | mk
+                    cover[lab] = cover.get(lab, 0) | bits
         need = full | (1 << 62)
         return any(v & need == need for v in cover.values())
 

@@ -279,13 +279,13 @@ class _Translator:
             nus = frozenset().union(*(prop.nu(c) for c in group))
             if self.selected is not None:
                 mus, nus = mus & self.selected, nus & self.selected
-            mus, nus = sorted(mus, key=str), sorted(nus, key=str)
+            mu_list, nu_list = sorted(mus, key=str), sorted(nus, key=str)
             group_formula = prop.formula(group)
-            for xs in _subsets(mus):
+            for xs in _subsets(mu_list):
                 rest = prop.dnf(adv.to_safety(group_formula, xs))
                 if rest == FALSE:
                     continue
-                for ys in _subsets(nus):
+                for ys in _subsets(nu_list):
                     gfs = self.gf_set(adv.to_cosafety(psi, ys) for psi in xs)
                     if gfs is None:
                         continue
@@ -360,7 +360,7 @@ class _Translator:
         start_acc: tuple | None = self.shortcut()
         init_states: list[frozenset] = []
         init_index: dict[frozenset, int] = {}
-        init_edges: list[list[tuple[int, object]]] = []  # per state: (letter, successor DNF)
+        init_edges: list[list[tuple[int, frozenset[int]]]] = []  # (letter, successor DNF)
         if start_acc is None:
             q0 = prop.unfold(prop.dnf(self.phi))
             frontier = [q0]
@@ -383,14 +383,14 @@ class _Translator:
                     init_edges.append(succs)
                 frontier = nxt
             nontransient = self.nontransient(init_states, init_index, init_edges)
-            jumps: list[list] = []
+            jumps: list[list[tuple[frozenset, tuple]]] = []
             for i, q in enumerate(init_states):
                 if nontransient[i] and not prop.is_cosafety(q):
                     jumps.append(self.jump_targets(q))
                 else:
                     jumps.append([])
         else:
-            q0 = None
+            q0 = FALSE  # unused: the shortcut gives the accepting start
             jumps = []
         k = max(
             [1]
@@ -422,7 +422,7 @@ class _Translator:
 
         init_out: list[list[tuple[int, int]]] = []  # (letter, global target)
         for succs in init_edges:
-            row = []
+            row: list[tuple[int, int]] = []
             for letter, s in succs:
                 if s == FALSE:
                     continue
@@ -441,7 +441,7 @@ class _Translator:
             care = prop.care_aps(safety)
             for t in ts:
                 care |= prop.care_aps(t)
-            row = []
+            acc_row: list[tuple[int, int, int]] = []
             for letter in self.letters_over(care):
                 fl = prop.false_literals(letter)
                 s2 = prop.successor(safety, fl)
@@ -455,8 +455,8 @@ class _Translator:
                         marks |= 1 << j
                         t2 = prop.unfold(prop.dnf(gl[j]))
                     ts2.append(t2)
-                row.append((letter, acc_id((s2, gl, tuple(ts2))), marks))
-            acc_out.append(row)
+                acc_row.append((letter, acc_id((s2, gl, tuple(ts2))), marks))
+            acc_out.append(acc_row)
             i += 1
 
         # Assemble with global numbering: Q_I first, then Q_D.
@@ -464,10 +464,10 @@ class _Translator:
             return n_init + ~t if t < 0 else t
 
         succ_rows: list[list[tuple[int, int, int]]] = []
-        for row in init_out:
-            succ_rows.append([(letter, glob(t), 0) for letter, t in row])
-        for row in acc_out:
-            succ_rows.append([(letter, n_init + t, m) for letter, t, m in row])
+        for init_row in init_out:
+            succ_rows.append([(letter, glob(t), 0) for letter, t in init_row])
+        for acc_row in acc_out:
+            succ_rows.append([(letter, n_init + t, m) for letter, t, m in acc_row])
         jump_rows = [[glob(t) for t in js] for js in jump_out] + [[] for _ in acc_states]
         cares = [prop.care_aps(q) for q in init_states]
         for safety, _gl, ts in acc_states:
@@ -580,7 +580,7 @@ def _live_states(n, succ_rows, jump_rows, k) -> list[bool]:
             rows.append(s)
             cols.append(t)
     labels = strong_components(n, rows, cols)
-    cover = {}
+    cover: dict[int, int] = {}
     full = (1 << k) - 1
     for s in range(n):
         for _, t, m in succ_rows[s]:

@@ -10,7 +10,7 @@ this for its "ψ ∈ X" tests).
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 # Operator kinds. Binary temporal operators take (left, right) in Spot's order.
 TRUE, FALSE, AP, NOT, AND, OR, IMPLIES, EQUIV, XOR = (
@@ -132,7 +132,9 @@ class Formula:
 
     def atoms(self) -> tuple[str, ...]:
         """The atomic propositions, sorted by name."""
-        return tuple(sorted({f.name for f in self.subformulas() if f.kind == AP}))
+        return tuple(
+            sorted({f.name for f in self.subformulas() if f.kind == AP and f.name is not None})
+        )
 
     def size(self) -> int:
         return sum(1 for _ in self.subformulas())
@@ -300,7 +302,7 @@ def M(a: Formula, b: Formula) -> Formula:
     return _intern(STRONG_RELEASE, (a, b))
 
 
-CONSTRUCTORS = {
+CONSTRUCTORS: dict[str, Callable[..., Formula]] = {
     NOT: Not,
     AND: And,
     OR: Or,
@@ -346,6 +348,7 @@ def _to_spot(f: Formula) -> str:
     if k == FALSE:
         return "false"
     if k == AP:
+        assert f.name is not None
         return quote_atom(f.name)
     prec = _PRECEDENCE[k]
     if k in (NOT, NEXT, FINALLY, GLOBALLY):

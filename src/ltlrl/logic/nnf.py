@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
 
 from ltlrl.logic import formula as fm
 from ltlrl.logic.formula import Formula
 
-_DUAL = {
+_DUAL: dict[str, Callable[..., Formula]] = {
     fm.AND: fm.Or,
     fm.OR: fm.And,
     fm.NEXT: fm.X,

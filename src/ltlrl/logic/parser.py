@@ -8,6 +8,7 @@ applied to the rest, so ``GFa`` is ``G F a`` while ``X1`` is an atom.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from ltlrl.errors import LtlrlError
@@ -136,13 +137,13 @@ def tokenize(text: str) -> list[_Tok]:
                 while j < n and _is_ident_char(text[j]):
                     j += 1
                 word = text[i:j]
-                val = _WORDS.get(word)
-                if val is None:
+                keyword = _WORDS.get(word)
+                if keyword is None:
                     toks.append(_Tok("atom", word, i))
-                elif val in ("true", "false"):
-                    toks.append(_Tok("const", val, i))
+                elif keyword in ("true", "false"):
+                    toks.append(_Tok("const", keyword, i))
                 else:
-                    toks.append(_Tok("op", val, i))
+                    toks.append(_Tok("op", keyword, i))
                 i = j
             else:
                 raise LTLSyntaxError(
@@ -163,7 +164,7 @@ _LEVELS: list[tuple[tuple[str, ...], bool]] = [
     (("&",), False),
     (("U", "R", "W", "M"), True),
 ]
-_BINARY = {
+_BINARY: dict[str, Callable[[Formula, Formula], Formula]] = {
     "->": fm.Implies,
     "<->": fm.Equiv,
     "|": fm.Or,
