@@ -69,12 +69,10 @@ def _cmd_translate(args: argparse.Namespace) -> int:
             "seconds": round(seconds, 6),
         }
         sys.stdout.write(json.dumps(out) + "\n")
-    elif fmt == "hoa":
-        sys.stdout.write(aut.to_hoa())
-    elif fmt == "dot":
-        sys.stdout.write(aut.to_dot())
     else:
-        sys.stdout.write(aut.to_text())
+        from ltlrl.automata.output import to_str
+
+        sys.stdout.write(to_str(aut, fmt))
     return 0
 
 

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from ltlrl.automata import LDGBA, Edge, HOAError, read_hoa, translate, write_hoa
+from ltlrl.automata import LDGBA, Edge, HOAError, read_hoa, save, to_str, translate, write_hoa
+from ltlrl.errors import LtlrlError
 from ltlrl.logic import LTLSyntaxError, holds_lasso, parse
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -375,9 +376,17 @@ def test_write_rejects_epsilon_named_ap():
         write_hoa(aut)
 
 
-def test_to_hoa_method():
+def test_to_str_and_save(tmp_path):
     aut = translate("a U b")
-    assert aut.to_hoa() == write_hoa(aut)
+    assert to_str(aut, "hoa") == write_hoa(aut)
+    assert read_hoa(to_str(aut, "hoa")).num_states == aut.num_states
+    assert to_str(aut, "dot").startswith("digraph")
+    assert save(aut, tmp_path / "a.hoa").read_text() == write_hoa(aut)
+    assert save(aut, tmp_path / "a.gv").read_text() == to_str(aut, "dot")
+    with pytest.raises(LtlrlError, match="unknown automaton format 'png'"):
+        to_str(aut, "png")
+    with pytest.raises(LtlrlError, match="cannot tell the automaton format"):
+        save(aut, tmp_path / "a.png")
 
 
 # ---------------------------------------------------------------------------------

@@ -497,7 +497,6 @@ class _Reader:
                 raise _error(s.line, f"missing --BODY--: found {_describe(s.here())} in the header")
             items.append((t, vals))
         self.n_states: int | None = None
-        self.states_line = 0
         self.start: int | None = None
         self.start_line = 0
         self.aps: list[str] | None = None
@@ -520,7 +519,6 @@ class _Reader:
                     raise _error(line, f"unsupported HOA version {ver.value}: expected v1")
             elif name == "States":
                 self.n_states = int(v.expect("int", None, "the number of states").value)
-                self.states_line = line
                 if not 0 < self.n_states <= _MAX_STATES:
                     raise _error(
                         line,

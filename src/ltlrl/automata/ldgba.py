@@ -16,7 +16,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
-from ltlrl.automata.scc import strong_components
+from ltlrl.automata.scc import backward_reachable, strong_components
 from ltlrl.logic.formula import Formula
 
 Cube = tuple[int, int]
@@ -203,30 +203,24 @@ class LDGBA:
     def nondeterministic_part(self) -> frozenset[int]:
         """States from which a state with ε-jumps or letter nondeterminism is reachable:
         the complement of the deterministic accepting part Q_D."""
-        preds: list[list[int]] = [[] for _ in self.states]
-        for q in self.states:
-            for t in self._succ_states(q):
-                preds[t].append(q)
-        found = {q for q in self.states if self.epsilon[q] or not self.is_deterministic_state(q)}
-        stack = list(found)
-        while stack:
-            t = stack.pop()
-            for s in preds[t]:
-                if s not in found:
-                    found.add(s)
-                    stack.append(s)
-        return frozenset(found)
+        rows, cols = self._graph()
+        seeds = [bool(self.epsilon[q]) or not self.is_deterministic_state(q) for q in self.states]
+        found = backward_reachable(self.num_states, rows, cols, seeds)
+        return frozenset(q for q in self.states if found[q])
 
-    def _succ_states(self, q: int) -> list[int]:
-        return [e.target for e in self.edges[q]] + list(self.epsilon[q])
+    def _graph(self) -> tuple[list[int], list[int]]:
+        """Edges q -> t over letters and ε-jumps, as two parallel lists."""
+        rows: list[int] = []
+        cols: list[int] = []
+        for q in self.states:
+            for t in [e.target for e in self.edges[q]] + list(self.epsilon[q]):
+                rows.append(q)
+                cols.append(t)
+        return rows, cols
 
     def _accepting_sccs(self):
         n = self.num_states
-        rows, cols = [], []
-        for q in self.states:
-            for t in self._succ_states(q):
-                rows.append(q)
-                cols.append(t)
+        rows, cols = self._graph()
         labels = strong_components(n, rows, cols)
         full = (1 << self.acceptance_sets) - 1
         k = max(labels, default=-1) + 1
@@ -324,20 +318,9 @@ class LDGBA:
         return sum(1 for q in order if live[q])
 
     def _live(self, labels, ok) -> list[bool]:
-        n = self.num_states
-        preds: list[list[int]] = [[] for _ in range(n)]
-        for q in self.states:
-            for t in self._succ_states(q):
-                preds[t].append(q)
-        live = [bool(ok[labels[q]]) for q in self.states]
-        stack = [q for q in self.states if live[q]]
-        while stack:
-            t = stack.pop()
-            for s in preds[t]:
-                if not live[s]:
-                    live[s] = True
-                    stack.append(s)
-        return live
+        rows, cols = self._graph()
+        seeds = [bool(ok[labels[q]]) for q in self.states]
+        return backward_reachable(self.num_states, rows, cols, seeds)
 
     def stats(self) -> dict[str, int]:
         """Sizes, as printed by ``ltlrl translate --json``."""
@@ -348,24 +331,3 @@ class LDGBA:
             "acceptance_sets": self.acceptance_sets,
             "eps_free_states": self.eps_free_states(),
         }
-
-    def guard_text(self, guard: Guard) -> str:
-        """A guard in Spot syntax over the proposition names."""
-        from ltlrl.automata.render import guard_to_text
-
-        return guard_to_text(guard, self.aps)
-
-    def to_text(self) -> str:
-        from ltlrl.automata.render import to_text
-
-        return to_text(self)
-
-    def to_dot(self) -> str:
-        from ltlrl.automata.render import to_dot
-
-        return to_dot(self)
-
-    def to_hoa(self) -> str:
-        from ltlrl.automata.hoa import write_hoa
-
-        return write_hoa(self)

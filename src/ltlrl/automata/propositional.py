@@ -36,7 +36,6 @@ class Propositional:
 
     def __init__(self, aps: tuple[str, ...]):
         self.aps = aps
-        self.ap_index = {a: i for i, a in enumerate(aps)}
         n = len(aps)
         self.lit_mask = (1 << (2 * n)) - 1
         self.even = int("01" * n, 2) if n else 0  # positive literal bits
@@ -47,7 +46,6 @@ class Propositional:
             self._add(fm.Not(fm.ap(a)))
         self.safe_mask = self.lit_mask  # atoms that are syntactically safety
         self.cosafe_mask = self.lit_mask
-        self.next_mask = 0  # X-atoms
         self._dnf: dict[Formula, frozenset[int]] = {}
         self._unfold_atom: dict[int, frozenset[int]] = {}
         self._unfold_formula: dict[Formula, frozenset[int]] = {}
@@ -74,8 +72,6 @@ class Propositional:
                 self.safe_mask |= bit
             if is_cosafety(f):
                 self.cosafe_mask |= bit
-            if f.kind == fm.NEXT:
-                self.next_mask |= bit
         return i
 
     def complement(self, clause: int) -> int:
@@ -204,9 +200,6 @@ class Propositional:
 
     def clause_formula(self, c: int) -> Formula:
         return fm.And(*(self.atoms[i] for i in _bits(c)))
-
-    def clause_atoms(self, c: int) -> list[Formula]:
-        return [self.atoms[i] for i in _bits(c)]
 
     # -- unfold and step (Owl's successor: unfold(temporalStep(q, σ))) --------------
     def unfold_formula(self, f: Formula) -> frozenset[int]:

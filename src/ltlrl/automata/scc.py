@@ -1,4 +1,5 @@
-"""Strongly connected components of the small graphs the automata layer builds.
+"""Strongly connected components and backward reachability of the small graphs the
+automata layer builds.
 
 Plain Python (iterative Tarjan), so that translating a formula imports neither scipy
 nor numpy: ``ltlrl translate`` starts in a fraction of a second.
@@ -59,3 +60,22 @@ def strong_components(n: int, rows: Sequence[int], cols: Sequence[int]) -> list[
                         break
                 found += 1
     return labels
+
+
+def backward_reachable(
+    n: int, rows: Sequence[int], cols: Sequence[int], seeds: Sequence[bool]
+) -> list[bool]:
+    """Which of the ``n`` nodes reach a seed (``seeds[v]`` true) along the edges
+    ``rows[i] -> cols[i]``; seeds reach themselves."""
+    preds: list[list[int]] = [[] for _ in range(n)]
+    for r, c in zip(rows, cols):
+        preds[int(c)].append(int(r))
+    found = [bool(x) for x in seeds]
+    stack = [v for v in range(n) if found[v]]
+    while stack:
+        t = stack.pop()
+        for s in preds[t]:
+            if not found[s]:
+                found[s] = True
+                stack.append(s)
+    return found

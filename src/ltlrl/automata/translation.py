@@ -15,7 +15,7 @@ from itertools import combinations
 
 from ltlrl.automata.ldgba import LDGBA, Edge, cubes_of_assignments
 from ltlrl.automata.propositional import FALSE, TRUE, Propositional
-from ltlrl.automata.scc import strong_components
+from ltlrl.automata.scc import backward_reachable, strong_components
 from ltlrl.errors import LtlrlError
 from ltlrl.logic import formula as fm
 from ltlrl.logic.formula import Formula
@@ -587,19 +587,7 @@ def _live_states(n, succ_rows, jump_rows, k) -> list[bool]:
             if labels[s] == labels[t]:
                 cover[labels[s]] = cover.get(labels[s], 0) | m
     good = [cover.get(labels[s], -1) == full for s in range(n)]
-    # Backward reachability to the good states.
-    preds: list[list[int]] = [[] for _ in range(n)]
-    for s, t in zip(rows, cols):
-        preds[t].append(s)
-    live = list(good)
-    stack = [s for s in range(n) if good[s]]
-    while stack:
-        t = stack.pop()
-        for s in preds[t]:
-            if not live[s]:
-                live[s] = True
-                stack.append(s)
-    return live
+    return backward_reachable(n, rows, cols, good)
 
 
 def translate(formula: str | Formula, *, selector: bool = True) -> LDGBA:

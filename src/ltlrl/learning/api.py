@@ -47,7 +47,7 @@ import os
 from collections.abc import Callable
 from typing import Any
 
-from ltlrl.automata import task_automaton
+from ltlrl.automata import task_automaton, write_hoa
 from ltlrl.automata.ldgba import LDGBA
 from ltlrl.errors import SettingsError, TaskError, check_propositions
 from ltlrl.learning.loop import Progress, Verifier, train
@@ -72,7 +72,7 @@ def _task_id(task, aut: LDGBA) -> str:
         return task
     if aut.formula is not None and not isinstance(task, LDGBA):
         return str(aut.formula)
-    return "hoa-sha1:" + hashlib.sha1(aut.to_hoa().encode()).hexdigest()
+    return "hoa-sha1:" + hashlib.sha1(write_hoa(aut).encode()).hexdigest()
 
 
 def _resolve_state(resume) -> LearningState | None:

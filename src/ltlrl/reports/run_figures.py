@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ltlrl.atomic import write_text
+from ltlrl.automata.output import to_str
 from ltlrl.errors import ReportError
 from ltlrl.reports import plots
 
@@ -257,6 +258,6 @@ def plot_run(
             ep, pr, summary.get("pmax"), values=values, title=summary["task"]
         )
         written += plots.save(fig, out / "learning_curve")
-    written.append(write_text(out / "automaton.dot", aut.to_dot()))
+    written.append(write_text(out / "automaton.dot", to_str(aut, "dot")))
     status.clear()
     return written
