@@ -60,7 +60,7 @@ def test_learn_writes_every_output(tmp_path, capsys):
 def test_resume_equals_uninterrupted(tmp_path, capsys):
     whole, part = tmp_path / "whole", tmp_path / "part"
     case1 = str(ROOT / "examples" / "case1.toml")
-    run = ["learn", case1, "--target", "0", "--quiet", "--json"]
+    run = ["learn", case1, "--quiet", "--json"]
     assert main([*run, "--episodes", "200", "--seed", "4", "--out", str(whole)]) == 0
     assert main([*run, "--episodes", "120", "--seed", "4", "--out", str(part)]) == 0
     assert main([*run, "--episodes", "80", "--resume", str(part)]) == 0
@@ -242,8 +242,6 @@ def test_no_verify_then_check_policy(tmp_path, capsys):
         "2",
         "--quiet",
         "--json",
-        "--target",
-        "0",
     ]
     assert main([*common, "--no-verify", "--out", str(free)]) == 0
     data = json.loads(capsys.readouterr().out)

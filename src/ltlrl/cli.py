@@ -326,12 +326,13 @@ def _learners() -> dict:
 def _cmd_learn(args: argparse.Namespace) -> int:
     from ltlrl.progress import Status
 
-    with Status(enabled=not args.quiet) as status:  # only on a terminal, never in a log
+    with Status(enabled=not args.quiet, mode=args.progress) as status:
         return _learn(args, status)
 
 
 def _learn(args: argparse.Namespace, status) -> int:
     from ltlrl.learning import settings as learning_settings
+    from ltlrl.progress import format_rate
     from ltlrl.verify import learn
 
     status.phase(f"loading {args.model}")
@@ -357,15 +358,12 @@ def _learn(args: argparse.Namespace, status) -> int:
             )
     recipe_name = recipe_name or learning_settings.DEFAULT_RECIPE
     cls = type(learning_settings.RECIPES[recipe_name])
-    foreign = learning_settings.foreign_flags(args, cls, tuple(learners.values()))
-    if foreign:
-        raise UsageError(
-            f"{', '.join(foreign)} {'does' if len(foreign) == 1 else 'do'} "
-            f"not apply to recipe {recipe_name} ({cls.__name__} settings)"
-        )
     options = learning_settings.overrides_from(args, cls)
     budget = {"episodes": options.pop("episodes")} if "episodes" in options else {}
-    recipe = learning_settings.resolve(recipe_name, **options, **budget)
+    recipe = learning_settings.resolve(recipe_name, **options, **budget)  # bad values first
+    refused = learning_settings.refusal(args, recipe_name, tuple(learners.values()))
+    if refused:
+        raise UsageError(refused)
     if recipe.steps is None and model.horizon is None:
         raise UsageError(f"{args.model} records no episode length; give one with --steps")
     source = learning_settings.Source(
@@ -390,28 +388,7 @@ def _learn(args: argparse.Namespace, status) -> int:
             force=args.force,
             resuming=args.resume is not None and _same_dir(out, Path(args.resume)),
         )
-    bar = None
-
-    def progress(p) -> None:
-        nonlocal bar
-        if not status.enabled:
-            return
-        if bar is None:  # the first chunk ran: the preparation is over
-            from tqdm import tqdm
-
-            status.clear()
-            bar = tqdm(
-                total=p.episodes_target, unit="ep", file=sys.stderr, dynamic_ncols=True, leave=True
-            )
-        bar.total = p.episodes_target
-        bar.n = p.episode
-        best = "" if p.best_probability is None else f" best P={p.best_probability:.4f}"
-        eps = "" if p.epsilon is None else f"eps={p.epsilon:.3g} "
-        bar.set_postfix_str(
-            f"{eps}U(x0)={p.value:.4f} steps/s={p.steps_per_second / 1e6:.1f}M{best}", refresh=False
-        )
-        bar.refresh()
-
+    progress = status.progress
     target_task = task
     if args.ldba:  # the paper's Fig. 4 baseline: one accepting set (round counter)
         from ltlrl.automata.degeneralize import degeneralize
@@ -439,8 +416,6 @@ def _learn(args: argparse.Namespace, status) -> int:
             )
     finally:
         status.clear()
-        if bar is not None:
-            bar.close()
     summary = {
         "model": args.model,
         "model_file": _model_file(args.model),
@@ -456,8 +431,8 @@ def _learn(args: argparse.Namespace, status) -> int:
         "pmax": None if result.pmax is None else float(result.pmax),
         "episodes": int(result.episodes),
         "steps": int(result.steps),
-        "steps_per_second": float(result.steps_per_second),
-        "seconds": round(float(result.seconds), 6),
+        "steps_per_second": float(result.total_steps_per_second),  # every run of it
+        "seconds": round(result.total_seconds, 6),
         "stop_reason": result.stop_reason,
         "seed": args.seed,
         "recipe": recipe_name,
@@ -482,6 +457,9 @@ def _learn(args: argparse.Namespace, status) -> int:
             {k: cert[k] for k in ("lower_bound", "upper_bound", "delta", "p_min", "samples")}
         )
         summary["certificate_seconds"] = cert["seconds"]
+    if resume is not None and result.resumed_stopped:  # nothing recorded changes
+        _say_nothing_to_do(args, result, summary)
+        return 0
     if out is not None:
         out, status = _write_run_somewhere(out, result, model, summary)
     if args.json:
@@ -493,8 +471,10 @@ def _learn(args: argparse.Namespace, status) -> int:
 
         sys.stdout.write(
             f"task: {task}\nstopped: {result.stop_reason} after {result.episodes} episodes, "
-            f"{result.steps} steps ({result.steps_per_second / 1e6:.1f} M steps/s, "
-            f"{result.seconds:.2f} s)\n"
+            f"{result.steps:,} steps ({format_rate(result.total_steps_per_second)}, "
+            f"{result.total_seconds:.2f} s"
+            + (" in all its runs" if resume is not None else "")
+            + ")\n"
             f"learned value U(x0): {fmt(summary['estimated_probability'])}   (the learner's "
             "own estimate: tends to the probability only as learning converges)\n"
             f"exact probability of the greedy policy: {fmt(summary['policy_probability'])}"
@@ -518,6 +498,20 @@ def _learn(args: argparse.Namespace, status) -> int:
         sys.stderr.write(f"ltlrl: interrupted{where}\n")
         return 130
     return status
+
+
+def _say_nothing_to_do(args: argparse.Namespace, result, summary: dict) -> None:
+    """A resumed run that had already stopped: one line (with --json, its summary),
+    nothing written."""
+    line = (
+        f"nothing to do: the run in {args.resume} already stopped ({result.stop_reason} "
+        f"after {result.episodes:,} episodes, {result.steps:,} steps); its record is unchanged"
+        + ("; --episodes N runs N more" if result.stop_reason == "budget" else "")
+    )
+    if args.json:
+        sys.stdout.write(json.dumps({**summary, "nothing_to_do": line}) + "\n")
+    else:
+        sys.stdout.write(line + "\n")
 
 
 def _learn_env(args: argparse.Namespace, model, task, recipe, progress, resume, budget):
@@ -702,7 +696,9 @@ def _add_learn_arguments(lp: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="continue the run saved in DIR (and "
         "save it there unless --out): without --episodes it finishes the run's "
-        "own budget (e.g. after Ctrl-C), with --episodes N it runs N more",
+        "own budget (e.g. after Ctrl-C), with --episodes N (Q-learning) it runs N "
+        "more; a run that stopped by its own rule (converged, verified, settled) has "
+        "nothing to do and is left as it is",
     )
     lp.add_argument(
         "--force", action="store_true", help="replace the run already in --out (refused otherwise)"
@@ -751,11 +747,16 @@ def _add_learn_arguments(lp: argparse.ArgumentParser) -> None:
 
     add_arguments(lp.add_argument_group("samples"), Source)
     lp.add_argument("--const", metavar="N=V,...", help="PRISM constants")
+    from ltlrl.progress import MODES
+
     lp.add_argument(
-        "--quiet",
-        action="store_true",
-        help="no progress bar (there is none when stderr is not a terminal)",
+        "--progress",
+        choices=[m for m in MODES if m != "terminal"],
+        default="auto",
+        help="auto (the default): a bar on a terminal, else a plain line every few "
+        "seconds once the run is long; plain: plain lines for a log; off: none",
     )
+    lp.add_argument("--quiet", action="store_true", help="no progress (--progress off)")
 
 
 def _verb(argv: Sequence[str]) -> str:

@@ -85,6 +85,13 @@ class Progress:
     pmax: float | None
     probability: float | None  # exact probability at the last checkpoint
     best_probability: float | None  # best so far
+    # What the learner is doing and what decides when that ends, in words (e.g.
+    # "exploring", "143 choices short of their samples"); a learner without stages is
+    # "learning" towards its episode budget (stage_done of stage_total episodes).
+    stage: str = "learning"
+    detail: str = ""
+    stage_total: int | None = None  # None: no meaningful total (a counter, no ETA)
+    stage_done: int = 0
 
 
 def reached_keys(spec: LearnerSpec, counts: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -192,6 +199,19 @@ def train(
                 b, _ = best()
                 run_steps = state.steps - start_steps
                 explore = getattr(learner, "exploration", None)
+                describe = getattr(learner, "stage", None)
+                if describe is not None:
+                    stage, detail = describe()
+                    total: int | None = None
+                else:  # towards the episode budget, or a stop rule's threshold
+                    stage, total = "learning", end_episode
+                    detail = f"U(x0) {learner.value():.4f}"
+                    if explore is not None:
+                        detail = f"ε {explore():.3g}, " + detail
+                    if b is not None:
+                        detail += f", best P {b:.4f}"
+                        if target is not None and pmax is not None:
+                            detail += f" (stops at {target * pmax:.4f})"
                 prog = Progress(
                     episode=state.episodes,
                     episodes_target=end_episode,
@@ -205,6 +225,10 @@ def train(
                         float(state.check_probability[-1]) if len(state.check_probability) else None
                     ),
                     best_probability=b,
+                    stage=stage,
+                    detail=detail,
+                    stage_total=total,
+                    stage_done=state.episodes,
                 )
                 if callback(prog) and reason is None:
                     reason = "callback"
@@ -231,6 +255,8 @@ def train(
         product_policy = learner.spec.product_policy(product, policy)
     steps_run = state.steps - start_steps
     q, counts = learner.tables()
+    seconds = time.perf_counter() - t_start
+    state.run_seconds += seconds
     return LearningResult(
         spec=learner.spec,
         state=state,
@@ -245,7 +271,7 @@ def train(
         steps=state.steps,
         episodes_run=state.episodes - start_episode,
         steps_run=steps_run,
-        seconds=time.perf_counter() - t_start,
+        seconds=seconds,
         kernel_seconds=learn_seconds,
         compile_seconds=compile_seconds,
         steps_per_second=steps_run / learn_seconds if learn_seconds > 0 else 0.0,

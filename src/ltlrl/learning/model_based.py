@@ -90,6 +90,16 @@ Certifier = Callable[
 #: Escalate when the estimate's Pmax is below this.
 ESCALATE_BELOW = 1.0 - 1e-9
 
+#: Why the learner samples again (its ``why`` entry) and the stage that names it.
+WHY_EXPLORE, WHY_ESCALATE, WHY_TOP_UP, WHY_LABELS, WHY_CERTIFY = range(5)
+WHY_STAGES = ("exploring", "exploring every choice", "topping up", "topping up labels", "")
+
+#: One row per plan round (the learner's ``plans`` table, its learning curve): the
+#: samples so far, the episodes, the estimate's Pmax U(x0), and the certificate of the
+#: plan from those samples (lower bound on its probability, upper bound on Pmax; NaN
+#: without a certifier).
+PLAN_COLUMNS = ("steps", "episodes", "estimate", "lower_bound", "upper_bound")
+
 _TABLES = (
     "mreq",
     "out_s",
@@ -250,22 +260,45 @@ class ModelBasedLearner:
         #: The fixed sample counts a known choice can hold (the certificate's levels).
         self.levels = settings.cert_levels(self.m2)
         self._early: tuple[int, np.ndarray, float] | None = None
+        self._owner = np.repeat(np.arange(spec.num_states), np.diff(spec.choice_ptr))
+        state.extra.setdefault("why", np.zeros(1, dtype=np.int64))  # older states lack it
+        state.extra.setdefault("plans", np.zeros((0, len(PLAN_COLUMNS))))
 
     # -- the loop's questions -------------------------------------------------------
     def run(self, stop_episode: int) -> int:
-        """Explore (and plan whenever a phase ends) until episode ``stop_episode`` or
-        until done; returns the episodes run."""
+        """Explore until episode ``stop_episode`` or until the phase ends, or make the
+        plan round that is due; returns the episodes run. One step per call, so that the
+        loop can report each stage (:meth:`stage`) before it starts; a phase that ends at
+        ``stop_episode`` is planned at once (a run stopped there ends with its plan)."""
         phase = self.state.extra["phase"]
         ran = 0
-        while True:
-            if phase[PH_DONE] and not phase[PH_FINISHED]:
-                self._plan_round()
-            if phase[PH_FINISHED]:
-                break
-            ran += self._explore(stop_episode)
-            if not phase[PH_DONE]:  # stop_episode reached
-                break
+        if not phase[PH_DONE] and not phase[PH_FINISHED]:
+            ran = self._explore(stop_episode)
+            if phase[PH_DONE] and self.state.episodes < stop_episode:
+                return ran  # the plan next: the loop says so first
+        if phase[PH_DONE] and not phase[PH_FINISHED]:
+            self._plan_round()
         return ran
+
+    def stage(self) -> tuple[str, str]:
+        """What the learner is doing and what decides when that ends, in words: the
+        stage (exploring, planning, escalating, topping up, certifying, done) and, while
+        it samples, how many choices within reach still lack their samples."""
+        x, st = self.state.extra, self.state
+        phase, rounds = x["phase"], int(x["phase"][PH_ROUNDS])
+        if phase[PH_FINISHED]:
+            return "done", f"{rounds} plans"
+        if phase[PH_DONE]:
+            return "planning", f"plan {rounds + 1} on the estimate from {st.steps:,} samples"
+        short = st.counts < x["mreq"]
+        if not phase[PH_CHANGED]:  # the live states are up to date: only those in reach
+            short &= x["live"][self._owner] > 0
+        wanted = int((x["mreq"][short] - st.counts[short]).sum())
+        detail = f"{int(short.sum()):,} choices in reach short of their samples ({wanted:,} more)"
+        why = int(x["why"][0])
+        if why == WHY_CERTIFY:
+            return f"certifying (round {int(x['cert'][3]) + 1})", detail
+        return WHY_STAGES[why], detail
 
     @property
     def converged(self) -> bool:
@@ -369,40 +402,51 @@ class ModelBasedLearner:
         x["values"][:] = values
         x["value"][0] = float(value)
         phase[PH_ROUNDS] += 1
+        bounds = (np.nan, np.nan)
+        if self.certify is not None:
+            bounds = self.certify(spec, st, self.levels, rows, cfg.p_min, cfg.delta)
+        row = [st.steps, st.episodes, float(value), *bounds]
+        x["plans"] = np.vstack([x["plans"], np.array(row, dtype=float)[None, :]])
         out_of_budget = (
             int(st.progress[P_STEPS]) >= self.budget or phase[PH_ROUNDS] >= cfg.max_rounds
         )
         explore_again = False
+        why = x["why"]
         if cfg.escalate and not phase[PH_ESCALATED] and value < ESCALATE_BELOW:
             phase[PH_ESCALATED] = 1
             np.maximum(mreq, self.m2, out=mreq)
             explore_again = not out_of_budget
+            why[0] = WHY_ESCALATE
         if not explore_again:
             used, reached = self._plan_choices(rows)
             if cfg.top_up == "states":  # every choice of a state the plan passes
                 used = self._states_of(used)
             short = used & (N < self.m2)
+            why[0] = WHY_TOP_UP
             if not short.any():
                 short = self._label_short(reached)
+                why[0] = WHY_LABELS
             if short.any() and not out_of_budget:
                 mreq[short] = np.maximum(mreq[short], self.m2)
                 explore_again = True
         if not explore_again and not out_of_budget:
-            explore_again = self._certificate_round(rows)
+            why[0] = WHY_CERTIFY
+            explore_again = self._certificate_round(rows, bounds)
         if explore_again:  # sweep before the next episode
             phase[PH_CHANGED], phase[PH_DONE], phase[PH_IDLE] = 1, 0, 1
         else:
             phase[PH_FINISHED] = 1
             st.progress[P_CONVERGED] = 1
 
-    def _certificate_round(self, rows: np.ndarray) -> bool:
-        """Certify the plan (step 5 of the module docstring); True to explore again with
-        the samples of the plan's states doubled."""
+    def _certificate_round(self, rows: np.ndarray, bounds: tuple[float, float]) -> bool:
+        """Certify the plan (step 5 of the module docstring; ``bounds`` its certificate,
+        computed with the plan); True to explore again with the samples of the plan's
+        states doubled."""
         cfg, x = self.settings, self.state.extra
         if self.certify is None or cfg.gap is None:
             return False
         r = int(x["cert"][3])
-        lower, upper = self.certify(self.spec, self.state, self.levels, rows, cfg.p_min, cfg.delta)
+        lower, upper = bounds
         x["cert"][:] = (lower, upper, cfg.delta, r + 1)
         if (
             upper - lower <= cfg.gap

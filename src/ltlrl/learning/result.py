@@ -63,6 +63,27 @@ class LearningResult:
         return self.value
 
     @property
+    def total_seconds(self) -> float:
+        """Wall time of the learning calls of every run of the state (resumes added up)."""
+        return float(self.state.run_seconds)
+
+    @property
+    def total_steps_per_second(self) -> float:
+        """All steps of the state over all its learning time (resumes included)."""
+        k = float(self.state.kernel_seconds)
+        return self.steps / k if k > 0 else 0.0
+
+    @property
+    def resumed_stopped(self) -> bool:
+        """Whether this call ran nothing because the state had already stopped (by a
+        rule of its own, or at the end of its budget): a resume with nothing to do."""
+        return (
+            self.episodes_run == 0
+            and self.steps_run == 0
+            and self.stop_reason in ("converged", "verified", "settled", "budget")
+        )
+
+    @property
     def curve_value(self) -> np.ndarray:
         """U(x0) after each episode."""
         return self.state.curve("value")

@@ -22,7 +22,7 @@ import argparse
 import dataclasses
 from collections.abc import Collection, Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 from ltlrl.errors import SettingsError, UnknownSettingError
 from ltlrl.learning.confidence import choice_share, label_share, support_samples
@@ -72,7 +72,8 @@ class Loop:
     episodes: int = setting(
         50_000,
         "episode budget of a fresh run (a resumed run adds "
-        "--episodes more, or finishes its own budget)",
+        "--episodes more, or finishes its own budget; for the "
+        "model-based learner, which stops by itself, a cap)",
     )
     check_every: int = setting(
         50,
@@ -175,7 +176,7 @@ class QLearning(Loop):
     )
     steps: int | None = setting(
         None,
-        "episode length τ (default: the model's horizon)",
+        "episode length τ (none: the model's horizon)",
         symbol="τ",
         learning=True,
         flag_type=_optional_int,
@@ -224,8 +225,22 @@ class ModelBased(Loop):
     estimate, escalate to ``m2`` samples everywhere if the estimate's Pmax is below 1,
     top up the plan's choices to ``m2`` samples, re-plan; stop when nothing is short.
 
-    Its own stop (``converged``) ends a run; the loop's ``episodes`` budget is only a cap.
+    Its own stop (``converged``) ends a run; the loop's ``episodes`` is only a cap (a
+    run stopped by it continues on ``--resume --episodes N``), and ``step_budget`` caps
+    its samples.
     """
+
+    #: The loop's stop rules, which do not steer this learner (it stops by itself;
+    #: ``check_every`` only scores its plan along the way): the command line refuses
+    #: their flags for its recipes, saying why.
+    NOT_FLAGS: ClassVar[dict[str, str]] = {
+        "target": "--certify-target stops it at a certified lower bound",
+        "settle": "",
+    }
+    #: Why (the first words of the refusal).
+    NOT_FLAGS_WHY: ClassVar[str] = (
+        "the model-based learner stops by itself once its samples suffice"
+    )
 
     m: int = setting(
         200,
@@ -236,7 +251,7 @@ class ModelBased(Loop):
     m2: int | None = setting(
         None,
         "samples of each choice the plan uses (top-up), and of "
-        "every choice after an escalation (default: what a "
+        "every choice after an escalation (none: what a "
         "certificate at p_min and δ needs, at least 1000)",
         symbol="m2",
         learning=True,
@@ -257,7 +272,7 @@ class ModelBased(Loop):
         "certificate rounds: stop once the certified lower "
         "bound of the plan is within this of the upper bound on "
         "Pmax, else double the samples of the plan's states "
-        "(default 'none': one certificate at the end, no rounds; "
+        "(none: one certificate at the end, no rounds; "
         "e.g. 0.01 with --top-up states to bound Pmax tightly)",
         learning=True,
         flag_type=_optional_float,
@@ -306,14 +321,14 @@ class ModelBased(Loop):
     max_outcomes: int = setting(64, "distinct outcomes (s', l') stored per choice", learning=True)
     steps: int | None = setting(
         None,
-        "episode length τ (default: the model's horizon)",
+        "episode length τ (none: the model's horizon)",
         symbol="τ",
         learning=True,
         flag_type=_optional_int,
     )
     step_budget: int | None = setting(
         None,
-        "total simulator steps of a run (default: "
+        "total simulator steps of a run (none: "
         "twice m2 per MDP choice, at least 5,000,000); the "
         "phase running when it is spent ends with a last plan",
         learning=True,
@@ -502,23 +517,51 @@ def learning_fields(settings: Loop) -> dict[str, Any]:
 
 
 # -- the command line --------------------------------------------------------------------
+def flag_fields(cls: type[Loop]) -> list[dataclasses.Field]:
+    """The fields of ``cls`` that are command-line flags for its recipes (all but its
+    ``NOT_FLAGS``)."""
+    refused = getattr(cls, "NOT_FLAGS", {})
+    return [f for f in dataclasses.fields(cls) if f.name not in refused]
+
+
+def _shown(value: Any) -> str:
+    return "none" if value is None else str(value)
+
+
+def recipe_defaults(name: str) -> str:
+    """The value of field ``name`` in each recipe it applies to, the default recipe's
+    first: '200' when they agree, else 'robust 50000; paper 2000; ...' (what a flag's
+    help shows: the recipe's value applies unless the flag is given)."""
+    by_value: dict[str, list[str]] = {}
+    order = [DEFAULT_RECIPE] + [r for r in RECIPES if r != DEFAULT_RECIPE]
+    for recipe in order:
+        settings = RECIPES[recipe]
+        if name in {f.name for f in flag_fields(type(settings))}:
+            by_value.setdefault(_shown(getattr(settings, name)), []).append(recipe)
+    if len(by_value) == 1:
+        return next(iter(by_value))
+    return "; ".join(f"{', '.join(rs)} {v}" for v, rs in by_value.items())
+
+
 def add_arguments(
     parser: argparse.ArgumentParser, cls: type[Loop] = QLearning, *, skip: Collection[str] = ()
 ) -> set[str]:
-    """One ``--flag`` per field of ``cls`` (default None: the recipe's value applies),
-    with the field's help, symbol and the default recipe's value. Fields named in
-    ``skip`` (flags another class already added) are left out; returns the names added."""
-    defaults = cls()
+    """One ``--flag`` per flag field of ``cls`` (default None: the recipe's value
+    applies), with the field's help, symbol and each recipe's value
+    (:func:`recipe_defaults`). Fields named in ``skip`` (flags another class already
+    added) are left out; returns the names added."""
     added = set()
-    for f in dataclasses.fields(cls):
+    for f in flag_fields(cls):
         if f.name in skip:
             continue
         added.add(f.name)
         flag = "--" + f.name.replace("_", "-")
         meta = f.metadata
-        default = getattr(defaults, f.name)
+        default = f.default
         sym = f"{meta['symbol']}: " if meta.get("symbol") else ""
-        help_ = f"{sym}{meta['help']} (default {default})".replace("%", "%%")
+        values = recipe_defaults(f.name) if cls in {type(r) for r in RECIPES.values()} else ""
+        values = values or _shown(default)
+        help_ = f"{sym}{meta['help']} (default {values})".replace("%", "%%")
         if isinstance(default, bool):
             parser.add_argument(
                 flag, dest=f.name, action=argparse.BooleanOptionalAction, default=None, help=help_
@@ -552,11 +595,12 @@ def overrides_from(args: argparse.Namespace, cls: type[Loop] = QLearning) -> dic
 def foreign_flags(
     args: argparse.Namespace, cls: type[Loop], classes: Iterable[type[Loop]]
 ) -> list[str]:
-    """The flags given on the command line that belong to one of ``classes`` but not to
-    ``cls`` (the chosen recipe's class), as ``--flag`` names."""
-    own = {f.name for f in dataclasses.fields(cls)}
+    """The flags given on the command line that belong to one of ``classes`` but are no
+    flag of ``cls`` (the chosen recipe's class: not its field, or one of its
+    ``NOT_FLAGS``), as ``--flag`` names."""
+    own = {f.name for f in flag_fields(cls)}
     out = []
-    for other in classes:
+    for other in (*classes, cls):
         for f in dataclasses.fields(other):
             if (
                 f.name not in own
@@ -565,3 +609,22 @@ def foreign_flags(
             ):
                 out.append("--" + f.name.replace("_", "-"))
     return out
+
+
+def refusal(args: argparse.Namespace, recipe: str, classes: Iterable[type[Loop]]) -> str | None:
+    """The one line that refuses the flags given that do not apply to ``recipe`` (with
+    why, where the learner says), or None when every flag given applies."""
+    cls = type(RECIPES[recipe])
+    foreign = foreign_flags(args, cls, classes)
+    if not foreign:
+        return None
+    hints = getattr(cls, "NOT_FLAGS", {})
+    names = [f[2:].replace("-", "_") for f in foreign]
+    why = ""
+    if any(n in hints for n in names):
+        extra = [hints[n] for n in names if hints.get(n)]
+        why = f": {cls.NOT_FLAGS_WHY}" + (f" ({'; '.join(extra)})" if extra else "")
+    return (
+        f"{', '.join(foreign)} {'does' if len(foreign) == 1 else 'do'} not apply to recipe "
+        f"{recipe} ({cls.__name__} settings){why}"
+    )

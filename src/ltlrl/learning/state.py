@@ -56,6 +56,7 @@ class LearningState:
     settled_checks: int = 0
     last_check: int = -1
     kernel_seconds: float = 0.0  # summed over all runs (for steps per second)
+    run_seconds: float = 0.0  # wall time of the learning calls, summed over all runs
     stop_reason: str = ""
     # The episode the run's budget ends at (0: not recorded); a resume finishes it.
     episodes_target: int = 0
@@ -125,6 +126,7 @@ class LearningState:
         return LearningState(
             settings=json.loads(json.dumps(self.settings)),
             kernel_seconds=self.kernel_seconds,
+            run_seconds=self.run_seconds,
             stop_reason=self.stop_reason,
             settled_checks=self.settled_checks,
             last_check=self.last_check,
@@ -156,6 +158,7 @@ class LearningState:
             "format": FORMAT,
             "settings": self.settings,
             "kernel_seconds": self.kernel_seconds,
+            "run_seconds": self.run_seconds,
             "stop_reason": self.stop_reason,
             "settled_checks": self.settled_checks,
             "last_check": self.last_check,
@@ -195,6 +198,7 @@ class LearningState:
             state = cls(
                 settings=meta["settings"],
                 kernel_seconds=float(meta["kernel_seconds"]),
+                run_seconds=float(meta.get("run_seconds", meta["kernel_seconds"])),
                 stop_reason=meta.get("stop_reason", ""),
                 settled_checks=int(meta.get("settled_checks", 0)),
                 last_check=int(meta.get("last_check", -1)),
@@ -268,7 +272,8 @@ def _compact(arr: np.ndarray) -> np.ndarray:
         for dt in (np.float16, np.float32):
             if np.dtype(dt).itemsize >= arr.dtype.itemsize:
                 break
-            small = arr.astype(dt)
+            with np.errstate(over="ignore", invalid="ignore"):  # too big: not exact
+                small = arr.astype(dt)
             if np.array_equal(small.astype(arr.dtype), arr, equal_nan=True):
                 return small
         return arr
