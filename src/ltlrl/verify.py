@@ -82,7 +82,12 @@ def finish(result: LearningResult) -> LearningResult:
     """``result`` with the model-based learner's certificate (from its own samples),
     unless interrupted."""
     if result.learner == "model-based" and result.stop_reason != "interrupted":
+        from ltlrl.learning.model_based import record_certificate
+
         result.certificate = certify_learned(result).summary()
+        record_certificate(
+            result.state, result.certificate["lower_bound"], result.certificate["upper_bound"]
+        )
     return result
 
 

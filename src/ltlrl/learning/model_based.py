@@ -115,6 +115,14 @@ _TABLES = (
 )
 
 
+def record_certificate(state: LearningState, lower: float, upper: float) -> None:
+    """Put the run's final certificate into the learning curve's last row when that row
+    is the final plan (same samples) and holds no bounds yet."""
+    plans = state.extra.get("plans")
+    if plans is not None and len(plans) and plans[-1, 0] == state.steps and np.isnan(plans[-1, 3]):
+        plans[-1, 3:5] = lower, upper
+
+
 def label_counts(
     spec: LearnerSpec,
     out_s: np.ndarray,
@@ -402,11 +410,8 @@ class ModelBasedLearner:
         x["values"][:] = values
         x["value"][0] = float(value)
         phase[PH_ROUNDS] += 1
-        bounds = (np.nan, np.nan)
-        if self.certify is not None:
-            bounds = self.certify(spec, st, self.levels, rows, cfg.p_min, cfg.delta)
-        row = [st.steps, st.episodes, float(value), *bounds]
-        x["plans"] = np.vstack([x["plans"], np.array(row, dtype=float)[None, :]])
+        mreq_then = mreq.copy()  # what the plan's samples were sampled for
+        bounds: tuple[float, float] | None = None
         out_of_budget = (
             int(st.progress[P_STEPS]) >= self.budget or phase[PH_ROUNDS] >= cfg.max_rounds
         )
@@ -431,12 +436,33 @@ class ModelBasedLearner:
                 explore_again = True
         if not explore_again and not out_of_budget:
             why[0] = WHY_CERTIFY
-            explore_again = self._certificate_round(rows, bounds)
+            if self.certify is not None and cfg.gap is not None:
+                bounds = self._bounds(rows, mreq_then)
+                explore_again = self._certificate_round(rows, bounds)
+        if explore_again and bounds is None and self.certify is not None and cfg.plan_bounds:
+            bounds = self._bounds(rows, mreq_then)
+        # The learning curve; a last plan's bounds are the run's certificate
+        # (record_certificate), not computed twice.
+        row = [st.steps, st.episodes, float(value), *(bounds or (np.nan, np.nan))]
+        x["plans"] = np.vstack([x["plans"], np.array(row, dtype=float)[None, :]])
         if explore_again:  # sweep before the next episode
             phase[PH_CHANGED], phase[PH_DONE], phase[PH_IDLE] = 1, 0, 1
         else:
             phase[PH_FINISHED] = 1
             st.progress[P_CONVERGED] = 1
+
+    def _bounds(self, rows: np.ndarray, mreq: np.ndarray) -> tuple[float, float]:
+        """The certificate of ``rows`` from the samples so far, as they were drawn for
+        ``mreq`` (the requirements before this round raised them)."""
+        x, cfg = self.state.extra, self.settings
+        now, x["mreq"] = x["mreq"], mreq
+        try:
+            lower, upper = self.certify(
+                self.spec, self.state, self.levels, rows, cfg.p_min, cfg.delta
+            )
+        finally:
+            x["mreq"] = now
+        return float(lower), float(upper)
 
     def _certificate_round(self, rows: np.ndarray, bounds: tuple[float, float]) -> bool:
         """Certify the plan (step 5 of the module docstring; ``bounds`` its certificate,

@@ -9,6 +9,9 @@ Files, each written atomically:
   verified checkpoint was kept;
 * ``policy.csv``: the greedy action of every visited key, readable;
 * ``curves.csv`` (per episode) and ``checkpoints.csv`` (exact probabilities, if any);
+* ``plans.csv`` (the model-based learner): per plan round the samples so far, the
+  estimate's Pmax and the certified bounds (:data:`~.model_based.PLAN_COLUMNS`), its
+  learning curve;
 * ``checkpoint.npz``: the :class:`~.state.LearningState` for ``--resume``.
 
 :func:`read_run` reads a directory back as a :class:`Run`; :meth:`Run.spec_for` rebuilds
@@ -127,6 +130,18 @@ def write_run(out: Path, result: LearningResult, model: PLMDP | None, summary: d
         atomic_write(
             out / "checkpoints.csv",
             lambda fh: fh.write(_csv_bytes(["episode", "steps", "policy_probability"], checks)),
+        )
+    plans = result.state.extra.get("plans")
+    if plans is not None and len(plans):
+        from ltlrl.learning.model_based import PLAN_COLUMNS
+
+        rounds = (
+            [i, int(row[0]), int(row[1]), *(f"{v:.10g}" for v in row[2:])]
+            for i, row in enumerate(plans, start=1)
+        )
+        atomic_write(
+            out / "plans.csv",
+            lambda fh: fh.write(_csv_bytes(["plan", *PLAN_COLUMNS], rounds)),
         )
     result.state.save(out / "checkpoint.npz")  # atomic by itself
 

@@ -284,6 +284,12 @@ class ModelBased(Loop):
         learning=True,
         flag_type=_optional_float,
     )
+    plan_bounds: bool = setting(
+        True,
+        "certify every plan round that is not the last (the learning curve in plans.csv: "
+        "the bounds against samples); --no-plan-bounds saves those certificates (the "
+        "last plan's is the run's own, always computed)",
+    )
     escalate: bool = setting(
         True,
         "once, if the estimate's Pmax is below 1, require m2 "

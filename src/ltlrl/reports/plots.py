@@ -13,6 +13,7 @@ import textwrap
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 
@@ -290,6 +291,79 @@ def learning_curve_figure(
     ax.set_ylim(-0.03, 1.08)
     ax.set_title(textwrap.fill(title, 70), fontsize=10 if len(title) > 50 else 12)
     ax.legend(loc="center right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def plan_curve_figure(
+    samples,
+    estimate,
+    lower,
+    upper,
+    pmax: float | None,
+    *,
+    policy_probability: float | None = None,
+    title: str = "",
+):
+    """The model-based learner's learning curve: per plan round, against the samples so
+    far, the estimate's Pmax U(x0) and the certificate of the plan from those samples (a
+    lower bound on its probability, an upper bound on Pmax, the band between them), with
+    the true Pmax and the final policy's exact probability when known."""
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    x = np.asarray(samples, dtype=float)
+    lo, up = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    ax.fill_between(x, lo, up, step="post", color="tab:green", alpha=0.15, linewidth=0)
+    ax.step(
+        x,
+        up,
+        where="post",
+        color="tab:green",
+        linestyle="--",
+        marker="v",
+        markersize=4,
+        label="certified upper bound on Pmax",
+    )
+    ax.step(
+        x,
+        lo,
+        where="post",
+        color="tab:green",
+        marker="^",
+        markersize=4,
+        label="certified lower bound on P(plan)",
+    )
+    ax.step(
+        x,
+        estimate,
+        where="post",
+        color="tab:blue",
+        marker="o",
+        markersize=3,
+        label="U(x0): the estimate's Pmax",
+    )
+    if pmax is not None:
+        ax.axhline(
+            pmax, color="red", linestyle=":", linewidth=1, zorder=1, label=f"Pmax = {pmax:.4g}"
+        )
+    if policy_probability is not None:
+        ax.plot(
+            x[-1:],
+            [policy_probability],
+            "*",
+            color="black",
+            markersize=9,
+            zorder=4,
+            label=f"exact P of the final policy = {policy_probability:.4g}",
+        )
+    ax.set_xscale("log" if len(x) > 1 and x.max() > 20 * max(x.min(), 1) else "linear")
+    if ax.get_xscale() == "linear":
+        ax.set_xlim(left=0)
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:,.0f}"))
+    ax.set_xlabel("samples (simulator steps)")
+    ax.set_ylabel("probability")
+    ax.set_ylim(-0.03, 1.08)
+    ax.set_title(textwrap.fill(title, 70), fontsize=10 if len(title) > 50 else 12)
+    ax.legend(loc="center left", fontsize=7)
     fig.tight_layout()
     return fig
 

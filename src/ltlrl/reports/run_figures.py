@@ -257,6 +257,18 @@ def plot_run(
             ep, pr, summary.get("pmax"), values=values, title=summary["task"]
         )
         written += plots.save(fig, out / "learning_curve")
+    plans = _read_csv(run / "plans.csv")
+    if plans:  # the model-based learner: its estimate and certified bounds per plan
+        fig = plots.plan_curve_figure(
+            [int(r["steps"]) for r in plans],
+            [float(r["estimate"]) for r in plans],
+            [float(r["lower_bound"]) for r in plans],
+            [float(r["upper_bound"]) for r in plans],
+            summary.get("pmax"),
+            policy_probability=summary.get("policy_probability"),
+            title=summary["task"],
+        )
+        written += plots.save(fig, out / ("plan_curve" if checks else "learning_curve"))
     written.append(write_text(out / "automaton.dot", aut.to_dot()))
     status.clear()
     return written
