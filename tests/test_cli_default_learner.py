@@ -17,7 +17,6 @@ import pytest
 from ltlrl.cli import main
 from ltlrl.learning.settings import RECIPES
 from ltlrl.learning.state import LearningState
-from ltlrl.progress import Status, format_rate
 
 ROOT = Path(__file__).resolve().parents[1]
 EX1 = str(ROOT / "examples" / "example1.json")
@@ -180,6 +179,8 @@ def test_the_python_api_adds_up_its_totals_too():
     ],
 )
 def test_rates_read_at_any_size(rate, text):
+    from ltlrl.progress import format_rate
+
     assert format_rate(rate) == text
 
 
@@ -223,6 +224,8 @@ def test_a_redirected_stderr_stays_silent_for_a_short_run():
 def test_plain_lines_come_every_few_seconds_off_a_terminal(monkeypatch):
     """A long phase in a log: repeated lines, not silence."""
     import time
+
+    from ltlrl.progress import Status
 
     log = io.StringIO()
     with Status(stream=log, mode="plain", every=0.6) as status:

@@ -125,6 +125,13 @@ def _cmd_examples(args: argparse.Namespace) -> int:
     width = max((len(r["name"]) for r in rows), default=4)
     for r in rows:
         sys.stdout.write(f"{r['name']:<{width}}  {r['states']:>3} states  task {r['task']}\n")
+    for name in bundled.other_files():  # by file: it needs constants (and stormpy)
+        path = bundled.path(name)
+        example = bundled.usage(name)
+        sys.stdout.write(
+            f"{name}: a PRISM model, used by its file ({path}) with --const; needs pip "
+            "install 'ltlrl[prism]'" + (f"; e.g. {example}" if example else "") + "\n"
+        )
     sys.stdout.write(
         f"(use a name wherever a model file goes, e.g. 'ltlrl learn "
         f"{rows[0]['name'] if rows else 'case1'}'; the files are in "

@@ -15,6 +15,8 @@ from importlib import resources
 from pathlib import Path
 
 MODEL_SUFFIXES = (".json", ".toml")
+#: Bundled model files that are not loaded by name (they need stormpy and constants).
+OTHER_SUFFIXES = (".prism",)
 _files = contextlib.ExitStack()
 atexit.register(_files.close)
 
@@ -31,6 +33,25 @@ def names() -> list[str]:
     return sorted(
         Path(e.name).stem for e in folder.iterdir() if Path(e.name).suffix in MODEL_SUFFIXES
     )
+
+
+def other_files() -> list[str]:
+    """The bundled model files with :data:`OTHER_SUFFIXES` (``walk.prism``), sorted: they
+    are used by their file, with ``--const`` (``ltlrl examples`` lists them)."""
+    folder = _folder()
+    if not folder.is_dir():
+        return []
+    return sorted(e.name for e in folder.iterdir() if Path(e.name).suffix in OTHER_SUFFIXES)
+
+
+def usage(filename: str) -> str | None:
+    """The example command a bundled file's first lines give (`ltlrl ...` in
+    backquotes), if any."""
+    import re
+
+    head = path(filename).read_text(errors="replace")[:2000]
+    found = re.search(r"`(ltlrl [^`]+)`", head)
+    return found.group(1) if found else None
 
 
 def path(filename: str) -> Path:

@@ -24,7 +24,21 @@ from ltlrl.atomic import atomic_write  # noqa: E402
 from ltlrl.errors import ReportError  # noqa: E402
 from ltlrl.models.plmdp import PLMDP  # noqa: E402
 
-_ARROWS = {"N": (0, -0.3), "S": (0, 0.3), "E": (0.3, 0), "W": (-0.3, 0)}
+#: Arrow of each move action: the grid worlds' N, S, E, W and Gymnasium toy-text's
+#: UP, DOWN, RIGHT, LEFT (FrozenLake, CliffWalking).
+_ARROWS = {
+    "N": (0, -0.3),
+    "S": (0, 0.3),
+    "E": (0.3, 0),
+    "W": (-0.3, 0),
+    "UP": (0, -0.3),
+    "DOWN": (0, 0.3),
+    "RIGHT": (0.3, 0),
+    "LEFT": (-0.3, 0),
+}
+#: Colours of the propositions the task only negates (hazards) and of the others.
+_HAZARD_COLOURS = ("#d62728", "#ff7f0e", "#8c564b", "#e377c2")
+_GOAL_COLOURS = ("#2ca02c", "#1f77b4", "#9467bd", "#17becf", "#bcbd22", "#7f7f7f")
 
 
 def cell_grid(model: PLMDP, values) -> np.ndarray:
@@ -35,6 +49,92 @@ def cell_grid(model: PLMDP, values) -> np.ndarray:
     out = np.full((g.rows, g.cols), np.nan)
     out[g.cell_row, g.cell_col] = np.asarray(values, dtype=float)
     return out
+
+
+def prop_probabilities(model: PLMDP) -> dict[str, np.ndarray]:
+    """Per proposition, the probability that each cell's label holds it (rows x cols;
+    0 on obstacles and where it never holds); propositions that never hold left out."""
+    g = model.grid
+    owner = np.repeat(np.arange(model.num_states), np.diff(model.label_ptr))
+    out = {}
+    for i, prop in enumerate(model.props):
+        has = (np.asarray(model.label_set) >> i & 1).astype(bool)
+        per_state = np.bincount(
+            owner[has], weights=model.label_prob[has], minlength=model.num_states
+        )
+        if per_state.any():
+            grid = np.zeros((g.rows, g.cols))
+            grid[g.cell_row, g.cell_col] = per_state
+            out[prop] = grid
+    return out
+
+
+def avoided_props(task) -> set[str]:
+    """The propositions the task mentions only negated (in negation normal form): its
+    hazards, drawn in warm colours; the others are its goals and triggers."""
+    from ltlrl.logic.formula import AP, NOT
+    from ltlrl.logic.nnf import nnf
+    from ltlrl.logic.parser import parse
+
+    f = nnf(parse(task))
+    subs = list(f.subformulas())
+    negated = {g.children[0].name for g in subs if g.kind == NOT}
+    positive = {c.name for g in subs if g.kind != NOT for c in g.children if c.kind == AP}
+    if f.kind == AP:
+        positive.add(f.name)
+    return negated - positive
+
+
+def prop_colours(model: PLMDP, task=None) -> dict[str, str]:
+    """A colour for each proposition the task mentions (every one without a task): warm
+    for those it only negates (hazards, :func:`avoided_props`), cool for the others."""
+    avoid = avoided_props(task) if task is not None else set()
+    shown = set(_atoms(task)) if task is not None else set(model.props)
+    hazard, goal = iter(_HAZARD_COLOURS * 4), iter(_GOAL_COLOURS * 4)
+    return {p: next(hazard) if p in avoid else next(goal) for p in model.props if p in shown}
+
+
+def _atoms(task) -> tuple[str, ...]:
+    from ltlrl.logic.parser import parse
+
+    return parse(task).atoms()
+
+
+def _mark_props(ax, model: PLMDP, task=None) -> None:
+    """Outline every proposition's cells in its colour, with a legend: where the goals
+    and hazards are on a grid too big for text in the cells."""
+    from matplotlib.lines import Line2D
+
+    colours = prop_colours(model, task)
+    handles = []
+    for prop, grid in prop_probabilities(model).items():
+        if prop not in colours:
+            continue
+        ax.contour(
+            (grid > 0).astype(float),
+            levels=[0.5],
+            colors=[colours[prop]],
+            linewidths=1.4,
+            origin="upper",
+            extent=(-0.5, grid.shape[1] - 0.5, grid.shape[0] - 0.5, -0.5),
+        )
+        handles.append(Line2D([], [], color=colours[prop], linewidth=2, label=prop))
+    if handles:
+        ax.legend(
+            handles=handles,
+            loc="upper right",
+            fontsize=7,
+            framealpha=0.85,
+            title="labels",
+            title_fontsize=7,
+        )
+
+
+def fit_title(text: str, width_inches: float, fontsize: float) -> str:
+    """``text`` wrapped so that no line is wider than ``width_inches`` at ``fontsize``
+    (about 0.55 em per character): titles of side-by-side panels do not overlap."""
+    chars = max(12, int(width_inches * 72 / (0.55 * fontsize)))
+    return "\n".join(textwrap.fill(line, chars) for line in text.split("\n"))
 
 
 def _cell_labels(model: PLMDP) -> dict[tuple[int, int], str]:
@@ -162,6 +262,7 @@ def grid_figure(
     text_color: str | None = None,
     missing: str = "",
     missing_color: str = "0.82",
+    task=None,
 ):
     """Heat map of ``values`` per state; ``actions`` (one name per state) as arrows,
     R as a dot, an automaton jump as ε; on small grids the cells' propositions and
@@ -217,44 +318,157 @@ def grid_figure(
     ax.set_yticks(range(0, g.rows, step))
     ax.set_xlabel("col")
     ax.set_ylabel("row (row 0 at the top)")
+    if not small:
+        _mark_props(ax, model, task)
+    ax.set_xlim(-0.5, g.cols - 0.5)  # the grid, not what arrows or outlines reach
+    ax.set_ylim(g.rows - 0.5, -0.5)
     notes = []
     if block > 1:
         notes.append(f"arrows: majority action per {block} x {block} cells")
     if missing and np.isnan(grid[g.cell_row, g.cell_col]).any():
         notes.append(f"grey: {missing}")
-    ax.set_title(title + "".join(f"\n({n})" for n in notes), fontsize=10 if notes else None)
+    size = 10 if notes else 12
+    width = ax.get_position().width * fig.get_size_inches()[0]
+    ax.set_title(fit_title(title + "".join(f"\n({n})" for n in notes), width, size), fontsize=size)
     if colorbar:
         fig.colorbar(img, ax=ax, fraction=0.046, pad=0.04)
     return fig
 
 
-def trajectory_figure(model: PLMDP, states, *, title: str = "", ax=None):
-    """A path of MDP states drawn over the map of propositions."""
+def _window(centre: float, half: float, n: int) -> tuple[float, float]:
+    """[centre - half, centre + half] moved (not shrunk) to lie within cells 0..n-1."""
+    lo, hi = centre - half, centre + half
+    if lo < -0.5:
+        lo, hi = -0.5, hi + (-0.5 - lo)
+    if hi > n - 0.5:
+        lo, hi = max(-0.5, lo - (hi - (n - 0.5))), n - 0.5
+    return lo, hi
+
+
+def trajectory_figure(
+    model: PLMDP, states, *, title: str = "", ax=None, task=None, legend: bool = True
+):
+    """A path of MDP states over the map: the cells of each proposition of ``task``
+    (every one without a task) filled in its colour with the opacity of its probability
+    (hazards, :func:`avoided_props`, in warm colours; a legend names them), walls dark;
+    the path through the cells' centres, an arrow per move coloured from the first step
+    to the last, a ring where it stays; the start and the end marked. On a big grid the
+    view is the path's neighbourhood."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
     own = ax is None
     if own:
         fig, ax = plt.subplots(figsize=panel_size(model))
     else:
         fig = ax.figure
-    grid_figure(
-        model,
-        np.zeros(model.num_states),
-        title=title,
-        ax=ax,
-        colorbar=False,
-        show_values=False,
-        cmap="Greys",
-        text_color="black",
-    )
     g = model.grid
+    ax.imshow(np.ones((g.rows, g.cols, 3)), origin="upper", interpolation="nearest")
+    colours = prop_colours(model, task)
+    avoid = avoided_props(task) if task is not None else set()
+    handles = []
+    for prop, grid in prop_probabilities(model).items():
+        if prop not in colours:
+            continue
+        layer = np.zeros((g.rows, g.cols, 4))
+        layer[..., :3] = matplotlib.colors.to_rgb(colours[prop])
+        layer[..., 3] = 0.15 + 0.6 * grid * (grid > 0)  # faint for unlikely, solid for sure
+        layer[grid <= 0, 3] = 0.0
+        ax.imshow(layer, origin="upper", interpolation="nearest")
+        lo, hi = grid[grid > 0].min(), grid.max()
+        prob = f"{hi:.2g}" if abs(hi - lo) < 1e-12 else f"{lo:.2g}–{hi:.2g}"
+        kind = " (avoid)" if prop in avoid else ""
+        handles.append(Patch(color=colours[prop], alpha=0.7, label=f"{prop}{kind}: p {prob}"))
+        if g.rows * g.cols <= MAX_TEXT_CELLS:  # the probability, where a reader looks
+            for r, c in zip(*np.nonzero(grid > 0)):
+                p = grid[r, c]
+                text = prop if p >= 1 - 1e-12 else f"{prop} {p:.2g}"
+                ax.text(c, r - 0.3, text, ha="center", va="center", fontsize=8, zorder=3)
+    if len(g.obstacles):
+        walls = np.zeros((g.rows, g.cols, 4))
+        rr, cc = np.asarray(g.obstacles, dtype=np.int64).T
+        walls[rr, cc] = (0.3, 0.3, 0.3, 1.0)
+        ax.imshow(walls, origin="upper", interpolation="nearest")
+        handles.append(Patch(color="0.3", label="wall"))
+    states = np.asarray(states, dtype=np.int64)
+    rows = np.asarray(g.cell_row)[states].astype(float)
+    cols = np.asarray(g.cell_col)[states].astype(float)
+    dr, dc = np.diff(rows), np.diff(cols)
+    moved = (dr != 0) | (dc != 0)
+    n = max(len(states) - 1, 1)
+    order = np.arange(len(states) - 1) / n
+    cmap = plt.get_cmap("plasma")
+    if moved.any():
+        ax.quiver(
+            cols[:-1][moved],
+            rows[:-1][moved],
+            dc[moved],
+            dr[moved],
+            order[moved],
+            cmap=cmap,
+            clim=(0, 1),
+            angles="xy",
+            scale_units="xy",
+            scale=1,
+            width=min(0.008, max(0.003, 0.12 / max(g.rows, g.cols))),
+            headwidth=4,
+            headlength=5,
+            headaxislength=4.5,
+            zorder=4,
+        )
+    stay = ~moved
+    if stay.any():
+        ax.scatter(
+            cols[:-1][stay],
+            rows[:-1][stay],
+            s=120,
+            facecolors="none",
+            edgecolors=cmap(order[stay]),
+            linewidths=1.5,
+            zorder=4,
+        )
+    ax.plot(cols[0], rows[0], "o", color="lime", markersize=12, markeredgecolor="black", zorder=5)
+    ax.plot(cols[-1], rows[-1], "X", color="black", markersize=10, zorder=5)
+    handles += [
+        Line2D(
+            [], [], marker="o", color="lime", markeredgecolor="black", linestyle="", label="start"
+        ),
+        Line2D([], [], marker="X", color="black", linestyle="", label="end"),
+        Line2D([], [], color=cmap(0.1), marker=">", label="move (dark: early, yellow: late)"),
+    ]
     if max(g.rows, g.cols) <= MAX_ARROWS_PER_SIDE:
-        ax.grid(True, color="0.85", linewidth=0.5)
-    rows = g.cell_row[np.asarray(states)]
-    cols = g.cell_col[np.asarray(states)]
-    jitter = np.linspace(-0.15, 0.15, len(rows)) if len(rows) > 1 else np.zeros(1)
-    ax.plot(cols + jitter, rows + jitter, "-o", color="orange", markersize=3, linewidth=1.5)
-    ax.plot(cols[0], rows[0], "s", color="lime", markersize=9, markeredgecolor="black")
-    ax.annotate(
-        "start", (cols[0], rows[0]), xytext=(8, -10), textcoords="offset points", fontsize=7
+        ax.set_xticks(np.arange(-0.5, g.cols, 1), minor=True)
+        ax.set_yticks(np.arange(-0.5, g.rows, 1), minor=True)
+        ax.grid(True, which="minor", color="0.8", linewidth=0.5)
+        ax.tick_params(which="minor", length=0)
+        ax.set_xlim(-0.5, g.cols - 0.5)
+        ax.set_ylim(g.rows - 0.5, -0.5)
+        note = ""
+    else:  # the path's neighbourhood, square, inside the grid
+        half = max(8.0, 0.6 * max(np.ptp(rows), np.ptp(cols)) + 3)
+        lo_r, hi_r = _window((rows.min() + rows.max()) / 2, half, g.rows)
+        lo_c, hi_c = _window((cols.min() + cols.max()) / 2, half, g.cols)
+        ax.set_xlim(lo_c, hi_c)
+        ax.set_ylim(hi_r, lo_r)
+        note = f"\n(the path's neighbourhood of the {g.rows} x {g.cols} grid)"
+    step = max(1, -(-int(ax.get_xlim()[1] - ax.get_xlim()[0]) // 20))
+    lo_c, hi_c = int(np.ceil(ax.get_xlim()[0])), int(ax.get_xlim()[1])
+    lo_r, hi_r = int(np.ceil(ax.get_ylim()[1])), int(ax.get_ylim()[0])
+    ax.set_xticks(range(lo_c, hi_c + 1, step))
+    ax.set_yticks(range(lo_r, hi_r + 1, step))
+    ax.set_xlabel("col")
+    ax.set_ylabel("row (row 0 at the top)")
+    width = ax.get_position().width * fig.get_size_inches()[0]
+    ax.set_title(fit_title(title + note, width, 11), fontsize=11)
+    if not legend:
+        return fig
+    ax.legend(
+        handles=handles,
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1),
+        fontsize=8,
+        frameon=False,
+        borderaxespad=0,
     )
     return fig
 

@@ -224,19 +224,27 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
     g = model.grid
     fig, axes = plt.subplots(1, 3, figsize=(3.3 * g.cols + 3, 1.1 * g.rows + 1.4))
     plots.trajectory_figure(
-        model, path, title=f"{name}: 25 steps of the learned policy", ax=axes[0]
+        model,
+        path,
+        title=f"{name}: 25 steps of the learned policy",
+        ax=axes[0],
+        task=model.task,
+        legend=False,
     )
     plots.trajectory_figure(
         model,
         long_path,
         ax=axes[1],
         title=f"learned policy, {model.horizon} steps (P = {best:.3g})",
+        task=model.task,
+        legend=False,
     )
-    plots.trajectory_figure(
+    plots.trajectory_figure(  # one legend, right of the last panel
         model,
         opt_path,
         ax=axes[2],
         title=f"exact optimal strategy, {model.horizon} steps (P = {exact.pmax:.3g})",
+        task=model.task,
     )
     fig.tight_layout()
     plots.save(fig, out / f"{name}_trajectory")
@@ -373,7 +381,7 @@ def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
         "",
         f"Task `{model.task}`, τ = {model.horizon}, on the abstract PL-MDP of "
         "`examples/office.json` (its `assumptions` field lists every reading of Fig. 5). "
-        f"Learned with the default recipe (seed {seed}), stopped: {res.stop_reason} after "
+        f"Learned with the robust recipe (seed {seed}), stopped: {res.stop_reason} after "
         f"{res.episodes} episodes.",
         "",
         "| quantity | paper | ltlrl |",
@@ -516,7 +524,8 @@ def reproduce_reward_density(
     sets = {"E-LDGBA": eldgba.acceptance_sets, "LDBA": ldba.acceptance_sets}
     for name, color in (("E-LDGBA", "tab:blue"), ("LDBA", "tab:orange")):
         mean, std = curves[name].mean(axis=0), curves[name].std(axis=0)
-        ax.plot(x, mean, color=color, label=f"{name} ({sets[name]} accepting sets)")
+        n = sets[name]
+        ax.plot(x, mean, color=color, label=f"{name} ({n} accepting set{'' if n == 1 else 's'})")
         ax.fill_between(x, mean - std, mean + std, color=color, alpha=0.2)
     ax.set_xlabel("episode")
     ax.set_ylabel("reward collected per episode")
@@ -645,7 +654,8 @@ def scalability_report(parts: list[dict], seed: int, episodes: int) -> dict:
     md = [
         "## Scalability (Table I): refined case-2 maps",
         "",
-        f"Default (robust) recipe, seed {seed}, budget {episodes} episodes, stop at "
+        f"The robust Q-learning recipe (the default learner, model-based, is below), seed "
+        f"{seed}, budget {episodes} episodes, stop at "
         "0.99·Pmax; episode length τ = 100 × the refinement factor (the paper does not "
         'say). "Discounted optimum P": exact satisfaction probability of the exact '
         "optimum of the discounted objective the learner maximises (same r_F, γ_F). "

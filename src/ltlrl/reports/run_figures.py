@@ -213,11 +213,13 @@ def plot_run(
     import matplotlib.pyplot as plt
 
     status.phase("drawing")
+    task = summary["task"]
     w, h = plots.panel_size(model)
-    fig, axes = plt.subplots(
-        1, 3 if exact else 1, figsize=((3 if exact else 1) * w, h), squeeze=False
-    )
-    axes = axes[0]
+    n = 3 if exact else 1
+    wide = w > 1.6 * h  # a strip (CliffWalking's 4 x 12): panels one under the other
+    shape, size = ((n, 1), (w, n * h + 0.4 * n)) if wide else ((1, n), (n * w, h))
+    fig, axes = plt.subplots(*shape, figsize=size, squeeze=False)
+    axes = axes[:, 0] if wide else axes[0]
     hi = max(1e-9, float(np.nanmax(u))) if np.isfinite(u).any() else 1.0
     plots.grid_figure(
         model,
@@ -227,15 +229,17 @@ def plot_run(
         ax=axes[1 if exact else 0],
         vmax=hi,
         missing=never,
+        task=task,
     )
     if exact:
-        plots.grid_figure(model, pmax, title="exact Pmax per start cell", ax=axes[0])
+        plots.grid_figure(model, pmax, title="exact Pmax per start cell", ax=axes[0], task=task)
         plots.grid_figure(
             model,
             learned,
             ax=axes[2],
             missing=never,
             title="exact P of the learned policy per start cell",
+            task=task,
         )
     written += plots.save(fig, out / "values")
     # A trajectory of the greedy policy on the exact EP-MDP.
@@ -244,7 +248,7 @@ def plot_run(
     else:
         path = greedy_trajectory_on_model(model, spec, policy, steps, seed)
     fig = plots.trajectory_figure(
-        model, path, title=f"{len(path) - 1}-step trajectory of the greedy policy"
+        model, path, title=f"{len(path) - 1}-step trajectory of the greedy policy", task=task
     )
     written += plots.save(fig, out / "trajectory")
     checks = _read_csv(run / "checkpoints.csv")

@@ -20,6 +20,17 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from ltlrl.atomic import atomic_write  # noqa: E402
 
+#: One marker per group of the scatter panel.
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "<", ">", "*")
+#: Horizontal spread of the groups' points at one Pmax (in probability units).
+DODGE = 0.03
+
+
+def dodge(i: int, n: int) -> float:
+    """The horizontal offset of group ``i`` of ``n``: the groups side by side, centred
+    on the true Pmax, within :data:`DODGE`."""
+    return 0.0 if n < 2 else DODGE * (i / (n - 1) - 0.5)
+
 
 def _group(r: dict) -> str:
     aut = r.get("automaton") or "e-ldgba"
@@ -32,20 +43,23 @@ def summary_figure(records: Sequence[dict], path: str | os.PathLike[str]) -> Pat
     colors = {g: plt.cm.tab10(i % 10) for i, g in enumerate(groups)}
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
     ax = axes[0]
-    for g in groups:
+    for i, g in enumerate(groups):
         ok = [r for r in records if _group(r) == g and r.get("status") == "ok"]
-        ax.scatter(
-            [r["pmax"] for r in ok],
+        ax.scatter(  # dodged and hollow, a marker each: no recipe hides another's points
+            [r["pmax"] + dodge(i, len(groups)) for r in ok],
             [r["policy_probability"] for r in ok],
-            s=18,
-            alpha=0.6,
-            color=colors[g],
+            s=22,
+            alpha=0.75,
+            facecolors="none",
+            edgecolors=[colors[g]],
+            linewidths=1.1,
+            marker=MARKERS[i % len(MARKERS)],
             label=g,
         )
     ax.plot([0, 1], [0, 1], color="grey", lw=0.8, ls="--")
     ax.set_xlim(-0.03, 1.03)
     ax.set_ylim(-0.03, 1.03)
-    ax.set_xlabel("Pmax of the task (exact)")
+    ax.set_xlabel("Pmax of the task (exact; recipes side by side)")
     ax.set_ylabel("probability of the learned policy (exact)")
     ax.set_title("learned policy against Pmax")
     if groups:
