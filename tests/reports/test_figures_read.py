@@ -47,9 +47,10 @@ def _overlap(a, b) -> bool:
     return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
 
 
-def test_the_three_panels_titles_do_not_overlap(tmp_path, monkeypatch, capsys):
+@pytest.mark.parametrize("model", ["case1", "case2"])  # case 1's 4 columns overlapped
+def test_the_three_panels_titles_do_not_overlap(model, tmp_path, monkeypatch, capsys):
     run = tmp_path / "run"
-    _learn(run, "case2")
+    _learn(run, model)
     fig = _plot_capturing(monkeypatch, run)["values"]
     renderer = fig.canvas.get_renderer()
     boxes = [ax.title.get_window_extent(renderer) for ax in fig.axes if ax.get_title()]
