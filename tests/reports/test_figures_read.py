@@ -178,10 +178,11 @@ def test_the_trajectory_is_on_cell_centres_over_coloured_labels():
     plt.close(fig)
 
 
-def test_avoided_props_are_those_only_negated():
+def test_avoided_props_are_those_the_task_keeps_false_forever():
     assert plots.avoided_props("G !Obs & G F Base1") == {"Obs"}
     assert plots.avoided_props("F goal & G !hole") == {"hole"}
-    assert plots.avoided_props("G !a & F a") == set()
+    assert plots.avoided_props("G (Sply -> X (!Sply U Base1)) & G !Obs") == {"Obs"}  # a trigger
+    assert plots.avoided_props("F !a & G F b") == set()
 
 
 def test_the_reward_density_legend_is_singular_for_one_set(tmp_path, monkeypatch):

@@ -36,7 +36,7 @@ _ARROWS = {
     "RIGHT": (0.3, 0),
     "LEFT": (-0.3, 0),
 }
-#: Colours of the propositions the task only negates (hazards) and of the others.
+#: Colours of the propositions the task avoids (hazards) and of the others.
 _HAZARD_COLOURS = ("#d62728", "#ff7f0e", "#8c564b", "#e377c2")
 _GOAL_COLOURS = ("#2ca02c", "#1f77b4", "#9467bd", "#17becf", "#bcbd22", "#7f7f7f")
 
@@ -70,24 +70,22 @@ def prop_probabilities(model: PLMDP) -> dict[str, np.ndarray]:
 
 
 def avoided_props(task) -> set[str]:
-    """The propositions the task mentions only negated (in negation normal form): its
-    hazards, drawn in warm colours; the others are its goals and triggers."""
-    from ltlrl.logic.formula import AP, NOT
+    """The propositions the task avoids: ``p`` with ``G !p`` in its negation normal form
+    (its hazards, drawn in warm colours; the others are its goals and triggers)."""
+    from ltlrl.logic.formula import AP, GLOBALLY, NOT
     from ltlrl.logic.nnf import nnf
     from ltlrl.logic.parser import parse
 
-    f = nnf(parse(task))
-    subs = list(f.subformulas())
-    negated = {g.children[0].name for g in subs if g.kind == NOT}
-    positive = {c.name for g in subs if g.kind != NOT for c in g.children if c.kind == AP}
-    if f.kind == AP:
-        positive.add(f.name)
-    return negated - positive
+    return {
+        g.children[0].children[0].name
+        for g in nnf(parse(task)).subformulas()
+        if g.kind == GLOBALLY and g.children[0].kind == NOT and g.children[0].children[0].kind == AP
+    }
 
 
 def prop_colours(model: PLMDP, task=None) -> dict[str, str]:
     """A colour for each proposition the task mentions (every one without a task): warm
-    for those it only negates (hazards, :func:`avoided_props`), cool for the others."""
+    for those it avoids (hazards, :func:`avoided_props`), cool for the others."""
     avoid = avoided_props(task) if task is not None else set()
     shown = set(_atoms(task)) if task is not None else set(model.props)
     hazard, goal = iter(_HAZARD_COLOURS * 4), iter(_GOAL_COLOURS * 4)
