@@ -454,12 +454,11 @@ class ModelBasedLearner:
     def _bounds(self, rows: np.ndarray, mreq: np.ndarray) -> tuple[float, float]:
         """The certificate of ``rows`` from the samples so far, as they were drawn for
         ``mreq`` (the requirements before this round raised them)."""
-        x, cfg = self.state.extra, self.settings
+        x, cfg, certify = self.state.extra, self.settings, self.certify
+        assert certify is not None  # called only with a certifier
         now, x["mreq"] = x["mreq"], mreq
         try:
-            lower, upper = self.certify(
-                self.spec, self.state, self.levels, rows, cfg.p_min, cfg.delta
-            )
+            lower, upper = certify(self.spec, self.state, self.levels, rows, cfg.p_min, cfg.delta)
         finally:
             x["mreq"] = now
         return float(lower), float(upper)

@@ -629,7 +629,7 @@ def refusal(args: argparse.Namespace, recipe: str, classes: Iterable[type[Loop]]
     why = ""
     if any(n in hints for n in names):
         extra = [hints[n] for n in names if hints.get(n)]
-        why = f": {cls.NOT_FLAGS_WHY}" + (f" ({'; '.join(extra)})" if extra else "")
+        why = f": {getattr(cls, 'NOT_FLAGS_WHY', '')}" + (f" ({'; '.join(extra)})" if extra else "")
     return (
         f"{', '.join(foreign)} {'does' if len(foreign) == 1 else 'do'} not apply to recipe "
         f"{recipe} ({cls.__name__} settings){why}"

@@ -41,6 +41,13 @@ _HAZARD_COLOURS = ("#d62728", "#ff7f0e", "#8c564b", "#e377c2")
 _GOAL_COLOURS = ("#2ca02c", "#1f77b4", "#9467bd", "#17becf", "#bcbd22", "#7f7f7f")
 
 
+def _grid(model: PLMDP):
+    """The model's grid (ReportError for a model that is not a grid world)."""
+    if model.grid is None:
+        raise ReportError("this model is not a grid world")
+    return model.grid
+
+
 def cell_grid(model: PLMDP, values) -> np.ndarray:
     """Per-state values as a rows × cols array (NaN on obstacles)."""
     g = model.grid
@@ -54,7 +61,7 @@ def cell_grid(model: PLMDP, values) -> np.ndarray:
 def prop_probabilities(model: PLMDP) -> dict[str, np.ndarray]:
     """Per proposition, the probability that each cell's label holds it (rows x cols;
     0 on obstacles and where it never holds); propositions that never hold left out."""
-    g = model.grid
+    g = _grid(model)
     owner = np.repeat(np.arange(model.num_states), np.diff(model.label_ptr))
     out = {}
     for i, prop in enumerate(model.props):
@@ -77,7 +84,7 @@ def avoided_props(task) -> set[str]:
     from ltlrl.logic.parser import parse
 
     return {
-        g.children[0].children[0].name
+        str(g.children[0].children[0].name)
         for g in nnf(parse(task)).subformulas()
         if g.kind == GLOBALLY and g.children[0].kind == NOT and g.children[0].children[0].kind == AP
     }
@@ -104,7 +111,7 @@ def _mark_props(ax, model: PLMDP, task=None) -> None:
     from matplotlib.lines import Line2D
 
     colours = prop_colours(model, task)
-    handles = []
+    handles: list = []
     for prop, grid in prop_probabilities(model).items():
         if prop not in colours:
             continue
@@ -360,11 +367,11 @@ def trajectory_figure(
         fig, ax = plt.subplots(figsize=panel_size(model))
     else:
         fig = ax.figure
-    g = model.grid
+    g = _grid(model)
     ax.imshow(np.ones((g.rows, g.cols, 3)), origin="upper", interpolation="nearest")
     colours = prop_colours(model, task)
     avoid = avoided_props(task) if task is not None else set()
-    handles = []
+    handles: list = []
     for prop, grid in prop_probabilities(model).items():
         if prop not in colours:
             continue
