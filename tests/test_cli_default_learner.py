@@ -94,6 +94,9 @@ def test_a_finished_model_based_run_has_nothing_to_do_and_keeps_its_record(tmp_p
         (line,) = again.stdout.strip().splitlines()
         assert line.startswith(f"nothing to do: the run in {run} already stopped (converged")
         assert _files(run) == before  # not rewritten, not even touched
+    again = ltlrl("learn", "case2", "--resume", str(run), "--quiet", "--json")
+    recorded = json.loads((run / "result.json").read_text())
+    assert json.loads(again.stdout)["seconds"] == pytest.approx(recorded["seconds"], abs=1e-5)
 
 
 def test_an_episode_cap_resumes_to_the_learners_own_stop_bit_for_bit(tmp_path, capsys):
@@ -199,8 +202,7 @@ def test_plain_progress_names_each_stage_and_what_ends_it():
     stages = [
         ln.split(":")[1].strip() for ln in lines if ln.startswith("ltlrl: ") and "steps (" in ln
     ]
-    assert stages[0] == "exploring" and stages[-1] == "done"
-    assert "planning" in stages and "topping up" in stages
+    assert stages[0] == "exploring" and "planning" in stages and "topping up" in stages
     explore = next(ln for ln in lines if ln.startswith("ltlrl: exploring:"))
     assert re.search(r"\d[\d,]* choices in reach short of their samples", explore)
     assert not any("500000" in ln or "500,000" in ln for ln in lines)  # no episode cap as total
@@ -250,5 +252,6 @@ def test_the_bar_on_a_terminal_names_the_stage_and_has_no_episode_total(monkeypa
     monkeypatch.setattr(sys, "stderr", term)
     assert main(["learn", "case2", "--json"]) == 0
     text = term.getvalue()
-    assert "exploring" in text and "done" in text and "choices in reach short" in text
+    assert "exploring" in text and "choices in reach short" in text
+    assert "certifying the final plan" in text
     assert "/500000" not in text and "500000" not in text and "ETA" not in text

@@ -515,8 +515,9 @@ def _say_nothing_to_do(args: argparse.Namespace, result, summary: dict) -> None:
         f"after {result.episodes:,} episodes, {result.steps:,} steps); its record is unchanged"
         + ("; --episodes N runs N more" if result.stop_reason == "budget" else "")
     )
-    if args.json:
-        sys.stdout.write(json.dumps({**summary, "nothing_to_do": line}) + "\n")
+    if args.json:  # the record's seconds, without this call's
+        seconds = round(result.total_seconds - result.seconds, 6)
+        sys.stdout.write(json.dumps({**summary, "seconds": seconds, "nothing_to_do": line}) + "\n")
     else:
         sys.stdout.write(line + "\n")
 

@@ -111,6 +111,9 @@ class Status:
         if not self.enabled:
             return
         stage = p.stage or "learning"
+        if stage == "done":  # a staged learner's end: its certificate is computed next
+            self.phase("certifying the final plan from the learner's own samples")
+            return
         if self.live:
             self._bar_update(p, stage)
             return
