@@ -214,11 +214,13 @@ def plot_run(
     import matplotlib.pyplot as plt
 
     status.phase("drawing")
+    task = summary["task"]
     w, h = plots.panel_size(model)
-    fig, axes = plt.subplots(
-        1, 3 if exact else 1, figsize=((3 if exact else 1) * w, h), squeeze=False
-    )
-    axes = axes[0]
+    n = 3 if exact else 1
+    wide = w > 1.6 * h  # a strip (CliffWalking's 4 x 12): panels one under the other
+    shape, size = ((n, 1), (w, n * h + 0.4 * n)) if wide else ((1, n), (n * w, h))
+    fig, axes = plt.subplots(*shape, figsize=size, squeeze=False)
+    axes = axes[:, 0] if wide else axes[0]
     hi = max(1e-9, float(np.nanmax(u))) if np.isfinite(u).any() else 1.0
     plots.grid_figure(
         model,
@@ -228,15 +230,17 @@ def plot_run(
         ax=axes[1 if exact else 0],
         vmax=hi,
         missing=never,
+        task=task,
     )
     if exact:
-        plots.grid_figure(model, pmax, title="exact Pmax per start cell", ax=axes[0])
+        plots.grid_figure(model, pmax, title="exact Pmax per start cell", ax=axes[0], task=task)
         plots.grid_figure(
             model,
             learned,
             ax=axes[2],
             missing=never,
             title="exact P of the learned policy per start cell",
+            task=task,
         )
     written += plots.save(fig, out / "values")
     # A trajectory of the greedy policy on the exact EP-MDP.
@@ -245,7 +249,7 @@ def plot_run(
     else:
         path = greedy_trajectory_on_model(model, spec, policy, steps, seed)
     fig = plots.trajectory_figure(
-        model, path, title=f"{len(path) - 1}-step trajectory of the greedy policy"
+        model, path, title=f"{len(path) - 1}-step trajectory of the greedy policy", task=task
     )
     written += plots.save(fig, out / "trajectory")
     checks = _read_csv(run / "checkpoints.csv")
@@ -258,6 +262,18 @@ def plot_run(
             ep, pr, summary.get("pmax"), values=values, title=summary["task"]
         )
         written += plots.save(fig, out / "learning_curve")
+    plans = _read_csv(run / "plans.csv")
+    if plans:  # the model-based learner: its estimate and certified bounds per plan
+        fig = plots.plan_curve_figure(
+            [int(r["steps"]) for r in plans],
+            [float(r["estimate"]) for r in plans],
+            [float(r["lower_bound"]) for r in plans],
+            [float(r["upper_bound"]) for r in plans],
+            summary.get("pmax"),
+            policy_probability=summary.get("policy_probability"),
+            title=summary["task"],
+        )
+        written += plots.save(fig, out / ("plan_curve" if checks else "learning_curve"))
     written.append(write_text(out / "automaton.dot", to_str(aut, "dot")))
     status.clear()
     return written
