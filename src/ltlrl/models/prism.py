@@ -33,7 +33,9 @@ from pathlib import Path
 import numpy as np
 
 from ltlrl.models.errors import MissingConstantsError, ModelError
+from ltlrl.models.names import LazyNames
 from ltlrl.models.plmdp import PLMDP
+from ltlrl.models.storm_arrays import StormArrays, storm_arrays, valuation_columns
 
 __all__ = ["load_prism"]
 
@@ -69,7 +71,7 @@ def load_prism(
     with _quiet(stormpy):
         program = _parse(stormpy, p, where, definitions)
         model = _build(stormpy, program, where)
-        return _to_plmdp(model, program, p, where, builtin_labels)
+        return _to_plmdp(stormpy, model, program, p, where, builtin_labels)
 
 
 # --------------------------------------------------------------------------------------
@@ -260,11 +262,14 @@ def _parse_without_defaults(stormpy, source: str, names: list[str], where: str):
         os.unlink(tmp)
 
 
-def _build(stormpy, program, where: str):
+def _build(stormpy, program, where: str, *, valuations: bool = False):
+    """Storm's explicit model: all labels, choice labels (the action names), and state
+    valuations only when asked (they cost about a fifth of the build)."""
     options = stormpy.BuilderOptions()
     options.set_build_all_labels()
-    options.set_build_state_valuations()
     options.set_build_choice_labels()
+    if valuations:
+        options.set_build_state_valuations()
     try:
         return stormpy.build_model(program, options=options)
     except Exception as e:
@@ -301,60 +306,36 @@ def _fractional_inits(program) -> str:
 # --------------------------------------------------------------------------------------
 
 
-def _to_plmdp(model, program, p: Path, where: str, builtin_labels: bool) -> PLMDP:
+def _to_plmdp(stormpy, model, program, p: Path, where: str, builtin_labels: bool) -> PLMDP:
     S = model.nr_states
     initial = list(model.initial_states)
     if len(initial) != 1:
         raise ModelError(
             f"{where}: the model has {len(initial)} initial states; exactly one is needed"
         )
-    matrix = model.transition_matrix
-    C = matrix.nr_rows
-
-    # Choices: Storm's row groups are the states' choices.
-    if model.is_nondeterministic_model:
-        choice_ptr = np.asarray(list(model.nondeterministic_choice_indices), dtype=np.int64)
-    else:
-        choice_ptr = np.arange(S + 1, dtype=np.int64)
-    if len(choice_ptr) != S + 1 or choice_ptr[-1] != C:
+    arrays = storm_arrays(model)
+    storm_transitions = model.nr_transitions
+    del model  # Storm's copy is no longer needed: free it before ours grows
+    C = len(arrays.trans_ptr) - 1
+    if len(arrays.choice_ptr) != S + 1 or arrays.choice_ptr[-1] != C:
         raise ModelError(f"{where}: unexpected choice structure in Storm's model")
 
-    # Transitions: one pass over all entries, row lengths row by row.
-    lengths = np.fromiter((len(matrix.get_row(r)) for r in range(C)), dtype=np.int64, count=C)
-    total = int(lengths.sum())
-    cols = np.empty(total, dtype=np.int64)
-    vals = np.empty(total, dtype=np.float64)
-    k = -1
-    if C:
-        for k, entry in enumerate(matrix.row_iter(0, C - 1)):  # both bounds inclusive
-            if k >= total:
-                break
-            cols[k] = entry.column
-            vals[k] = entry.value
-    if k + 1 != total:  # not the iterator we expect: go row by row
-        k = 0
-        for r in range(C):
-            for entry in matrix.get_row(r):
-                cols[k] = entry.column
-                vals[k] = entry.value
-                k += 1
-    keep = vals > 0
-    row_of = np.repeat(np.arange(C, dtype=np.int64), lengths)
-    counts = np.bincount(row_of[keep], minlength=C)
-    trans_ptr = np.zeros(C + 1, dtype=np.int64)
-    np.cumsum(counts, out=trans_ptr[1:])
-    trans_next = cols[keep].astype(np.int32)
-    trans_prob = vals[keep]
+    trans_ptr, trans_next, trans_prob = arrays.trans_ptr, arrays.trans_next, arrays.trans_prob
+    keep = trans_prob > 0
+    if not keep.all():  # Storm keeps explicit zeros of some updates; a PL-MDP does not
+        row_of = np.repeat(np.arange(C, dtype=np.int64), np.diff(trans_ptr))
+        trans_ptr = np.zeros(C + 1, dtype=np.int64)
+        np.cumsum(np.bincount(row_of[keep], minlength=C), out=trans_ptr[1:])
+        trans_next, trans_prob = trans_next[keep], trans_prob[keep]
 
-    action_names, choice_action = _action_names(model, choice_ptr, C, where)
-    props, masks = _labels(model, program, S, where, builtin_labels)
-    state_names = _state_names(model, S)
+    action_names, choice_action = _action_names(arrays, C, where)
+    props, masks = _labels(arrays, program, S, where, builtin_labels)
 
     plmdp = PLMDP(
-        state_names=state_names,
+        state_names=_state_names(stormpy, program, where, S, storm_transitions),
         action_names=action_names,
         initial=int(initial[0]),
-        choice_ptr=choice_ptr,
+        choice_ptr=arrays.choice_ptr,
         choice_action=choice_action,
         trans_ptr=trans_ptr,
         trans_next=trans_next,
@@ -372,38 +353,16 @@ def _to_plmdp(model, program, p: Path, where: str, builtin_labels: bool) -> PLMD
     return plmdp
 
 
-def _set_bits(bitvector) -> np.ndarray:
-    return np.fromiter(iter(bitvector), dtype=np.int64)
-
-
-def _action_names(
-    model, choice_ptr: np.ndarray, C: int, where: str
-) -> tuple[tuple[str, ...], np.ndarray]:
+def _action_names(arrays: StormArrays, C: int, where: str) -> tuple[tuple[str, ...], np.ndarray]:
     """Name each choice by its command label; disambiguate repeats within a state."""
-    base_names: list[str] = []
-    base = np.full(C, -1, dtype=np.int64)
-    if model.has_choice_labeling():
-        labelling = model.choice_labeling
-        merged: dict[int, list[str]] = {}
-        for label in sorted(labelling.get_labels()):
-            choices = _set_bits(labelling.get_choices(label))
-            if not len(choices):
-                continue
-            again = base[choices] >= 0  # a second label: Storm merged commands (DTMC)
-            for c in choices[again]:
-                merged.setdefault(int(c), [base_names[base[c]]]).append(label)
-            base[choices[~again]] = len(base_names)
-            base_names.append(label)
-        combos: dict[str, int] = {}
-        for c, labels in merged.items():
-            name = "+".join(labels)
-            if name not in combos:
-                combos[name] = len(base_names)
-                base_names.append(name)
-            base[c] = combos[name]
-    if (base < 0).any():
-        base[base < 0] = len(base_names)
-        base_names.append(UNLABELLED_ACTION)
+    texts = arrays.choice_labels
+    if arrays.choice_label is None or not texts:
+        texts, base = [""], np.zeros(C, dtype=np.int64)
+    else:
+        base = arrays.choice_label
+    # Storm joins the labels of merged commands (a DTMC) with ","; ltlrl's name is "a+b".
+    base_names = ["+".join(sorted(t.split(","))) if t else UNLABELLED_ACTION for t in texts]
+    choice_ptr = arrays.choice_ptr
 
     # Occurrence number of each base name within its state, in choice order.
     state_of = np.repeat(np.arange(len(choice_ptr) - 1, dtype=np.int64), np.diff(choice_ptr))
@@ -416,26 +375,26 @@ def _action_names(
     rank[order] = np.arange(C, dtype=np.int64) - group_start
 
     # Actions in order of first appearance.
-    pair = base * (int(rank.max(initial=0)) + 1) + rank
+    width = int(rank.max(initial=0)) + 1
+    pair = base * width + rank
     uniq, first, inverse = np.unique(pair, return_index=True, return_inverse=True)
     by_appearance = np.argsort(first, kind="stable")
     position = np.empty(len(uniq), dtype=np.int64)
     position[by_appearance] = np.arange(len(uniq))
     names = []
     for u in uniq[by_appearance]:
-        b, r = divmod(int(u), int(rank.max(initial=0)) + 1)
+        b, r = divmod(int(u), width)
         names.append(base_names[b] if r == 0 else f"{base_names[b]}#{r + 1}")
     if len(set(names)) != len(names):  # a real action is called like a suffixed one
         raise ModelError(
             f"{where}: action names collide after disambiguation: "
-            + ", ".join(sorted(n for n in names if names.count(n) > 1))
+            + ", ".join(sorted(n for n in set(names) if names.count(n) > 1))
         )
     return tuple(names), position[inverse.ravel()].astype(np.int32)
 
 
-def _labels(model, program, S: int, where: str, builtin_labels: bool):
-    labelling = model.labeling
-    present = set(labelling.get_labels())
+def _labels(arrays: StormArrays, program, S: int, where: str, builtin_labels: bool):
+    present = arrays.state_labels
     props = [lab.name for lab in program.labels]
     if builtin_labels:
         props += [b for b in BUILTIN_LABELS if b in present and b not in props]
@@ -445,27 +404,35 @@ def _labels(model, program, S: int, where: str, builtin_labels: bool):
     for i, name in enumerate(props):
         if name not in present:
             raise ModelError(f"{where}: Storm did not build label {name!r}")
-        states = _set_bits(labelling.get_states(name))
-        masks[states] |= np.int64(1) << np.int64(i)
+        masks |= present[name].astype(np.int64) << np.int64(i)
     return tuple(props), masks
 
 
-def _state_names(model, S: int) -> tuple[str, ...]:
-    fallback = tuple(f"s{i}" for i in range(S))
-    if not model.has_state_valuations():
-        return fallback
-    valuations = model.state_valuations
-    columns = []
-    for var in valuations.get_all_variables():
-        values = valuations.get_values_states(var)
-        if var.has_boolean_type():
-            values = ["true" if v else "false" for v in values]
-        elif not var.has_integer_type():
-            values = [str(v) for v in values]
-        uniq, inverse = np.unique(np.asarray(values), return_inverse=True)
-        text = np.array([f"{var.name}={u}" for u in uniq], dtype=object)
-        columns.append(text[inverse.ravel()].tolist())
-    if not columns:
-        return fallback
-    names = tuple(map(",".join, zip(*columns)))
-    return names if len(set(names)) == S else fallback
+def _state_names(stormpy, program, where: str, S: int, transitions: int) -> LazyNames:
+    """The states' names by their valuations, made when first asked for.
+
+    Storm's build is cheaper without state valuations, and ``check`` never shows a
+    state's name; a display that does rebuilds the model with valuations once (Storm's
+    exploration order does not depend on that option; the counts are checked).
+    """
+
+    def make() -> list[str]:
+        with _quiet(stormpy):
+            model = _build(stormpy, program, where, valuations=True)
+            if model.nr_states != S or model.nr_transitions != transitions:
+                raise ModelError(f"{where}: Storm built a different model the second time")
+            if not model.has_state_valuations():
+                return [f"s{i}" for i in range(S)]
+            order = [v.name for v in model.state_valuations.get_all_variables()]
+            columns = valuation_columns(storm_arrays(model))
+        del model
+        if not columns or set(order) != set(columns):
+            return [f"s{i}" for i in range(S)]
+        names = list(map(",".join, zip(*(columns[v] for v in order))))
+        return names if len(set(names)) == S else [f"s{i}" for i in range(S)]
+
+    return LazyNames(S, make)
+
+
+def _prefixless(values: list[str]) -> list[str]:
+    return values
