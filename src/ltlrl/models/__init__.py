@@ -12,13 +12,14 @@ from ltlrl.models.json_format import load_plmdp_json, plmdp_to_dict
 from ltlrl.models.plmdp import PLMDP, GridInfo
 
 PRISM_SUFFIXES = (".prism", ".pm", ".nm")
-SUFFIXES = (".json", ".toml") + PRISM_SUFFIXES
+SUFFIXES = (".json", ".toml", ".drn") + PRISM_SUFFIXES
 
 
 def load_model(
     path: str | os.PathLike[str], constants: Mapping[str, object] | str | None = None
 ) -> PLMDP:
-    """Load a model file, choosing the loader by suffix (.json, .toml, .prism/.pm/.nm),
+    """Load a model file, choosing the loader by suffix (.json, .toml, .drn: Storm's
+    explicit format, .prism/.pm/.nm),
     a bundled example by name (``"case1"``; :func:`ltlrl.models.bundled.names`), or a
     Gymnasium toy-text map by id (``"gym:FrozenLake8x8-v1"``; :mod:`.toytext`).
 
@@ -64,6 +65,10 @@ def load_model(
         raise ModelError(f"{p}: constants can only be given for PRISM models")
     if suffix == ".json":
         return load_plmdp_json(p)
+    if suffix == ".drn":
+        from ltlrl.models.drn import load_drn
+
+        return load_drn(p)
     return load_grid_toml(p)
 
 

@@ -35,9 +35,12 @@ from __future__ import annotations
 import json
 import math
 import os
+from itertools import repeat
 from typing import Any
 
-from ltlrl.models.builder import build_plmdp, check_props, label_mask, read_source
+import numpy as np
+
+from ltlrl.models.builder import check_props, label_mask, read_source
 from ltlrl.models.errors import ModelError
 from ltlrl.models.plmdp import PLMDP
 
@@ -49,6 +52,10 @@ _OPTIONAL = ("initial_label", "props", "task", "horizon", "name", "description",
 
 def _is_number(x: Any) -> bool:
     return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def _is_number_type(k: type) -> bool:
+    return issubclass(k, int | float) and not issubclass(k, bool)
 
 
 def _fmt(x: float) -> str:
@@ -124,44 +131,29 @@ def plmdp_from_dict(doc: Any, src: str = "<dict>", default_name: str = "") -> PL
     if not isinstance(initial, str) or initial not in sidx:
         raise ModelError(f"{src}: initial: unknown state {json.dumps(initial)}")
 
-    # transitions: (state, action) -> {next: prob}
     rows = doc["transitions"]
     if not isinstance(rows, list):
         raise ModelError(
             f"{src}: transitions: expected a list of [state, action, next_state, prob]"
         )
-    succ: dict[tuple[int, int], dict[int, float]] = {}
-    for i, row in enumerate(rows):
-        where = f"{src}: transitions[{i}]"
-        if not isinstance(row, list) or len(row) != 4:
-            raise ModelError(
-                f"{where}: expected [state, action, next_state, prob], got {json.dumps(row)}"
-            )
-        s, a, t, p = row
-        if not isinstance(s, str) or s not in sidx:
-            raise ModelError(f"{where}: unknown state {json.dumps(s)}")
-        if not isinstance(a, str) or a not in aidx:
-            raise ModelError(f"{where}: unknown action {json.dumps(a)}")
-        if not isinstance(t, str) or t not in sidx:
-            raise ModelError(f"{where}: unknown state {json.dumps(t)}")
-        p = _probability(p, where)
-        d = succ.setdefault((sidx[s], aidx[a]), {})
-        d[sidx[t]] = d.get(sidx[t], 0.0) + p
-    for (s, a), d in sorted(succ.items()):
-        total = math.fsum(d.values())
-        if abs(total - 1.0) > TOLERANCE:
-            raise ModelError(
-                f"{src}: state {states[s]!r}, action {actions[a]!r}: "
-                f"transition probabilities sum to {_fmt(total)}, not 1"
-            )
-    choices: list[list[tuple[int, dict[int, float]]]] = [[] for _ in states]
-    for (s, a), d in sorted(succ.items()):
-        choices[s].append((a, d))
-    for s, cs in enumerate(choices):
-        if not cs:
-            raise ModelError(
-                f"{src}: state {states[s]!r} has no enabled action (no transition leaves it)"
-            )
+    arrays = _transition_arrays(rows, sidx, aidx)
+    if arrays is None:  # something is wrong: find it row by row, in the file's order
+        _check_rows(rows, sidx, aidx, src)
+        raise ModelError(f"{src}: transitions: malformed")  # not reached
+    choice_ptr, choice_action, trans_ptr, trans_next, trans_prob, sums = arrays
+    bad = np.flatnonzero(np.abs(sums - 1.0) > TOLERANCE)
+    if len(bad):
+        c = int(bad[0])
+        s = int(np.searchsorted(choice_ptr, c, side="right") - 1)
+        raise ModelError(
+            f"{src}: state {states[s]!r}, action {actions[int(choice_action[c])]!r}: "
+            f"transition probabilities sum to {_fmt(sums[c])}, not 1"
+        )
+    idle = np.flatnonzero(np.diff(choice_ptr) == 0)
+    if len(idle):
+        raise ModelError(
+            f"{src}: state {states[int(idle[0])]!r} has no enabled action (no transition leaves it)"
+        )
 
     # labels
     labels_doc = doc["labels"]
@@ -212,13 +204,7 @@ def plmdp_from_dict(doc: Any, src: str = "<dict>", default_name: str = "") -> PL
     check_props(props, f"{src}: props")
     pidx = {p: i for i, p in enumerate(props)}
 
-    labels: list[dict[int, float]] = []
-    for s in range(len(states)):
-        dist: dict[int, float] = {}
-        for names, p in raw.get(s, [([], 1.0)]):
-            m = label_mask(pidx, names)
-            dist[m] = dist.get(m, 0.0) + p
-        labels.append(dist)
+    label_ptr, label_set, label_prob = _label_arrays(raw, pidx, len(states))
     initial_label = None if init_label_names is None else label_mask(pidx, init_label_names)
 
     task = doc.get("task")
@@ -239,13 +225,19 @@ def plmdp_from_dict(doc: Any, src: str = "<dict>", default_name: str = "") -> PL
         ):
             raise ModelError(f"{src}: {key}: expected a string or a list of strings")
 
-    model = build_plmdp(
-        states,
-        actions,
-        sidx[initial],
-        choices,
-        props,
-        labels,
+    model = PLMDP(
+        state_names=tuple(states),
+        action_names=tuple(actions),
+        initial=sidx[initial],
+        choice_ptr=choice_ptr,
+        choice_action=choice_action,
+        trans_ptr=trans_ptr,
+        trans_next=trans_next,
+        trans_prob=trans_prob,
+        props=tuple(props),
+        label_ptr=label_ptr,
+        label_set=label_set,
+        label_prob=label_prob,
         initial_label=initial_label,
         task=task,
         horizon=horizon,
@@ -256,6 +248,112 @@ def plmdp_from_dict(doc: Any, src: str = "<dict>", default_name: str = "") -> PL
     except ModelError as e:
         raise ModelError(f"{src}: {e}") from None
     return model
+
+
+def _transition_arrays(rows: list[Any], sidx: dict[str, int], aidx: dict[str, int]):
+    """The CSR arrays of well-formed ``transitions`` rows, in bulk: a state's choices by
+    action index, successors by state index, repeated rows summed, zero entries dropped;
+    with each choice's probability sum. None if any row is malformed."""
+    T = len(rows)
+    if T == 0:
+        z = np.zeros(1, dtype=np.int64)
+        return (
+            np.zeros(len(sidx) + 1, dtype=np.int64),
+            np.zeros(0, dtype=np.int32),
+            z,
+            np.zeros(0, dtype=np.int32),
+            np.zeros(0),
+            np.zeros(0),
+        )
+    if set(map(type, rows)) != {list} or set(map(len, rows)) != {4}:
+        return None
+    s_col, a_col, t_col, p_col = zip(*rows)
+    if not all(_is_number_type(k) for k in set(map(type, p_col))):
+        return None
+    try:
+        s = np.fromiter(map(sidx.get, s_col, repeat(-1)), dtype=np.int64, count=T)
+        a = np.fromiter(map(aidx.get, a_col, repeat(-1)), dtype=np.int64, count=T)
+        t = np.fromiter(map(sidx.get, t_col, repeat(-1)), dtype=np.int64, count=T)
+    except TypeError:  # an unhashable name
+        return None
+    p = np.asarray(p_col, dtype=np.float64)
+    if (s < 0).any() or (a < 0).any() or (t < 0).any():
+        return None
+    if not (np.isfinite(p).all() and (p >= 0).all() and (p <= 1).all()):
+        return None
+    S, A = len(sidx), len(aidx)
+    choice = s * A + a
+    order = np.lexsort((t, choice))
+    choice, t, p = choice[order], t[order], p[order]
+    new = np.r_[True, (choice[1:] != choice[:-1]) | (t[1:] != t[:-1])]
+    first = np.flatnonzero(new)
+    prob = np.add.reduceat(p, first)
+    choice, t = choice[first], t[first]
+    # Choices: distinct (state, action) pairs in order; their sums before dropping zeros.
+    starts = np.flatnonzero(np.r_[True, choice[1:] != choice[:-1]])
+    sums = np.add.reduceat(prob, starts)
+    keys = choice[starts]
+    choice_action = (keys % A).astype(np.int32)
+    choice_ptr = np.zeros(S + 1, dtype=np.int64)
+    np.cumsum(np.bincount(keys // A, minlength=S), out=choice_ptr[1:])
+    owner = np.repeat(np.arange(len(keys)), np.diff(np.r_[starts, len(choice)]))
+    keep = prob != 0
+    trans_ptr = np.zeros(len(keys) + 1, dtype=np.int64)
+    np.cumsum(np.bincount(owner[keep], minlength=len(keys)), out=trans_ptr[1:])
+    return choice_ptr, choice_action, trans_ptr, t[keep].astype(np.int32), prob[keep], sums
+
+
+def _check_rows(rows: list[Any], sidx: dict[str, int], aidx: dict[str, int], src: str) -> None:
+    """Raise the error of the first malformed row of ``transitions``."""
+    for i, row in enumerate(rows):
+        where = f"{src}: transitions[{i}]"
+        if not isinstance(row, list) or len(row) != 4:
+            raise ModelError(
+                f"{where}: expected [state, action, next_state, prob], got {json.dumps(row)}"
+            )
+        s, a, t, p = row
+        if not isinstance(s, str) or s not in sidx:
+            raise ModelError(f"{where}: unknown state {json.dumps(s)}")
+        if not isinstance(a, str) or a not in aidx:
+            raise ModelError(f"{where}: unknown action {json.dumps(a)}")
+        if not isinstance(t, str) or t not in sidx:
+            raise ModelError(f"{where}: unknown state {json.dumps(t)}")
+        _probability(p, where)
+
+
+def _label_arrays(
+    raw: dict[int, list[tuple[list[str], float]]], pidx: dict[str, int], S: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """CSR label arrays: each state's entries by bitmask, repeated sets summed, zero
+    entries dropped; a state without entries has the empty set with probability 1."""
+    masks: dict[tuple[str, ...], int] = {}
+    owner: list[int] = []
+    sets: list[int] = []
+    probs: list[float] = []
+    for s, entries in raw.items():
+        for names, p in entries:
+            key = tuple(names)
+            m = masks.get(key)
+            if m is None:
+                m = masks[key] = label_mask(pidx, names)
+            owner.append(s)
+            sets.append(m)
+            probs.append(p)
+    unlabelled = np.ones(S, dtype=bool)
+    unlabelled[list(raw)] = False
+    extra = np.flatnonzero(unlabelled)
+    own = np.r_[np.asarray(owner, dtype=np.int64), extra]
+    lab = np.r_[np.asarray(sets, dtype=np.int64), np.zeros(len(extra), dtype=np.int64)]
+    pr = np.r_[np.asarray(probs, dtype=np.float64), np.ones(len(extra))]
+    order = np.lexsort((lab, own))
+    own, lab, pr = own[order], lab[order], pr[order]
+    first = np.flatnonzero(np.r_[True, (own[1:] != own[:-1]) | (lab[1:] != lab[:-1])])
+    pr = np.add.reduceat(pr, first)
+    own, lab = own[first], lab[first]
+    keep = pr != 0
+    label_ptr = np.zeros(S + 1, dtype=np.int64)
+    np.cumsum(np.bincount(own[keep], minlength=S), out=label_ptr[1:])
+    return label_ptr, lab[keep], pr[keep]
 
 
 def plmdp_to_dict(model: PLMDP) -> dict[str, Any]:

@@ -12,6 +12,7 @@ initial state's distribution unless ``initial_label`` fixes it.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,7 +32,7 @@ class GridInfo:
 
 @dataclass(frozen=True, eq=False)
 class PLMDP:
-    state_names: tuple[str, ...]
+    state_names: Sequence[str]  # a tuple, or LazyNames (made on first use)
     action_names: tuple[str, ...]
     initial: int
     choice_ptr: np.ndarray  # int64, S+1
@@ -89,27 +90,35 @@ class PLMDP:
             raise ModelError("trans_ptr needs one entry per choice plus one")
         if len(self.trans_next) and (self.trans_next.min() < 0 or self.trans_next.max() >= S):
             raise ModelError("a transition leads to an unknown state")
-        for s in range(S):
-            if self.choice_ptr[s + 1] == self.choice_ptr[s]:
-                raise ModelError(f"state {self.state_names[s]!r} has no enabled action")
-        sums = np.add.reduceat(self.trans_prob, self.trans_ptr[:-1]) if len(self.trans_prob) else []
-        for c, total in enumerate(sums):
-            if self.trans_ptr[c + 1] == self.trans_ptr[c] or abs(total - 1.0) > 1e-9:
-                s = int(np.searchsorted(self.choice_ptr, c, side="right") - 1)
-                raise ModelError(
-                    f"state {self.state_names[s]!r}, action "
-                    f"{self.action_names[self.choice_action[c]]!r}: probabilities sum to "
-                    f"{float(total):.12g}, not 1"
-                )
-        lsums = np.add.reduceat(self.label_prob, self.label_ptr[:-1])
-        for s in range(S):
-            if self.label_ptr[s + 1] == self.label_ptr[s]:
-                raise ModelError(f"state {self.state_names[s]!r} has an empty label distribution")
-            if abs(lsums[s] - 1.0) > 1e-9:
-                raise ModelError(
-                    f"state {self.state_names[s]!r}: label probabilities sum to "
-                    f"{float(lsums[s]):.12g}, not 1"
-                )
+        no_action = np.flatnonzero(np.diff(self.choice_ptr) == 0)
+        if len(no_action):
+            raise ModelError(f"state {self.state_names[int(no_action[0])]!r} has no enabled action")
+        C = self.num_choices
+        lengths = np.diff(self.trans_ptr)
+        sums = np.bincount(np.repeat(np.arange(C), lengths), weights=self.trans_prob, minlength=C)
+        bad = np.flatnonzero((lengths == 0) | (np.abs(sums - 1.0) > 1e-9))
+        if len(bad):
+            c = int(bad[0])
+            s = int(np.searchsorted(self.choice_ptr, c, side="right") - 1)
+            raise ModelError(
+                f"state {self.state_names[s]!r}, action "
+                f"{self.action_names[self.choice_action[c]]!r}: probabilities sum to "
+                f"{float(sums[c]):.12g}, not 1"
+            )
+        llengths = np.diff(self.label_ptr)
+        lsums = np.bincount(np.repeat(np.arange(S), llengths), weights=self.label_prob, minlength=S)
+        empty = np.flatnonzero(llengths == 0)
+        if len(empty):
+            raise ModelError(
+                f"state {self.state_names[int(empty[0])]!r} has an empty label distribution"
+            )
+        bad = np.flatnonzero(np.abs(lsums - 1.0) > 1e-9)
+        if len(bad):
+            s = int(bad[0])
+            raise ModelError(
+                f"state {self.state_names[s]!r}: label probabilities sum to "
+                f"{float(lsums[s]):.12g}, not 1"
+            )
         if (self.trans_prob < 0).any() or (self.trans_prob > 1).any():
             raise ModelError("a transition probability lies outside [0, 1]")
         if (self.label_prob < 0).any() or (self.label_prob > 1).any():
