@@ -48,7 +48,7 @@ def test_unknown_suffix(tmp_path):
     with pytest.raises(
         ModelError,
         match=r"model\.yaml: unknown model file type '\.yaml' "
-        r"\(expected one of \.json, \.toml, \.prism, \.pm, "
+        r"\(expected one of \.json, \.toml, \.drn, \.prism, \.pm, "
         r"\.nm\)$",
     ):
         load_model(p)
