@@ -681,7 +681,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 MODEL_HELP = (
-    "a model file (.json PL-MDP, .toml grid world, .prism) or a bundled "
+    "a model file (.json PL-MDP, .toml grid world, .prism, .drn Storm explicit) or a bundled "
     "example's name (case1, ...; 'ltlrl examples' lists them)"
 )
 
@@ -796,7 +796,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         "check",
         help="exact maximum satisfaction probability of a task",
         description="Exact analysis of MODEL (.json PL-MDP, .toml grid world, "
-        ".prism) against an LTL task: Pmax, product and automaton sizes.",
+        ".prism, .drn) against an LTL task: Pmax, product and automaton sizes.",
     )
     c.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     c.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
