@@ -1,10 +1,14 @@
 """PRISM import through stormpy (optional dependency: ``pip install 'ltlrl[prism]'``).
 
 A PRISM ``mdp`` (or ``dtmc``: one action per state) is parsed and built as an explicit
-sparse model by Storm, then copied into a :class:`PLMDP`:
+sparse model by Storm, then copied into a :class:`PLMDP` in bulk (through Storm's binary
+export, :mod:`ltlrl.models.storm_arrays`; no Python loop per state or row):
 
-- states: Storm's reachable states, named by their valuations (``"x=0,y=1"``,
-  booleans as ``true``/``false``); ``initial`` is the model's single initial state;
+- states: Storm's reachable states, in Storm's order, named by their valuations
+  (``"x=0,y=1"``, booleans as ``true``/``false``, variables in Storm's order); the names
+  are made on first use (:class:`~ltlrl.models.names.LazyNames`: Storm builds without
+  state valuations, which cost about a fifth of its build, and a display that needs a
+  name rebuilds once with them); ``initial`` is the model's single initial state;
 - actions: the command labels (``[a] ...`` gives ``a``); unlabelled commands, and the
   self-loops Storm adds to deadlock states, are ``tau``. When a state has several choices
   with the same name, the second is ``a#2``, the third ``a#3``, and so on;
@@ -12,6 +16,12 @@ sparse model by Storm, then copied into a :class:`PLMDP`:
   Storm's built-in ``init`` and ``deadlock`` are left out unless ``builtin_labels``.
   Each state's label is its set of labels with probability 1 (PRISM labels are
   deterministic), so the word is L(s0) L(s1) ... exactly as in Storm/PRISM.
+
+The state space is the whole reachable one, as PRISM and Modest's mcsta build it, since
+an LTL task may look anywhere. Storm, when it is given the property to check, makes the
+states that decide it terminal (it explores nothing past the targets of ``F "target"``):
+that is why it counts 307,523 states for QVBS's pnueli-zuck.5 where ltlrl and mcsta count
+397,435 (Storm built without a property counts 397,435 too); the values agree.
 
 Constants: ``constants`` gives values as a mapping (``{"N": 3, "p": 0.5}``) or a PRISM-style
 string (``"N=3,p=0.5"``). Undefined constants must all be given. A constant that has a
