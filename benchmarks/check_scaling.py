@@ -1,11 +1,15 @@
-"""Exact Pmax on growing grids: ltlrl against Storm on the same models, in the same run.
+"""Exact Pmax on growing grids: how ltlrl's analysis scales with the model.
 
 Case 2's task on the case-2 map refined from 10 × 10 to 200 × 200 cells. For each size:
-ltlrl end to end (translate, build the EP-MDP, MECs, Pmax) and Storm end to end on the
-same PL-MDP exported as PRISM (parse, build, LTL model checking with its own automaton).
-Prints a table and writes JSON.
+ltlrl in this process (translate, build the EP-MDP, MECs, Pmax), with the product's
+size. Prints a table and writes JSON.
 
-    python benchmarks/check_scaling.py [--sizes 10,20,50,100,200] [--no-storm]
+The comparison with Storm is ``benchmarks/check_vs_storm.py`` (whole processes, Storm
+reading explicit DRN). ``--storm-prism-per-cell`` adds the old column: Storm on the
+PL-MDP exported as a PRISM program with one guarded command per cell, which is the
+slowest way into Storm (its parser and builder dominate); it measures that, not Storm.
+
+    python benchmarks/check_scaling.py [--sizes 10,20,50,100,200] [--storm-prism-per-cell]
 """
 
 from __future__ import annotations
@@ -31,8 +35,9 @@ from ltlrl.models import load_grid_toml  # noqa: E402
 from ltlrl.models.export import distinct_labels, to_prism  # noqa: E402
 
 
-def storm_pmax(model, task) -> tuple[float, float, int]:
-    """Storm's Pmax from the initial state of ``model``: (value, seconds, Storm states)."""
+def storm_pmax_prism_per_cell(model, task) -> tuple[float, float, int]:
+    """Storm's Pmax from the initial state of ``model`` exported as a PRISM program with
+    a command per cell (the slowest input for Storm): (value, seconds, Storm states)."""
     import stormpy
 
     t0 = time.perf_counter()
@@ -89,14 +94,18 @@ def main(argv=None) -> int:
         default="10,20,50,100,200",
         help="grid sides, multiples of 5 (the case-2 map is 5 × 5)",
     )
-    ap.add_argument("--no-storm", action="store_true")
+    ap.add_argument(
+        "--storm-prism-per-cell",
+        action="store_true",
+        help="also time Storm on a PRISM program with a command per cell (its slowest input)",
+    )
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "check_scaling.json"))
     args = ap.parse_args(argv)
     task = parse("G F Base1 & G F Base2 & G F Base3 & G !Obs")
     rows = []
     print(
         f"{'grid':>9} {'MDP':>7} {'product':>9} {'pmax':>8} {'ltlrl s':>8} "
-        f"{'Storm':>8} {'Storm s':>8} {'ratio':>6}"
+        + (f"{'Storm':>8} {'PRISM/cell s':>12} {'ratio':>6}" if args.storm_prism_per_cell else "")
     )
     for side in (int(x) for x in args.sizes.split(",")):
         if side % 5:
@@ -113,9 +122,10 @@ def main(argv=None) -> int:
             "pmax": float(res.pmax),
             "ltlrl_seconds": ours,
         }
-        if not args.no_storm:
-            sv, st, sn = storm_pmax(model, task)
+        if args.storm_prism_per_cell:
+            sv, st, sn = storm_pmax_prism_per_cell(model, task)
             row.update(
+                storm_input="PRISM program, one command per cell (Storm's slowest input)",
                 storm_pmax=sv,
                 storm_seconds=st,
                 storm_states=sn,
@@ -124,7 +134,7 @@ def main(argv=None) -> int:
             )
         rows.append(row)
         storm = (
-            f"{row['storm_pmax']:8.5f} {row['storm_seconds']:8.2f} {row['ratio']:6.1f}"
+            f"{row['storm_pmax']:8.5f} {row['storm_seconds']:12.2f} {row['ratio']:6.1f}"
             if "storm_pmax" in row
             else ""
         )
@@ -134,7 +144,9 @@ def main(argv=None) -> int:
             flush=True,
         )
         _write(Path(args.out), {"task": str(task), "rows": rows})  # after every size
-    print(f"(ratio = Storm seconds / ltlrl seconds)\nwrote {args.out}")
+    if args.storm_prism_per_cell:
+        print("(ratio = Storm seconds on a PRISM program per cell / ltlrl seconds)")
+    print(f"wrote {args.out}")
     return 0
 
 
