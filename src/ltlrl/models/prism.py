@@ -80,8 +80,8 @@ def load_prism(
 
     with _quiet(stormpy):
         program = _parse(stormpy, p, where, definitions)
-        model = _build(stormpy, program, where)
-        return _to_plmdp(stormpy, model, program, p, where, builtin_labels)
+        arrays, transitions = _built_arrays(stormpy, program, where)
+        return _to_plmdp(stormpy, arrays, transitions, program, p, where, builtin_labels)
 
 
 # --------------------------------------------------------------------------------------
@@ -316,18 +316,31 @@ def _fractional_inits(program) -> str:
 # --------------------------------------------------------------------------------------
 
 
-def _to_plmdp(stormpy, model, program, p: Path, where: str, builtin_labels: bool) -> PLMDP:
-    S = model.nr_states
+def _built_arrays(stormpy, program, where: str) -> tuple[StormArrays, int]:
+    """Storm's model as arrays, and Storm's transition count; Storm's own copy is freed
+    when this returns, before ltlrl's arrays grow."""
+    model = _build(stormpy, program, where)
     initial = list(model.initial_states)
     if len(initial) != 1:
         raise ModelError(
             f"{where}: the model has {len(initial)} initial states; exactly one is needed"
         )
-    arrays = storm_arrays(model)
-    storm_transitions = model.nr_transitions
-    del model  # Storm's copy is no longer needed: free it before ours grows
+    return storm_arrays(model), model.nr_transitions
+
+
+def _to_plmdp(
+    stormpy,
+    arrays: StormArrays,
+    storm_transitions: int,
+    program,
+    p: Path,
+    where: str,
+    builtin_labels: bool,
+) -> PLMDP:
+    S = len(arrays.choice_ptr) - 1
+    initial = arrays.initial
     C = len(arrays.trans_ptr) - 1
-    if len(arrays.choice_ptr) != S + 1 or arrays.choice_ptr[-1] != C:
+    if len(initial) != 1 or arrays.choice_ptr[-1] != C:
         raise ModelError(f"{where}: unexpected choice structure in Storm's model")
 
     trans_ptr, trans_next, trans_prob = arrays.trans_ptr, arrays.trans_next, arrays.trans_prob
