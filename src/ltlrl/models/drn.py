@@ -102,7 +102,8 @@ def _parse(data: bytes, name: str) -> PLMDP:
     if body is None:
         raise _Bad(len(starts), "no @model section")
     model_type, S, C = header
-    return _body(data, buf, starts[body:], ends[body:], body, model_type, S, C, name)
+    lines = data.split(b"\n")
+    return _body(data, lines, buf, starts, ends, body, model_type, S, C, name)
 
 
 def _header(data, starts, ends, line) -> tuple[tuple[str, int, int], int | None]:
@@ -163,22 +164,23 @@ def _header(data, starts, ends, line) -> tuple[tuple[str, int, int], int | None]
 _SKIP, _STATE, _ACTION, _TRANS = 0, 1, 2, 3
 
 
-def _body(data, buf, starts, ends, first_line, model_type, S, C_declared, name) -> PLMDP:
+def _body(data, lines, buf, all_starts, all_ends, first_line, model_type, S, C_declared, name):
+    starts, ends = all_starts[first_line:], all_ends[first_line:]
     n = len(starts)
-    lengths = ends - starts
     pad = np.r_[buf, np.zeros(8, dtype=np.uint8)]
     b0, b1 = pad[starts], pad[starts + 1]
     kind = np.full(n, _TRANS, dtype=np.int8)
-    kind[(lengths == 0) | ((b0 == _SLASH) & (b1 == _SLASH))] = _SKIP
-    blank = (kind == _TRANS) & (lengths > 0)
-    if blank.any():  # lines of only whitespace
-        idx = np.flatnonzero(blank)
-        ws = [not data[starts[i] : ends[i]].strip() for i in idx.tolist()]
-        kind[idx[np.asarray(ws, dtype=bool)]] = _SKIP
+    kind[(ends == starts) | ((b0 == _SLASH) & (b1 == _SLASH))] = _SKIP
+    # Lines of only whitespace (few: look at the lines that start with it).
+    spacy = ((b0 == 32) | (b0 == _TAB)) & ~((b0 == _TAB) & ((b1 == _TAB) | (b1 == ord("a"))))
+    for i in np.flatnonzero(spacy).tolist():
+        if not lines[first_line + i].strip():
+            kind[i] = _SKIP
     kind[b0 == ord("s")] = _STATE
     kind[(b0 == _TAB) & (b1 == ord("a"))] = _ACTION
     live = np.flatnonzero(kind != _SKIP)
     k = kind[live]
+    live_file = live + first_line  # index into ``lines`` of each live line
     lineno = live + first_line + 1  # 1-based file line of each live line
 
     # The grammar: state (action trans+)+, checked on the sequence of kinds.
@@ -224,7 +226,9 @@ def _body(data, buf, starts, ends, first_line, model_type, S, C_declared, name) 
             s = int(many[0])
             raise _Bad(int(lineno[action_rows[choice_ptr[s] + 1]]), "a DTMC state has one action")
 
-    targets, probs = _transitions(data, buf, starts[live[trans_rows]], ends[live[trans_rows]])
+    targets, probs = _transitions(
+        lines, live_file[trans_rows], buf, starts[live[trans_rows]], ends[live[trans_rows]]
+    )
     if isinstance(targets, int):  # the index of the first bad transition line
         j = targets
         raise _Bad(int(lineno[trans_rows[j]]), probs)
@@ -264,7 +268,7 @@ def _body(data, buf, starts, ends, first_line, model_type, S, C_declared, name) 
         trans_ptr = np.zeros(C + 1, dtype=np.int64)
         np.cumsum(np.bincount(owner, minlength=C), out=trans_ptr[1:])
 
-    ids, props, masks, initial = _states(data, starts[live[state_rows]], ends[live[state_rows]])
+    ids, props, masks, initial = _states(lines, live_file[state_rows])
     wrong_id = np.flatnonzero(ids != np.arange(S))
     if len(wrong_id):
         s = int(wrong_id[0])
@@ -275,9 +279,7 @@ def _body(data, buf, starts, ends, first_line, model_type, S, C_declared, name) 
             where,
             f"the model has {len(initial)} initial states (label 'init'); exactly one is needed",
         )
-    action_names, choice_action = _actions(
-        data, starts[live[action_rows]], ends[live[action_rows]], choice_ptr
-    )
+    action_names, choice_action = _actions(lines, live_file[action_rows], choice_ptr)
     model = PLMDP(
         state_names=numbered(S),
         action_names=action_names,
@@ -297,45 +299,37 @@ def _body(data, buf, starts, ends, first_line, model_type, S, C_declared, name) 
     return model
 
 
-def _transitions(data, buf, starts, ends):
-    """Targets and probabilities of the transition lines, parsed in bulk; on a bad line
-    (index, message)."""
-    T = len(starts)
-    lengths = ends - starts + 1  # with the newline
-    take = np.repeat(starts - np.r_[0, np.cumsum(lengths)[:-1]], lengths) + np.arange(
-        int(lengths.sum())
-    )
-    take = np.minimum(take, len(buf) - 1)
-    text = buf[take].copy()
-    text[np.cumsum(lengths) - 1] = _NEWLINE
-    colon = text == ord(":")
-    per_line = np.add.reduceat(colon.astype(np.int64), np.r_[0, np.cumsum(lengths)[:-1]])
+def _transitions(lines, idx, buf, starts, ends):
+    """Targets and probabilities of the transition lines ``idx``, parsed in bulk; on a
+    bad line (its index among them, message)."""
+    T = len(idx)
+    colons = np.flatnonzero(buf == ord(":"))
+    per_line = np.searchsorted(colons, ends) - np.searchsorted(colons, starts)
     if (per_line != 1).any():
         j = int(np.flatnonzero(per_line != 1)[0])
-        if not data[starts[j] : ends[j]].lstrip().startswith(_DIGITS):
+        if not lines[idx[j]].lstrip().startswith(_DIGITS):
             return j, _WHAT
         return j, "expected '<target> : <probability>'"
-    text[colon] = ord(" ")
-    try:
-        values = np.fromstring(text.tobytes(), dtype=np.float64, sep=" ")  # noqa: NPY201
-        ok = len(values) == 2 * T
-    except ValueError:
-        ok = False
-    if not ok:
-        return _transitions_slowly(data, starts, ends)
-    targets, probs = values[0::2], values[1::2]
-    if (targets != np.floor(targets)).any() or (targets < 0).any():
-        j = int(np.flatnonzero((targets != np.floor(targets)) | (targets < 0))[0])
-        return j, "the target must be a state number"
-    return targets.astype(np.int64), probs
+    chosen = [lines[i] for i in idx.tolist()]
+    tokens = b" ".join(chosen).replace(b":", b" ").split()
+    if len(tokens) == 2 * T:
+        try:
+            targets = np.fromiter(map(int, tokens[0::2]), dtype=np.int64, count=T)
+            probs = np.fromiter(map(float, tokens[1::2]), dtype=np.float64, count=T)
+        except ValueError:
+            pass
+        else:
+            if (targets >= 0).all():
+                return targets, probs
+    return _transitions_slowly(chosen)
 
 
-def _transitions_slowly(data, starts, ends):
+def _transitions_slowly(chosen: list[bytes]):
     """Line by line: fractions ``p/q``, and the first bad line."""
-    targets = np.empty(len(starts), dtype=np.int64)
-    probs = np.empty(len(starts))
-    for j, (a, b) in enumerate(zip(starts.tolist(), ends.tolist())):
-        target, _, value = data[a:b].decode("utf-8", "replace").partition(":")
+    targets = np.empty(len(chosen), dtype=np.int64)
+    probs = np.empty(len(chosen))
+    for j, raw in enumerate(chosen):
+        target, _, value = raw.decode("utf-8", "replace").partition(":")
         target, value = target.strip(), value.strip()
         if not target.isdigit():
             return j, f"the target must be a state number, got {target!r}"
@@ -347,18 +341,18 @@ def _transitions_slowly(data, starts, ends):
     return targets, probs
 
 
-def _states(data, starts, ends):
+def _states(lines, idx):
     """State numbers, the propositions (in order of first appearance), label masks and
     the initial states."""
-    S = len(starts)
+    S = len(idx)
     ids = np.empty(S, dtype=np.int64)
     masks = np.zeros(S, dtype=np.int64)
     initial: list[int] = []
     props: list[str] = []
     index: dict[str, int] = {}
     cache: dict[bytes, tuple[int, bool]] = {}
-    for s, (a, b) in enumerate(zip(starts.tolist(), ends.tolist())):
-        parts = data[a + 6 : b].split(None, 1)
+    for s, i in enumerate(idx.tolist()):
+        parts = lines[i][6:].split(None, 1)
         if not parts or not parts[0].isdigit():
             ids[s] = -1
             continue
@@ -395,18 +389,23 @@ def _label_mask(rest: bytes, props: list[str], index: dict[str, int]) -> tuple[i
     return mask, init
 
 
-def _actions(data, starts, ends, choice_ptr) -> tuple[tuple[str, ...], np.ndarray]:
+def _actions(lines, idx, choice_ptr) -> tuple[tuple[str, ...], np.ndarray]:
     """Action names (in order of first appearance, repeats within a state suffixed
     ``#2``, ``#3``) and each choice's action index."""
-    C = len(starts)
-    words = [data[a + 8 : b].split(None, 1) for a, b in zip(starts.tolist(), ends.tolist())]
-    base_index: dict[bytes, int] = {}
-    base = np.fromiter(
-        (base_index.setdefault(w[0] if w else b"", len(base_index)) for w in words),
+    C = len(idx)
+    line_index: dict[bytes, int] = {}  # whole lines first: few distinct ones
+    per_line = np.fromiter(
+        (line_index.setdefault(lines[i], len(line_index)) for i in idx.tolist()),
         dtype=np.int64,
         count=C,
     )
-    texts = [w.decode("utf-8", "replace") for w in base_index]
+    word_index: dict[bytes, int] = {}
+    of_line = np.empty(len(line_index), dtype=np.int64)
+    for text, j in line_index.items():
+        words = text[8:].split(None, 1)
+        of_line[j] = word_index.setdefault(words[0] if words else b"", len(word_index))
+    base = of_line[per_line]
+    texts = [w.decode("utf-8", "replace") for w in word_index]
     base_names = [UNLABELLED_ACTION if t in ("", NO_LABEL) else t for t in texts]
     state_of = np.repeat(np.arange(len(choice_ptr) - 1), np.diff(choice_ptr))
     key = state_of * len(base_names) + base
