@@ -258,7 +258,8 @@ def test_bad_files_fail_in_one_line(tmp_path, text, message):
 
 def test_fractions_and_repeated_targets(tmp_path):
     body = (
-        "state 0 init\n\taction a\n\t\t1 : 1/3\n\t\t1 : 2/3\nstate 1 goal\n\taction a\n\t\t1 : 1\n"
+        "state 0 init\n\taction a\n\t\t1 : 1/3\n  \n// a comment\n\t\t1 : 2/3\n"
+        "state 1 goal\n\taction a\n\t\t1 : 1\n"
     )
     model = load_drn(write(tmp_path, "f.drn", BAD + body))
     np.testing.assert_array_equal(model.trans_next, [1, 1])
