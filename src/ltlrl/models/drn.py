@@ -473,14 +473,18 @@ def write_drn(model: PLMDP, path: str | os.PathLike[str]) -> dict[int, float]:
         np.arange(int(fan.sum())) - np.repeat(np.cumsum(fan) - fan, fan)
     )
     exp_prob = t_prob[exp_owner] * label_prob[exp_pair]
-    per_trans_start = np.r_[0, np.cumsum(fan)]
-    choice_lines = []
-    for c in range(model.num_choices):
-        a, b = per_trans_start[model.trans_ptr[c]], per_trans_start[model.trans_ptr[c + 1]]
-        body = "".join(
-            f"\t\t{t} : {p!r}\n" for t, p in zip(exp_pair[a:b].tolist(), exp_prob[a:b].tolist())
-        )
-        choice_lines.append(f"\taction {actions[model.choice_action[c]]}\n{body}")
+    per_trans_start = np.r_[0, np.cumsum(fan)][model.trans_ptr].tolist()
+    lines = list(map("\t\t{} : {!r}\n".format, exp_pair.tolist(), exp_prob.tolist()))
+    heads = [f"\taction {actions[a]}\n" for a in model.choice_action.tolist()]
+    blocks = [
+        heads[c] + "".join(lines[per_trans_start[c] : per_trans_start[c + 1]])
+        for c in range(model.num_choices)
+    ]
+    by_state = [
+        "".join(blocks[a:b])
+        for a, b in zip(model.choice_ptr[:-1].tolist(), model.choice_ptr[1:].tolist())
+    ]
+    del lines, blocks
     labels_text = {}
     for m in np.unique(pair_set).tolist():
         labels_text[m] = "".join(f" {p}" for i, p in enumerate(props) if m >> i & 1)
@@ -502,13 +506,8 @@ def write_drn(model: PLMDP, path: str | os.PathLike[str]) -> dict[int, float]:
     with open(tmp, "w", encoding="utf-8") as f:
         f.write("\n".join(out) + "\n")
         for k in range(P):
-            s = int(pair_state[k])
             init = " init" if k in start else ""
             f.write(f"state {k}{init}{labels_text[int(pair_set[k])]}\n")
-            f.write(
-                "".join(
-                    choice_lines[c] for c in range(model.choice_ptr[s], model.choice_ptr[s + 1])
-                )
-            )
+            f.write(by_state[int(pair_state[k])])
     os.replace(tmp, path)
     return start
