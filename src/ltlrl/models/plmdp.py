@@ -93,9 +93,8 @@ class PLMDP:
         no_action = np.flatnonzero(np.diff(self.choice_ptr) == 0)
         if len(no_action):
             raise ModelError(f"state {self.state_names[int(no_action[0])]!r} has no enabled action")
-        C = self.num_choices
         lengths = np.diff(self.trans_ptr)
-        sums = np.bincount(np.repeat(np.arange(C), lengths), weights=self.trans_prob, minlength=C)
+        sums = _row_sums(self.trans_prob, self.trans_ptr, lengths)
         bad = np.flatnonzero((lengths == 0) | (np.abs(sums - 1.0) > 1e-9))
         if len(bad):
             c = int(bad[0])
@@ -106,7 +105,7 @@ class PLMDP:
                 f"{float(sums[c]):.12g}, not 1"
             )
         llengths = np.diff(self.label_ptr)
-        lsums = np.bincount(np.repeat(np.arange(S), llengths), weights=self.label_prob, minlength=S)
+        lsums = _row_sums(self.label_prob, self.label_ptr, llengths)
         empty = np.flatnonzero(llengths == 0)
         if len(empty):
             raise ModelError(
@@ -123,3 +122,12 @@ class PLMDP:
             raise ModelError("a transition probability lies outside [0, 1]")
         if (self.label_prob < 0).any() or (self.label_prob > 1).any():
             raise ModelError("a label probability lies outside [0, 1]")
+
+
+def _row_sums(values: np.ndarray, ptr: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Sum of each CSR row (0 for an empty row), without a per-entry temporary."""
+    sums = np.zeros(len(lengths))
+    full = lengths > 0
+    if len(values):
+        sums[full] = np.add.reduceat(values, ptr[:-1][full])
+    return sums

@@ -45,7 +45,14 @@ import numpy as np
 from ltlrl.models.errors import MissingConstantsError, ModelError
 from ltlrl.models.names import LazyNames
 from ltlrl.models.plmdp import PLMDP
-from ltlrl.models.storm_arrays import StormArrays, storm_arrays, valuation_columns
+from ltlrl.models.storm_arrays import (
+    StormArrays,
+    export_umb,
+    read_umb,
+    scratch_dir,
+    storm_arrays,
+    valuation_columns,
+)
 
 __all__ = ["load_prism"]
 
@@ -317,15 +324,22 @@ def _fractional_inits(program) -> str:
 
 
 def _built_arrays(stormpy, program, where: str) -> tuple[StormArrays, int]:
-    """Storm's model as arrays, and Storm's transition count; Storm's own copy is freed
-    when this returns, before ltlrl's arrays grow."""
+    """Storm's model as arrays, and Storm's transition count. Storm's model is written
+    out and freed before its arrays are read back, so that the two copies are never in
+    memory together."""
+    with tempfile.TemporaryDirectory(prefix="ltlrl-", dir=scratch_dir()) as tmp:
+        path, transitions = _build_and_export(stormpy, program, where, tmp)
+        return read_umb(path), transitions
+
+
+def _build_and_export(stormpy, program, where: str, directory: str) -> tuple[str, int]:
     model = _build(stormpy, program, where)
     initial = list(model.initial_states)
     if len(initial) != 1:
         raise ModelError(
             f"{where}: the model has {len(initial)} initial states; exactly one is needed"
         )
-    return storm_arrays(model), model.nr_transitions
+    return export_umb(model, directory), model.nr_transitions
 
 
 def _to_plmdp(
@@ -380,40 +394,45 @@ def _action_names(arrays: StormArrays, C: int, where: str) -> tuple[tuple[str, .
     """Name each choice by its command label; disambiguate repeats within a state."""
     texts = arrays.choice_labels
     if arrays.choice_label is None or not texts:
-        texts, base = [""], np.zeros(C, dtype=np.int64)
+        texts, base = [""], np.zeros(C, dtype=np.int32)
     else:
         base = arrays.choice_label
     # Storm joins the labels of merged commands (a DTMC) with ","; ltlrl's name is "a+b".
     base_names = ["+".join(sorted(t.split(","))) if t else UNLABELLED_ACTION for t in texts]
     choice_ptr = arrays.choice_ptr
+    S = len(choice_ptr) - 1
 
-    # Occurrence number of each base name within its state, in choice order.
-    state_of = np.repeat(np.arange(len(choice_ptr) - 1, dtype=np.int64), np.diff(choice_ptr))
-    key = state_of * len(base_names) + base
-    order = np.argsort(key, kind="stable")
-    sorted_key = key[order]
-    starts = np.flatnonzero(np.r_[True, sorted_key[1:] != sorted_key[:-1]])
-    group_start = np.repeat(starts, np.diff(np.r_[starts, C]))
-    rank = np.empty(C, dtype=np.int64)
-    rank[order] = np.arange(C, dtype=np.int64) - group_start
+    # Occurrence number of each choice's name within its state, one name at a time (a few
+    # passes over int32 arrays rather than a sort of all choices).
+    state_of = np.repeat(np.arange(S, dtype=np.int32), np.diff(choice_ptr))
+    rank = np.zeros(C, dtype=np.int32)
+    for b in range(len(base_names)):
+        hit = base == b
+        if hit.any():
+            seen = np.cumsum(hit, dtype=np.int32)
+            before = np.r_[np.int32(0), seen][choice_ptr[:-1]]
+            rank[hit] = seen[hit] - 1 - before[state_of[hit]]
+    del state_of
 
-    # Actions in order of first appearance.
-    width = int(rank.max(initial=0)) + 1
-    pair = base * width + rank
-    uniq, first, inverse = np.unique(pair, return_index=True, return_inverse=True)
-    by_appearance = np.argsort(first, kind="stable")
-    position = np.empty(len(uniq), dtype=np.int64)
-    position[by_appearance] = np.arange(len(uniq))
+    # Actions (name, occurrence) in order of first appearance.
+    found = []
+    for b in range(len(base_names)):
+        hit = base == b
+        for r in range(int(rank[hit].max(initial=-1)) + 1):
+            first = int(np.argmax(hit & (rank == r)))
+            found.append((first, b, r))
+    found.sort()
+    table = np.zeros((len(base_names), int(rank.max(initial=0)) + 1), dtype=np.int32)
     names = []
-    for u in uniq[by_appearance]:
-        b, r = divmod(int(u), width)
+    for i, (_, b, r) in enumerate(found):
+        table[b, r] = i
         names.append(base_names[b] if r == 0 else f"{base_names[b]}#{r + 1}")
     if len(set(names)) != len(names):  # a real action is called like a suffixed one
         raise ModelError(
             f"{where}: action names collide after disambiguation: "
             + ", ".join(sorted(n for n in set(names) if names.count(n) > 1))
         )
-    return tuple(names), position[inverse.ravel()].astype(np.int32)
+    return tuple(names), table[base, rank]
 
 
 def _labels(arrays: StormArrays, program, S: int, where: str, builtin_labels: bool):

@@ -45,22 +45,35 @@ class StormArrays:
     variables: list[tuple[str, int, int, str, int]]
 
 
-def _scratch_dir() -> str | None:
+def scratch_dir() -> str | None:
+    """Where the archive goes: memory (``/dev/shm``) when there is one."""
     shm = "/dev/shm"
     return shm if os.path.isdir(shm) and os.access(shm, os.W_OK) else None
 
 
-def storm_arrays(model: Any) -> StormArrays:
-    """Copy ``model`` (a stormpy sparse DTMC or MDP over doubles) into numpy arrays."""
+def export_umb(model: Any, directory: str) -> str:
+    """Write ``model`` (a stormpy sparse DTMC or MDP over doubles) as an uncompressed UMB
+    archive in ``directory``; its path. The caller may free Storm's model before reading
+    it back (:func:`read_umb`), so the two copies are never in memory together."""
     import stormpy.io
 
     options = stormpy.io.UmbExportOptions()
     options.compression = stormpy.io.CompressionMode.NO_COMPRESSION
-    with tempfile.TemporaryDirectory(prefix="ltlrl-", dir=_scratch_dir()) as tmp:
-        path = os.path.join(tmp, "model.umb")
-        stormpy.io.export_to_umb(model, path, options=options)
-        with tarfile.open(path) as tar:
-            return _read(tar, path)
+    path = os.path.join(directory, "model.umb")
+    stormpy.io.export_to_umb(model, path, options=options)
+    return path
+
+
+def read_umb(path: str) -> StormArrays:
+    """The arrays of a UMB archive written by :func:`export_umb`."""
+    with tarfile.open(path) as tar:
+        return _read(tar, path)
+
+
+def storm_arrays(model: Any) -> StormArrays:
+    """Copy ``model`` (a stormpy sparse DTMC or MDP over doubles) into numpy arrays."""
+    with tempfile.TemporaryDirectory(prefix="ltlrl-", dir=scratch_dir()) as tmp:
+        return read_umb(export_umb(model, tmp))
 
 
 def _read(tar: tarfile.TarFile, path: str) -> StormArrays:
@@ -70,6 +83,18 @@ def _read(tar: tarfile.TarFile, path: str) -> StormArrays:
         m = members[name]
         count = m.size // np.dtype(dtype).itemsize
         return np.fromfile(path, dtype=dtype, count=count, offset=m.offset_data)
+
+    def narrowed(name: str, chunk: int = 1 << 20) -> np.ndarray:
+        """uint64 state numbers as int32, read a chunk at a time (no 8-byte copy)."""
+        m = members[name]
+        n = m.size // 8
+        out = np.empty(n, dtype=np.int32)
+        for lo in range(0, n, chunk):
+            part = np.fromfile(
+                path, dtype="<u8", count=min(chunk, n - lo), offset=m.offset_data + 8 * lo
+            )
+            out[lo : lo + len(part)] = part
+        return out
 
     def bits(name: str, n: int) -> np.ndarray:
         raw = array(name, np.uint8)
@@ -88,11 +113,11 @@ def _read(tar: tarfile.TarFile, path: str) -> StormArrays:
         raise ValueError(f"unsupported probability type {prob_type}")
 
     if "state-to-choices.bin" in members:
-        choice_ptr = array("state-to-choices.bin", "<u8").astype(np.int64)
+        choice_ptr = array("state-to-choices.bin", "<i8")  # offsets < 2**63: same bits
     else:  # a DTMC: one choice per state
         choice_ptr = np.arange(S + 1, dtype=np.int64)
-    trans_ptr = array("choice-to-branches.bin", "<u8").astype(np.int64)
-    trans_next = array("branch-to-target.bin", "<u8").astype(np.int32)
+    trans_ptr = array("choice-to-branches.bin", "<i8")
+    trans_next = narrowed("branch-to-target.bin")
     trans_prob = array("branch-to-probability.bin", "<f8")
     is_initial = bits("state-is-initial.bin", S)
     initial = np.flatnonzero(is_initial)
@@ -106,7 +131,7 @@ def _read(tar: tarfile.TarFile, path: str) -> StormArrays:
         choice_labels = [
             data[int(a) : int(b)].decode("utf-8") for a, b in zip(offsets[:-1], offsets[1:])
         ]
-        choice_label = array("actions/choices/values.bin", "<u4").astype(np.int64)
+        choice_label = array("actions/choices/values.bin", "<u4").astype(np.int32)
 
     state_labels = {"init": is_initial}  # UMB keeps Storm's "init" label apart
     for key, ap in index.get("annotations", {}).get("aps", {}).items():
