@@ -21,6 +21,11 @@ they are equal within 1e-6 relative. Prints a table and writes JSON to
 
     python benchmarks/check_vs_storm.py [--models consensus.4-4,grid100] [--repeat 3]
                                         [--quick] [--label before] [--ltlrl-src DIR]
+    python benchmarks/check_vs_storm.py --counts   # model sizes: ltlrl's load = Storm's?
+
+``--counts`` compares instead the QVBS models' states, choices and transitions as ltlrl
+loads them with Storm's full build (no property given, so nothing is cut; see
+:mod:`ltlrl.models.prism` on pnueli-zuck) and writes ``check_vs_storm_counts.json``.
 """
 
 from __future__ import annotations
@@ -92,6 +97,30 @@ def storm_main(path: str, formula: str, sound: bool, weights: str | None) -> int
     }
     print(json.dumps(out))
     return 0
+
+
+def storm_counts_main(path: str) -> int:
+    """Storm's whole reachable state space (built without a property: nothing cut)."""
+    import stormpy
+
+    program = stormpy.parse_prism_program(path)
+    options = stormpy.BuilderOptions()
+    options.set_build_all_labels()
+    model = stormpy.build_model(program, options=options)
+    print(json.dumps(_counts(model.nr_states, model.nr_choices, model.nr_transitions)))
+    return 0
+
+
+def ltlrl_counts_main(path: str) -> int:
+    from ltlrl.models import load_model
+
+    model = load_model(path)
+    print(json.dumps(_counts(model.num_states, model.num_choices, len(model.trans_next))))
+    return 0
+
+
+def _counts(states: int, choices: int, transitions: int) -> dict[str, int]:
+    return {"states": states, "choices": choices, "transitions": transitions}
 
 
 # --------------------------------------------------------------------------------------
@@ -219,12 +248,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ltlrl-src", default=str(ROOT / "src"), help="the ltlrl source to time")
     ap.add_argument("--timeout", type=float, default=900, help="seconds per process")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "check_vs_storm.json"))
+    ap.add_argument(
+        "--counts",
+        action="store_true",
+        help="instead: QVBS states, choices, transitions of ltlrl's load and Storm's full build",
+    )
     ap.add_argument("--storm", nargs=2, metavar=("FILE", "FORMULA"), help=argparse.SUPPRESS)
+    ap.add_argument("--storm-counts", help=argparse.SUPPRESS)
+    ap.add_argument("--ltlrl-counts", help=argparse.SUPPRESS)
     ap.add_argument("--sound", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--weights", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.storm:
         return storm_main(args.storm[0], args.storm[1], args.sound, args.weights)
+    if args.storm_counts:
+        return storm_counts_main(args.storm_counts)
+    if args.ltlrl_counts:
+        return ltlrl_counts_main(args.ltlrl_counts)
 
     names = args.models.split(",") if args.models else [*QVBS_TASKS, *GRIDS]
     unknown = [n for n in names if n not in QVBS_TASKS and n not in GRIDS]
@@ -232,6 +272,8 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"unknown models: {', '.join(unknown)}")
     env = dict(os.environ, PYTHONPATH=args.ltlrl_src, OMP_NUM_THREADS="1")
     env.pop("LTLRL_PROGRESS", None)
+    if args.counts:
+        return counts(args, [n for n in names if n in QVBS_TASKS], env)
     rows = []
     header = (
         f"{'model':<30} {'Storm states':>12} {'transitions':>12} {'ltlrl pmax':>12} "
@@ -299,6 +341,34 @@ def main(argv: list[str] | None = None) -> int:
         "sound value; ratio = ltlrl seconds / Storm (default) seconds)"
     )
     print(f"wrote {args.out}")
+    return 0
+
+
+def counts(args: argparse.Namespace, names: list[str], env: dict[str, str]) -> int:
+    """ltlrl's model (load only) against Storm's full build, process by process."""
+    rows = []
+    print(f"{'model':<30} {'':>6} {'states':>12} {'choices':>12} {'transitions':>12}")
+    with tempfile.TemporaryDirectory(prefix="check-vs-storm-") as tmp_name:
+        for name in names:
+            constants = QVBS_TASKS[name][1] if args.quick else None
+            path = str(qvbs_file(name, constants, Path(tmp_name)))
+            ours = run([sys.executable, __file__, "--ltlrl-counts", path], env, args.timeout)
+            storm = run([sys.executable, __file__, "--storm-counts", path], env, args.timeout)
+            label = name + (f" ({constants})" if constants else "")
+            same = all(ours.get(k) == storm.get(k) for k in ("states", "choices", "transitions"))
+            rows.append({"model": label, "ltlrl": ours, "storm_full": storm, "equal": same})
+            for who, r in (("ltlrl", ours), ("Storm", storm)):
+                cells = " ".join(
+                    f"{r.get(k, 0):12,d}" for k in ("states", "choices", "transitions")
+                )
+                print(f"{label if who == 'ltlrl' else '':<30} {who:>6} {cells}", flush=True)
+            print(f"{'':<30} {'equal':>6} {same}", flush=True)
+    out = Path(args.out).with_name(Path(args.out).stem + "_counts.json")
+    sys.path.insert(0, str(ROOT / "src"))
+    from ltlrl import atomic
+
+    atomic.write_json(out, {"date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "rows": rows})
+    print(f"wrote {out}")
     return 0
 
 
