@@ -49,7 +49,7 @@ from ltlrl.models.storm_arrays import (
     StormArrays,
     export_umb,
     read_umb,
-    scratch_dir,
+    scratch,
     storm_arrays,
     valuation_columns,
 )
@@ -327,19 +327,24 @@ def _built_arrays(stormpy, program, where: str) -> tuple[StormArrays, int]:
     """Storm's model as arrays, and Storm's transition count. Storm's model is written
     out and freed before its arrays are read back, so that the two copies are never in
     memory together."""
-    with tempfile.TemporaryDirectory(prefix="ltlrl-", dir=scratch_dir()) as tmp:
-        path, transitions = _build_and_export(stormpy, program, where, tmp)
+    path, transitions, tmp = _build_and_export(stormpy, program, where)
+    with tmp:
         return read_umb(path), transitions
 
 
-def _build_and_export(stormpy, program, where: str, directory: str) -> tuple[str, int]:
+def _build_and_export(stormpy, program, where: str):
     model = _build(stormpy, program, where)
     initial = list(model.initial_states)
     if len(initial) != 1:
         raise ModelError(
             f"{where}: the model has {len(initial)} initial states; exactly one is needed"
         )
-    return export_umb(model, directory), model.nr_transitions
+    tmp = scratch(model)
+    try:
+        return export_umb(model, tmp.name), model.nr_transitions, tmp
+    except BaseException:
+        tmp.cleanup()
+        raise
 
 
 def _to_plmdp(

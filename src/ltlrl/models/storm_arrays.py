@@ -45,10 +45,19 @@ class StormArrays:
     variables: list[tuple[str, int, int, str, int]]
 
 
-def scratch_dir() -> str | None:
-    """Where the archive goes: memory (``/dev/shm``) when there is one."""
+def scratch(model: Any) -> tempfile.TemporaryDirectory[str]:
+    """A temporary directory for ``model``'s archive: in memory (``/dev/shm``) when it has
+    room for it, else the system's temporary directory."""
+    need = 24 * model.nr_transitions + 16 * model.nr_choices + 16 * model.nr_states + (1 << 20)
     shm = "/dev/shm"
-    return shm if os.path.isdir(shm) and os.access(shm, os.W_OK) else None
+    where = None
+    try:
+        st = os.statvfs(shm)
+        if os.access(shm, os.W_OK) and st.f_bavail * st.f_frsize > 2 * need:
+            where = shm
+    except OSError:
+        pass
+    return tempfile.TemporaryDirectory(prefix="ltlrl-", dir=where)
 
 
 def export_umb(model: Any, directory: str) -> str:
@@ -57,6 +66,10 @@ def export_umb(model: Any, directory: str) -> str:
     it back (:func:`read_umb`), so the two copies are never in memory together."""
     import stormpy.io
 
+    if not hasattr(stormpy.io, "export_to_umb"):
+        from ltlrl.models.errors import ModelError
+
+        raise ModelError("reading Storm's models needs stormpy >= 2.0 (its UMB export)")
     options = stormpy.io.UmbExportOptions()
     options.compression = stormpy.io.CompressionMode.NO_COMPRESSION
     path = os.path.join(directory, "model.umb")
@@ -72,7 +85,7 @@ def read_umb(path: str) -> StormArrays:
 
 def storm_arrays(model: Any) -> StormArrays:
     """Copy ``model`` (a stormpy sparse DTMC or MDP over doubles) into numpy arrays."""
-    with tempfile.TemporaryDirectory(prefix="ltlrl-", dir=scratch_dir()) as tmp:
+    with scratch(model) as tmp:
         return read_umb(export_umb(model, tmp))
 
 
