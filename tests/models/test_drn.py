@@ -264,3 +264,40 @@ def test_fractions_and_repeated_targets(tmp_path):
     model = load_drn(write(tmp_path, "f.drn", BAD + body))
     np.testing.assert_array_equal(model.trans_next, [1, 1])
     np.testing.assert_allclose(model.trans_prob, [1.0, 1.0])
+
+
+def test_a_fixed_first_label_the_state_never_draws_gets_its_own_pair(tmp_path):
+    import dataclasses
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from storm_oracle import to_storm_ltl
+
+    model = load_grid_toml(ROOT / "examples" / "case2.toml")
+    lo, hi = model.label_ptr[model.initial], model.label_ptr[model.initial + 1]
+    drawn = set(model.label_set[lo:hi].tolist())
+    obs = 1 << model.props.index("Obs")
+    assert obs not in drawn  # the start cell is never an obstacle
+    fixed = dataclasses.replace(model, initial_label=obs)
+    start = write_drn(fixed, tmp_path / "f.drn")
+    assert list(start.values()) == [1.0] and next(iter(start)) == len(model.label_set)
+    task = "F Base1 & G !Obs"  # already violated by the first label
+    storm = stormpy.build_model_from_drn(str(tmp_path / "f.drn"))
+    values = storm_pmax(storm, to_storm_ltl(task))
+    assert max_probability(fixed, task).pmax == pytest.approx(values[next(iter(start))]) == 0.0
+    task = "F Base1"
+    values = storm_pmax(storm, to_storm_ltl(task))
+    ours = max_probability(fixed, task).pmax
+    assert ours == pytest.approx(values[next(iter(start))], abs=1e-6) and ours > 0.5
+
+
+def test_reserved_and_unwritable_names_are_refused(tmp_path):
+    import dataclasses
+
+    model = load_grid_toml(ROOT / "examples" / "case2.toml")
+    renamed = dataclasses.replace(model, props=("init",) + model.props[1:])
+    with pytest.raises(ModelError, match=r"^proposition 'init' is reserved in DRN$"):
+        write_drn(renamed, tmp_path / "x.drn")
+    spaced = dataclasses.replace(model, action_names=("go north",) + model.action_names[1:])
+    with pytest.raises(ModelError, match=r"action 'go north' cannot be written to DRN"):
+        write_drn(spaced, tmp_path / "x.drn")
+    assert not (tmp_path / "x.drn").exists()
