@@ -253,3 +253,12 @@ def test_cli_flags_of_another_learner_are_usage_errors(argv, match, capsys):
     assert main(["learn", str(EXAMPLES / "case2.toml"), "--quiet", *argv]) == 2
     err = capsys.readouterr().err
     assert match in err and err.count("\n") == 1
+
+
+def test_a_spent_step_budget_is_reported_as_budget_not_converged(case2):
+    """ARCHITECTURE: a stop reason never says ``converged`` for a budget."""
+    full = _learn(case2)
+    assert full.stop_reason == "converged"
+    cut = _learn(case2, step_budget=full.steps // 4)
+    assert cut.stop_reason == "budget"
+    assert cut.steps < full.steps

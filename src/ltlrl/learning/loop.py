@@ -50,7 +50,13 @@ class Learner(Protocol):
         return how many ran."""
 
     @property
-    def converged(self) -> bool: ...
+    def converged(self) -> bool:
+        """The learner stopped by itself (see :attr:`finish_reason`)."""
+
+    @property
+    def finish_reason(self) -> str:
+        """Why it stopped by itself: ``"converged"`` (its own rule), or ``"budget"``
+        (a budget of its own ended while its rule still wanted more)."""
 
     def greedy(self) -> np.ndarray:
         """The greedy row entry of every key."""
@@ -168,7 +174,7 @@ def train(
     learn_seconds = 0.0
     reason = None
     if learner.converged:
-        reason = "converged"
+        reason = learner.finish_reason
     elif verified():
         reason = "verified"
     elif settle and state.settled_checks >= settle:
@@ -190,7 +196,7 @@ def train(
             if not chunk and ran:
                 size = int(min(100_000, max(1, ran * 0.1 / max(dt, 1e-6))))
             if learner.converged:
-                reason = "converged"
+                reason = learner.finish_reason
             if every and state.episodes % every == 0 and state.last_check != state.episodes:
                 state.last_check = state.episodes
                 if checkpoint() and reason is None:

@@ -91,8 +91,15 @@ Certifier = Callable[
 ESCALATE_BELOW = 1.0 - 1e-9
 
 #: Why the learner samples again (its ``why`` entry) and the stage that names it.
-WHY_EXPLORE, WHY_ESCALATE, WHY_TOP_UP, WHY_LABELS, WHY_CERTIFY = range(5)
-WHY_STAGES = ("exploring", "exploring every choice", "topping up", "topping up labels", "")
+WHY_EXPLORE, WHY_ESCALATE, WHY_TOP_UP, WHY_LABELS, WHY_CERTIFY, WHY_BUDGET = range(6)
+WHY_STAGES = (
+    "exploring",
+    "exploring every choice",
+    "topping up",
+    "topping up labels",
+    "",
+    "budget spent",
+)
 
 #: One row per plan round (the learner's ``plans`` table, its learning curve): the
 #: samples so far, the episodes, the estimate's Pmax U(x0), and the certificate of the
@@ -312,6 +319,12 @@ class ModelBasedLearner:
     def converged(self) -> bool:
         return self.state.converged
 
+    @property
+    def finish_reason(self) -> str:
+        """``"budget"`` when the step budget (or ``max_rounds``) ended the run while its
+        rules still wanted samples, else ``"converged"``."""
+        return "budget" if int(self.state.extra["why"][0]) == WHY_BUDGET else "converged"
+
     def greedy(self) -> np.ndarray:
         """The last plan's rows; before the first plan (a run stopped early), a plan on
         the samples so far (not recorded in the state: resuming is unaffected)."""
@@ -416,11 +429,15 @@ class ModelBasedLearner:
             int(st.progress[P_STEPS]) >= self.budget or phase[PH_ROUNDS] >= cfg.max_rounds
         )
         explore_again = False
+        # Samples the rules still asked for when the budget ended (an exploration cut
+        # short included): the run then stops for its budget, not by convergence.
+        wanted_more = phase[PH_DONE] == 2
         why = x["why"]
         if cfg.escalate and not phase[PH_ESCALATED] and value < ESCALATE_BELOW:
             phase[PH_ESCALATED] = 1
             np.maximum(mreq, self.m2, out=mreq)
             explore_again = not out_of_budget
+            wanted_more |= out_of_budget
             why[0] = WHY_ESCALATE
         if not explore_again:
             used, reached = self._plan_choices(rows)
@@ -434,6 +451,7 @@ class ModelBasedLearner:
             if short.any() and not out_of_budget:
                 mreq[short] = np.maximum(mreq[short], self.m2)
                 explore_again = True
+            wanted_more |= bool(short.any()) and out_of_budget
         if not explore_again and not out_of_budget:
             why[0] = WHY_CERTIFY
             if self.certify is not None and cfg.gap is not None:
@@ -450,6 +468,8 @@ class ModelBasedLearner:
         else:
             phase[PH_FINISHED] = 1
             st.progress[P_CONVERGED] = 1
+            if wanted_more:
+                why[0] = WHY_BUDGET
 
     def _bounds(self, rows: np.ndarray, mreq: np.ndarray) -> tuple[float, float]:
         """The certificate of ``rows`` from the samples so far, as they were drawn for

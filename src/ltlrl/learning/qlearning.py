@@ -130,6 +130,10 @@ class QLearner:
     def converged(self) -> bool:
         return self.state.converged
 
+    @property
+    def finish_reason(self) -> str:
+        return "converged"
+
     def greedy(self) -> np.ndarray:
         """The greedy row entry of every key (lowest on ties)."""
         return greedy_rows(self.state.q.reshape(-1, self.spec.width), self._widths)
