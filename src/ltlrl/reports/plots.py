@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import io
 import textwrap
+from collections.abc import Callable
 from pathlib import Path
+from typing import IO
 
 import matplotlib
 import matplotlib.ticker
@@ -22,7 +24,7 @@ import numpy as np  # noqa: E402
 
 from ltlrl.atomic import atomic_write  # noqa: E402
 from ltlrl.errors import ReportError  # noqa: E402
-from ltlrl.models.plmdp import PLMDP  # noqa: E402
+from ltlrl.models.plmdp import PLMDP, GridInfo  # noqa: E402
 
 #: Arrow of each move action: the grid worlds' N, S, E, W and Gymnasium toy-text's
 #: UP, DOWN, RIGHT, LEFT (FrozenLake, CliffWalking).
@@ -41,7 +43,7 @@ _HAZARD_COLOURS = ("#d62728", "#ff7f0e", "#8c564b", "#e377c2")
 _GOAL_COLOURS = ("#2ca02c", "#1f77b4", "#9467bd", "#17becf", "#bcbd22", "#7f7f7f")
 
 
-def _grid(model: PLMDP):
+def _grid(model: PLMDP) -> GridInfo:
     """The model's grid (ReportError for a model that is not a grid world)."""
     if model.grid is None:
         raise ReportError("this model is not a grid world")
@@ -50,7 +52,7 @@ def _grid(model: PLMDP):
 
 def cell_grid(model: PLMDP, values) -> np.ndarray:
     """Per-state values as a rows × cols array (NaN on obstacles)."""
-    g = model.grid
+    g = _grid(model)
     if g is None:
         raise ReportError("this model is not a grid world")
     out = np.full((g.rows, g.cols), np.nan)
@@ -144,11 +146,11 @@ def fit_title(text: str, width_inches: float, fontsize: float) -> str:
 
 def _cell_labels(model: PLMDP) -> dict[tuple[int, int], str]:
     """Short text per cell: propositions with their probability (1 omitted)."""
-    g = model.grid
+    g = _grid(model)
     text = {}
     for s in range(model.num_states):
         sets, probs = model.labels(s)
-        p_prop = {}
+        p_prop: dict[str, float] = {}
         for m, p in zip(sets.tolist(), probs.tolist()):
             for i, prop in enumerate(model.props):
                 if m >> i & 1:
@@ -170,14 +172,15 @@ MAX_TEXT_CELLS = 100
 def cell_inches(model: PLMDP) -> float:
     """The side of one cell in inches: 1.1 for small grids, smaller for big ones so that
     a panel is at most :data:`MAX_PANEL_INCHES` wide and high."""
-    g = model.grid
+    g = _grid(model)
     return min(1.1, MAX_PANEL_INCHES / max(g.rows, g.cols, 1))
 
 
 def panel_size(model: PLMDP) -> tuple[float, float]:
     """(width, height) in inches of one grid panel, axes and colour bar included."""
     c = cell_inches(model)
-    return c * model.grid.cols + 1.5, c * model.grid.rows + 0.8
+    g = _grid(model)
+    return c * g.cols + 1.5, c * g.rows + 0.8
 
 
 def text_colours(rgba: np.ndarray) -> np.ndarray:
@@ -191,7 +194,7 @@ def _block_actions(model: PLMDP, actions, block: int):
     """Majority action of every ``block`` x ``block`` block of cells: (rows, cols, names)
     at the blocks' centres. Cells without an action (``""``) do not vote; a block with
     no action gets none."""
-    g = model.grid
+    g = _grid(model)
     acts = np.array([str(a) for a in actions], dtype=object)
     has = acts != ""
     br = np.asarray(g.cell_row)[has] // block
@@ -213,14 +216,14 @@ def _block_actions(model: PLMDP, actions, block: int):
 def _draw_actions(ax, model: PLMDP, actions) -> int:
     """Arrows (one collection), R as dots, automaton jumps as ε; for a big grid one
     arrow per block of cells (its majority action). Returns the block side."""
-    g = model.grid
+    g = _grid(model)
     block = max(1, -(-max(g.rows, g.cols) // MAX_ARROWS_PER_SIDE))
     if block == 1:
         rows, cols = np.asarray(g.cell_row, float), np.asarray(g.cell_col, float)
-        names = [str(a) for a in actions]
+        listed = [str(a) for a in actions]
     else:
-        rows, cols, names = _block_actions(model, actions, block)
-    names = np.array(names, dtype=object)
+        rows, cols, listed = _block_actions(model, actions, block)
+    names = np.array(listed, dtype=object)
     move = np.array([n in _ARROWS for n in names], dtype=bool)
     if move.any():
         d = np.array([_ARROWS[n] for n in names[move]], dtype=float) / 0.3 * 0.7 * block
@@ -239,7 +242,7 @@ def _draw_actions(ax, model: PLMDP, actions) -> int:
             headaxislength=3,
             zorder=3,
         )
-    rest = names == "R"
+    rest = np.asarray(names == "R", dtype=bool)
     if rest.any():
         ax.scatter(cols[rest], rows[rest], s=12 if block == 1 else 6, color="red", zorder=3)
     jump = np.array([n.startswith("eps") for n in names], dtype=bool)
@@ -282,7 +285,7 @@ def grid_figure(
     else:
         fig = ax.figure
     grid = cell_grid(model, values)
-    g = model.grid
+    g = _grid(model)
     colormap = plt.get_cmap(cmap).with_extremes(bad=missing_color)
     shown = np.ma.masked_invalid(grid)
     img = ax.imshow(
@@ -727,6 +730,10 @@ def curves_figure(curves, *, title: str = "", columns: int = 3):
     return fig
 
 
+def _writer(data: bytes) -> Callable[[IO[bytes]], object]:
+    return lambda fh: fh.write(data)
+
+
 def save(fig, stem: str | Path) -> list[Path]:
     """Write ``stem.png`` and ``stem.svg`` atomically and close the figure."""
     stem = Path(stem)
@@ -735,6 +742,6 @@ def save(fig, stem: str | Path) -> list[Path]:
         buf = io.BytesIO()
         fig.savefig(buf, format=ext, dpi=130, bbox_inches="tight")
         data = buf.getvalue()
-        written.append(atomic_write(stem.with_suffix("." + ext), lambda fh, d=data: fh.write(d)))
+        written.append(atomic_write(stem.with_suffix("." + ext), _writer(data)))
     plt.close(fig)
     return written

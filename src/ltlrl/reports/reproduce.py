@@ -14,6 +14,7 @@ import dataclasses
 import itertools
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -56,11 +57,12 @@ def reproduce_example1(out: Path, seed: int = 0, episodes: int = 500) -> dict:
     from ltlrl.product import build_product
 
     model = load_model(_example("example1.json"))
+    assert model.task is not None  # every bundled example records its task
     aut = translate(model.task)
     pmax = max_probability(model, aut).pmax
     plain = _best_memoryless(build_product(model, aut, frontier=False))
     ep = _best_memoryless(build_product(model, aut, frontier=True))
-    res = learn(model, aut, "paper", seed=seed, **{"episodes": episodes, "check_every": 10})
+    res = learn(model, aut, "paper", seed=seed, episodes=episodes, check_every=10)
     fig = plots.learning_curve_figure(
         res.check_episode,
         res.check_probability,
@@ -106,9 +108,10 @@ def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
     from ltlrl.models import load_model
 
     model = load_model(_example("case1.toml"))
+    assert model.task is not None and model.grid is not None
     aut = translate(model.task)
     exact = max_probability_each_state(model, aut)
-    options = {"episodes": episodes, "check_every": 10}
+    options: dict[str, Any] = {"episodes": episodes, "check_every": 10}
     learned_u = np.zeros(model.num_states)
     learned_p = np.zeros(model.num_states)
     actions = []
@@ -122,6 +125,7 @@ def reproduce_case1(out: Path, seed: int = 0, episodes: int = 20000) -> dict:
         actions.append(res.action(s, int(sets[np.argmax(probs)]), aut.initial))
         if s == model.initial:
             first = res
+    assert first is not None  # the initial state is one of the start states
     import matplotlib.pyplot as plt
 
     g = model.grid
@@ -202,8 +206,9 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
     from ltlrl.reports.run_figures import greedy_trajectory
 
     model = load_model(_example(f"{name}.toml"))
+    assert model.task is not None and model.horizon is not None and model.grid is not None
     aut = translate(model.task)
-    res = learn(model, aut, "robust", seed=seed, **{"episodes": episodes, "check_every": 10})
+    res = learn(model, aut, "robust", seed=seed, episodes=episodes, check_every=10)
     policy = res.best_product_policy if res.best_product_policy is not None else res.product_policy
     best = res.best_probability if res.best_probability is not None else res.policy_probability
     import matplotlib.pyplot as plt
@@ -339,6 +344,7 @@ def reproduce_office(out: Path, seed: int = 0, episodes: int = 50_000) -> dict:
     from ltlrl.models import load_model
 
     model = load_model(_example("office.json"))
+    assert model.task is not None and model.horizon is not None
     aut = translate(model.task)
     res = learn(model, aut, "robust", seed=seed, episodes=episodes, check_every=10)
     policy = res.best_product_policy if res.best_product_policy is not None else res.product_policy
@@ -496,6 +502,7 @@ def reproduce_reward_density(
     from ltlrl.sweep import run_sweep
 
     model = load_model(_example("case2.toml"))
+    assert model.task is not None
     eldgba = translate(model.task)
     ldba = degeneralize(eldgba)
     cells = density_cells(seed, episodes, runs)
@@ -573,11 +580,10 @@ def scalability_side(side: int, seed: int = 0, episodes: int = 20_000) -> dict:
     from ltlrl.models import load_grid_toml
 
     model = load_grid_toml(_example("case2.toml"), refine=side // 5)
+    assert model.task is not None and model.horizon is not None and model.grid is not None
     aut = translate(model.task)
     tau = model.horizon * (side // 5)  # episodes long enough to cross the refined map
-    res = learn(
-        model, aut, "robust", seed=seed, **{"episodes": episodes, "check_every": 100, "steps": tau}
-    )
+    res = learn(model, aut, "robust", seed=seed, episodes=episodes, check_every=100, steps=tau)
     optimum = reward_optimal(res.product, res.settings.r_f, res.settings.gamma_f).probability
     obs = model.props.index("Obs")
     risky = [
@@ -751,7 +757,7 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     parts: list[tuple[str, int | None, dict]] = []
     for name in cases:
-        kwargs = {"seed": seed}
+        kwargs: dict[str, Any] = {"seed": seed}
         if episodes is not None:
             kwargs["episodes"] = episodes
         if name == "scalability":
