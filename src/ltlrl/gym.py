@@ -72,6 +72,8 @@ class EPMDPEnv(gymnasium.Env):
     """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 4}
+    action_space: spaces.Discrete
+    observation_space: spaces.Discrete
 
     def __init__(
         self,
@@ -147,7 +149,7 @@ class EPMDPEnv(gymnasium.Env):
 
     def action_masks(self) -> np.ndarray:
         """Boolean mask of the valid local actions in the current state (sb3-contrib)."""
-        return valid_mask(self.action_space.n, self.num_valid_actions()).astype(bool)
+        return valid_mask(int(self.action_space.n), self.num_valid_actions()).astype(bool)
 
     def action_names(self, x: int | None = None) -> list[str]:
         """Names of the valid actions of product state x (default: the current one)."""
@@ -174,7 +176,7 @@ class EPMDPEnv(gymnasium.Env):
 
     def _info(self, x: int) -> dict[str, Any]:
         return {
-            "action_mask": valid_mask(self.action_space.n, int(self._width[x])),
+            "action_mask": valid_mask(int(self.action_space.n), int(self._width[x])),
             "state": self.product.decode(x),
             "action_names": self.action_names(x),
         }
@@ -196,7 +198,7 @@ class EPMDPEnv(gymnasium.Env):
         a = local_action(
             action,
             int(self._width[x]),
-            self.action_space.n,
+            int(self.action_space.n),
             self.invalid_action,
             f"product state {x}",
             lambda: self.action_names(x),

@@ -55,7 +55,7 @@ class CliffFall(gymnasium.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        if toytext.is_fall(self.env, reward):
+        if toytext.is_fall(self.env, float(reward)):
             obs, terminated = toytext.fall_cell(self.env, int(self._obs)), True
         self._obs = obs
         return obs, reward, terminated, truncated, info

@@ -272,12 +272,14 @@ class ProductEnv(gymnasium.Env):
         n_labels, n_front = emb.num_labels, emb.num_frontiers
         max_jumps = int(self._jumps.max(initial=0))
         act = env.action_space
+        self._n_env: int | None = None  # the environment's Discrete actions
+        self._n_actions = 0  # with the ε-actions (Discrete only)
         if isinstance(act, spaces.Discrete):
             self._n_env = int(act.n)
             self._act_start = int(act.start)
-            self.action_space = spaces.Discrete(self._n_env + max_jumps)
+            self._n_actions = self._n_env + max_jumps
+            self.action_space = spaces.Discrete(self._n_actions)
         elif max_jumps == 0:
-            self._n_env = None
             self.action_space = act
         else:
             raise SpaceError(
@@ -307,8 +309,8 @@ class ProductEnv(gymnasium.Env):
             )
         if self._n_env is not None:  # the valid actions of each q, the sink's last
             self._masks = [
-                valid_mask(self.action_space.n, self._n_env + int(j)) for j in self._jumps
-            ] + [valid_mask(self.action_space.n, self._n_env)]
+                valid_mask(self._n_actions, self._n_env + int(j)) for j in self._jumps
+            ] + [valid_mask(self._n_actions, self._n_env)]
         self._labels: dict[int, tuple[frozenset[str], int]] = {}
         self.metadata = dict(env.metadata)
         self.render_mode = env.render_mode
@@ -446,7 +448,7 @@ class ProductEnv(gymnasium.Env):
             a = local_action(
                 action,
                 width,
-                self.action_space.n,
+                self._n_actions,
                 self.invalid_action,
                 f"automaton state {self._q}",
                 self.action_names,
@@ -462,7 +464,8 @@ class ProductEnv(gymnasium.Env):
             env_info = self._last_env_info
         else:
             nxt = self.embedded.step(self._q, self._T, self._li)  # reads the label left
-            obs, env_reward, _, env_trunc, env_info = self.env.step(env_action)
+            obs, raw_reward, _, env_trunc, env_info = self.env.step(env_action)
+            env_reward = float(raw_reward)
             self._obs = obs
             self._label(obs, env_info)
             if nxt is None:

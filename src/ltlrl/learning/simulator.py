@@ -183,7 +183,11 @@ class Simulator:
         towner, lab = _expand(l_ptr, nxt)
         out = (nxt[towner] << _LBITS) | index[lab]
         prob = np.asarray(model.trans_prob)[towner] * np.asarray(model.label_prob)[lab]
-        per_choice = np.add.reduceat(np.diff(l_ptr)[nxt], t_ptr[:-1]) if len(nxt) else []
+        per_choice = (
+            np.add.reduceat(np.diff(l_ptr)[nxt], t_ptr[:-1])
+            if len(nxt)
+            else np.zeros(0, dtype=np.int64)
+        )
         # The last row: the initial state with its initial label.
         s0 = int(model.initial)
         if model.initial_label is not None:

@@ -363,10 +363,10 @@ def grid_from_dict(
     classes: dict[tuple[int, ...], int] = {(): 0}
     label_class = np.zeros((rows, cols), dtype=np.int64)
     for (r, c), ids in cell_specs.items():
-        key = tuple(sorted(ids))
-        if key not in classes:
+        combo = tuple(sorted(ids))
+        if combo not in classes:
             seen: dict[str, str] = {}
-            for i in key:
+            for i in combo:
                 for p in sorted(specs[i].mentioned):
                     if p in seen:
                         raise ModelError(
@@ -375,15 +375,15 @@ def grid_from_dict(
                             f"{specs[i].where.removeprefix(src + ': ')})"
                         )
                     seen[p] = specs[i].where.removeprefix(src + ": ")
-            classes[key] = len(classes)
-        label_class[r, c] = classes[key]
-    used = sorted(set().union(*(specs[i].mentioned for key in classes for i in key)))
+            classes[combo] = len(classes)
+        label_class[r, c] = classes[combo]
+    used = sorted(set().union(*(specs[i].mentioned for combo in classes for i in combo)))
     check_props(used, f"{src}: propositions")
     pidx = {p: i for i, p in enumerate(used)}
     class_dists: list[dict[int, float]] = []
-    for key in classes:  # insertion order = class id
+    for combo in classes:  # insertion order = class id
         dist: dict[int, float] = {0: 1.0}
-        for i in key:
+        for i in combo:
             new: dict[int, float] = {}
             for m1, p1 in dist.items():
                 for s, p2 in specs[i].dist.items():

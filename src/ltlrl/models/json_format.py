@@ -359,7 +359,7 @@ def _label_arrays(
 def plmdp_to_dict(model: PLMDP) -> dict[str, Any]:
     """The ``ltlrl-plmdp/1`` document of a model (inverse of :func:`plmdp_from_dict`)."""
     S, A = model.state_names, model.action_names
-    transitions = []
+    transitions: list[list[Any]] = []
     for s in range(model.num_states):
         for c in model.choices(s):
             nxt, prob = model.successors(c)

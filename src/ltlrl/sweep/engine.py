@@ -32,7 +32,7 @@ import socket
 import time
 import traceback
 from collections import OrderedDict
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Generator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -344,7 +344,7 @@ def _run_in_worker(cell: Cell) -> dict:
 Work = Sequence[tuple[str, Cell]]
 
 
-def _local(todo: Work, models, jobs: int) -> Iterable[tuple[str, dict]]:
+def _local(todo: Work, models, jobs: int) -> Generator[tuple[str, dict], None, None]:
     if jobs <= 1:
         for cid, cell in todo:
             model, digest = models[cell.model]
@@ -382,7 +382,7 @@ def _ray_module():
     return ray
 
 
-def _ray(todo: Work, models, address: str, jobs: int) -> Iterable[tuple[str, dict]]:
+def _ray(todo: Work, models, address: str, jobs: int) -> Generator[tuple[str, dict], None, None]:
     """Cells as Ray tasks (one CPU each). ``address``: "local" starts a private local
     instance (``jobs`` CPUs when jobs > 1); anything else is ``ray.init``'s address
     ("auto", "ray://host:10001", ...). A Ray already initialised in this process is used
@@ -579,7 +579,7 @@ def check_cells(cells: Sequence[Cell]) -> None:
     from ltlrl.learning.result import LearningResult
     from ltlrl.learning.settings import resolve
 
-    seen: dict[tuple, Any] = {}
+    seen: set[str] = set()
     for c in cells:
         try:
             resolve(c.recipe, **dict(c.settings))
@@ -598,7 +598,7 @@ def check_cells(cells: Sequence[Cell]) -> None:
         ident = json.dumps(c.identity(), sort_keys=True, default=repr)
         if ident in seen:
             raise SweepError(f"the cell {c.label()} occurs twice")
-        seen[ident] = None
+        seen.add(ident)
 
 
 def run_sweep(

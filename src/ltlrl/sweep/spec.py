@@ -140,13 +140,14 @@ def load_sweep(path: str | os.PathLike[str]) -> Sweep:
         raise SweepError(
             f"{where}: unknown key(s) {', '.join(map(repr, unknown))} (known: {', '.join(KEYS)})"
         )
-    model_refs = _strings(doc, "models", where, required=True)
+    model_refs = _strings(doc, "models", where, required=True) or []  # required: never None
     tasks = _strings(doc, "tasks", where)
     for i, t in enumerate(tasks or ()):
         try:
             parse(t)
         except LTLSyntaxError as exc:
             raise SweepError(f"{where}: tasks[{i}] {t!r}: cannot parse: {exc}") from None
+    task_list: list[str | None] = list(tasks) if tasks else [None]  # None: the model's own
     recipes = _strings(doc, "recipes", where) or [DEFAULT_RECIPE]
     bad = [r for r in recipes if r not in RECIPES]
     if bad:
@@ -205,7 +206,7 @@ def load_sweep(path: str | os.PathLike[str]) -> Sweep:
             max_seconds=None if cap is None else float(cap),
         )
         for ref in model_refs
-        for task in (tasks or [None])
+        for task in task_list
         for recipe in recipes
         for aut in automata
         for settings in overrides[recipe]
