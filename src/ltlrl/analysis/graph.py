@@ -1,7 +1,8 @@
 """Graph helpers over an EP-MDP's CSR arrays: sparse matrices, reachability, attractors.
 
-Everything here works on whole arrays (scipy.sparse / scipy.sparse.csgraph); there is no
-recursion and no Python loop over states. A *choice mask* is a bool array over the
+Everything here works on whole arrays (the compiled kernels of
+:mod:`ltlrl.analysis.kernels`, scipy.sparse.csgraph for the most-likely-path attractor);
+there is no recursion and no Python loop over states. A *choice mask* is a bool array over the
 product's choices selecting the choices a computation may use.
 """
 
@@ -9,8 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import breadth_first_order, dijkstra
+from scipy.sparse.csgraph import dijkstra
 
+from ltlrl.analysis import kernels
 from ltlrl.product import EPMDP
 
 
@@ -44,62 +46,39 @@ def choices_inside(
 ) -> np.ndarray:
     """Choices (optionally among ``choice_mask``) owned by an allowed state whose every
     successor is an allowed state."""
-    tc = transition_owner(product)
-    bad = np.zeros(product.num_choices, dtype=bool)
-    bad[tc[~allowed_states[product.trans_next]]] = True
-    ok = allowed_states[choice_owner(product)] & ~bad
-    if choice_mask is not None:
-        ok &= choice_mask
-    return ok
+    if choice_mask is None:
+        choice_mask = np.ones(product.num_choices, dtype=bool)
+    return kernels.inside(
+        product.choice_ptr,
+        product.trans_ptr,
+        product.trans_next,
+        np.asarray(allowed_states, dtype=bool),
+        np.asarray(choice_mask, dtype=bool),
+    )
 
 
-def _bipartite_reverse(
-    product: EPMDP,
-    choice_mask: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, int]:
-    """Edges (sources, destinations) of the reverse bipartite graph, and the root's index.
-
-    Nodes 0..n-1 are states, n..n+C-1 choices, n+C a virtual root (its edges to the
-    targets are added by :func:`_search`). Edges: successor state → choice (for allowed
-    choices), allowed choice → owner state.
-    """
-    n, C = product.num_states, product.num_choices
-    tc = transition_owner(product)
-    keep = choice_mask[tc]
-    src1 = product.trans_next[keep].astype(np.int64)
-    dst1 = n + tc[keep]
-    allowed = np.nonzero(choice_mask)[0]
-    src2 = n + allowed
-    dst2 = choice_owner(product)[allowed]
-    return np.concatenate([src1, src2]), np.concatenate([dst1, dst2]), n + C
-
-
-def _search(product: EPMDP, target: np.ndarray, choice_mask: np.ndarray):
-    """BFS from ``target`` states backwards through allowed choices.
-
-    Returns (order, predecessors) of scipy's breadth_first_order over the reverse
-    bipartite graph, rooted at a virtual node whose children are the target states.
-    """
-    src, dst, root = _bipartite_reverse(product, choice_mask)
-    t = np.nonzero(target)[0]
-    src = np.concatenate([src, np.full(len(t), root, dtype=np.int64)])
-    dst = np.concatenate([dst, t.astype(np.int64)])
-    g = csr_matrix((np.ones(len(src), dtype=np.int8), (src, dst)), shape=(root + 1, root + 1))
-    return breadth_first_order(g, root, directed=True, return_predecessors=True)
+def reverse_edges(product: EPMDP) -> tuple[np.ndarray, np.ndarray]:
+    """The transitions entering each state as CSR (:func:`.kernels.reverse_edges`)."""
+    return kernels.reverse_edges(product.num_states, product.trans_next)
 
 
 def backward_reachable(
-    product: EPMDP, target: np.ndarray, choice_mask: np.ndarray | None = None
+    product: EPMDP, target: np.ndarray, choice_mask: np.ndarray | None = None, rev=None
 ) -> np.ndarray:
     """States from which some path through allowed choices reaches ``target`` (bool mask,
-    target states included)."""
-    n = product.num_states
+    target states included). ``rev``: :func:`reverse_edges` of the product, if at hand."""
     if choice_mask is None:
         choice_mask = np.ones(product.num_choices, dtype=bool)
-    order, _ = _search(product, target, choice_mask)
-    out = np.zeros(n, dtype=bool)
-    out[order[order < n]] = True
-    return out
+    rev_ptr, rev_t = reverse_edges(product) if rev is None else rev
+    return kernels.backward_reach(
+        product.choice_ptr,
+        product.trans_ptr,
+        product.trans_next,
+        rev_ptr,
+        rev_t,
+        np.asarray(target, dtype=bool),
+        np.asarray(choice_mask, dtype=bool),
+    )
 
 
 _STEP = 1e-6  # per-edge cost added to -log p (a tie-break towards fewer steps)
@@ -141,9 +120,7 @@ def attractor(
 
 
 def prob1_max(
-    product: EPMDP,
-    target: np.ndarray,
-    allowed: np.ndarray | None = None,
+    product: EPMDP, target: np.ndarray, allowed: np.ndarray | None = None, rev=None
 ) -> np.ndarray:
     """States where some strategy reaches ``target`` with probability 1 (Prob1E).
 
@@ -151,11 +128,14 @@ def prob1_max(
     successor stays in U; repeat until U is stable. ``allowed`` restricts U from the
     start (default: all states).
     """
-    U = np.ones(product.num_states, dtype=bool) if allowed is None else allowed.copy()
-    U |= target
-    while True:
-        ok = choices_inside(product, U)
-        R = backward_reachable(product, target, ok) & U
-        if (R == U).all():
-            return U
-        U = R
+    start = np.ones(product.num_states, dtype=bool) if allowed is None else allowed
+    rev_ptr, rev_t = reverse_edges(product) if rev is None else rev
+    return kernels.prob1e(
+        product.choice_ptr,
+        product.trans_ptr,
+        product.trans_next,
+        rev_ptr,
+        rev_t,
+        np.asarray(target, dtype=bool),
+        np.asarray(start, dtype=bool),
+    )

@@ -5,7 +5,8 @@ An end component is a set of states with, for each of them, a non-empty set of
 internal choices is strongly connected. The maximal ones partition part of the state
 space and are computed by iterative refinement: take the strongly connected components
 (SCCs) of the graph of the remaining choices, drop every choice with a successor outside
-its owner's SCC, and repeat until no choice is dropped. States left without a choice
+its owner's SCC, and search again only the SCCs that lost a choice, until none does
+(a compiled work list: :func:`ltlrl.analysis.kernels.mec`). States left without a choice
 belong to no MEC.
 
 A MEC is *accepting* when the marks of its internal choices cover all K acceptance
@@ -18,10 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 
-from ltlrl.analysis.graph import choice_owner, transition_owner
+from ltlrl.analysis import kernels
+from ltlrl.analysis.graph import choice_owner
 from ltlrl.product import EPMDP
 
 
@@ -43,7 +43,8 @@ class MEC:
 class MECDecomposition:
     """The MECs as arrays: ``state_mec[x]`` the MEC of state x (-1: none),
     ``choice_mec[c]`` the MEC a choice is internal to (-1: not internal), ``marks[i]``
-    and ``accepting[i]`` per MEC, ``rounds`` the refinement rounds until stable."""
+    and ``accepting[i]`` per MEC; ``rounds`` is kept for callers (the work list has no
+    global rounds: 1)."""
 
     state_mec: np.ndarray
     choice_mec: np.ndarray
@@ -99,28 +100,25 @@ class MECDecomposition:
 
 
 def mec_decomposition(product: EPMDP) -> MECDecomposition:
-    """All MECs of ``product`` as arrays (see the module docstring for the algorithm)."""
-    n, C = product.num_states, product.num_choices
+    """All MECs of ``product`` as arrays (see the module docstring; the refinement is
+    :func:`ltlrl.analysis.kernels.mec`). MECs are numbered by their smallest state."""
+    n = product.num_states
+    block, active, _ = kernels.mec(
+        product.choice_ptr,
+        product.trans_ptr,
+        product.trans_next,
+        np.ones(product.num_choices, dtype=bool),
+        np.ones(n, dtype=bool),
+    )
     cs = choice_owner(product)
-    tc = transition_owner(product)
-    tn = product.trans_next.astype(np.int64)
-    src_t = cs[tc]
-    active = np.ones(C, dtype=bool)
-    rounds = 0
-    while True:
-        rounds += 1
-        at = active[tc]
-        g = csr_matrix((np.ones(int(at.sum()), dtype=np.int8), (src_t[at], tn[at])), shape=(n, n))
-        _, scc = connected_components(g, directed=True, connection="strong")
-        leaving = at & (scc[src_t] != scc[tn])
-        if not leaving.any():
-            break
-        active[tc[leaving]] = False
     has_choice = np.bincount(cs[active], minlength=n) > 0
-    # Renumber the SCCs of states keeping a choice as MECs 0..m-1.
-    uniq, mec_of = np.unique(scc[has_choice], return_inverse=True)
+    # Renumber the blocks of states keeping a choice as MECs 0..m-1.
+    members = np.nonzero(has_choice)[0]
+    uniq, first, mec_of = np.unique(block[members], return_index=True, return_inverse=True)
+    rank = np.empty(len(uniq), dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(uniq))
     state_mec = np.full(n, -1, dtype=np.int64)
-    state_mec[has_choice] = mec_of
+    state_mec[members] = rank[mec_of]
     count = len(uniq)
     marks = np.zeros(count, dtype=np.int64)
     choice_mec = np.where(active, state_mec[cs], -1)
@@ -129,7 +127,7 @@ def mec_decomposition(product: EPMDP) -> MECDecomposition:
     full = (1 << product.acceptance_sets) - 1
     accepting = (marks & full) == full
     return MECDecomposition(
-        state_mec=state_mec, choice_mec=choice_mec, marks=marks, accepting=accepting, rounds=rounds
+        state_mec=state_mec, choice_mec=choice_mec, marks=marks, accepting=accepting, rounds=1
     )
 
 

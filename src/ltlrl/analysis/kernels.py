@@ -1,0 +1,529 @@
+"""Compiled graph and value kernels over an EP-MDP's CSR arrays (numba).
+
+The arrays are the product's own: ``choice_ptr`` (n + 1), ``trans_ptr`` (C + 1),
+``trans_next`` and ``trans_prob`` (E); the transitions of state x's choices are the
+contiguous range ``trans_ptr[choice_ptr[x]] : trans_ptr[choice_ptr[x + 1]]``, so a state's
+out-edges need no second adjacency structure. Every kernel touches each transition a
+bounded number of times per pass and allocates its work arrays once:
+
+* :func:`scc` — strongly connected components by an iterative Tarjan search, numbered in
+  the order they complete, which is a reverse topological order (a component's
+  successors come first);
+* :func:`mec` — maximal end components by SCC refinement on a work list of components
+  (only a component that lost a choice is searched again);
+* :func:`backward_reach`, :func:`prob1e` — states that reach a target through allowed
+  choices, and those that reach it almost surely under some strategy (Prob1E);
+* :func:`interval_iteration` — sound lower and upper bounds on maximum reachability,
+  component by component in topological order, Gauss–Seidel inside a component, on the
+  quotient that collapses the maximal end components of the undecided states.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def owners(ptr: np.ndarray) -> np.ndarray:
+    """For CSR pointers ``ptr`` the row owning each entry (int32)."""
+    out = np.empty(ptr[-1], dtype=np.int32)
+    for i in range(len(ptr) - 1):
+        for k in range(ptr[i], ptr[i + 1]):
+            out[k] = i
+    return out
+
+
+@njit(cache=True)
+def reverse_edges(n: int, trans_next: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The transitions entering each state: ``rev[rev_ptr[y]:rev_ptr[y + 1]]`` (a counting
+    sort of the transition indices by successor)."""
+    rev_ptr = np.zeros(n + 1, dtype=np.int64)
+    for t in range(len(trans_next)):
+        rev_ptr[trans_next[t] + 1] += 1
+    for y in range(n):
+        rev_ptr[y + 1] += rev_ptr[y]
+    fill = rev_ptr[:-1].copy()
+    rev = np.empty(len(trans_next), dtype=np.int64)
+    for t in range(len(trans_next)):
+        y = trans_next[t]
+        rev[fill[y]] = t
+        fill[y] += 1
+    return rev_ptr, rev
+
+
+@njit(cache=True)
+def _tarjan(
+    roots,
+    rid,
+    region,
+    choice_ptr,
+    trans_ptr,
+    trans_next,
+    tc,
+    active,
+    index,
+    low,
+    onstack,
+    stack,
+    cs_node,
+    cs_t,
+    members,
+    member_pos,
+    first_id,
+    comp_start,
+):
+    """Tarjan's SCC search from ``roots`` over the states whose ``region`` equals ``rid``,
+    following the ``active`` choices. A finished component gets the next id (from
+    ``first_id``), written to ``region`` of its states, which are appended to ``members``
+    from ``member_pos``; ``comp_start`` receives each new component's first position.
+    Returns (next id, next member position)."""
+    counter = 0
+    nid = first_id
+    top = 0
+    for r in roots:
+        if index[r] >= 0 or region[r] != rid:
+            continue
+        index[r] = counter
+        low[r] = counter
+        counter += 1
+        stack[top] = r
+        top += 1
+        onstack[r] = True
+        cs_node[0] = r
+        cs_t[0] = trans_ptr[choice_ptr[r]]
+        sp = 1
+        while sp > 0:
+            v = cs_node[sp - 1]
+            t = cs_t[sp - 1]
+            tend = trans_ptr[choice_ptr[v + 1]]
+            descended = False
+            while t < tend:
+                if active[tc[t]]:
+                    w = trans_next[t]
+                    if region[w] == rid:
+                        if index[w] < 0:
+                            cs_t[sp - 1] = t + 1
+                            index[w] = counter
+                            low[w] = counter
+                            counter += 1
+                            stack[top] = w
+                            top += 1
+                            onstack[w] = True
+                            cs_node[sp] = w
+                            cs_t[sp] = trans_ptr[choice_ptr[w]]
+                            sp += 1
+                            descended = True
+                            break
+                        elif onstack[w] and index[w] < low[v]:
+                            low[v] = index[w]
+                t += 1
+            if descended:
+                continue
+            if low[v] == index[v]:
+                comp_start[nid - first_id] = member_pos
+                while True:
+                    top -= 1
+                    w = stack[top]
+                    onstack[w] = False
+                    region[w] = nid
+                    members[member_pos] = w
+                    member_pos += 1
+                    if w == v:
+                        break
+                nid += 1
+            sp -= 1
+            if sp > 0:
+                u = cs_node[sp - 1]
+                if low[v] < low[u]:
+                    low[u] = low[v]
+    return nid, member_pos
+
+
+@njit(cache=True)
+def scc(choice_ptr, trans_ptr, trans_next, active, state_ok):
+    """SCCs of the graph of the ``active`` choices restricted to ``state_ok`` states:
+    (comp per state, -1 outside; count), numbered in reverse topological order."""
+    n = len(choice_ptr) - 1
+    tc = owners(trans_ptr)
+    region = np.full(n, -1, dtype=np.int64)
+    for x in range(n):
+        if state_ok[x]:
+            region[x] = -2
+    index = np.full(n, -1, dtype=np.int64)
+    low = np.empty(n, dtype=np.int64)
+    onstack = np.zeros(n, dtype=np.bool_)
+    stack = np.empty(n, dtype=np.int64)
+    cs_node = np.empty(n, dtype=np.int64)
+    cs_t = np.empty(n, dtype=np.int64)
+    members = np.empty(n, dtype=np.int64)
+    comp_start = np.empty(n + 1, dtype=np.int64)
+    roots = np.arange(n)
+    count, _ = _tarjan(
+        roots,
+        -2,
+        region,
+        choice_ptr,
+        trans_ptr,
+        trans_next,
+        tc,
+        active,
+        index,
+        low,
+        onstack,
+        stack,
+        cs_node,
+        cs_t,
+        members,
+        0,
+        0,
+        comp_start,
+    )
+    return region, count
+
+
+@njit(cache=True)
+def mec(choice_ptr, trans_ptr, trans_next, allowed, state_ok):
+    """Maximal end components of the sub-MDP of the ``allowed`` choices whose successors
+    are all ``state_ok``, over the ``state_ok`` states.
+
+    Returns (block, active, topo): ``block[x]`` the final component of x (-1 outside),
+    ``active[c]`` whether choice c is internal to its owner's MEC (a state lies in a MEC
+    iff it keeps an active choice), ``topo[x]`` the SCC of x in the graph of every allowed
+    choice's edges between ``state_ok`` states (reverse topological order; -1 outside):
+    the order in which values over those states can be solved."""
+    n = len(choice_ptr) - 1
+    tc = owners(trans_ptr)
+    # Choices with a successor outside leave every block: the first check drops them.
+    active = allowed.copy()
+    for x in range(n):
+        if not state_ok[x]:
+            for c in range(choice_ptr[x], choice_ptr[x + 1]):
+                active[c] = False
+    region = np.full(n, -1, dtype=np.int64)
+    for x in range(n):
+        if state_ok[x]:
+            region[x] = -2
+    index = np.full(n, -1, dtype=np.int64)
+    low = np.empty(n, dtype=np.int64)
+    onstack = np.zeros(n, dtype=np.bool_)
+    stack = np.empty(n, dtype=np.int64)
+    cs_node = np.empty(n, dtype=np.int64)
+    cs_t = np.empty(n, dtype=np.int64)
+    members = np.empty(n, dtype=np.int64)
+    buf = np.empty(n, dtype=np.int64)
+    # Blocks: id -> [start, end) in members. A split makes at most n - 1 more blocks
+    # overall, and a block that lost choices without splitting is renumbered once.
+    bstart = np.empty(4 * n + 4, dtype=np.int64)
+    bend = np.empty(4 * n + 4, dtype=np.int64)
+    comp_start = np.empty(n + 1, dtype=np.int64)
+    nid, pos = _tarjan(
+        np.arange(n),
+        -2,
+        region,
+        choice_ptr,
+        trans_ptr,
+        trans_next,
+        tc,
+        active,
+        index,
+        low,
+        onstack,
+        stack,
+        cs_node,
+        cs_t,
+        members,
+        0,
+        0,
+        comp_start,
+    )
+    topo = region.copy()
+    work = np.empty(4 * n + 4, dtype=np.int64)
+    nwork = 0
+    for b in range(nid):
+        bstart[b] = comp_start[b]
+        bend[b] = comp_start[b + 1] if b + 1 < nid else pos
+        work[nwork] = b
+        nwork += 1
+    while nwork > 0:
+        nwork -= 1
+        b = work[nwork]
+        s, e = bstart[b], bend[b]
+        changed = False
+        for i in range(s, e):
+            x = members[i]
+            for c in range(choice_ptr[x], choice_ptr[x + 1]):
+                if active[c]:
+                    for t in range(trans_ptr[c], trans_ptr[c + 1]):
+                        if region[trans_next[t]] != b:
+                            active[c] = False
+                            changed = True
+                            break
+        if not changed or e - s == 1:
+            continue
+        for i in range(s, e):
+            index[members[i]] = -1
+            buf[i - s] = members[i]
+        first = nid
+        nid, end = _tarjan(
+            buf[: e - s],
+            b,
+            region,
+            choice_ptr,
+            trans_ptr,
+            trans_next,
+            tc,
+            active,
+            index,
+            low,
+            onstack,
+            stack,
+            cs_node,
+            cs_t,
+            members,
+            s,
+            first,
+            comp_start,
+        )
+        for k in range(nid - first):
+            nb = first + k
+            bstart[nb] = comp_start[k]
+            bend[nb] = comp_start[k + 1] if nb + 1 < nid else end
+            if bend[nb] - bstart[nb] > 1:
+                work[nwork] = nb
+                nwork += 1
+            else:  # a singleton: a MEC iff one of its choices loops back only to it
+                x = members[bstart[nb]]
+                for c in range(choice_ptr[x], choice_ptr[x + 1]):
+                    if active[c]:
+                        for t in range(trans_ptr[c], trans_ptr[c + 1]):
+                            if trans_next[t] != x:
+                                active[c] = False
+                                break
+    return region, active, topo
+
+
+@njit(cache=True)
+def backward_reach(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, allowed):
+    """States with a path through ``allowed`` choices to a ``target`` state (targets
+    included)."""
+    n = len(choice_ptr) - 1
+    cs = owners(choice_ptr)
+    tc = owners(trans_ptr)
+    reached = target.copy()
+    queue = np.empty(n, dtype=np.int64)
+    head = 0
+    tail = 0
+    for x in range(n):
+        if reached[x]:
+            queue[tail] = x
+            tail += 1
+    while head < tail:
+        y = queue[head]
+        head += 1
+        for k in range(rev_ptr[y], rev_ptr[y + 1]):
+            c = tc[rev[k]]
+            if allowed[c]:
+                x = cs[c]
+                if not reached[x]:
+                    reached[x] = True
+                    queue[tail] = x
+                    tail += 1
+    return reached
+
+
+@njit(cache=True)
+def inside(choice_ptr, trans_ptr, trans_next, states, allowed):
+    """The ``allowed`` choices of ``states`` whose successors are all in ``states``."""
+    n = len(choice_ptr) - 1
+    ok = np.zeros(len(trans_ptr) - 1, dtype=np.bool_)
+    for x in range(n):
+        if not states[x]:
+            continue
+        for c in range(choice_ptr[x], choice_ptr[x + 1]):
+            if not allowed[c]:
+                continue
+            good = True
+            for t in range(trans_ptr[c], trans_ptr[c + 1]):
+                if not states[trans_next[t]]:
+                    good = False
+                    break
+            ok[c] = good
+    return ok
+
+
+@njit(cache=True)
+def prob1e(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, start):
+    """Prob1E as a greatest fixpoint: U ← states of ``start`` (targets added) reaching the
+    target through choices that stay in U, until stable."""
+    U = start | target
+    allowed = np.ones(len(trans_ptr) - 1, dtype=np.bool_)
+    while True:
+        ok = inside(choice_ptr, trans_ptr, trans_next, U, allowed)
+        R = backward_reach(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, ok) & U
+        same = True
+        for x in range(len(U)):
+            if R[x] != U[x]:
+                same = False
+                break
+        if same:
+            return U
+        U = R
+
+
+@njit(cache=True)
+def interval_iteration(
+    choice_ptr,
+    trans_ptr,
+    trans_next,
+    trans_prob,
+    one,
+    maybe,
+    block,
+    active,
+    topo,
+    precision,
+    max_sweeps,
+):
+    """Sound bounds on maximum reachability of the value-1 states ``one``, where
+    ``maybe`` are the undecided states (every other state has value 0).
+
+    ``block``/``active``/``topo`` come from :func:`mec` on the maybe states: each MEC is
+    collapsed to one unit whose choices are its states' non-internal ones (inside a MEC
+    the maximum is the best exit), so the Bellman operator has a unique fixpoint and
+    iterating it from 1 converges from above. Components are solved in topological order
+    by Gauss–Seidel sweeps over their units, each until its largest relative gap
+    (U − L) / L is at most max(precision / 2, 1.001 × the largest relative gap of the
+    states it leads to), so the gaps downstream are never asked to shrink below what
+    flows in; the caller checks the initial states' gap and tightens if needed.
+
+    Returns (lower, upper, transitions visited, largest sweeps in one component)."""
+    n = len(choice_ptr) - 1
+    L = np.zeros(n)
+    U = np.zeros(n)
+    for x in range(n):
+        if one[x]:
+            L[x] = 1.0
+            U[x] = 1.0
+        elif maybe[x]:
+            U[x] = 1.0
+    # Units: a MEC (keyed by its block) or a lone maybe state; grouped by topo component.
+    ncomp = 0
+    for x in range(n):
+        if maybe[x] and topo[x] + 1 > ncomp:
+            ncomp = topo[x] + 1
+    in_mec = np.zeros(n, dtype=np.bool_)
+    for x in range(n):
+        if maybe[x]:
+            for c in range(choice_ptr[x], choice_ptr[x + 1]):
+                if active[c]:
+                    in_mec[x] = True
+                    break
+    # Order maybe states by component, MEC members together (by block id).
+    comp_count = np.zeros(ncomp + 1, dtype=np.int64)
+    for x in range(n):
+        if maybe[x]:
+            comp_count[topo[x] + 1] += 1
+    for k in range(ncomp):
+        comp_count[k + 1] += comp_count[k]
+    fill = comp_count[:-1].copy()
+    order = np.empty(comp_count[ncomp], dtype=np.int64)
+    for x in range(n):
+        if maybe[x]:
+            order[fill[topo[x]]] = x
+            fill[topo[x]] += 1
+    # Within each component sort by (in_mec, block) so that a MEC's members are adjacent.
+    for k in range(ncomp):
+        s, e = comp_count[k], comp_count[k + 1]
+        if e - s > 1:
+            keyv = np.empty(e - s, dtype=np.int64)
+            for i in range(s, e):
+                x = order[i]
+                keyv[i - s] = block[x] if in_mec[x] else -1 - x
+            perm = np.argsort(keyv, kind="mergesort")
+            seg = order[s:e].copy()
+            for i in range(e - s):
+                order[s + i] = seg[perm[i]]
+    # Unit boundaries in `order`.
+    m = len(order)
+    ustart = np.empty(m + 1, dtype=np.int64)
+    nunits = 0
+    comp_units = np.empty(ncomp + 1, dtype=np.int64)
+    k = 0
+    for i in range(m):
+        x = order[i]
+        while k < ncomp and comp_count[k] == i:
+            comp_units[k] = nunits
+            k += 1
+        new = True
+        if i > comp_count[topo[x]] and in_mec[x]:
+            y = order[i - 1]
+            if in_mec[y] and block[y] == block[x]:
+                new = False
+        if new:
+            ustart[nunits] = i
+            nunits += 1
+    while k <= ncomp:
+        comp_units[k] = nunits
+        k += 1
+    ustart[nunits] = m
+    visited = 0
+    max_in_comp = 0
+    tiny = 1e-300
+    for k in range(ncomp):
+        # The largest relative gap flowing in from outside the component.
+        ingap = 0.0
+        for u in range(comp_units[k], comp_units[k + 1]):
+            for i in range(ustart[u], ustart[u + 1]):
+                x = order[i]
+                for c in range(choice_ptr[x], choice_ptr[x + 1]):
+                    if active[c]:
+                        continue
+                    for t in range(trans_ptr[c], trans_ptr[c + 1]):
+                        y = trans_next[t]
+                        if maybe[y] and topo[y] != k:
+                            g = (U[y] - L[y]) / max(L[y], tiny)
+                            if g > ingap:
+                                ingap = g
+        goal = max(0.5 * precision, 1.001 * ingap)
+        sweeps = 0
+        while True:
+            sweeps += 1
+            worst = 0.0
+            for u in range(comp_units[k], comp_units[k + 1]):
+                lo = 0.0
+                hi = 0.0
+                for i in range(ustart[u], ustart[u + 1]):
+                    x = order[i]
+                    for c in range(choice_ptr[x], choice_ptr[x + 1]):
+                        if active[c]:
+                            continue
+                        sl = 0.0
+                        su = 0.0
+                        for t in range(trans_ptr[c], trans_ptr[c + 1]):
+                            y = trans_next[t]
+                            sl += trans_prob[t] * L[y]
+                            su += trans_prob[t] * U[y]
+                        visited += trans_ptr[c + 1] - trans_ptr[c]
+                        if sl > lo:
+                            lo = sl
+                        if su > hi:
+                            hi = su
+                x0 = order[ustart[u]]
+                if lo < L[x0]:
+                    lo = L[x0]
+                if hi > U[x0]:
+                    hi = U[x0]
+                if hi < lo:  # rounding only
+                    hi = lo
+                for i in range(ustart[u], ustart[u + 1]):
+                    L[order[i]] = lo
+                    U[order[i]] = hi
+                g = (hi - lo) / max(lo, tiny)
+                if g > worst:
+                    worst = g
+            if worst <= goal or sweeps >= max_sweeps:
+                break
+        if sweeps > max_in_comp:
+            max_in_comp = sweeps
+    return L, U, visited, max_in_comp
