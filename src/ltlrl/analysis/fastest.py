@@ -22,6 +22,11 @@ from scipy.sparse.linalg import spsolve
 from ltlrl.analysis.graph import choice_matrix, choice_owner
 from ltlrl.product import EPMDP
 
+#: The most states a sparse direct solve is used for (policy evaluation in
+#: :func:`fastest` and in exact reachability refinement); beyond it the strategy keeps
+#: its attractor choices and the values their interval-iteration bounds.
+SOLVE_LIMIT = 20_000
+
 
 def expected_steps(product: EPMDP, region: np.ndarray, strategy: np.ndarray, P=None) -> np.ndarray:
     """Expected steps until ``strategy`` leaves ``region`` (0 outside; the strategy must
@@ -52,7 +57,7 @@ def fastest(
     to the optimum)."""
     strat = np.asarray(strategy, dtype=np.int64).copy()
     idx = np.nonzero(region)[0]
-    if not len(idx):
+    if not len(idx) or len(idx) > SOLVE_LIMIT:
         return strat
     P = choice_matrix(product) if P is None else P
     owner = choice_owner(product)

@@ -333,6 +333,51 @@ def backward_reach(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, allo
 
 
 @njit(cache=True)
+def attract(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, allowed, strategy):
+    """Positive attractor of ``target`` through ``allowed`` choices by breadth-first
+    layers: (reached, strategy) where each reached non-target state gets in ``strategy``
+    (updated in place) an allowed choice with a successor one layer closer; the choices
+    form a tree towards the target, so inside a region they cannot leave they reach it
+    almost surely."""
+    n = len(choice_ptr) - 1
+    cs = owners(choice_ptr)
+    tc = owners(trans_ptr)
+    reached = target.copy()
+    queue = np.empty(n, dtype=np.int64)
+    head = 0
+    tail = 0
+    for x in range(n):
+        if reached[x]:
+            queue[tail] = x
+            tail += 1
+    while head < tail:
+        y = queue[head]
+        head += 1
+        for k in range(rev_ptr[y], rev_ptr[y + 1]):
+            c = tc[rev[k]]
+            if allowed[c]:
+                x = cs[c]
+                if not reached[x]:
+                    reached[x] = True
+                    strategy[x] = c
+                    queue[tail] = x
+                    tail += 1
+    return reached
+
+
+@njit(cache=True)
+def choice_values(trans_ptr, trans_next, trans_prob, v):
+    """Σ p · v(successor) for every choice."""
+    q = np.zeros(len(trans_ptr) - 1)
+    for c in range(len(q)):
+        acc = 0.0
+        for t in range(trans_ptr[c], trans_ptr[c + 1]):
+            acc += trans_prob[t] * v[trans_next[t]]
+        q[c] = acc
+    return q
+
+
+@njit(cache=True)
 def inside(choice_ptr, trans_ptr, trans_next, states, allowed):
     """The ``allowed`` choices of ``states`` whose successors are all in ``states``."""
     n = len(choice_ptr) - 1
@@ -384,6 +429,8 @@ def interval_iteration(
     topo,
     precision,
     max_sweeps,
+    L,
+    U,
 ):
     """Sound bounds on maximum reachability of the value-1 states ``one``, where
     ``maybe`` are the undecided states (every other state has value 0).
@@ -397,16 +444,11 @@ def interval_iteration(
     states it leads to), so the gaps downstream are never asked to shrink below what
     flows in; the caller checks the initial states' gap and tightens if needed.
 
-    Returns (lower, upper, transitions visited, largest sweeps in one component)."""
+    ``L`` and ``U`` (in and out) hold sound bounds to start from: 1 on ``one``, 0 off
+    ``maybe``, e.g. 0 and 1 on ``maybe`` or the bounds of an earlier call.
+
+    Returns (transitions visited, largest sweeps in one component)."""
     n = len(choice_ptr) - 1
-    L = np.zeros(n)
-    U = np.zeros(n)
-    for x in range(n):
-        if one[x]:
-            L[x] = 1.0
-            U[x] = 1.0
-        elif maybe[x]:
-            U[x] = 1.0
     # Units: a MEC (keyed by its block) or a lone maybe state; grouped by topo component.
     ncomp = 0
     for x in range(n):
@@ -526,4 +568,4 @@ def interval_iteration(
                 break
         if sweeps > max_in_comp:
             max_in_comp = sweeps
-    return L, U, visited, max_in_comp
+    return visited, max_in_comp

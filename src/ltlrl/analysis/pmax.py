@@ -37,7 +37,7 @@ import numpy as np
 from ltlrl.analysis.fastest import fastest
 from ltlrl.analysis.graph import attractor, choice_owner, choices_inside
 from ltlrl.analysis.mec import MECDecomposition, mec_decomposition
-from ltlrl.analysis.reachability import ReachResult, max_reachability
+from ltlrl.analysis.reachability import PRECISION, ReachResult, max_reachability
 from ltlrl.analysis.tasks import Task, task_automaton
 from ltlrl.models.plmdp import PLMDP
 from ltlrl.product import EPMDP, build_product
@@ -50,9 +50,13 @@ class PmaxResult:
     ``pmax`` = Σ init_probs · values[init_states]; ``values[x]`` the maximum
     satisfaction probability from product state x; ``strategy[x]`` an optimal global
     choice index of x; ``accepting_mec_states`` a bool mask over product states.
+    ``pmax_lower`` <= Pmax <= ``pmax_upper`` are sound bounds (interval iteration), of
+    relative width at most the precision asked for.
     """
 
     pmax: float
+    pmax_lower: float
+    pmax_upper: float
     values: np.ndarray
     strategy: np.ndarray
     product: EPMDP
@@ -78,6 +82,8 @@ class PmaxResult:
         p = self.product
         return {
             "pmax": self.pmax,
+            "pmax_lower": self.pmax_lower,
+            "pmax_upper": self.pmax_upper,
             "product_states": p.num_states,
             "automaton_states": p.automaton.num_states,
             "acceptance_sets": p.acceptance_sets,
@@ -147,24 +153,33 @@ def _value_one_strategy(
     return strategy
 
 
-def max_probability_product(product: EPMDP, *, tol: float = 1e-10, fast: bool = True) -> PmaxResult:
+def max_probability_product(
+    product: EPMDP, *, precision: float = PRECISION, exact: bool | None = None, fast: bool = True
+) -> PmaxResult:
     """Pmax of the EP-MDP's task from its initial distribution (see the module docs).
 
-    ``fast``: polish the strategy by a few policy-iteration rounds towards the fewest
-    expected steps to the next accepting step (resp. to leave the undecided region),
-    among optimal choices (:mod:`ltlrl.analysis.fastest`); otherwise the most-likely-path
-    attractors alone.
+    ``precision``, ``exact``: of the reachability analysis
+    (:func:`~ltlrl.analysis.reachability.max_reachability`). ``fast``: polish the
+    strategy by a few policy-iteration rounds towards the fewest expected steps to the
+    next accepting step (resp. to leave the undecided region), among optimal choices
+    (:mod:`ltlrl.analysis.fastest`); otherwise the most-likely-path attractors alone.
     """
     t0 = time.perf_counter()
     mecs = mec_decomposition(product)
     in_acc = mecs.accepting_states()
-    reach = max_reachability(product, in_acc, tol=tol, fast=fast, one_strategy=False)
+    reach = max_reachability(
+        product, in_acc, precision=precision, exact=exact, fast=fast, one_strategy=False
+    )
     strategy = _value_one_strategy(product, mecs, reach.one, reach.strategy, fast)
     reach.strategy = strategy
     values = reach.values
     pmax = float(np.dot(product.init_probs, values[product.init_states]))
+    lo = float(np.dot(product.init_probs, reach.lower[product.init_states]))
+    hi = float(np.dot(product.init_probs, reach.upper[product.init_states]))
     return PmaxResult(
-        pmax=min(max(pmax, 0.0), 1.0),
+        pmax=min(max(pmax, lo, 0.0), hi, 1.0),
+        pmax_lower=max(lo, 0.0),
+        pmax_upper=min(hi, 1.0),
         values=values,
         strategy=strategy,
         product=product,
@@ -177,19 +192,25 @@ def max_probability_product(product: EPMDP, *, tol: float = 1e-10, fast: bool = 
 
 
 def max_probability(
-    model: PLMDP, task: Task, *, frontier: bool = True, tol: float = 1e-10, fast: bool = True
+    model: PLMDP,
+    task: Task,
+    *,
+    frontier: bool = True,
+    precision: float = PRECISION,
+    exact: bool | None = None,
+    fast: bool = True,
 ) -> PmaxResult:
     """Pmax of ``task`` (LTL text, ``Formula`` or ``LDGBA``) on ``model`` from its initial
     state; ``seconds`` includes translation and product construction."""
     t0 = time.perf_counter()
     product = build_product(model, task_automaton(task), frontier=frontier)
-    res = max_probability_product(product, tol=tol, fast=fast)
+    res = max_probability_product(product, precision=precision, exact=exact, fast=fast)
     res.seconds = time.perf_counter() - t0
     return res
 
 
 def max_probability_each_state(
-    model: PLMDP, task: Task, *, frontier: bool = True, tol: float = 1e-10
+    model: PLMDP, task: Task, *, frontier: bool = True, precision: float = PRECISION
 ) -> np.ndarray:
     """Pmax when starting in each MDP state s (label drawn from p_L(s, ·); a fixed
     ``initial_label`` of the model is ignored), as an array over MDP states.
@@ -199,4 +220,4 @@ def max_probability_each_state(
     """
     aut = task_automaton(task)
     product = build_product(model, aut, frontier=frontier, starts=np.arange(model.num_states))
-    return max_probability_product(product, tol=tol, fast=False).per_mdp_state()
+    return max_probability_product(product, precision=precision, fast=False).per_mdp_state()

@@ -1,29 +1,37 @@
-"""Maximum reachability probabilities of an EP-MDP and an optimal memoryless strategy.
+"""Maximum reachability probabilities of an EP-MDP, sound bounds and an optimal strategy.
 
 ``max_reachability(product, target)`` computes, for every state, the maximum over all
 strategies of the probability to reach ``target`` (a bool mask over states):
 
-1. Graph precomputation: states that cannot reach the target get 0; states where some
-   strategy reaches it almost surely (Prob1E, a greatest fixpoint) get 1.
-2. Value iteration from below on the remaining states ("maybe" states) until the
-   sup-norm of an update is below ``tol`` (or ``max_sweeps`` sweeps).
-3. Exact refinement by policy iteration: an initial *proper* strategy (every maybe state
-   picks a value-maximising choice that strictly decreases a breadth-first distance to
-   the value-1 states, falling back to any distance-decreasing choice) is evaluated by a
-   sparse direct solve, then improved wherever a choice is better by more than
-   ``improve_tol``; a strict improvement never creates an end component among the maybe
-   states, so every strategy stays proper and every linear system is regular. At the end
-   the values satisfy the Bellman optimality equation and equal the maximum (they are
-   the value of a strategy, hence at most the least fixpoint, and a fixpoint, hence at
-   least it), exact up to the solver's rounding (~1e-12).
+1. Graph precomputation (compiled, :mod:`ltlrl.analysis.kernels`): states that cannot
+   reach the target get 0 (Prob0E); states where some strategy reaches it almost surely
+   (Prob1E, a greatest fixpoint) get 1.
+2. Interval iteration on the remaining ("maybe") states: their maximal end components
+   are collapsed (inside one the maximum is its best exit), so the Bellman operator has
+   one fixpoint and lower bounds iterated from 0 and upper bounds iterated from 1 both
+   converge to it; strongly connected components are solved in topological order with
+   Gauss–Seidel sweeps until every state's relative gap (U − L) / L is at most
+   ``precision`` (:func:`ltlrl.analysis.kernels.interval_iteration`). The bounds are
+   sound whatever the number of sweeps; ``lower``/``upper`` hold them.
+3. When there are at most :data:`~ltlrl.analysis.fastest.SOLVE_LIMIT` maybe states
+   (``exact=None``), exact refinement by policy iteration: an initial *proper* strategy
+   (every maybe state picks a value-maximising choice that strictly decreases a
+   breadth-first distance to the value-1 states, falling back to any distance-decreasing
+   choice) is evaluated by a sparse direct solve, then improved wherever a choice is
+   better by more than ``improve_tol``; a strict improvement never creates an end
+   component among the maybe states, so every strategy stays proper and every linear
+   system is regular. The values then satisfy the Bellman optimality equation and equal
+   the maximum, exact up to the solver's rounding (~1e-12). Without it the values are
+   the midpoints of the bounds and the strategy is greedy on the lower bounds (within the
+   bounds' width of optimal), made proper by breadth-first layers.
 
-The strategy: maybe states keep the final policy-iteration choice; value-1 states use an
-attractor inside Prob1E (a choice whose successors all have value 1 and one of them is
-closer to the target); target states keep the choice given in ``target_strategy``;
-value-0 states take their first choice. The attractors follow most likely paths, so the
-strategy does not rely on unlikely outcomes; with ``fast`` (default) both parts are then
-improved by a few policy-iteration rounds, among choices that keep the values, towards
-the fewest expected steps (:mod:`ltlrl.analysis.fastest`).
+The strategy: maybe states keep the final policy-iteration choice (or the greedy one);
+value-1 states use an attractor inside Prob1E (a choice whose successors all have value 1
+and one of them is closer to the target); target states keep the choice given in
+``target_strategy``; value-0 states take their first choice. The attractors follow most
+likely paths, so the strategy does not rely on unlikely outcomes; with ``fast``
+(default) both parts are then improved by a few policy-iteration rounds, among choices
+that keep the values, towards the fewest expected steps (:mod:`ltlrl.analysis.fastest`).
 """
 
 from __future__ import annotations
@@ -34,7 +42,8 @@ import numpy as np
 from scipy.sparse import csr_matrix, identity
 from scipy.sparse.linalg import spsolve
 
-from ltlrl.analysis.fastest import fastest
+from ltlrl.analysis import kernels
+from ltlrl.analysis.fastest import SOLVE_LIMIT, fastest
 from ltlrl.analysis.graph import (
     attractor,
     backward_reachable,
@@ -42,6 +51,7 @@ from ltlrl.analysis.graph import (
     choice_owner,
     choices_inside,
     prob1_max,
+    reverse_edges,
 )
 from ltlrl.product import EPMDP
 
@@ -52,8 +62,12 @@ class ReachResult:
     strategy: np.ndarray  # global choice index per state
     zero: np.ndarray  # bool: value 0 by graph analysis
     one: np.ndarray  # bool: value 1 by graph analysis (Prob1E, target included)
-    sweeps: int  # value-iteration sweeps
+    sweeps: float  # interval iteration: transitions visited / maybe states' transitions
     improvements: int  # policy-iteration rounds
+    lower: np.ndarray  # sound lower bound per state
+    upper: np.ndarray  # sound upper bound per state
+    max_sweeps_in_scc: int = 0  # the most Gauss–Seidel sweeps one SCC took
+    exact: bool = False  # values refined by policy iteration
 
 
 def _segment_best(q: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -77,21 +91,75 @@ def _solve_policy(
     return np.atleast_1d(x)
 
 
+#: Interval iteration's default relative precision (the width of the bounds is at most
+#: this times the lower bound, hence at most this).
+PRECISION = 1e-6
+#: The precision of the value iteration that seeds an exact refinement.
+_SEED_PRECISION = 1e-10
+
+
+def _bounds(product: EPMDP, one: np.ndarray, maybe: np.ndarray, precision: float, max_sweeps: int):
+    """Sound (lower, upper) bounds of every state and the work done (see the module
+    docstring, step 2): (lower, upper, transitions visited, largest sweeps in one SCC)."""
+    lower = np.where(one, 1.0, 0.0)
+    upper = np.where(one | maybe, 1.0, 0.0)
+    if not maybe.any():
+        return lower, upper, 0, 0
+    block, active, topo = kernels.mec(
+        product.choice_ptr,
+        product.trans_ptr,
+        product.trans_next,
+        np.ones(product.num_choices, dtype=bool),
+        maybe,
+    )
+    visited, worst = 0, 0
+    goal = precision
+    for _ in range(60):  # each round halves the goal; the bounds carry over
+        v, w = kernels.interval_iteration(
+            product.choice_ptr,
+            product.trans_ptr,
+            product.trans_next,
+            product.trans_prob,
+            one,
+            maybe,
+            block,
+            active,
+            topo,
+            goal,
+            max_sweeps,
+            lower,
+            upper,
+        )
+        visited += v
+        worst = max(worst, w)
+        lo = float(np.dot(product.init_probs, lower[product.init_states]))
+        hi = float(np.dot(product.init_probs, upper[product.init_states]))
+        if hi - lo <= precision * lo or w >= max_sweeps:
+            break
+        goal /= 2
+    return lower, upper, visited, worst
+
+
 def max_reachability(
     product: EPMDP,
     target: np.ndarray,
     *,
     target_strategy: np.ndarray | None = None,
-    tol: float = 1e-10,
-    max_sweeps: int = 100_000,
+    precision: float = PRECISION,
+    exact: bool | None = None,
+    max_sweeps: int = 10_000_000,
     improve_tol: float = 1e-12,
     max_improvements: int = 1000,
     fast: bool = True,
     one_strategy: bool = True,
 ) -> ReachResult:
-    """Maximum probability to reach ``target`` from every state, and an optimal
-    deterministic memoryless strategy (see the module docstring).
+    """Maximum probability to reach ``target`` from every state, sound bounds on it and a
+    deterministic memoryless strategy, optimal or (without ``exact``) within the bounds'
+    width of it (see the module docstring).
 
+    ``precision``: relative width of the bounds (at the initial states; every maybe
+    state's within about that). ``exact``: refine by policy iteration (default: when the
+    maybe states are at most :data:`~ltlrl.analysis.fastest.SOLVE_LIMIT`).
     ``fast``: among the optimal choices, reduce the expected number of steps until the
     value-1 region reaches the target and until the maybe region is left
     (:mod:`ltlrl.analysis.fastest`). ``one_strategy=False`` leaves the strategy of the
@@ -103,40 +171,45 @@ def max_reachability(
     strategy = base.copy()
     if target_strategy is not None:
         strategy[target] = target_strategy[target]
-    can = backward_reachable(product, target)
+    rev = reverse_edges(product)
+    can = backward_reachable(product, target, rev=rev)
     zero = ~can
-    one = prob1_max(product, target, allowed=can)
+    one = prob1_max(product, target, allowed=can, rev=rev)
     maybe = can & ~one
+    n_maybe = int(maybe.sum())
+    if exact is None:
+        exact = n_maybe <= SOLVE_LIMIT
+    lower, upper, visited, worst = _bounds(
+        product, one, maybe, min(precision, _SEED_PRECISION) if exact else precision, max_sweeps
+    )
     values = np.where(one, 1.0, 0.0)
-    P = choice_matrix(product) if (maybe.any() or fast) else None
+    P = (
+        choice_matrix(product)
+        if (n_maybe and exact) or (fast and one.sum() <= SOLVE_LIMIT)
+        else None
+    )
     if one_strategy:
         # Attractor towards the target inside Prob1E, then made fast.
         inside_one = choices_inside(product, one)
         _, strategy = attractor(product, target, inside_one, strategy)
         if fast:
             strategy = fastest(product, one & ~target, inside_one, strategy, P=P)
-    sweeps = improvements = 0
-    if maybe.any():
+    improvements = 0
+    if n_maybe and not exact:
+        values = np.where(maybe, 0.5 * (lower + upper), values)
+        strategy = _greedy_proper(product, lower, one, maybe, owner, strategy, rev)
+    elif n_maybe:
         maybe_idx = np.nonzero(maybe)[0]
         mchoices = np.nonzero(maybe[owner])[0]
         Pm = P[mchoices]
         starts = np.searchsorted(owner[mchoices], maybe_idx)
         lengths = np.diff(np.append(starts, len(mchoices)))
-        # 2. Value iteration from below.
-        v = values.copy()
-        while sweeps < max_sweeps:
-            sweeps += 1
-            new = np.maximum.reduceat(Pm @ v, starts)
-            delta = np.max(np.abs(new - v[maybe_idx]))
-            v[maybe_idx] = new
-            if delta < tol:
-                break
-        # 3. Initial proper strategy: value-maximising, distance-decreasing choices.
+        v = lower.copy()
+        # Initial proper strategy: value-maximising, distance-decreasing choices.
         q = Pm @ v
         best, _ = _segment_best(q, starts)
-        slack = max(100 * tol, 1e-9)
         good = np.zeros(product.num_choices, dtype=bool)
-        good[mchoices] = q >= np.repeat(best, lengths) - slack
+        good[mchoices] = q >= np.repeat(best, lengths) - 1e-9
         reached, strat = attractor(product, one, good, strategy)
         if not reached[maybe].all():
             allm = np.zeros(product.num_choices, dtype=bool)
@@ -159,17 +232,56 @@ def max_reachability(
             strat = fastest(product, maybe, opt, strat, P=P)
         values = v
         strategy = strat
-        np.clip(values, 0.0, 1.0, out=values)
-        values[one] = 1.0
-        values[zero] = 0.0
+    np.clip(values, 0.0, 1.0, out=values)
+    values[one] = 1.0
+    values[zero] = 0.0
+    lower = np.minimum(lower, values)  # the solver's rounding, never beyond ~1e-12
+    upper = np.maximum(upper, values)
     return ReachResult(
         values=values,
         strategy=strategy,
         zero=zero,
         one=one,
-        sweeps=sweeps,
+        sweeps=visited / max(1, int(np.diff(product.trans_ptr)[maybe[owner]].sum())),
         improvements=improvements,
+        lower=lower,
+        upper=upper,
+        max_sweeps_in_scc=worst,
+        exact=bool(exact),
     )
+
+
+def _greedy_proper(
+    product: EPMDP,
+    lower: np.ndarray,
+    one: np.ndarray,
+    maybe: np.ndarray,
+    owner: np.ndarray,
+    strategy: np.ndarray,
+    rev,
+) -> np.ndarray:
+    """Maybe states: a choice maximising the lower bounds' Q-value (to 1e-9), made proper
+    by breadth-first layers towards the value-1 states (then towards any reached state)."""
+    q = kernels.choice_values(product.trans_ptr, product.trans_next, product.trans_prob, lower)
+    best = np.full(product.num_states, -1.0)
+    np.maximum.at(best, owner, q)
+    good = maybe[owner] & (q >= best[owner] - 1e-9)
+    strat = strategy.copy()
+    reached = kernels.attract(
+        product.choice_ptr, product.trans_ptr, product.trans_next, rev[0], rev[1], one, good, strat
+    )
+    if not reached[maybe].all():
+        kernels.attract(
+            product.choice_ptr,
+            product.trans_ptr,
+            product.trans_next,
+            rev[0],
+            rev[1],
+            reached,
+            maybe[owner] & ~reached[owner],
+            strat,
+        )
+    return strat
 
 
 def max_reach_values(product: EPMDP, target: np.ndarray, **kw) -> np.ndarray:
