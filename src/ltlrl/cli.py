@@ -174,9 +174,14 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 def _check(args: argparse.Namespace, status) -> int:
     from ltlrl.analysis import max_probability_each_state, max_probability_product
+    from ltlrl.analysis.reachability import PRECISION
     from ltlrl.automata import task_automaton
     from ltlrl.product import build_product
 
+    if args.precision is None:
+        args.precision = PRECISION
+    if not 0.0 < args.precision < 1.0:
+        raise UsageError(f"need 0 < --precision < 1, not {args.precision}")
     t0 = time.perf_counter()
     status.phase(f"loading {args.model}")
     model = _load_model(args.model, args.const)
@@ -206,16 +211,16 @@ def _check(args: argparse.Namespace, status) -> int:
         "value and policy iteration)"
     )
     if run is not None:
-        verifier = ExactVerifier(model, spec, product=product)
+        verifier = ExactVerifier(model, spec, product=product, precision=args.precision)
         result = verifier.result
         status.phase("exact probability of the saved policy")
         policy_p = verifier(run.policy)
     else:
-        result = max_probability_product(product)
+        result = max_probability_product(product, precision=args.precision)
     each = None
     if args.each_state:
         status.phase("Pmax from every state")
-        each = max_probability_each_state(model, task)
+        each = max_probability_each_state(model, task, precision=args.precision)
     status.clear()
     seconds = time.perf_counter() - t0
     prod = result.product
@@ -223,6 +228,8 @@ def _check(args: argparse.Namespace, status) -> int:
         "model": args.model,
         "task": str(task),
         "pmax": float(result.pmax),
+        "pmax_lower": float(result.pmax_lower),
+        "pmax_upper": float(result.pmax_upper),
         "product_states": int(prod.num_states),
         "product_choices": int(prod.num_choices),
         "automaton_states": int(prod.automaton.num_states),
@@ -241,7 +248,8 @@ def _check(args: argparse.Namespace, status) -> int:
     sys.stdout.write(
         f"model: {args.model} ({model.num_states} states)\n"
         f"task: {task}\n"
-        f"Pmax from the initial state: {result.pmax:.10g}\n"
+        f"Pmax from the initial state: {result.pmax:.10g} "
+        f"(sound bounds [{result.pmax_lower:.10g}, {result.pmax_upper:.10g}])\n"
         + (
             f"probability of the policy in {args.policy}: {policy_p:.10g}\n"
             if run is not None
@@ -807,6 +815,13 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         help="Pmax from every MDP state (a grid for grid worlds)",
     )
     c.add_argument("--const", metavar="N=V,...", help="PRISM constants")
+    c.add_argument(
+        "--precision",
+        type=float,
+        metavar="EPS",
+        help="relative width of the sound bounds on Pmax "
+        "(default: ltlrl.analysis.reachability.PRECISION, 1e-6)",
+    )
     c.add_argument(
         "--policy",
         metavar="RUN_DIR",

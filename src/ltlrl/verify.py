@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ltlrl.analysis import max_probability_product, policy_probability_product
+from ltlrl.analysis.reachability import PRECISION
 from ltlrl.certificate import product_keys
 from ltlrl.learning import LearnerSpec, LearningResult
 from ltlrl.learning import learn as learn_from_samples
@@ -27,14 +28,21 @@ class ExactVerifier:
     """Exact Pmax of ``model`` and the exact probability of any greedy policy of a learner
     with structure ``spec`` (the product is built once)."""
 
-    def __init__(self, model: PLMDP, spec: LearnerSpec, product: EPMDP | None = None):
+    def __init__(
+        self,
+        model: PLMDP,
+        spec: LearnerSpec,
+        product: EPMDP | None = None,
+        precision: float = PRECISION,
+    ):
         self.spec = spec
         self.product = (
             product
             if product is not None
             else build_product(model, spec.automaton, frontier=spec.frontier)
         )
-        self.result = max_probability_product(self.product)  # Pmax, optimal strategy
+        # Pmax (sound bounds of relative width ``precision``), optimal strategy
+        self.result = max_probability_product(self.product, precision=precision)
         self.pmax = float(self.result.pmax)
 
     def __call__(self, rows: np.ndarray) -> float:

@@ -1,0 +1,154 @@
+"""The compiled graph kernels against simple references, and the sound bounds of the
+interval iteration against Storm and against the exact (policy-iteration) values."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ltlrl.analysis import kernels, max_probability, policy_probability_product
+from ltlrl.automata import translate
+from tests.random_models import random_plmdp, random_task
+
+
+@st.composite
+def mdps(draw):
+    """A random MDP as CSR arrays: n states, 1-3 choices each, 1-3 successors a choice."""
+    n = draw(st.integers(1, 12))
+    nch = draw(st.lists(st.integers(1, 3), min_size=n, max_size=n))
+    choice_ptr = np.concatenate([[0], np.cumsum(nch)]).astype(np.int64)
+    C = int(choice_ptr[-1])
+    ntr = draw(st.lists(st.integers(1, 3), min_size=C, max_size=C))
+    trans_ptr = np.concatenate([[0], np.cumsum(ntr)]).astype(np.int64)
+    E = int(trans_ptr[-1])
+    nxt = draw(st.lists(st.integers(0, n - 1), min_size=E, max_size=E))
+    return choice_ptr, trans_ptr, np.array(nxt, dtype=np.int32)
+
+
+def _owner(ptr):
+    return np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
+
+
+def _reference_mecs(choice_ptr, trans_ptr, trans_next):
+    """The textbook refinement with scipy's SCCs: (internal choice mask, SCC per state)."""
+    n, C = len(choice_ptr) - 1, len(trans_ptr) - 1
+    cs, tc = _owner(choice_ptr), _owner(trans_ptr)
+    src = cs[tc]
+    active = np.ones(C, dtype=bool)
+    while True:
+        at = active[tc]
+        g = csr_matrix((np.ones(int(at.sum())), (src[at], trans_next[at])), shape=(n, n))
+        _, comp = connected_components(g, directed=True, connection="strong")
+        leaving = at & (comp[src] != comp[trans_next])
+        if not leaving.any():
+            return active, comp
+        active[tc[leaving]] = False
+
+
+@settings(max_examples=300, deadline=None)
+@given(mdps())
+def test_scc_matches_scipy_and_is_reverse_topological(g):
+    choice_ptr, trans_ptr, trans_next = g
+    n, C = len(choice_ptr) - 1, len(trans_ptr) - 1
+    comp, count = kernels.scc(
+        choice_ptr, trans_ptr, trans_next, np.ones(C, dtype=bool), np.ones(n, dtype=bool)
+    )
+    src = _owner(choice_ptr)[_owner(trans_ptr)]
+    ref = connected_components(
+        csr_matrix((np.ones(len(src)), (src, trans_next)), shape=(n, n)),
+        directed=True,
+        connection="strong",
+    )[1]
+    assert count == len(set(ref.tolist()))
+    # The same partition.
+    assert len(set(zip(comp.tolist(), ref.tolist()))) == count
+    # Every edge between components goes to an earlier one.
+    assert (comp[src] >= comp[trans_next]).all()
+
+
+@settings(max_examples=300, deadline=None)
+@given(mdps())
+def test_mec_matches_reference(g):
+    choice_ptr, trans_ptr, trans_next = g
+    n, C = len(choice_ptr) - 1, len(trans_ptr) - 1
+    block, active, _ = kernels.mec(
+        choice_ptr, trans_ptr, trans_next, np.ones(C, dtype=bool), np.ones(n, dtype=bool)
+    )
+    want, comp = _reference_mecs(choice_ptr, trans_ptr, trans_next)
+    np.testing.assert_array_equal(active, want)
+    inside = np.bincount(_owner(choice_ptr)[want], minlength=n) > 0
+    pairs = set(zip(block[inside].tolist(), comp[inside].tolist()))
+    assert len(pairs) == len(set(comp[inside].tolist())) == len(set(block[inside].tolist()))
+
+
+@settings(max_examples=200, deadline=None)
+@given(mdps(), st.data())
+def test_prob0_prob1_match_fixpoints(g, data):
+    choice_ptr, trans_ptr, trans_next = g
+    n, C = len(choice_ptr) - 1, len(trans_ptr) - 1
+    target = np.array(data.draw(st.lists(st.booleans(), min_size=n, max_size=n)))
+    rev_ptr, rev = kernels.reverse_edges(n, trans_next)
+    cs, tc = _owner(choice_ptr), _owner(trans_ptr)
+    reach = kernels.backward_reach(
+        choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, np.ones(C, dtype=bool)
+    )
+    # Reference: iterate "some choice has a successor in R" to the least fixpoint.
+    R = target.copy()
+    while True:
+        hit = np.zeros(C, dtype=bool)
+        hit[tc[R[trans_next]]] = True
+        new = R.copy()
+        new[cs[hit]] = True
+        if (new == R).all():
+            break
+        R = new
+    np.testing.assert_array_equal(reach, R)
+    one = kernels.prob1e(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, reach)
+    # Prob1E states: value 1 in a fixpoint of max reachability iterated long enough.
+    v = target.astype(float)
+    p = np.concatenate([np.full(k, 1.0 / k) for k in np.diff(trans_ptr)])
+    for _ in range(3000):
+        q = np.bincount(tc, weights=p * v[trans_next], minlength=C)
+        best = np.full(n, 0.0)
+        np.maximum.at(best, cs, q)
+        v = np.where(target, 1.0, best)
+    np.testing.assert_array_equal(one, v > 1 - 1e-9)
+
+
+def _case(rng):
+    props = ("a", "b", "c")[: int(rng.integers(2, 4))]
+    return random_plmdp(rng, props=props), random_task(rng, props)
+
+
+@pytest.mark.parametrize("precision", [1e-3, 1e-6])
+def test_bounds_contain_storm_and_are_narrow(precision):
+    storm_oracle = pytest.importorskip("tests.storm_oracle")
+    rng = np.random.default_rng(77)
+    between = 0
+    for _ in range(60):
+        m, f = _case(rng)
+        res = max_probability(m, translate(f), precision=precision, exact=False)
+        want = storm_oracle.storm_pmax(m, f)
+        assert res.pmax_lower - 1e-9 <= want <= res.pmax_upper + 1e-9, (str(f), res, want)
+        assert res.pmax_upper - res.pmax_lower <= precision * max(res.pmax_lower, 1e-300)
+        assert res.pmax_lower <= res.pmax <= res.pmax_upper
+        between += 1e-6 < want < 1 - 1e-6
+    assert between >= 5
+
+
+def test_bounds_contain_the_exact_values_and_the_greedy_strategy_is_near_optimal():
+    rng = np.random.default_rng(78)
+    for _ in range(60):
+        m, f = _case(rng)
+        aut = translate(f)
+        exact = max_probability(m, aut, exact=True)
+        approx = max_probability(m, aut, exact=False, precision=1e-6)
+        r = approx.reach
+        assert (r.lower <= exact.values + 1e-9).all() and (exact.values <= r.upper + 1e-9).all()
+        assert abs(exact.pmax - approx.pmax) <= 1e-6
+        got = policy_probability_product(approx.product, approx.strategy)
+        assert approx.pmax_lower - 1e-6 <= got <= exact.pmax + 1e-9, str(f)
