@@ -200,8 +200,8 @@ def _check(args: argparse.Namespace, status) -> int:
 
         spec = run.spec_for(model, task)
         aut, frontier = spec.automaton, spec.frontier
-    else:
-        aut, frontier = task_automaton(task), True
+    else:  # Pmax alone: the product without the frontier decides it (smaller by up to 2^K)
+        aut, frontier = task_automaton(task), False
     status.phase(
         f"building the product ({model.num_states:,} states x {aut.num_states} automaton states)"
     )
@@ -216,11 +216,13 @@ def _check(args: argparse.Namespace, status) -> int:
         status.phase("exact probability of the saved policy")
         policy_p = verifier(run.policy)
     else:
-        result = max_probability_product(product, precision=args.precision)
+        result = max_probability_product(product, precision=args.precision, strategy=False)
     each = None
     if args.each_state:
         status.phase("Pmax from every state")
-        each = max_probability_each_state(model, task, precision=args.precision)
+        each = max_probability_each_state(
+            model, task, frontier=False, precision=args.precision, exact=False
+        )
     status.clear()
     seconds = time.perf_counter() - t0
     prod = result.product
@@ -232,6 +234,8 @@ def _check(args: argparse.Namespace, status) -> int:
         "pmax_upper": float(result.pmax_upper),
         "product_states": int(prod.num_states),
         "product_choices": int(prod.num_choices),
+        "product_transitions": int(prod.num_transitions),
+        "product_frontier": bool(prod.frontier),
         "automaton_states": int(prod.automaton.num_states),
         "acceptance_sets": int(prod.automaton.acceptance_sets),
         "mdp_states": int(model.num_states),

@@ -194,12 +194,18 @@ def mec(choice_ptr, trans_ptr, trans_next, allowed, state_ok):
     the order in which values over those states can be solved."""
     n = len(choice_ptr) - 1
     tc = owners(trans_ptr)
+    cs = owners(choice_ptr)
+    rev_ptr, rev = reverse_edges(n, trans_next)
+    queue = np.empty(n, dtype=np.int64)
     # Choices with a successor outside leave every block: the first check drops them.
     active = allowed.copy()
+    nact = np.zeros(n, dtype=np.int64)
     for x in range(n):
-        if not state_ok[x]:
-            for c in range(choice_ptr[x], choice_ptr[x + 1]):
+        for c in range(choice_ptr[x], choice_ptr[x + 1]):
+            if not state_ok[x]:
                 active[c] = False
+            elif active[c]:
+                nact[x] += 1
     region = np.full(n, -1, dtype=np.int64)
     for x in range(n):
         if state_ok[x]:
@@ -212,10 +218,11 @@ def mec(choice_ptr, trans_ptr, trans_next, allowed, state_ok):
     cs_t = np.empty(n, dtype=np.int64)
     members = np.empty(n, dtype=np.int64)
     buf = np.empty(n, dtype=np.int64)
-    # Blocks: id -> [start, end) in members. A split makes at most n - 1 more blocks
-    # overall, and a block that lost choices without splitting is renumbered once.
-    bstart = np.empty(4 * n + 4, dtype=np.int64)
-    bend = np.empty(4 * n + 4, dtype=np.int64)
+    # Blocks: id -> [start, end) in members. Splits make at most n - 1 more blocks
+    # overall, a block that lost choices without splitting is renumbered once, and each
+    # state leaves as a choiceless singleton at most once.
+    bstart = np.empty(5 * n + 5, dtype=np.int64)
+    bend = np.empty(5 * n + 5, dtype=np.int64)
     comp_start = np.empty(n + 1, dtype=np.int64)
     nid, pos = _tarjan(
         np.arange(n),
@@ -238,7 +245,7 @@ def mec(choice_ptr, trans_ptr, trans_next, allowed, state_ok):
         comp_start,
     )
     topo = region.copy()
-    work = np.empty(4 * n + 4, dtype=np.int64)
+    work = np.empty(5 * n + 5, dtype=np.int64)
     nwork = 0
     for b in range(nid):
         bstart[b] = comp_start[b]
@@ -257,16 +264,49 @@ def mec(choice_ptr, trans_ptr, trans_next, allowed, state_ok):
                     for t in range(trans_ptr[c], trans_ptr[c + 1]):
                         if region[trans_next[t]] != b:
                             active[c] = False
+                            nact[x] -= 1
                             changed = True
                             break
         if not changed or e - s == 1:
             continue
+        # States left without a choice leave the block at once, and so, in cascade, do
+        # the choices into them (saves a search per peeled layer).
+        qn = 0
         for i in range(s, e):
-            index[members[i]] = -1
-            buf[i - s] = members[i]
+            x = members[i]
+            if nact[x] == 0:
+                region[x] = -3
+                queue[qn] = x
+                qn += 1
+        qh = 0
+        while qh < qn:
+            x = queue[qh]
+            qh += 1
+            region[x] = nid  # a final singleton without a choice
+            nid += 1
+            for k in range(rev_ptr[x], rev_ptr[x + 1]):
+                c = tc[rev[k]]
+                if active[c]:
+                    o = cs[c]
+                    if region[o] == b:
+                        active[c] = False
+                        nact[o] -= 1
+                        if nact[o] == 0:
+                            region[o] = -3
+                            queue[qn] = o
+                            qn += 1
+        nb_left = 0
+        for i in range(s, e):
+            x = members[i]
+            if region[x] == b:
+                index[x] = -1
+                buf[nb_left] = x
+                nb_left += 1
+        if nb_left == 0:
+            continue
         first = nid
         nid, end = _tarjan(
-            buf[: e - s],
+            buf[:nb_left],
             b,
             region,
             choice_ptr,
@@ -299,6 +339,7 @@ def mec(choice_ptr, trans_ptr, trans_next, allowed, state_ok):
                         for t in range(trans_ptr[c], trans_ptr[c + 1]):
                             if trans_next[t] != x:
                                 active[c] = False
+                                nact[x] -= 1
                                 break
     return region, active, topo
 
@@ -447,7 +488,8 @@ def interval_iteration(
     ``L`` and ``U`` (in and out) hold sound bounds to start from: 1 on ``one``, 0 off
     ``maybe``, e.g. 0 and 1 on ``maybe`` or the bounds of an earlier call.
 
-    Returns (transitions visited, largest sweeps in one component)."""
+    Returns (transitions and choices visited by the sweeps, the most sweeps one
+    component took)."""
     n = len(choice_ptr) - 1
     # Units: a MEC (keyed by its block) or a lone maybe state; grouped by topo component.
     ncomp = 0
@@ -474,7 +516,9 @@ def interval_iteration(
         if maybe[x]:
             order[fill[topo[x]]] = x
             fill[topo[x]] += 1
-    # Within each component sort by (in_mec, block) so that a MEC's members are adjacent.
+    # Within each component a MEC's members adjacent; Gauss–Seidel visits the states in
+    # reverse order of discovery (in a product built breadth-first that is roughly from
+    # the far end towards the initial states: measured 5x fewer sweeps than forwards).
     for k in range(ncomp):
         s, e = comp_count[k], comp_count[k + 1]
         if e - s > 1:
@@ -509,63 +553,99 @@ def interval_iteration(
         comp_units[k] = nunits
         k += 1
     ustart[nunits] = m
+    unit_of = np.full(n, -1, dtype=np.int64)
+    for u in range(nunits):
+        for i in range(ustart[u], ustart[u + 1]):
+            unit_of[order[i]] = u
+    # One component at a time in local arrays: its units' exit choices, each with the
+    # constant part from states outside the component (already final) and its
+    # transitions to the component's own units, so a sweep touches nothing else.
+    C = len(trans_ptr) - 1
+    E = len(trans_next)
+    uptr = np.empty(nunits + 1, dtype=np.int64)
+    cptr = np.empty(C + 1, dtype=np.int64)
+    cl = np.empty(C)
+    cu = np.empty(C)
+    inext = np.empty(E, dtype=np.int64)
+    iprob = np.empty(E)
+    B = np.empty((nunits, 2))
     visited = 0
     max_in_comp = 0
     tiny = 1e-300
     for k in range(ncomp):
-        # The largest relative gap flowing in from outside the component.
+        u0, u1 = comp_units[k], comp_units[k + 1]
+        nc = 0
+        ni = 0
         ingap = 0.0
-        for u in range(comp_units[k], comp_units[k + 1]):
+        for u in range(u0, u1):
+            j = u - u0
+            uptr[j] = nc
+            x0 = order[ustart[u]]
+            B[j, 0] = L[x0]
+            B[j, 1] = U[x0]
             for i in range(ustart[u], ustart[u + 1]):
                 x = order[i]
                 for c in range(choice_ptr[x], choice_ptr[x + 1]):
                     if active[c]:
                         continue
+                    cptr[nc] = ni
+                    sl = 0.0
+                    su = 0.0
                     for t in range(trans_ptr[c], trans_ptr[c + 1]):
                         y = trans_next[t]
-                        if maybe[y] and topo[y] != k:
-                            g = (U[y] - L[y]) / max(L[y], tiny)
-                            if g > ingap:
-                                ingap = g
+                        if maybe[y] and topo[y] == k:
+                            inext[ni] = unit_of[y] - u0
+                            iprob[ni] = trans_prob[t]
+                            ni += 1
+                        else:
+                            sl += trans_prob[t] * L[y]
+                            su += trans_prob[t] * U[y]
+                            if maybe[y]:
+                                g = (U[y] - L[y]) / max(L[y], tiny)
+                                if g > ingap:
+                                    ingap = g
+                    cl[nc] = sl
+                    cu[nc] = su
+                    nc += 1
+        m = u1 - u0
+        uptr[m] = nc
+        cptr[nc] = ni
         goal = max(0.5 * precision, 1.001 * ingap)
         sweeps = 0
         while True:
             sweeps += 1
             worst = 0.0
-            for u in range(comp_units[k], comp_units[k + 1]):
+            for j in range(m):
                 lo = 0.0
                 hi = 0.0
-                for i in range(ustart[u], ustart[u + 1]):
-                    x = order[i]
-                    for c in range(choice_ptr[x], choice_ptr[x + 1]):
-                        if active[c]:
-                            continue
-                        sl = 0.0
-                        su = 0.0
-                        for t in range(trans_ptr[c], trans_ptr[c + 1]):
-                            y = trans_next[t]
-                            sl += trans_prob[t] * L[y]
-                            su += trans_prob[t] * U[y]
-                        visited += trans_ptr[c + 1] - trans_ptr[c]
-                        if sl > lo:
-                            lo = sl
-                        if su > hi:
-                            hi = su
-                x0 = order[ustart[u]]
-                if lo < L[x0]:
-                    lo = L[x0]
-                if hi > U[x0]:
-                    hi = U[x0]
+                for cc in range(uptr[j], uptr[j + 1]):
+                    sl = cl[cc]
+                    su = cu[cc]
+                    for it in range(cptr[cc], cptr[cc + 1]):
+                        y = inext[it]
+                        sl += iprob[it] * B[y, 0]
+                        su += iprob[it] * B[y, 1]
+                    if sl > lo:
+                        lo = sl
+                    if su > hi:
+                        hi = su
+                if lo < B[j, 0]:
+                    lo = B[j, 0]
+                if hi > B[j, 1]:
+                    hi = B[j, 1]
                 if hi < lo:  # rounding only
                     hi = lo
-                for i in range(ustart[u], ustart[u + 1]):
-                    L[order[i]] = lo
-                    U[order[i]] = hi
-                g = (hi - lo) / max(lo, tiny)
-                if g > worst:
-                    worst = g
-            if worst <= goal or sweeps >= max_sweeps:
+                B[j, 0] = lo
+                B[j, 1] = hi
+                if hi - lo > worst * max(lo, tiny):
+                    worst = (hi - lo) / max(lo, tiny)
+            visited += ni + nc
+            if worst <= goal or sweeps >= max_sweeps or ni == 0:
                 break
         if sweeps > max_in_comp:
             max_in_comp = sweeps
+        for u in range(u0, u1):
+            for i in range(ustart[u], ustart[u + 1]):
+                L[order[i]] = B[u - u0, 0]
+                U[order[i]] = B[u - u0, 1]
     return visited, max_in_comp

@@ -49,7 +49,8 @@ class PmaxResult:
 
     ``pmax`` = Σ init_probs · values[init_states]; ``values[x]`` the maximum
     satisfaction probability from product state x; ``strategy[x]`` an optimal global
-    choice index of x; ``accepting_mec_states`` a bool mask over product states.
+    choice index of x (None when not asked for); ``accepting_mec_states`` a bool mask
+    over product states.
     ``pmax_lower`` <= Pmax <= ``pmax_upper`` are sound bounds (interval iteration), of
     relative width at most the precision asked for.
     """
@@ -58,7 +59,7 @@ class PmaxResult:
     pmax_lower: float
     pmax_upper: float
     values: np.ndarray
-    strategy: np.ndarray
+    strategy: np.ndarray | None
     product: EPMDP
     mec_count: int
     accepting_mec_states: np.ndarray
@@ -154,7 +155,12 @@ def _value_one_strategy(
 
 
 def max_probability_product(
-    product: EPMDP, *, precision: float = PRECISION, exact: bool | None = None, fast: bool = True
+    product: EPMDP,
+    *,
+    precision: float = PRECISION,
+    exact: bool | None = None,
+    fast: bool = True,
+    strategy: bool = True,
 ) -> PmaxResult:
     """Pmax of the EP-MDP's task from its initial distribution (see the module docs).
 
@@ -163,15 +169,24 @@ def max_probability_product(
     strategy by a few policy-iteration rounds towards the fewest expected steps to the
     next accepting step (resp. to leave the undecided region), among optimal choices
     (:mod:`ltlrl.analysis.fastest`); otherwise the most-likely-path attractors alone.
+    ``strategy=False``: Pmax, its bounds and the values only (``strategy`` is None).
     """
     t0 = time.perf_counter()
     mecs = mec_decomposition(product)
     in_acc = mecs.accepting_states()
     reach = max_reachability(
-        product, in_acc, precision=precision, exact=exact, fast=fast, one_strategy=False
+        product,
+        in_acc,
+        precision=precision,
+        exact=exact,
+        fast=fast,
+        one_strategy=False,
+        strategy=strategy,
     )
-    strategy = _value_one_strategy(product, mecs, reach.one, reach.strategy, fast)
-    reach.strategy = strategy
+    if strategy:
+        reach.strategy = _value_one_strategy(product, mecs, reach.one, reach.strategy, fast)
+    else:
+        reach.strategy = None
     values = reach.values
     pmax = float(np.dot(product.init_probs, values[product.init_states]))
     lo = float(np.dot(product.init_probs, reach.lower[product.init_states]))
@@ -181,7 +196,7 @@ def max_probability_product(
         pmax_lower=max(lo, 0.0),
         pmax_upper=min(hi, 1.0),
         values=values,
-        strategy=strategy,
+        strategy=reach.strategy,
         product=product,
         mec_count=mecs.count,
         accepting_mec_states=in_acc,
@@ -210,14 +225,23 @@ def max_probability(
 
 
 def max_probability_each_state(
-    model: PLMDP, task: Task, *, frontier: bool = True, precision: float = PRECISION
+    model: PLMDP,
+    task: Task,
+    *,
+    frontier: bool = True,
+    precision: float = PRECISION,
+    exact: bool | None = None,
 ) -> np.ndarray:
     """Pmax when starting in each MDP state s (label drawn from p_L(s, ·); a fixed
     ``initial_label`` of the model is ignored), as an array over MDP states.
 
     One product holds every state's fresh start states (s, l, q0, T0) beside x0
     (``build_product(..., starts=...)``), and one analysis answers for all of them.
+    ``exact=False``: the midpoints of the sound bounds, without policy iteration.
     """
     aut = task_automaton(task)
     product = build_product(model, aut, frontier=frontier, starts=np.arange(model.num_states))
-    return max_probability_product(product, precision=precision, fast=False).per_mdp_state()
+    res = max_probability_product(
+        product, precision=precision, exact=exact, fast=False, strategy=exact is not False
+    )
+    return res.per_mdp_state()

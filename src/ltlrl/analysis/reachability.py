@@ -152,6 +152,7 @@ def max_reachability(
     max_improvements: int = 1000,
     fast: bool = True,
     one_strategy: bool = True,
+    strategy: bool = True,
 ) -> ReachResult:
     """Maximum probability to reach ``target`` from every state, sound bounds on it and a
     deterministic memoryless strategy, optimal or (without ``exact``) within the bounds'
@@ -163,12 +164,17 @@ def max_reachability(
     ``fast``: among the optimal choices, reduce the expected number of steps until the
     value-1 region reaches the target and until the maybe region is left
     (:mod:`ltlrl.analysis.fastest`). ``one_strategy=False`` leaves the strategy of the
-    value-1 states to the caller (they keep their first choice).
+    value-1 states to the caller (they keep their first choice). ``strategy=False``: the
+    values and bounds only (the values are the bounds' midpoints, no refinement, and
+    every state keeps its first choice).
     """
+    want_strategy = strategy
     target = np.asarray(target, dtype=bool)
     owner = choice_owner(product)
     base = np.asarray(product.choice_ptr[:-1], dtype=np.int64)
     strategy = base.copy()
+    if not want_strategy:
+        exact = False
     if target_strategy is not None:
         strategy[target] = target_strategy[target]
     rev = reverse_edges(product)
@@ -188,7 +194,7 @@ def max_reachability(
         if (n_maybe and exact) or (fast and one.sum() <= SOLVE_LIMIT)
         else None
     )
-    if one_strategy:
+    if one_strategy and want_strategy:
         # Attractor towards the target inside Prob1E, then made fast.
         inside_one = choices_inside(product, one)
         _, strategy = attractor(product, target, inside_one, strategy)
@@ -197,7 +203,8 @@ def max_reachability(
     improvements = 0
     if n_maybe and not exact:
         values = np.where(maybe, 0.5 * (lower + upper), values)
-        strategy = _greedy_proper(product, lower, one, maybe, owner, strategy, rev)
+        if want_strategy:
+            strategy = _greedy_proper(product, lower, one, maybe, owner, strategy, rev)
     elif n_maybe:
         maybe_idx = np.nonzero(maybe)[0]
         mchoices = np.nonzero(maybe[owner])[0]
