@@ -14,8 +14,9 @@ accepting when it carries every mark), which is what the paper's Example 1 contr
 with.
 
 Automaton edges that do not exist lead to one absorbing, non-accepting sink state.
-Only the part reachable from the initial states is built, level by level with numpy
-(no Python loop over the Cartesian product).
+Only the part reachable from the initial states is built, breadth-first level by level
+in one compiled pass (:func:`_explore`, an open-addressing table from keys to indices),
+each level's new states numbered in increasing key order.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ltlrl.automata.ldgba import LDGBA
 from ltlrl.embedded import EmbeddedAutomaton, label_table
@@ -31,8 +33,6 @@ from ltlrl.models.plmdp import PLMDP
 
 EPSILON = -1  # choice_action of an ε-action (an automaton jump)
 SINK = -2  # choice_action of the sink's self-loop
-
-_DENSE_LIMIT = 1 << 25
 
 #: The paper's reward and discount of eqs. 6-7 (r_F, γ_F): the semantic layer's defaults.
 PAPER_R_F = 0.99
@@ -140,32 +140,186 @@ def _ranges(ptr: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return owner, starts + offsets
 
 
-class _Index:
-    """Product-state keys → dense indices, in discovery order."""
+@njit(cache=True, inline="always")
+def _slot(hkeys, key, shift):
+    """The open-addressing slot of ``key`` (its own, or the empty one it would take) in a
+    table of 2^(64 - shift) slots."""
+    mask = len(hkeys) - 1
+    i = np.int64((np.uint64(key) * np.uint64(0x9E3779B97F4A7C15)) >> np.uint64(shift))
+    while hkeys[i] != -1 and hkeys[i] != key:
+        i = (i + 1) & mask
+    return i
 
-    def __init__(self, keyspace: int):
-        self.dense = np.full(keyspace, -1, dtype=np.int64) if keyspace <= _DENSE_LIMIT else None
-        self.table: dict[int, int] = {}
-        self.keys: list[np.ndarray] = []
-        self.n = 0
 
-    def add(self, keys: np.ndarray) -> np.ndarray:
-        """Register keys (unique); return the ones that are new."""
-        if self.dense is not None:
-            new = keys[self.dense[keys] < 0]
-            self.dense[new] = np.arange(self.n, self.n + len(new))
-        else:
-            new = np.array([k for k in keys.tolist() if k not in self.table], dtype=np.int64)
-            for i, k in enumerate(new.tolist()):
-                self.table[k] = self.n + i
-        self.n += len(new)
-        self.keys.append(new)
-        return new
+@njit(cache=True)
+def _grow(a, need):
+    if need <= len(a):
+        return a
+    out = np.empty(max(need, 2 * len(a)), dtype=a.dtype)
+    out[: len(a)] = a
+    return out
 
-    def lookup(self, keys: np.ndarray) -> np.ndarray:
-        if self.dense is not None:
-            return self.dense[keys]
-        return np.array([self.table[k] for k in keys.tolist()], dtype=np.int64)
+
+@njit(cache=True)
+def _explore(
+    seeds,
+    m_choice_ptr,
+    m_choice_action,
+    m_trans_ptr,
+    m_trans_next,
+    m_trans_prob,
+    m_label_ptr,
+    lab_index,
+    m_label_prob,
+    qt_next,
+    qt_acc,
+    qt_marks,
+    qt_jump_ptr,
+    qt_jump,
+    L,
+    QNT,
+    NT,
+):
+    """The reachable product from the (sorted, unique) ``seeds`` keys, breadth-first
+    level by level, each level's new keys numbered in increasing order (the order the
+    module docstring's numpy construction gives). Successors are keys here (-1: the
+    sink); the caller maps them to indices."""
+    cap = 1 << 12
+    shift = 52
+    while cap < 4 * len(seeds):
+        cap <<= 1
+        shift -= 1
+    hkeys = np.full(cap, -1, dtype=np.int64)
+    hvals = np.empty(cap, dtype=np.int64)
+    keys = np.empty(max(16, len(seeds)), dtype=np.int64)
+    n = 0
+    for k in seeds:
+        i = _slot(hkeys, k, shift)
+        hkeys[i] = k
+        hvals[i] = n
+        keys[n] = k
+        n += 1
+    ch_count = np.empty(1024, dtype=np.int64)  # transitions per choice
+    ch_action = np.empty(1024, dtype=np.int32)
+    ch_jump = np.empty(1024, dtype=np.int32)
+    ch_acc = np.empty(1024, dtype=np.bool_)
+    ch_marks = np.empty(1024, dtype=np.int64)
+    st_count = np.empty(max(16, len(seeds)), dtype=np.int64)  # choices per state
+    t_key = np.empty(4096, dtype=np.int64)
+    t_prob = np.empty(4096)
+    newbuf = np.empty(1024, dtype=np.int64)
+    nc = 0
+    nt = 0
+    lo, hi = 0, n
+    while lo < hi:
+        level_t0 = nt
+        st_count = _grow(st_count, hi)
+        for xi in range(lo, hi):
+            key = keys[xi]
+            qt = key % QNT
+            base = key // QNT
+            li = base % L
+            s = base // L
+            c0 = nc
+            for c in range(m_choice_ptr[s], m_choice_ptr[s + 1]):
+                k = qt * L + li
+                qt2 = qt_next[k]
+                if nc + 1 > len(ch_count):
+                    ch_count = _grow(ch_count, nc + 1)
+                    ch_action = _grow(ch_action, nc + 1)
+                    ch_jump = _grow(ch_jump, nc + 1)
+                    ch_acc = _grow(ch_acc, nc + 1)
+                    ch_marks = _grow(ch_marks, nc + 1)
+                ch_action[nc] = m_choice_action[c]
+                ch_jump[nc] = -1
+                ch_acc[nc] = qt_acc[k]
+                ch_marks[nc] = qt_marks[k]
+                t_start = nt
+                if qt2 < 0:
+                    t_key = _grow(t_key, nt + 1)
+                    t_prob = _grow(t_prob, nt + 1)
+                    t_key[nt] = -1
+                    t_prob[nt] = 1.0
+                    nt += 1
+                else:
+                    for t in range(m_trans_ptr[c], m_trans_ptr[c + 1]):
+                        s2 = m_trans_next[t]
+                        p = m_trans_prob[t]
+                        a, b = m_label_ptr[s2], m_label_ptr[s2 + 1]
+                        t_key = _grow(t_key, nt + b - a)
+                        t_prob = _grow(t_prob, nt + b - a)
+                        for e in range(a, b):
+                            t_key[nt] = (s2 * L + lab_index[e]) * QNT + qt2
+                            t_prob[nt] = p * m_label_prob[e]
+                            nt += 1
+                ch_count[nc] = nt - t_start
+                nc += 1
+            for j in range(qt_jump_ptr[qt], qt_jump_ptr[qt + 1]):
+                if nc + 1 > len(ch_count):
+                    ch_count = _grow(ch_count, nc + 1)
+                    ch_action = _grow(ch_action, nc + 1)
+                    ch_jump = _grow(ch_jump, nc + 1)
+                    ch_acc = _grow(ch_acc, nc + 1)
+                    ch_marks = _grow(ch_marks, nc + 1)
+                ch_action[nc] = -1  # EPSILON
+                ch_jump[nc] = qt_jump[j] // NT
+                ch_acc[nc] = False
+                ch_marks[nc] = 0
+                ch_count[nc] = 1
+                t_key = _grow(t_key, nt + 1)
+                t_prob = _grow(t_prob, nt + 1)
+                t_key[nt] = base * QNT + qt_jump[j]
+                t_prob[nt] = 1.0
+                nt += 1
+                nc += 1
+            st_count[xi] = nc - c0
+        # This level's new keys (first marked in the table), numbered in increasing order.
+        nnew = 0
+        for t in range(level_t0, nt):
+            k = t_key[t]
+            if k < 0:
+                continue
+            i = _slot(hkeys, k, shift)
+            if hkeys[i] != -1:
+                continue
+            hkeys[i] = k
+            hvals[i] = -2
+            newbuf = _grow(newbuf, nnew + 1)
+            newbuf[nnew] = k
+            nnew += 1
+            if 2 * (n + nnew) > len(hkeys):  # rehash at half load
+                old_k, old_v = hkeys, hvals
+                shift -= 1
+                hkeys = np.full(2 * len(old_k), -1, dtype=np.int64)
+                hvals = np.empty(2 * len(old_k), dtype=np.int64)
+                for q in range(len(old_k)):
+                    if old_k[q] != -1:
+                        r = _slot(hkeys, old_k[q], shift)
+                        hkeys[r] = old_k[q]
+                        hvals[r] = old_v[q]
+        fresh = np.sort(newbuf[:nnew])
+        keys = _grow(keys, n + nnew)
+        for k in fresh:
+            hvals[_slot(hkeys, k, shift)] = n
+            keys[n] = k
+            n += 1
+        lo, hi = hi, n
+    # Successor keys to indices (-1 stays: the sink).
+    t_next = np.empty(nt, dtype=np.int64)
+    for t in range(nt):
+        k = t_key[t]
+        t_next[t] = -1 if k < 0 else hvals[_slot(hkeys, k, shift)]
+    return (
+        keys[:n].copy(),
+        st_count[:n].copy(),
+        ch_count[:nc].copy(),
+        ch_action[:nc].copy(),
+        ch_jump[:nc].copy(),
+        ch_acc[:nc].copy(),
+        ch_marks[:nc].copy(),
+        t_next,
+        t_prob[:nt].copy(),
+    )
 
 
 def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True, starts=None) -> EPMDP:
@@ -198,13 +352,6 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True, starts=Non
         init_p = model.label_prob[lo:hi]
     init_keys = (s0 * L + init_li.astype(np.int64)) * QNT + emb.initial_qt
 
-    index = _Index(keyspace.size)
-    SINK_KEY = -1
-    # Per level: choice records (owner key, action, jump, accepting, marks) and their
-    # transitions (choice position within the level, next key, prob).
-    ch_owner, ch_action, ch_jump, ch_acc, ch_marks, ch_ntrans = [], [], [], [], [], []
-    tr_next, tr_prob = [], []
-
     ukeys, inv = np.unique(init_keys, return_inverse=True)
     init_probs_u = np.bincount(inv, weights=init_p)
     seeds = ukeys
@@ -214,79 +361,40 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True, starts=Non
             np.asarray(starts, dtype=np.int64)[lowner] * L + lab_index[lab]
         ) * QNT + emb.initial_qt
         seeds = np.unique(np.concatenate([ukeys, extra]))
-    frontier_keys = index.add(seeds)
-    while len(frontier_keys):
-        s, li, q, T = decode(frontier_keys)
-        base = s * L + li  # key = base · QNT + qt
-        qt = q * NT + T
-        # MDP actions: the automaton/frontier step at the current label.
-        own, c = _ranges(model.choice_ptr, s)
-        k = qt[own] * L + li[own]
-        qt2 = emb.qt_next[k].astype(np.int64)
-        acc = emb.qt_accepting[k]
-        M = emb.qt_marks[k]
-        dead = qt2 < 0
-        towner, t = _ranges(model.trans_ptr, c)
-        s_next = model.trans_next[t]
-        p_next = model.trans_prob[t]
-        lowner, lab = _ranges(model.label_ptr, s_next)
-        tchoice = towner[lowner]
-        keys = (s_next[lowner].astype(np.int64) * L + lab_index[lab]) * QNT + np.maximum(
-            qt2[tchoice], 0
-        )
-        keys = np.where(dead[tchoice], SINK_KEY, keys)
-        probs = p_next[lowner] * model.label_prob[lab]
-        # Dead choices: one transition to the sink with probability 1.
-        alive_t = ~dead[tchoice]
-        keys_mdp = np.concatenate([keys[alive_t], np.full(dead.sum(), SINK_KEY)])
-        probs_mdp = np.concatenate([probs[alive_t], np.ones(dead.sum())])
-        chpos_mdp = np.concatenate([tchoice[alive_t], np.nonzero(dead)[0]])
-        # ε-actions.
-        jown, j = _ranges(emb.qt_jump_ptr, qt)
-        jkeys = base[jown] * QNT + emb.qt_jump[j]
-        n_mdp = len(c)
-        owners = np.concatenate([frontier_keys[own], frontier_keys[jown]])
-        ch_owner.append(owners)
-        ch_action.append(np.concatenate([model.choice_action[c], np.full(len(j), EPSILON)]))
-        ch_jump.append(np.concatenate([np.full(n_mdp, -1), emb.qt_jump[j] // NT]))
-        ch_acc.append(np.concatenate([acc, np.zeros(len(j), dtype=bool)]))
-        ch_marks.append(np.concatenate([M, np.zeros(len(j), dtype=np.int64)]))
-        all_pos = np.concatenate([chpos_mdp, n_mdp + np.arange(len(j))])
-        all_keys = np.concatenate([keys_mdp, jkeys])
-        all_probs = np.concatenate([probs_mdp, np.ones(len(j))])
-        order = np.argsort(all_pos, kind="stable")
-        ch_ntrans.append(np.bincount(all_pos, minlength=n_mdp + len(j)))
-        tr_next.append(all_keys[order])
-        tr_prob.append(all_probs[order])
-        nxt = np.unique(all_keys[all_keys >= 0])
-        frontier_keys = index.add(nxt)
-
-    keys_all = np.concatenate(index.keys)
+    (
+        keys_all,
+        per_state,
+        counts,
+        choice_action,
+        choice_jump,
+        choice_acc,
+        choice_marks,
+        tn,
+        trans_prob,
+    ) = _explore(
+        np.asarray(seeds, dtype=np.int64),
+        np.asarray(model.choice_ptr, dtype=np.int64),
+        np.asarray(model.choice_action, dtype=np.int32),
+        np.asarray(model.trans_ptr, dtype=np.int64),
+        np.asarray(model.trans_next, dtype=np.int64),
+        np.asarray(model.trans_prob, dtype=np.float64),
+        np.asarray(model.label_ptr, dtype=np.int64),
+        np.asarray(lab_index, dtype=np.int64),
+        np.asarray(model.label_prob, dtype=np.float64),
+        np.asarray(emb.qt_next, dtype=np.int64),
+        np.asarray(emb.qt_accepting, dtype=bool),
+        np.asarray(emb.qt_marks, dtype=np.int64),
+        np.asarray(emb.qt_jump_ptr, dtype=np.int64),
+        np.asarray(emb.qt_jump, dtype=np.int64),
+        L,
+        QNT,
+        NT,
+    )
     n = len(keys_all)
-    owner = index.lookup(np.concatenate(ch_owner))
-    # Group choices by owner state (stable keeps MDP actions before ε-actions).
-    ch_order = np.argsort(owner, kind="stable")
-    ntrans = np.concatenate(ch_ntrans)
-    level_tr_ptr = np.zeros(len(ntrans) + 1, dtype=np.int64)
-    level_tr_ptr[1:] = np.cumsum(ntrans)
-    tn_keys = np.concatenate(tr_next)
-    tp = np.concatenate(tr_prob)
-    sink_used = bool((tn_keys == SINK_KEY).any())
+    sink_used = bool((tn < 0).any())
     sink = n if sink_used else -1
-    tn = np.where(tn_keys == SINK_KEY, sink, 0)
-    ok = tn_keys >= 0
-    tn[ok] = index.lookup(tn_keys[ok])
-    # Reorder transitions to follow the choice order.
-    tr_owner, tr_idx = _ranges(level_tr_ptr, ch_order)
-    trans_next = tn[tr_idx].astype(np.int32)
-    trans_prob = tp[tr_idx]
-    counts = ntrans[ch_order]
-    choice_action = np.concatenate(ch_action)[ch_order].astype(np.int32)
-    choice_jump = np.concatenate(ch_jump)[ch_order].astype(np.int32)
-    choice_acc = np.concatenate(ch_acc)[ch_order]
-    choice_marks = np.concatenate(ch_marks)[ch_order]
-    per_state = np.bincount(owner, minlength=n)
-
+    trans_next = np.where(tn < 0, sink, tn).astype(np.int32)
+    init_index = np.searchsorted(seeds, ukeys)
     s, li, q, T = decode(keys_all)
     state_label = labels[li]
     state_key = keys_all.astype(np.int64)
@@ -321,7 +429,7 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True, starts=Non
         trans_ptr=trans_ptr,
         trans_next=trans_next,
         trans_prob=trans_prob,
-        init_states=index.lookup(ukeys),
+        init_states=init_index,
         init_probs=init_probs_u,
         state_key=state_key,
     )
