@@ -65,6 +65,8 @@ class PmaxResult:
     accepting_mec_states: np.ndarray
     seconds: float
     mecs: MECDecomposition = dataclasses.field(repr=False, default=None)
+    #: seconds per phase: "mec" and those of :attr:`ReachResult.phases`
+    phases: dict = dataclasses.field(default_factory=dict)
     reach: ReachResult = dataclasses.field(repr=False, default=None)
 
     def per_mdp_state(self) -> np.ndarray:
@@ -174,6 +176,7 @@ def max_probability_product(
     t0 = time.perf_counter()
     mecs = mec_decomposition(product)
     in_acc = mecs.accepting_states()
+    t_mec = time.perf_counter() - t0
     reach = max_reachability(
         product,
         in_acc,
@@ -184,7 +187,9 @@ def max_probability_product(
         strategy=strategy,
     )
     if strategy:
+        t1 = time.perf_counter()
         reach.strategy = _value_one_strategy(product, mecs, reach.one, reach.strategy, fast)
+        reach.phases["strategy"] += time.perf_counter() - t1
     else:
         reach.strategy = None
     values = reach.values
@@ -201,6 +206,7 @@ def max_probability_product(
         mec_count=mecs.count,
         accepting_mec_states=in_acc,
         seconds=time.perf_counter() - t0,
+        phases={"mec": t_mec, **reach.phases},
         mecs=mecs,
         reach=reach,
     )

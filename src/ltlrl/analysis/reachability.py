@@ -36,7 +36,8 @@ that keep the values, towards the fewest expected steps (:mod:`ltlrl.analysis.fa
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse import csr_matrix, identity
@@ -68,6 +69,9 @@ class ReachResult:
     upper: np.ndarray  # sound upper bound per state
     max_sweeps_in_scc: int = 0  # the most Gauss–Seidel sweeps one SCC took
     exact: bool = False  # values refined by policy iteration
+    #: seconds per phase: "prob01" (graph precomputation), "bounds" (MECs of the maybe
+    #: states and interval iteration), "strategy" (refinement and strategy)
+    phases: dict = field(default_factory=dict)
 
 
 def _segment_best(q: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -177,17 +181,20 @@ def max_reachability(
         exact = False
     if target_strategy is not None:
         strategy[target] = target_strategy[target]
+    t0 = time.perf_counter()
     rev = reverse_edges(product)
     can = backward_reachable(product, target, rev=rev)
     zero = ~can
     one = prob1_max(product, target, allowed=can, rev=rev)
     maybe = can & ~one
     n_maybe = int(maybe.sum())
+    t1 = time.perf_counter()
     if exact is None:
         exact = n_maybe <= SOLVE_LIMIT
     lower, upper, visited, worst = _bounds(
         product, one, maybe, min(precision, _SEED_PRECISION) if exact else precision, max_sweeps
     )
+    t2 = time.perf_counter()
     values = np.where(one, 1.0, 0.0)
     P = (
         choice_matrix(product)
@@ -255,6 +262,7 @@ def max_reachability(
         upper=upper,
         max_sweeps_in_scc=worst,
         exact=bool(exact),
+        phases={"prob01": t1 - t0, "bounds": t2 - t1, "strategy": time.perf_counter() - t2},
     )
 
 
