@@ -152,3 +152,30 @@ def test_bounds_contain_the_exact_values_and_the_greedy_strategy_is_near_optimal
         assert abs(exact.pmax - approx.pmax) <= 1e-6
         got = policy_probability_product(approx.product, approx.strategy)
         assert approx.pmax_lower - 1e-6 <= got <= exact.pmax + 1e-9, str(f)
+
+
+def test_product_without_frontier_gives_the_same_pmax():
+    """``ltlrl check`` decides Pmax on the product without the frontier (generalized
+    acceptance inside MECs): the same Pmax and per-state Pmax as the EP-MDP, K >= 2
+    included."""
+    from ltlrl.analysis import max_probability_each_state
+
+    from ltlrl.logic import parse
+
+    rng = np.random.default_rng(79)
+    multi = 0
+    for i in range(80):
+        m, f = _case(rng)
+        if i % 2:  # two Büchi conditions at least
+            a, b = m.props[0], m.props[1]
+            f = parse(f"G F {a} & G F ({b} | X {a}) & ({f})")
+        aut = translate(f)
+        multi += aut.acceptance_sets >= 2
+        full = max_probability(m, aut, frontier=True)
+        plain = max_probability(m, aut, frontier=False, strategy=False)
+        assert abs(full.pmax - plain.pmax) <= 1e-6 * max(full.pmax, 1e-12), str(f)
+        assert plain.pmax_lower - 1e-12 <= full.pmax <= plain.pmax_upper + 1e-12
+        a = max_probability_each_state(m, aut, frontier=True)
+        b = max_probability_each_state(m, aut, frontier=False, exact=False)
+        np.testing.assert_allclose(a, b, atol=1e-6, err_msg=str(f))
+    assert multi >= 10

@@ -220,12 +220,17 @@ def max_probability(
     precision: float = PRECISION,
     exact: bool | None = None,
     fast: bool = True,
+    strategy: bool = True,
 ) -> PmaxResult:
     """Pmax of ``task`` (LTL text, ``Formula`` or ``LDGBA``) on ``model`` from its initial
-    state; ``seconds`` includes translation and product construction."""
+    state; ``seconds`` includes translation and product construction. Pmax alone
+    (``strategy=False``) is decided by the product without the frontier as well
+    (``frontier=False``: generalized acceptance inside its MECs), up to 2^K smaller."""
     t0 = time.perf_counter()
     product = build_product(model, task_automaton(task), frontier=frontier)
-    res = max_probability_product(product, precision=precision, exact=exact, fast=fast)
+    res = max_probability_product(
+        product, precision=precision, exact=exact, fast=fast, strategy=strategy
+    )
     res.seconds = time.perf_counter() - t0
     return res
 
