@@ -207,8 +207,7 @@ def _check(args: argparse.Namespace, status) -> int:
     )
     product = build_product(model, aut, frontier=frontier)
     status.phase(
-        f"exact Pmax on {product.num_states:,} product states (end components, "
-        "value and policy iteration)"
+        f"exact Pmax on {product.num_states:,} product states (end components, interval iteration)"
     )
     if run is not None:
         verifier = ExactVerifier(model, spec, product=product, precision=args.precision)
