@@ -208,6 +208,14 @@ def _explore(
     t_key = np.empty(4096, dtype=np.int64)
     t_prob = np.empty(4096)
     newbuf = np.empty(1024, dtype=np.int64)
+    # Per MDP state, the most transitions one product state over it can have.
+    S = len(m_choice_ptr) - 1
+    bound = np.zeros(S, dtype=np.int64)
+    for s in range(S):
+        for c in range(m_choice_ptr[s], m_choice_ptr[s + 1]):
+            for t in range(m_trans_ptr[c], m_trans_ptr[c + 1]):
+                s2 = m_trans_next[t]
+                bound[s] += m_label_ptr[s2 + 1] - m_label_ptr[s2]
     nc = 0
     nt = 0
     lo, hi = 0, n
@@ -221,23 +229,27 @@ def _explore(
             li = base % L
             s = base // L
             c0 = nc
+            nj = qt_jump_ptr[qt + 1] - qt_jump_ptr[qt]
+            need_c = nc + m_choice_ptr[s + 1] - m_choice_ptr[s] + nj
+            if need_c > len(ch_count):
+                ch_count = _grow(ch_count, need_c)
+                ch_action = _grow(ch_action, need_c)
+                ch_jump = _grow(ch_jump, need_c)
+                ch_acc = _grow(ch_acc, need_c)
+                ch_marks = _grow(ch_marks, need_c)
+            need_t = nt + bound[s] + nj
+            if need_t > len(t_key):
+                t_key = _grow(t_key, need_t)
+                t_prob = _grow(t_prob, need_t)
             for c in range(m_choice_ptr[s], m_choice_ptr[s + 1]):
                 k = qt * L + li
                 qt2 = qt_next[k]
-                if nc + 1 > len(ch_count):
-                    ch_count = _grow(ch_count, nc + 1)
-                    ch_action = _grow(ch_action, nc + 1)
-                    ch_jump = _grow(ch_jump, nc + 1)
-                    ch_acc = _grow(ch_acc, nc + 1)
-                    ch_marks = _grow(ch_marks, nc + 1)
                 ch_action[nc] = m_choice_action[c]
                 ch_jump[nc] = -1
                 ch_acc[nc] = qt_acc[k]
                 ch_marks[nc] = qt_marks[k]
                 t_start = nt
                 if qt2 < 0:
-                    t_key = _grow(t_key, nt + 1)
-                    t_prob = _grow(t_prob, nt + 1)
                     t_key[nt] = -1
                     t_prob[nt] = 1.0
                     nt += 1
@@ -246,8 +258,6 @@ def _explore(
                         s2 = m_trans_next[t]
                         p = m_trans_prob[t]
                         a, b = m_label_ptr[s2], m_label_ptr[s2 + 1]
-                        t_key = _grow(t_key, nt + b - a)
-                        t_prob = _grow(t_prob, nt + b - a)
                         for e in range(a, b):
                             t_key[nt] = (s2 * L + lab_index[e]) * QNT + qt2
                             t_prob[nt] = p * m_label_prob[e]
@@ -255,19 +265,11 @@ def _explore(
                 ch_count[nc] = nt - t_start
                 nc += 1
             for j in range(qt_jump_ptr[qt], qt_jump_ptr[qt + 1]):
-                if nc + 1 > len(ch_count):
-                    ch_count = _grow(ch_count, nc + 1)
-                    ch_action = _grow(ch_action, nc + 1)
-                    ch_jump = _grow(ch_jump, nc + 1)
-                    ch_acc = _grow(ch_acc, nc + 1)
-                    ch_marks = _grow(ch_marks, nc + 1)
                 ch_action[nc] = -1  # EPSILON
                 ch_jump[nc] = qt_jump[j] // NT
                 ch_acc[nc] = False
                 ch_marks[nc] = 0
                 ch_count[nc] = 1
-                t_key = _grow(t_key, nt + 1)
-                t_prob = _grow(t_prob, nt + 1)
                 t_key[nt] = base * QNT + qt_jump[j]
                 t_prob[nt] = 1.0
                 nt += 1
