@@ -1,13 +1,14 @@
 """The exact-analysis engine per phase, on growing grids and on QVBS models, with Storm.
 
 For each model: the product the check runs on (without the frontier: it decides Pmax),
-its states and transitions, seconds per phase (translate, product, MECs, Prob0/Prob1E,
-interval iteration), equivalent sweeps of the interval iteration and milliseconds per
-sweep, seconds per million product transitions, and the width of the sound bounds. Storm
-(stormpy, in this process, single thread, default engine and its sound interval
-iteration) computes the same Pmax on the same model: PRISM file for the QVBS models, the
-(state, label) MDP built directly in memory for the grids (tests/storm_oracle.py).
-Loading is timed but is not the engine's (PRISM through stormpy, grid TOML).
+its states and transitions, seconds per phase (translate, product, MECs, Prob0/Prob1E
+with the undecided states' MECs and SCCs, interval iteration), equivalent sweeps of the
+interval iteration and milliseconds per sweep, seconds per million product transitions
+(translate to Pmax), and the width of the sound bounds. Storm (stormpy, in this process,
+single thread, default engine and its sound interval iteration) computes the same Pmax
+on the same model: PRISM file for the QVBS models, the (state, label) MDP built directly
+in memory for the grids (tests/storm_oracle.py). Loading is timed but is not the
+engine's (PRISM through stormpy, grid TOML).
 
     python benchmarks/engine_scaling.py [--sides 25,80,260,800] [--models consensus.4-4,...]
         [--storm-max-side 260] [--precision 1e-6]
@@ -68,12 +69,13 @@ def engine(model, task: str, precision: float) -> dict:
         "product_s": t2 - t1,
         "mec_s": ph["mec"],
         "prob01_s": ph["prob01"],
-        "vi_s": ph["bounds"],
+        "mec_maybe_s": ph["mec_maybe"],
+        "vi_s": ph["vi"],
         "pmax_s": t3 - t2,
         "engine_s": t3 - t0,
         "sweeps": sweeps,
         "max_sweeps_in_scc": int(res.reach.max_sweeps_in_scc),
-        "ms_per_sweep": 1e3 * ph["bounds"] / sweeps if sweeps >= 1 else None,
+        "ms_per_sweep": 1e3 * ph["vi"] / sweeps if sweeps >= 1 else None,
         "s_per_mtrans": (t3 - t0) / (E / 1e6),
         "pmax": res.pmax,
         "pmax_lower": res.pmax_lower,
@@ -122,7 +124,7 @@ def _row_text(name: str, r: dict) -> str:
     return (
         f"{name:>22} {r['product_states']:>9} {r['product_transitions']:>10} "
         f"{r['load_s']:6.2f} {r['translate_s']:5.2f} {r['product_s']:6.2f} {r['mec_s']:5.2f} "
-        f"{r['prob01_s']:5.2f} {r['vi_s']:6.2f} {r['sweeps']:8.1f} {mps:>7} "
+        f"{r['prob01_s'] + r['mec_maybe_s']:5.2f} {r['vi_s']:6.2f} {r['sweeps']:8.1f} {mps:>7} "
         f"{r['s_per_mtrans']:6.3f} {r['width']:8.1e} {r['pmax']:.8g}{storm}"
     )
 

@@ -69,8 +69,8 @@ class ReachResult:
     upper: np.ndarray  # sound upper bound per state
     max_sweeps_in_scc: int = 0  # the most Gauss–Seidel sweeps one SCC took
     exact: bool = False  # values refined by policy iteration
-    #: seconds per phase: "prob01" (graph precomputation), "bounds" (MECs of the maybe
-    #: states and interval iteration), "strategy" (refinement and strategy)
+    #: seconds per phase: "prob01" (graph precomputation), "mec_maybe" (MECs and SCCs of
+    #: the maybe states), "vi" (interval iteration), "strategy" (refinement, strategy)
     phases: dict = field(default_factory=dict)
 
 
@@ -104,11 +104,13 @@ _SEED_PRECISION = 1e-10
 
 def _bounds(product: EPMDP, one: np.ndarray, maybe: np.ndarray, precision: float, max_sweeps: int):
     """Sound (lower, upper) bounds of every state and the work done (see the module
-    docstring, step 2): (lower, upper, transitions visited, largest sweeps in one SCC)."""
+    docstring, step 2): (lower, upper, transitions visited, largest sweeps in one SCC,
+    seconds of the MEC decomposition of the maybe states)."""
     lower = np.where(one, 1.0, 0.0)
     upper = np.where(one | maybe, 1.0, 0.0)
     if not maybe.any():
-        return lower, upper, 0, 0
+        return lower, upper, 0, 0, 0.0
+    t0 = time.perf_counter()
     block, active, topo = kernels.mec(
         product.choice_ptr,
         product.trans_ptr,
@@ -116,6 +118,7 @@ def _bounds(product: EPMDP, one: np.ndarray, maybe: np.ndarray, precision: float
         np.ones(product.num_choices, dtype=bool),
         maybe,
     )
+    t_mec = time.perf_counter() - t0
     visited, worst = 0, 0
     goal = precision
     for _ in range(60):  # each round halves the goal; the bounds carry over
@@ -141,7 +144,7 @@ def _bounds(product: EPMDP, one: np.ndarray, maybe: np.ndarray, precision: float
         if hi - lo <= precision * lo or w >= max_sweeps:
             break
         goal /= 2
-    return lower, upper, visited, worst
+    return lower, upper, visited, worst, t_mec
 
 
 def max_reachability(
@@ -191,7 +194,7 @@ def max_reachability(
     t1 = time.perf_counter()
     if exact is None:
         exact = n_maybe <= SOLVE_LIMIT
-    lower, upper, visited, worst = _bounds(
+    lower, upper, visited, worst, t_mec = _bounds(
         product, one, maybe, min(precision, _SEED_PRECISION) if exact else precision, max_sweeps
     )
     t2 = time.perf_counter()
@@ -262,7 +265,12 @@ def max_reachability(
         upper=upper,
         max_sweeps_in_scc=worst,
         exact=bool(exact),
-        phases={"prob01": t1 - t0, "bounds": t2 - t1, "strategy": time.perf_counter() - t2},
+        phases={
+            "prob01": t1 - t0,
+            "mec_maybe": t_mec,
+            "vi": t2 - t1 - t_mec,
+            "strategy": time.perf_counter() - t2,
+        },
     )
 
 
