@@ -10,8 +10,14 @@ from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ltlrl.analysis import kernels, max_probability, policy_probability_product
+from ltlrl.analysis import (
+    kernels,
+    max_probability,
+    max_probability_each_state,
+    policy_probability_product,
+)
 from ltlrl.automata import translate
+from ltlrl.logic import parse
 from tests.random_models import random_plmdp, random_task
 
 
@@ -158,10 +164,6 @@ def test_product_without_frontier_gives_the_same_pmax():
     """``ltlrl check`` decides Pmax on the product without the frontier (generalized
     acceptance inside MECs): the same Pmax and per-state Pmax as the EP-MDP, K >= 2
     included."""
-    from ltlrl.analysis import max_probability_each_state
-
-    from ltlrl.logic import parse
-
     rng = np.random.default_rng(79)
     multi = 0
     for i in range(80):
