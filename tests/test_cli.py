@@ -174,3 +174,39 @@ def test_check_prism_model(capsys):
     # Same answer as the TOML rendering of the same grid.
     code, out, _ = run(capsys, "check", str(ROOT / "examples" / "case2.toml"), "--json")
     assert json.loads(out)["product_states"] == data["product_states"]
+
+
+@pytest.mark.parametrize("precision", ["1e-3", "1e-9"])
+def test_check_reports_sound_bounds_of_the_asked_width(capsys, tmp_path, precision):
+    """A random model whose Pmax is strictly between 0 and 1: the bounds contain the
+    exact value (policy iteration) and are at most --precision apart (relative)."""
+    import numpy as np
+
+    from ltlrl.analysis import max_probability
+    from ltlrl.models import plmdp_to_dict
+    from tests.random_models import random_plmdp, random_task
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        m = random_plmdp(rng, props=("a", "b"))
+        f = random_task(rng, ("a", "b"))
+        exact = max_probability(m, f, exact=True).pmax
+        if 1e-3 < exact < 1 - 1e-3:
+            break
+    assert 1e-3 < exact < 1 - 1e-3
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(plmdp_to_dict(m)))
+    code, out, err = run(
+        capsys, "check", str(path), "--ltl", str(f), "--precision", precision, "--json"
+    )
+    assert code == 0, err
+    data = json.loads(out)
+    lo, hi = data["pmax_lower"], data["pmax_upper"]
+    assert lo - 1e-12 <= exact <= hi + 1e-12
+    assert hi - lo <= float(precision) * lo
+    assert lo <= data["pmax"] <= hi
+
+
+def test_check_rejects_a_precision_outside_0_1(capsys):
+    code, _, err = run(capsys, "check", "case1", "--precision", "0")
+    assert code == 2 and err.strip() == "ltlrl: error: need 0 < --precision < 1, not 0.0"
