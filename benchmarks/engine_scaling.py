@@ -149,9 +149,18 @@ def main(argv=None) -> int:
     print(HEADER, flush=True)
     out = Path(args.out)
     # Warm up: numba's compiled kernels load from its cache once per process (~1 s on this
-    # machine); the rows time the engine, not that.
-    warm = load_grid_toml(ROOT / "examples" / "case2.toml", refine=1)
-    engine(warm, GRID_TASK, args.precision)
+    # machine; reported apart); the rows time the engine, not that. The grid task's
+    # values are all 0 or 1, so a small random model with undecided states warms the
+    # interval iteration too.
+    from tests.random_models import random_plmdp
+
+    t0 = time.perf_counter()
+    engine(load_grid_toml(ROOT / "examples" / "case2.toml", refine=1), GRID_TASK, 1e-6)
+    rng = np.random.default_rng(0)
+    for _ in range(100):
+        if engine(random_plmdp(rng, props=("a", "b")), "G F a & F b", 1e-6)["sweeps"] > 0:
+            break
+    print(f"(kernels loaded from numba's cache in {time.perf_counter() - t0:.2f} s)")
 
     def emit(name, row):
         rows.append({"model": name, **row})
