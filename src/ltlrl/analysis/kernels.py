@@ -441,20 +441,26 @@ def inside(choice_ptr, trans_ptr, trans_next, states, allowed):
 @njit(cache=True)
 def prob1e(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, start):
     """Prob1E as a greatest fixpoint: U ← states of ``start`` (targets added) reaching the
-    target through choices that stay in U, until stable."""
+    target through choices that stay in U, until stable. The choices that stay in U are
+    kept up to date as states leave it (through the reverse edges), so a round costs one
+    backward search."""
+    n = len(choice_ptr) - 1
+    tc = owners(trans_ptr)
     U = start | target
-    allowed = np.ones(len(trans_ptr) - 1, dtype=np.bool_)
+    ok = inside(choice_ptr, trans_ptr, trans_next, U, np.ones(len(trans_ptr) - 1, dtype=np.bool_))
     while True:
-        ok = inside(choice_ptr, trans_ptr, trans_next, U, allowed)
-        R = backward_reach(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, ok) & U
+        R = backward_reach(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, ok)
         same = True
-        for x in range(len(U)):
-            if R[x] != U[x]:
+        for x in range(n):
+            if U[x] and not R[x]:
                 same = False
-                break
+                U[x] = False
+                for c in range(choice_ptr[x], choice_ptr[x + 1]):
+                    ok[c] = False
+                for k in range(rev_ptr[x], rev_ptr[x + 1]):
+                    ok[tc[rev[k]]] = False
         if same:
             return U
-        U = R
 
 
 @njit(cache=True)
