@@ -179,9 +179,14 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 def _check(args: argparse.Namespace, status) -> int:
     from ltlrl.analysis import max_probability_each_state, max_probability_product
+    from ltlrl.analysis.reachability import PRECISION
     from ltlrl.automata import task_automaton
     from ltlrl.product import build_product
 
+    if args.precision is None:
+        args.precision = PRECISION
+    if not 0.0 < args.precision < 1.0:
+        raise UsageError(f"need 0 < --precision < 1, not {args.precision}")
     t0 = time.perf_counter()
     status.phase(f"loading {args.model}")
     model = _load_model(args.model, args.const)
@@ -200,27 +205,28 @@ def _check(args: argparse.Namespace, status) -> int:
 
         spec = run.spec_for(model, task)
         aut, frontier = spec.automaton, spec.frontier
-    else:
-        aut, frontier = task_automaton(task), True
+    else:  # Pmax alone: the product without the frontier decides it (smaller by up to 2^K)
+        aut, frontier = task_automaton(task), False
     status.phase(
         f"building the product ({model.num_states:,} states x {aut.num_states} automaton states)"
     )
     product = build_product(model, aut, frontier=frontier)
     status.phase(
-        f"exact Pmax on {product.num_states:,} product states (end components, "
-        "value and policy iteration)"
+        f"exact Pmax on {product.num_states:,} product states (end components, interval iteration)"
     )
     if run is not None:
-        verifier = ExactVerifier(model, spec, product=product)
+        verifier = ExactVerifier(model, spec, product=product, precision=args.precision)
         result = verifier.result
         status.phase("exact probability of the saved policy")
         policy_p = verifier(run.policy)
     else:
-        result = max_probability_product(product)
+        result = max_probability_product(product, precision=args.precision, strategy=False)
     each = None
     if args.each_state:
         status.phase("Pmax from every state")
-        each = max_probability_each_state(model, task)
+        each = max_probability_each_state(
+            model, task, frontier=False, precision=args.precision, exact=False
+        )
     status.clear()
     seconds = time.perf_counter() - t0
     prod = result.product
@@ -228,8 +234,12 @@ def _check(args: argparse.Namespace, status) -> int:
         "model": args.model,
         "task": str(task),
         "pmax": float(result.pmax),
+        "pmax_lower": float(result.pmax_lower),
+        "pmax_upper": float(result.pmax_upper),
         "product_states": int(prod.num_states),
         "product_choices": int(prod.num_choices),
+        "product_transitions": int(prod.num_transitions),
+        "product_frontier": bool(prod.frontier),
         "automaton_states": int(prod.automaton.num_states),
         "acceptance_sets": int(prod.automaton.acceptance_sets),
         "mdp_states": int(model.num_states),
@@ -246,7 +256,8 @@ def _check(args: argparse.Namespace, status) -> int:
     sys.stdout.write(
         f"model: {args.model} ({model.num_states} states)\n"
         f"task: {task}\n"
-        f"Pmax from the initial state: {result.pmax:.10g}\n"
+        f"Pmax from the initial state: {result.pmax:.10g} "
+        f"(sound bounds [{result.pmax_lower:.10g}, {result.pmax_upper:.10g}])\n"
         + (
             f"probability of the policy in {args.policy}: {policy_p:.10g}\n"
             if run is not None
@@ -814,6 +825,13 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         help="Pmax from every MDP state (a grid for grid worlds)",
     )
     c.add_argument("--const", metavar="N=V,...", help="PRISM constants")
+    c.add_argument(
+        "--precision",
+        type=float,
+        metavar="EPS",
+        help="relative width of the sound bounds on Pmax "
+        "(default: ltlrl.analysis.reachability.PRECISION, 1e-6)",
+    )
     c.add_argument(
         "--policy",
         metavar="RUN_DIR",

@@ -37,7 +37,7 @@ import numpy as np
 from ltlrl.analysis.fastest import fastest
 from ltlrl.analysis.graph import attractor, choice_owner, choices_inside
 from ltlrl.analysis.mec import MECDecomposition, mec_decomposition
-from ltlrl.analysis.reachability import ReachResult, max_reachability
+from ltlrl.analysis.reachability import PRECISION, ReachResult, max_reachability
 from ltlrl.analysis.tasks import Task, task_automaton
 from ltlrl.models.plmdp import PLMDP
 from ltlrl.product import EPMDP, build_product
@@ -49,17 +49,24 @@ class PmaxResult:
 
     ``pmax`` = Σ init_probs · values[init_states]; ``values[x]`` the maximum
     satisfaction probability from product state x; ``strategy[x]`` an optimal global
-    choice index of x; ``accepting_mec_states`` a bool mask over product states.
+    choice index of x (None when not asked for); ``accepting_mec_states`` a bool mask
+    over product states.
+    ``pmax_lower`` <= Pmax <= ``pmax_upper`` are sound bounds (interval iteration), of
+    relative width at most the precision asked for.
     """
 
     pmax: float
+    pmax_lower: float
+    pmax_upper: float
     values: np.ndarray
-    strategy: np.ndarray
+    strategy: np.ndarray | None
     product: EPMDP
     mec_count: int
     accepting_mec_states: np.ndarray
     seconds: float
     mecs: MECDecomposition = dataclasses.field(repr=False, default=None)
+    #: seconds per phase: "mec" and those of :attr:`ReachResult.phases`
+    phases: dict = dataclasses.field(default_factory=dict)
     reach: ReachResult = dataclasses.field(repr=False, default=None)
 
     def per_mdp_state(self) -> np.ndarray:
@@ -78,6 +85,8 @@ class PmaxResult:
         p = self.product
         return {
             "pmax": self.pmax,
+            "pmax_lower": self.pmax_lower,
+            "pmax_upper": self.pmax_upper,
             "product_states": p.num_states,
             "automaton_states": p.automaton.num_states,
             "acceptance_sets": p.acceptance_sets,
@@ -147,56 +156,103 @@ def _value_one_strategy(
     return strategy
 
 
-def max_probability_product(product: EPMDP, *, tol: float = 1e-10, fast: bool = True) -> PmaxResult:
+def max_probability_product(
+    product: EPMDP,
+    *,
+    precision: float = PRECISION,
+    exact: bool | None = None,
+    fast: bool = True,
+    strategy: bool = True,
+) -> PmaxResult:
     """Pmax of the EP-MDP's task from its initial distribution (see the module docs).
 
-    ``fast``: polish the strategy by a few policy-iteration rounds towards the fewest
-    expected steps to the next accepting step (resp. to leave the undecided region),
-    among optimal choices (:mod:`ltlrl.analysis.fastest`); otherwise the most-likely-path
-    attractors alone.
+    ``precision``, ``exact``: of the reachability analysis
+    (:func:`~ltlrl.analysis.reachability.max_reachability`). ``fast``: polish the
+    strategy by a few policy-iteration rounds towards the fewest expected steps to the
+    next accepting step (resp. to leave the undecided region), among optimal choices
+    (:mod:`ltlrl.analysis.fastest`); otherwise the most-likely-path attractors alone.
+    ``strategy=False``: Pmax, its bounds and the values only (``strategy`` is None).
     """
     t0 = time.perf_counter()
     mecs = mec_decomposition(product)
     in_acc = mecs.accepting_states()
-    reach = max_reachability(product, in_acc, tol=tol, fast=fast, one_strategy=False)
-    strategy = _value_one_strategy(product, mecs, reach.one, reach.strategy, fast)
-    reach.strategy = strategy
+    t_mec = time.perf_counter() - t0
+    reach = max_reachability(
+        product,
+        in_acc,
+        precision=precision,
+        exact=exact,
+        fast=fast,
+        one_strategy=False,
+        strategy=strategy,
+    )
+    if strategy:
+        t1 = time.perf_counter()
+        reach.strategy = _value_one_strategy(product, mecs, reach.one, reach.strategy, fast)
+        reach.phases["strategy"] += time.perf_counter() - t1
+    else:
+        reach.strategy = None
     values = reach.values
     pmax = float(np.dot(product.init_probs, values[product.init_states]))
+    lo = float(np.dot(product.init_probs, reach.lower[product.init_states]))
+    hi = float(np.dot(product.init_probs, reach.upper[product.init_states]))
     return PmaxResult(
-        pmax=min(max(pmax, 0.0), 1.0),
+        pmax=min(max(pmax, lo, 0.0), hi, 1.0),
+        pmax_lower=max(lo, 0.0),
+        pmax_upper=min(hi, 1.0),
         values=values,
-        strategy=strategy,
+        strategy=reach.strategy,
         product=product,
         mec_count=mecs.count,
         accepting_mec_states=in_acc,
         seconds=time.perf_counter() - t0,
+        phases={"mec": t_mec, **reach.phases},
         mecs=mecs,
         reach=reach,
     )
 
 
 def max_probability(
-    model: PLMDP, task: Task, *, frontier: bool = True, tol: float = 1e-10, fast: bool = True
+    model: PLMDP,
+    task: Task,
+    *,
+    frontier: bool = True,
+    precision: float = PRECISION,
+    exact: bool | None = None,
+    fast: bool = True,
+    strategy: bool = True,
 ) -> PmaxResult:
     """Pmax of ``task`` (LTL text, ``Formula`` or ``LDGBA``) on ``model`` from its initial
-    state; ``seconds`` includes translation and product construction."""
+    state; ``seconds`` includes translation and product construction. Pmax alone
+    (``strategy=False``) is decided by the product without the frontier as well
+    (``frontier=False``: generalized acceptance inside its MECs), up to 2^K smaller."""
     t0 = time.perf_counter()
     product = build_product(model, task_automaton(task), frontier=frontier)
-    res = max_probability_product(product, tol=tol, fast=fast)
+    res = max_probability_product(
+        product, precision=precision, exact=exact, fast=fast, strategy=strategy
+    )
     res.seconds = time.perf_counter() - t0
     return res
 
 
 def max_probability_each_state(
-    model: PLMDP, task: Task, *, frontier: bool = True, tol: float = 1e-10
+    model: PLMDP,
+    task: Task,
+    *,
+    frontier: bool = True,
+    precision: float = PRECISION,
+    exact: bool | None = None,
 ) -> np.ndarray:
     """Pmax when starting in each MDP state s (label drawn from p_L(s, ·); a fixed
     ``initial_label`` of the model is ignored), as an array over MDP states.
 
     One product holds every state's fresh start states (s, l, q0, T0) beside x0
     (``build_product(..., starts=...)``), and one analysis answers for all of them.
+    ``exact=False``: the midpoints of the sound bounds, without policy iteration.
     """
     aut = task_automaton(task)
     product = build_product(model, aut, frontier=frontier, starts=np.arange(model.num_states))
-    return max_probability_product(product, tol=tol, fast=False).per_mdp_state()
+    res = max_probability_product(
+        product, precision=precision, exact=exact, fast=False, strategy=exact is not False
+    )
+    return res.per_mdp_state()
