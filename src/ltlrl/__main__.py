@@ -1,5 +1,9 @@
 import sys
 
-from ltlrl.cli import main
+try:
+    from ltlrl.cli import main
+except KeyboardInterrupt:  # Ctrl-C while Python imports ltlrl: nothing had started
+    sys.stderr.write("ltlrl: interrupted\n")
+    sys.exit(130)
 
 sys.exit(main())

@@ -10,6 +10,7 @@ ltlrl: its traceback is shown, with how to report it.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -35,6 +36,17 @@ class _Parser(argparse.ArgumentParser):
             if " " in self.prog
             else f"ltlrl: error: {message} (see 'ltlrl --help')\n",
         )
+
+
+def seed_arg(text: str) -> int:
+    """A ``--seed``: a non-negative integer."""
+    try:
+        seed = int(text)
+    except ValueError:
+        seed = -1
+    if seed < 0:
+        raise argparse.ArgumentTypeError(f"a seed is a non-negative integer, not {text!r}")
+    return seed
 
 
 def read_formula(text: str) -> Formula:
@@ -332,20 +344,25 @@ def _cmd_learn(args: argparse.Namespace) -> int:
 
 def _learn(args: argparse.Namespace, status) -> int:
     from ltlrl.learning import settings as learning_settings
+    from ltlrl.learning.run_dir import fingerprint_of
     from ltlrl.verify import learn
 
     status.phase(f"loading {args.model}")
-    model = _load_model(args.model, args.const)
+    model = dataclasses.replace(_load_model(args.model, args.const), name=args.model)
     status.clear()
     task = _task_of(model, args.ltl, args.model)
     recipe_name = args.recipe
-    if recipe_name is None and args.learner is None and args.resume:
-        try:  # a resumed run keeps its recipe
-            recorded = json.loads((Path(args.resume) / "result.json").read_text())["recipe"]
-        except (OSError, ValueError, KeyError, TypeError):
-            recorded = None
-        if recorded in learning_settings.RECIPES:
-            recipe_name = recorded
+    if args.resume:  # the run's record: refuses another --recipe, --ldba or --seed
+        from ltlrl.learning.run_dir import check_resume
+
+        recorded = check_resume(args.resume, recipe=args.recipe, ldba=args.ldba, seed=args.seed)
+        if recipe_name is None and args.learner is None:  # a resumed run keeps its recipe
+            recipe_name = (
+                recorded.get("recipe")
+                if recorded.get("recipe") in learning_settings.RECIPES
+                else None
+            )
+    args.seed = 0 if args.seed is None else args.seed
     learners = _learners()
     if args.learner is not None:
         wanted = learners[args.learner]
@@ -381,8 +398,6 @@ def _learn(args: argparse.Namespace, status) -> int:
     out = Path(args.out) if args.out else None
     if args.resume:
         resume = Path(args.resume) / "checkpoint.npz"
-        if not resume.is_file():
-            raise UsageError(f"no checkpoint to resume in {args.resume} (expected {resume})")
         out = out or Path(args.resume)
     if out is not None:  # fail now, not after the learning
         _check_out(
@@ -459,13 +474,14 @@ def _learn(args: argparse.Namespace, status) -> int:
         "steps_per_second": float(result.steps_per_second),
         "seconds": round(float(result.seconds), 6),
         "stop_reason": result.stop_reason,
-        "seed": args.seed,
+        "seed": result.state.settings.get("seed", args.seed),  # a resume keeps the run's
         "recipe": recipe_name,
         "learner": result.learner,
         "ldba": bool(args.ldba),
         "frontier": bool(result.spec.frontier),
         "verified": not args.no_verify,
         "acceptance_sets": int(result.spec.acceptance_sets),
+        "fingerprint": fingerprint_of(result.state),
     }
     if on_env:
         summary.update(
@@ -691,7 +707,7 @@ def _add_learn_arguments(lp: argparse.ArgumentParser) -> None:
     lp.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
     from ltlrl.learning.settings import RECIPES, add_arguments
 
-    lp.add_argument("--seed", type=int, default=0)
+    lp.add_argument("--seed", type=seed_arg, default=None, help="seed of a fresh run (default 0)")
     lp.add_argument(
         "--out",
         metavar="DIR",
@@ -845,7 +861,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         metavar="N",
         help="samples per choice (default: what PMIN and DELTA need)",
     )
-    ce.add_argument("--seed", type=int, default=0)
+    ce.add_argument("--seed", type=seed_arg, default=0)
     ce.add_argument("--json", action="store_true", help="machine-readable summary")
     ce.add_argument("--const", metavar="N=V,...", help="PRISM constants")
     ce.set_defaults(func=_cmd_certify)
@@ -875,7 +891,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         help="the model file or bundled example's name (default: the one recorded in result.json)",
     )
     pl.add_argument("--steps", type=int, default=25, help="trajectory length (default 25)")
-    pl.add_argument("--seed", type=int, default=0)
+    pl.add_argument("--seed", type=seed_arg, default=0)
     pl.add_argument(
         "--exact",
         action=argparse.BooleanOptionalAction,
@@ -931,7 +947,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         help="no progress line on stderr (there is none when it is not a terminal)",
     )
     rp.add_argument("--out", required=True, metavar="DIR")
-    rp.add_argument("--seed", type=int, default=0)
+    rp.add_argument("--seed", type=seed_arg, default=0)
     rp.add_argument("--episodes", type=int, help="learning budget per run")
     rp.set_defaults(func=_cmd_reproduce)
     sw = sub.add_parser(
@@ -1013,9 +1029,8 @@ REPORT = (
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser(only=_verb(argv))
-    args = parser.parse_args(argv)
     try:
+        args = build_parser(only=_verb(argv)).parse_args(argv)  # imports: Ctrl-C here too
         status = args.func(args)
         sys.stdout.flush()  # a write error shows here, not at interpreter exit
         return status

@@ -80,9 +80,13 @@ def learn(
 
 def finish(result: LearningResult) -> LearningResult:
     """``result`` with the model-based learner's certificate (from its own samples),
-    unless interrupted."""
+    unless interrupted (a Ctrl-C during the certificate makes the run an interrupted
+    one: its state is whole, and a resume certifies it)."""
     if result.learner == "model-based" and result.stop_reason != "interrupted":
-        result.certificate = certify_learned(result).summary()
+        try:
+            result.certificate = certify_learned(result).summary()
+        except KeyboardInterrupt:
+            result.stop_reason = result.state.stop_reason = "interrupted"
     return result
 
 

@@ -358,8 +358,10 @@ def learn_env(
     ``simulator`` is the :class:`EnvSimulator` (speed: ``steps_per_second``).
     """
     from ltlrl.learning.api import run_learner
+    from ltlrl.learning.rng import check_seed
     from ltlrl.verify import ExactVerifier, certify_plan, exact_plan, finish
 
+    check_seed(seed)
     cfg = resolve(recipe, **overrides)
     reader = LabelReader(labeler if labeler is not None else default_labeler(env), propositions)
     aut = task_automaton(task)
@@ -381,11 +383,14 @@ def learn_env(
         env.spec.id if getattr(env, "spec", None) is not None else type(env.unwrapped).__name__
     )
     from ltlrl.learning.api import _task_id
+    from ltlrl.learning.fingerprint import automaton_fingerprint, env_fingerprint
 
     identity = {
         "task": _task_id(task, aut),
         "seed": int(seed),
         "model": env_name,
+        "env": env_fingerprint(env),
+        "automaton_hash": automaton_fingerprint(aut),
         "simulator": "env",
     }
     verify = None

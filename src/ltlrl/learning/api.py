@@ -50,10 +50,12 @@ from typing import Any
 from ltlrl.automata import task_automaton
 from ltlrl.automata.ldgba import LDGBA
 from ltlrl.errors import SettingsError, TaskError, check_propositions
+from ltlrl.learning.fingerprint import automaton_fingerprint, model_fingerprint
 from ltlrl.learning.loop import Progress, Verifier, train
 from ltlrl.learning.model_based import Certifier, ModelBasedLearner, Planner
 from ltlrl.learning.qlearning import QLearner
 from ltlrl.learning.result import LearningResult
+from ltlrl.learning.rng import check_seed
 from ltlrl.learning.settings import Loop, ModelBased, QLearning, resolve
 from ltlrl.learning.simulator import Simulator
 from ltlrl.learning.spec import LearnerSpec
@@ -136,6 +138,7 @@ def learn(
         Certifier`; :func:`ltlrl.verify.certify_plan`, which ``ltlrl.learn`` passes);
         without it the learner makes no certificate rounds.
     """
+    check_seed(seed)
     cfg = resolve(recipe, **overrides)
     if task is None:
         task = model.task
@@ -158,7 +161,14 @@ def learn(
         or sim.model.initial != spec.initial_state
     ):
         raise ValueError("the simulator's model does not have the learner's structure")
-    identity = {"task": _task_id(task, aut), "seed": int(seed), "model": model.name}
+    identity = {
+        "task": _task_id(task, aut),
+        "seed": int(seed),
+        "model": model.name,
+        "model_hash": model_fingerprint(sim.model),
+        "automaton_hash": automaton_fingerprint(aut),
+        "simulator": "table",
+    }
     return run_learner(
         spec,
         sim,

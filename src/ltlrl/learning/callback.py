@@ -11,7 +11,10 @@ learner's update rules are written once, the array path is the very function it 
 :class:`ltlrl.envs.blackbox.EnvSimulator` (an environment's ``step``) runs under the
 same kernels. An exception raised by the Python simulator inside the kernel (a
 labeler's :class:`~ltlrl.envs.LabelerError`, an environment's error) surfaces
-unchanged from the kernel call.
+unchanged from the kernel call. A Ctrl-C while the compiled kernel runs is held until
+it returns (:func:`ltlrl.interrupt.deferred`: numba's object-mode glue cannot be cut),
+so it surfaces at an episode boundary, as on the array path; the compilation before
+stays interruptible.
 
 A Python simulator has ``reset() -> (s, label index)`` and ``step(choice) -> (s',
 label index)``; its randomness is its own (the kernel's generator state passes through
@@ -28,6 +31,8 @@ from typing import Any, Protocol
 import numba
 import numpy as np
 from numba import njit
+
+from ltlrl.interrupt import deferred
 
 
 class PySimulator(Protocol):
@@ -86,6 +91,13 @@ def rebind(kernel: Callable) -> Callable:
     return _REBOUND[kernel]
 
 
+def _compile(fn: Any, args: tuple) -> None:
+    """Compile the numba dispatcher ``fn`` for ``args`` unless it already is."""
+    sig = tuple(fn.typeof_pyval(a) for a in args)
+    if sig not in fn.overloads:
+        fn.compile(sig)
+
+
 @contextmanager
 def active(sim: PySimulator) -> Iterator[None]:
     """Make ``sim`` the simulator the rebound kernels call, for the ``with`` block."""
@@ -115,9 +127,11 @@ class CallbackSimulator:
         fn = rebind(kernel)
 
         def call(*args: Any) -> Any:
+            _compile(fn, args)  # slow, and safe to interrupt: before the held part
             with active(self):
                 try:
-                    return fn(*args)
+                    with deferred():
+                        return fn(*args)
                 finally:
                     self.sync()
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ltlrl.errors import SettingsError
+
 _MASK = (1 << 64) - 1
 _GOLDEN = 0x9E3779B97F4A7C15
 
@@ -28,12 +30,18 @@ _U11 = np.uint64(11)
 _TWO_M53 = 1.0 / 9007199254740992.0  # 2**-53
 
 
+def check_seed(seed: object) -> int:
+    """``seed`` as an int; :class:`~ltlrl.errors.SettingsError` unless it is a
+    non-negative integer."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise SettingsError(f"a seed must be a non-negative integer, not {seed!r}")
+    return int(seed)
+
+
 def seed_state(seed: int) -> np.ndarray:
     """The xoshiro256** state (``uint64[4]``) for a non-negative integer seed
     (splitmix64 expansion; seeds are taken modulo 2**64)."""
-    seed = int(seed)
-    if seed < 0:
-        raise ValueError(f"a seed must be a non-negative integer, not {seed}")
+    seed = check_seed(seed)
     x = seed & _MASK
     out = np.empty(4, dtype=np.uint64)
     for i in range(4):

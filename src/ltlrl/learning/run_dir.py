@@ -20,6 +20,9 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
+import shutil
+import tempfile
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,6 +33,7 @@ from ltlrl.atomic import atomic_write
 from ltlrl.automata.degeneralize import degeneralize
 from ltlrl.automata.translation import task_automaton
 from ltlrl.errors import LtlrlError
+from ltlrl.interrupt import deferred
 from ltlrl.learning.result import LearningResult
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.models.plmdp import PLMDP
@@ -48,11 +52,24 @@ def _csv_bytes(header: list[str], rows) -> bytes:
 
 
 def write_run(out: Path, result: LearningResult, model: PLMDP | None, summary: dict) -> None:
-    """Write every file of the module docstring into ``out`` (created if missing); the
-    names of states and labels come from the learner's structure (``model`` is not
-    needed: an environment's run has none)."""
+    """Write every file of the module docstring into ``out`` (created if missing), all
+    or nothing: into a hidden folder inside ``out`` first, then renamed into place with
+    Ctrl-C held back (a full disk or an interrupt leaves ``out`` as it was). The names of
+    states and labels come from the learner's structure (``model`` is not needed: an
+    environment's run has none)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(dir=out, prefix=".writing-"))
+    try:
+        _write_files(stage, result, summary)
+        with deferred():
+            for f in sorted(stage.iterdir(), key=lambda f: f.name == "checkpoint.npz"):
+                os.replace(f, out / f.name)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _write_files(out: Path, result: LearningResult, summary: dict) -> None:
     spec = result.spec
     atomic_write(
         out / "result.json", lambda fh: fh.write((json.dumps(summary, indent=1) + "\n").encode())
@@ -197,11 +214,7 @@ def read_run(path: str | Path) -> Run:
     path = Path(path)
     if not (path / "result.json").is_file() or not (path / "q.npz").is_file():
         raise RunDirError(f"{path} holds no ltlrl learn result (result.json, q.npz)")
-    try:
-        summary = json.loads((path / "result.json").read_text())
-        summary["task"], summary["model"]  # noqa: B018 (must be present)
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise RunDirError(f"cannot read {path / 'result.json'}: {exc}") from None
+    summary = read_summary(path)
     try:
         with np.load(path / "q.npz", allow_pickle=False) as z:
             q, policy = z["q"], z["policy"]
@@ -212,3 +225,61 @@ def read_run(path: str | Path) -> Run:
             f"cannot read {path / 'q.npz'}: it is damaged or not written by ltlrl learn"
         ) from None
     return Run(path=path, summary=summary, q=q, policy=policy, best_policy=best, counts=counts)
+
+
+def fingerprint_of(state) -> dict:
+    """What produced a run, as ``result.json`` records it: the checkpoint's record of
+    the model's content (or the environment's id and arguments), the task and its
+    automaton, the simulator, the seed and every learning setting."""
+    return {k: v for k, v in state.settings.items() if k != "labels"}
+
+
+def check_resume(path: str | Path, *, recipe: str | None, ldba: bool, seed: int | None) -> dict:
+    """The summary recorded in the run directory ``path``, for ``ltlrl learn --resume``;
+    RunDirError, on one line in the command line's terms, when it cannot be resumed as
+    asked: no checkpoint, a damaged ``result.json``, another ``--recipe`` or ``--ldba``
+    than the run's, or a ``--seed`` (a resumed run continues its own random state, so
+    the seed it records stays the one that reproduces it)."""
+    path = Path(path)
+    if not (path / "checkpoint.npz").is_file():
+        raise RunDirError(f"no checkpoint to resume in {path} (expected {path / 'checkpoint.npz'})")
+    summary = read_summary(path)
+    was = summary.get("recipe")
+    if recipe is not None and was is not None and recipe != was:
+        raise RunDirError(
+            f"the run in {path} was learned with --recipe {was}, not {recipe}; resume it "
+            "without --recipe (a resumed run keeps its own)"
+        )
+    if bool(summary.get("ldba")) != bool(ldba):
+        how = "with" if summary.get("ldba") else "without"
+        raise RunDirError(
+            f"the run in {path} was learned {how} --ldba (on the "
+            f"{'degeneralised LDBA' if summary.get('ldba') else 'E-LDGBA'}); resume it "
+            f"{how} --ldba"
+        )
+    if seed is not None and seed != summary.get("seed"):
+        raise RunDirError(
+            f"--seed {seed} does not apply to a resumed run: it continues the random "
+            f"state of the run in {path} (seed {summary.get('seed')}); leave --seed out"
+        )
+    return summary
+
+
+def read_summary(path: str | Path) -> dict:
+    """``result.json`` of the run directory ``path`` (RunDirError, one line, if it is
+    missing or damaged)."""
+    file = Path(path) / "result.json"
+    try:
+        summary = json.loads(file.read_bytes().decode())
+        if not isinstance(summary, dict) or not all(k in summary for k in _REQUIRED):
+            raise ValueError("not an ltlrl learn result")
+    except FileNotFoundError:
+        raise RunDirError(f"{path} holds no ltlrl learn result (no result.json)") from None
+    except (OSError, ValueError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else "not its JSON"
+        raise RunDirError(f"{file} is damaged: cannot read it ({why})") from None
+    return summary
+
+
+#: Entries every ``result.json`` written by ltlrl learn has.
+_REQUIRED = ("task", "model", "seed", "episodes")

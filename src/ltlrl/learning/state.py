@@ -21,6 +21,7 @@ import numpy as np
 
 from ltlrl.atomic import atomic_write
 from ltlrl.errors import CheckpointError
+from ltlrl.learning.fingerprint import env_change, model_change
 from ltlrl.learning.kernel import P_CONVERGED, P_EPISODES, P_STEPS, P_UPDATES
 
 FORMAT = "ltlrl-learning-state/1"
@@ -211,13 +212,36 @@ class LearningState:
 
     def mismatches(self, settings: dict) -> list[str]:
         """What differs between this state's settings and ``settings`` (those of the run
-        that would resume it), in the user's terms: the model or task it was learned
-        on, the learner, the episode length, or a learning setting by its flag."""
+        that would resume it), in the user's terms: the model (by its content: which
+        parts changed), the environment, the task or its automaton, the simulator, the
+        learner, the episode length, or a learning setting by its flag."""
+        was_all, now_all = self.settings, settings
+        if "learner" in was_all and was_all.get("learner") != now_all.get("learner"):
+            return [
+                f"it was made by the {was_all['learner']} learner, not {now_all.get('learner')}"
+            ]
+        if _differs(was_all, now_all, "simulator") and "simulator" in now_all:
+            was, now = was_all["simulator"], now_all["simulator"]
+            return [
+                f"its samples came from {_SIMULATORS.get(was, was)}, not "
+                f"{_SIMULATORS.get(now, now)}"
+            ]
         out = []
-        shape = [
-            k for k in _STRUCTURE if k in self.settings and self.settings.get(k) != settings.get(k)
-        ]
-        if shape:
+        names = f"({now_all.get('model')} vs the run's {was_all.get('model')})"
+        model_differs = _differs(was_all, now_all, "model_hash")
+        if model_differs:
+            out.append(
+                "the model differs from the run's: "
+                f"{model_change(was_all['model_hash'], now_all.get('model_hash') or {})} {names}"
+            )
+        env_differs = _differs(was_all, now_all, "env") and "env" in now_all
+        if env_differs:
+            out.append(
+                "the environment differs from the run's: "
+                f"{env_change(was_all['env'], now_all.get('env') or {})}"
+            )
+        shape = [k for k in _STRUCTURE if _differs(was_all, now_all, k)]
+        if shape and not (model_differs or env_differs):
 
             def size(s: dict) -> str:
                 return (
@@ -228,27 +252,34 @@ class LearningState:
                 )
 
             out.append(
-                f"it was learned on another model or task ({size(self.settings)}; "
-                f"this model and task: {size(settings)}); resume it with the "
+                f"it was learned on another model or task ({size(was_all)}; "
+                f"this model and task: {size(now_all)}); resume it with the "
                 "model and task it was learned on"
             )
-        for k in sorted(set(self.settings) | set(settings)):
+        for k in sorted(set(was_all) | set(now_all)):
             if (
                 k in FREE_SETTINGS
                 or k in _STRUCTURE
-                or k not in self.settings
-                or self.settings.get(k) == settings.get(k)
+                or k in _NAMED
+                or not _differs(was_all, now_all, k)
             ):
                 continue  # older states lack new fields
-            was, now = self.settings.get(k), settings.get(k)
+            was, now = was_all.get(k), now_all.get(k)
             if k == "task":
-                out.append(f"it was learned for the task {was!r}, not {now!r}")
-            elif k == "learner":
-                out.append(f"it was made by the {was} learner, not {now}")
+                out.append(f"it was learned for {_task_words(was)}, not {_task_words(now)}")
+            elif k == "automaton_hash":
+                if not _differs(was_all, now_all, "task"):
+                    out.append(
+                        "the task's automaton differs from the run's (the same task, "
+                        "translated by another version of ltlrl)"
+                    )
             elif k == "tau":
                 out.append(f"its episode length (--steps) is {was}, not {now}")
             else:
-                out.append(f"{k} (--{k.replace('_', '-')}) was {was!r} in it, not {now!r}")
+                out.append(
+                    f"{k} (--{k.replace('_', '-')}) was {_flag_value(was)} in it, "
+                    f"not {_flag_value(now)}"
+                )
         return out
 
     def require_compatible(self, settings: dict, missing: list[str] = ()) -> None:
@@ -286,6 +317,33 @@ def _compact(arr: np.ndarray) -> np.ndarray:
 
 #: Settings that fix the shape of the tables: another model or task.
 _STRUCTURE = ("num_keys", "width", "labels", "num_states")
+#: Settings :meth:`LearningState.mismatches` words on their own, before the others.
+_NAMED = ("learner", "simulator", "model_hash", "env")
+_SIMULATORS = {
+    "env": "the environment's own step (--simulator env)",
+    "table": "the model's tables (--simulator table)",
+}
+
+
+def _differs(was: dict, now: dict, key: str) -> bool:
+    """``key`` is recorded in the state (older states lack newer keys) and differs."""
+    return key in was and was.get(key) != now.get(key)
+
+
+def _task_words(task: object) -> str:
+    if isinstance(task, str) and task.startswith("hoa-sha1:"):
+        return "an automaton given as such (e.g. the LDBA of --ldba)"
+    return f"the task {task!r}"
+
+
+def _flag_value(value: object) -> str:
+    if value is None:
+        return "not set"
+    if isinstance(value, bool):
+        return "on" if value else "off"
+    return str(value)
+
+
 _EXTRA = "extra_"  # prefix of a learner's own arrays in the saved file
 _ARRAYS = (
     "q",

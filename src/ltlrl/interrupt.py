@@ -1,0 +1,46 @@
+"""Ctrl-C held back while code that must not be cut runs.
+
+A ``KeyboardInterrupt`` raised by Python's SIGINT handler lands wherever the interpreter
+happens to be. Two places must not be cut: the glue numba runs between a compiled
+kernel and a Python callback (object mode: an exception raised there is left set while
+the kernel carries on, and surfaces later as ``SystemError: ... returned a result with
+an exception set``), and the renames that put a finished run in place. Inside
+:func:`deferred` a Ctrl-C is only noted; it is raised when the block ends, so the
+kernel returns at an episode boundary and the run folder is either before or after.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+
+@contextmanager
+def deferred() -> Iterator[None]:
+    """Hold a SIGINT that arrives inside the block until the block ends, then hand it to
+    the handler that was in place (``KeyboardInterrupt`` by default). Outside the main
+    thread (no signal handler can be set there) the block runs as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[tuple] = []
+
+    def note(signum, frame) -> None:
+        caught.append((signum, frame))
+
+    try:
+        before = signal.signal(signal.SIGINT, note)
+    except ValueError:  # no signal handling here (an embedded interpreter)
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, before)
+        if caught:
+            if callable(before):
+                before(*caught[0])
+            elif before != signal.SIG_IGN:
+                raise KeyboardInterrupt
