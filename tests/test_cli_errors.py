@@ -114,7 +114,7 @@ def test_resume_with_another_model_says_so_without_internal_names(tmp_path):
         str(tmp_path / "other"),
         "--quiet",
     )
-    line = one_line_error(proc, "it was learned on another model or task")
+    line = one_line_error(proc, "the model differs from the run's: states")
     for internal in ("num_keys", "width", "num_states", "(state) vs"):
         assert internal not in line
 

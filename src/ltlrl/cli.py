@@ -336,9 +336,11 @@ def _learners() -> dict:
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
+    from ltlrl.learning.run_dir import new_folders
     from ltlrl.progress import Status
 
-    with Status(enabled=not args.quiet) as status:  # only on a terminal, never in a log
+    # Folders --out creates are removed again unless a run is written into them.
+    with new_folders(args.out), Status(enabled=not args.quiet) as status:
         return _learn(args, status)
 
 

@@ -10,6 +10,9 @@ keeps working.
 
 from __future__ import annotations
 
+import zipfile
+import zlib
+
 
 class LtlrlError(Exception):
     """Base of every error ltlrl raises for bad input (never for its own bugs)."""
@@ -34,6 +37,23 @@ class UnknownPropositionError(TaskError):
 
 class CheckpointError(LtlrlError, ValueError):
     """A learning checkpoint that cannot be read, or does not fit the run resuming it."""
+
+
+#: What reading a damaged ``.npz`` archive can raise (zip, zlib, npy header, sizes).
+NPZ_DAMAGED: tuple[type[BaseException], ...] = (
+    OSError,
+    EOFError,
+    KeyError,
+    IndexError,
+    TypeError,
+    ValueError,
+    RuntimeError,  # zipfile: an entry flagged as encrypted
+    NotImplementedError,  # zipfile: an unknown compression method
+    OverflowError,
+    MemoryError,
+    zipfile.BadZipFile,
+    zlib.error,
+)
 
 
 class ReportError(LtlrlError, ValueError):

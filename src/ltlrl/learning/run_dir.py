@@ -23,7 +23,8 @@ import json
 import os
 import shutil
 import tempfile
-import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,11 +33,17 @@ import numpy as np
 from ltlrl.atomic import atomic_write
 from ltlrl.automata.degeneralize import degeneralize
 from ltlrl.automata.translation import task_automaton
-from ltlrl.errors import LtlrlError
+from ltlrl.errors import NPZ_DAMAGED, LtlrlError
 from ltlrl.interrupt import deferred
 from ltlrl.learning.result import LearningResult
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.models.plmdp import PLMDP
+
+#: The header of each numeric table of a run directory.
+TABLE_COLUMNS = {
+    "curves.csv": ("episode", "steps", "reward", "accepting_steps", "value"),
+    "checkpoints.csv": ("episode", "steps", "policy_probability"),
+}
 
 
 class RunDirError(LtlrlError, ValueError):
@@ -132,9 +139,7 @@ def _write_files(out: Path, result: LearningResult, summary: dict) -> None:
     )
     atomic_write(
         out / "curves.csv",
-        lambda fh: fh.write(
-            _csv_bytes(["episode", "steps", "reward", "accepting_steps", "value"], curves)
-        ),
+        lambda fh: fh.write(_csv_bytes(list(TABLE_COLUMNS["curves.csv"]), curves)),
     )
     if len(result.check_episode):
         checks = (
@@ -143,7 +148,7 @@ def _write_files(out: Path, result: LearningResult, summary: dict) -> None:
         )
         atomic_write(
             out / "checkpoints.csv",
-            lambda fh: fh.write(_csv_bytes(["episode", "steps", "policy_probability"], checks)),
+            lambda fh: fh.write(_csv_bytes(list(TABLE_COLUMNS["checkpoints.csv"]), checks)),
         )
     result.state.save(out / "checkpoint.npz")  # atomic by itself
 
@@ -220,11 +225,31 @@ def read_run(path: str | Path) -> Run:
             q, policy = z["q"], z["policy"]
             best = z["best_policy"] if "best_policy" in z else None
             counts = z["counts"] if "counts" in z else None
-    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile):
+    except NPZ_DAMAGED:
         raise RunDirError(
             f"cannot read {path / 'q.npz'}: it is damaged or not written by ltlrl learn"
         ) from None
     return Run(path=path, summary=summary, q=q, policy=policy, best_policy=best, counts=counts)
+
+
+@contextmanager
+def new_folders(out: str | Path | None) -> Iterator[None]:
+    """Remove again, on leaving the block, the folders of ``out`` that did not exist on
+    entering it and are still empty: a run that stopped before it was written (bad
+    input, Ctrl-C while preparing, a full disk) leaves nothing behind."""
+    if out is None:
+        yield
+        return
+    out = Path(out).absolute()
+    fresh = [p for p in (out, *out.parents) if not p.exists()]
+    try:
+        yield
+    finally:
+        for p in fresh:  # deepest first
+            try:
+                p.rmdir()
+            except OSError:  # not empty (a run is there), or gone: keep going up no more
+                break
 
 
 def fingerprint_of(state) -> dict:

@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import json
 import os
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ltlrl.atomic import atomic_write
-from ltlrl.errors import CheckpointError
+from ltlrl.errors import NPZ_DAMAGED, CheckpointError
 from ltlrl.learning.fingerprint import env_change, model_change
 from ltlrl.learning.kernel import P_CONVERGED, P_EPISODES, P_STEPS, P_UPDATES
 
@@ -205,7 +204,7 @@ class LearningState:
             )
         except CheckpointError:
             raise
-        except (OSError, EOFError, KeyError, TypeError, ValueError, zipfile.BadZipFile):
+        except NPZ_DAMAGED:
             raise CheckpointError(damaged) from None
         state.origin = str(path)
         return state

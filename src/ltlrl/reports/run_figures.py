@@ -9,14 +9,32 @@ import numpy as np
 
 from ltlrl.atomic import write_text
 from ltlrl.errors import ReportError
+from ltlrl.learning.run_dir import TABLE_COLUMNS
 from ltlrl.reports import plots
 
 
 def _read_csv(path: Path) -> list[dict]:
+    """The rows of a run's numeric table (``curves.csv``, ``checkpoints.csv``; none if it
+    is not there); ReportError, one line, if it is damaged: a row cut short or too long,
+    a field that is not a number."""
     if not path.is_file():
         return []
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            rows = list(reader)
+            header = reader.fieldnames or []
+        need = TABLE_COLUMNS.get(path.name, ())
+        if any(c not in header for c in need):
+            raise ValueError(f"its first line is not the header {','.join(need)}")
+        for n, row in enumerate(rows, start=2):
+            if None in row or None in row.values():
+                raise ValueError(f"line {n} has {'more' if None in row else 'fewer'} fields")
+            for v in row.values():
+                float(v)  # ValueError if it is not a number
+    except (OSError, UnicodeDecodeError, csv.Error, ValueError) as exc:
+        raise ReportError(f"{path} is damaged: {exc}; learn the run again") from None
+    return rows
 
 
 def greedy_trajectory(product, choice, steps: int, seed: int = 0) -> list[int]:
@@ -133,6 +151,8 @@ def plot_run(
 
     record = read_run(run_dir)
     run, summary = record.path, record.summary
+    for table in ("curves.csv", "checkpoints.csv"):  # damaged: refused before any figure
+        _read_csv(run / table)
     if model_path is None:
         model_path = record.model_path()
         if model_path is None:
