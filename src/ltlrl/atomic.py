@@ -68,6 +68,15 @@ def check_writable(folder: str | os.PathLike[str]) -> Path:
     return folder
 
 
+def unwritable(folder: str | os.PathLike[str], exc: OSError) -> str:
+    """Why :func:`check_writable` failed on ``folder``, in words: an existing folder
+    that takes no files (``/proc``, a read-only mount) is not a missing one."""
+    why = exc.strerror or str(exc)
+    if Path(folder).is_dir():
+        return f"the folder takes no new files ({why}); give another folder"
+    return why
+
+
 def write_text(path: str | os.PathLike[str], text: str) -> Path:
     return atomic_write(path, lambda fh: fh.write(text.encode()))
 

@@ -29,6 +29,16 @@ class UsageError(LtlrlError):
 
 
 class _Parser(argparse.ArgumentParser):
+    def parse_args(self, args=None, namespace=None):  # an unknown flag points to its verb
+        ns, extras = self.parse_known_args(args, namespace)
+        if extras:
+            verb = f"ltlrl {ns.verb}" if getattr(ns, "verb", None) else "ltlrl"
+            self.exit(
+                2,
+                f"ltlrl: error: unrecognized arguments: {' '.join(extras)} (see '{verb} --help')\n",
+            )
+        return ns
+
     def error(self, message: str):  # one line, status 2, as for every other bad input
         self.exit(
             2,
@@ -571,7 +581,7 @@ def _same_dir(a: Path, b: Path) -> bool:
 def _check_out(out: Path, *, force: bool, resuming: bool) -> None:
     """Refuse to replace a run unless --force (or it is the run being resumed), and make
     sure ``out`` can be written before any learning starts."""
-    from ltlrl.atomic import check_writable
+    from ltlrl.atomic import check_writable, unwritable
 
     if (
         not force
@@ -586,7 +596,7 @@ def _check_out(out: Path, *, force: bool, resuming: bool) -> None:
     try:
         check_writable(out)
     except OSError as exc:
-        raise UsageError(f"cannot write to {out}: {exc.strerror or exc}") from None
+        raise UsageError(f"cannot write to {out}: {unwritable(out, exc)}") from None
 
 
 def _write_run_somewhere(out: Path, result, model, summary) -> tuple[Path, int]:
@@ -640,12 +650,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         raise UsageError("--jobs must be at least 1")
     if args.episodes is not None and args.episodes < 1:
         raise UsageError("--episodes must be at least 1")
-    from ltlrl.atomic import check_writable
+    from ltlrl.atomic import check_writable, unwritable
 
     try:  # before any work, not after a minute of it
         check_writable(args.out)
     except OSError as exc:
-        raise UsageError(f"cannot write to {args.out}: {exc.strerror or exc}") from None
+        raise UsageError(f"cannot write to {args.out}: {unwritable(args.out, exc)}") from None
     from ltlrl.progress import Status
 
     with Status(enabled=not args.quiet) as status:
@@ -829,7 +839,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         "--policy",
         metavar="RUN_DIR",
         help="also the exact probability of the "
-        "policy saved by 'ltlrl learn --out RUN_DIR' (its task, unless --ltl)",
+        "policy saved by 'ltlrl learn --out RUN_DIR', for the task it was learned for",
     )
     c.add_argument(
         "--quiet",
@@ -848,7 +858,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     )
     ce.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     ce.add_argument("--policy", metavar="RUN_DIR", required=True)
-    ce.add_argument("--ltl", metavar="FORMULA", help="the task (default: the run's)")
+    ce.add_argument("--ltl", metavar="FORMULA", help=argparse.SUPPRESS)  # only the run's own
     ce.add_argument(
         "--pmin",
         type=float,

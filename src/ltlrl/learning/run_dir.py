@@ -191,6 +191,12 @@ class Run:
     def spec_for(self, model: PLMDP, task=None) -> LearnerSpec:
         """The learner's structure on ``model``; RunDirError if the saved policy does not
         fit it (another model, task or product)."""
+        if task is not None and str(task) != str(self.task):
+            raise RunDirError(
+                f"the policy in {self.path} was learned for the task {self.task}, not "
+                f"{task}: a policy is a table over its own task's automaton; leave out "
+                "--ltl (or check the other task without --policy)"
+            )
         labels = self.summary.get("labels")  # an environment's run: its own alphabet
         try:
             spec = LearnerSpec.build(
@@ -205,7 +211,7 @@ class Run:
             raise RunDirError(
                 f"the policy in {self.path} does not fit this model and task: it has "
                 f"{self.q.shape[0]:,} product keys x {self.q.shape[1]} actions, the model "
-                f"with task {self.task if task is None else task!r} has "
+                f"with task {self.task} has "
                 f"{spec.num_keys:,} x {spec.width}"
             )
         widths = spec.row_widths()

@@ -24,6 +24,8 @@ from collections.abc import Collection, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from ltlrl.errors import SettingsError, UnknownSettingError
 from ltlrl.learning.confidence import choice_share, label_share, support_samples
 from ltlrl.learning.schedules import as_alpha, as_epsilon
@@ -482,9 +484,36 @@ def resolve(recipe: str | Loop | None = None, **overrides: Any) -> Loop:
             f"unknown learning setting(s) {', '.join(unknown)} for "
             f"{type(base).__name__} (have: {', '.join(sorted(names))})"
         )
+    fields = {f.name: f for f in dataclasses.fields(base)}
+    for name, value in overrides.items():
+        check_type(fields[name], value)
     out = dataclasses.replace(base, **overrides)
     out.validate()
     return out
+
+
+#: A field's declared type, word by word: what a value of it may be, and its name.
+_KINDS = {
+    "bool": (lambda v: isinstance(v, bool | np.bool_), "true or false"),
+    "int": (lambda v: isinstance(v, int | np.integer) and not isinstance(v, bool), "an integer"),
+    "float": (
+        lambda v: isinstance(v, int | float | np.integer | np.floating) and not isinstance(v, bool),
+        "a number",
+    ),
+    "str": (lambda v: isinstance(v, str), "a text"),
+    "None": (lambda v: v is None, "none"),
+}
+
+
+def check_type(f: dataclasses.Field, value: Any) -> None:
+    """SettingsError unless ``value`` is of the type the settings field ``f`` declares
+    (e.g. ``int | None``): the one type check of every setting, whoever gives it (the
+    API, a sweep file; the command line's flags are typed by their parsers)."""
+    kinds = [k.strip() for k in str(f.type).split("|")]
+    if any(k not in _KINDS for k in kinds) or any(_KINDS[k][0](value) for k in kinds):
+        return
+    words = " or ".join(_KINDS[k][1] for k in kinds)
+    raise SettingsError(f"setting {f.name!r} must be {words}, not {value!r}")
 
 
 def learning_fields(settings: Loop) -> dict[str, Any]:

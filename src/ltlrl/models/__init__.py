@@ -31,6 +31,8 @@ def load_model(
 
         return load_toytext(str(path))
     p = Path(path)
+    if p.is_dir():
+        raise ModelError(f"{p} is a folder, not a model file")
     if not p.is_file():
         from ltlrl.models import bundled
 

@@ -66,16 +66,22 @@ def family_of(env: Any) -> str:
             return fam
     raise ModelError(
         f"no built-in labeller for {name} (toy-text maps with one: "
-        f"{', '.join(FAMILIES)}); give your own labeler"
+        f"{', '.join(FAMILIES)}): 'ltlrl learn gym:ID' learns those only; for another "
+        "environment give your own labeler from Python: "
+        "ltlrl.envs.learn_env(env, task, labeler=f), f(obs, info) -> set of propositions"
     )
 
 
 def make_env(env_id: str, **kwargs: Any) -> Any:
     """``gymnasium.make(env_id)``, with a one-line ``ModelError`` for an unknown id."""
+    import warnings
+
     import gymnasium
 
     try:
-        return gymnasium.make(env_id, **kwargs)
+        with warnings.catch_warnings():  # gymnasium's own (coloured) version notices
+            warnings.simplefilter("ignore", DeprecationWarning)
+            return gymnasium.make(env_id, **kwargs)
     except gymnasium.error.Error as e:
         known = sorted(k for k in gymnasium.registry if any(k.startswith(f) for f in FAMILIES))
         raise ModelError(
