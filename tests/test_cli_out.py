@@ -85,6 +85,7 @@ def test_results_are_saved_elsewhere_when_out_fails_at_the_end(tmp_path, monkeyp
         return real(out, *args)
 
     monkeypatch.setattr(run_dir, "write_run", flaky)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the fallback: not /tmp
     assert main(["learn", EX1, "--out", str(target), *QUICK]) == 2
     captured = capsys.readouterr()
     lines = captured.err.strip().splitlines()

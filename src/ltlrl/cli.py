@@ -656,9 +656,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         check_writable(args.out)
     except OSError as exc:
         raise UsageError(f"cannot write to {args.out}: {unwritable(args.out, exc)}") from None
+    from ltlrl.learning.run_dir import new_folders
     from ltlrl.progress import Status
 
-    with Status(enabled=not args.quiet) as status:
+    with new_folders(args.out), Status(enabled=not args.quiet) as status:
         report = reproduce(
             cases,
             args.out,
@@ -683,17 +684,20 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         sys.stderr.write(f"ltlrl: {line}\n")
         sys.stderr.flush()
 
-    summary = run_sweep(
-        sweep.cells,
-        args.out,
-        jobs=args.jobs,
-        ray=args.ray,
-        models=sweep.models,
-        spec={"file": str(args.sweep), **sweep.doc},
-        force=args.force,
-        retry_failed=args.retry_failed,
-        log=None if args.quiet else log,
-    )
+    from ltlrl.learning.run_dir import new_folders
+
+    with new_folders(args.out):
+        summary = run_sweep(
+            sweep.cells,
+            args.out,
+            jobs=args.jobs,
+            ray=args.ray,
+            models=sweep.models,
+            spec={"file": str(args.sweep), **sweep.doc},
+            force=args.force,
+            retry_failed=args.retry_failed,
+            log=None if args.quiet else log,
+        )
     out = {k: v for k, v in summary.items() if k != "records"}
     out["results"] = str(Path(args.out) / "results.csv")
     if args.json:
