@@ -20,6 +20,7 @@ from pathlib import Path
 
 from ltlrl import __version__
 from ltlrl.errors import LtlrlError
+from ltlrl.interrupt import redelivered
 from ltlrl.logic.formula import Formula
 from ltlrl.logic.parser import LTLSyntaxError, parse
 
@@ -1046,8 +1047,9 @@ REPORT = (
 def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = build_parser(only=_verb(argv)).parse_args(argv)  # imports: Ctrl-C here too
-        status = args.func(args)
+        with redelivered():  # a Ctrl-C while numba compiles is not lost in its callbacks
+            args = build_parser(only=_verb(argv)).parse_args(argv)  # imports: Ctrl-C too
+            status = args.func(args)
         sys.stdout.flush()  # a write error shows here, not at interpreter exit
         return status
     except LtlrlError as exc:  # the user's input or data (UsageError included)

@@ -1,4 +1,4 @@
-"""Ctrl-C held back while code that must not be cut runs.
+"""Ctrl-C held back while code that must not be cut runs, and never lost in a callback.
 
 A ``KeyboardInterrupt`` raised by Python's SIGINT handler lands wherever the interpreter
 happens to be. Two places must not be cut: the glue numba runs between a compiled
@@ -7,11 +7,19 @@ the kernel carries on, and surfaces later as ``SystemError: ... returned a resul
 an exception set``), and the renames that put a finished run in place. Inside
 :func:`deferred` a Ctrl-C is only noted; it is raised when the block ends, so the
 kernel returns at an episode boundary and the run folder is either before or after.
+
+A Ctrl-C can also land in a callback that C code makes into Python and that cannot pass
+an exception on (llvmlite's ctypes callbacks while numba compiles): Python then prints
+"Exception ignored ..." with a traceback and carries on as if nothing happened. Inside
+:func:`redelivered` such a Ctrl-C is delivered again to the main thread's next line of
+Python instead, silently.
 """
 
 from __future__ import annotations
 
+import _thread
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -44,3 +52,22 @@ def deferred() -> Iterator[None]:
                 before(*caught[0])
             elif before != signal.SIG_IGN:
                 raise KeyboardInterrupt
+
+
+@contextmanager
+def redelivered() -> Iterator[None]:
+    """Deliver a Ctrl-C swallowed by a callback from C code (module docstring) again,
+    instead of printing it, for the block."""
+    before = sys.unraisablehook
+
+    def hook(unraisable) -> None:
+        if isinstance(unraisable.exc_value, KeyboardInterrupt):
+            _thread.interrupt_main(signal.SIGINT)
+        else:
+            before(unraisable)
+
+    sys.unraisablehook = hook
+    try:
+        yield
+    finally:
+        sys.unraisablehook = before
