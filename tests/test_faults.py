@@ -276,7 +276,7 @@ def test_a_damaged_sweep_cell_record(how, which, runs, tmp_path_factory, capsys)
         assert snapshot(folder) == before
 
 
-@pytest.mark.parametrize("model", [CASE1, EX1])
+@pytest.mark.parametrize("model", [CASE1, EX1, str(ROOT / "examples" / "walk.prism")])
 @FAULTS
 @given(how=DAMAGE)
 def test_a_damaged_model_file(model, how, tmp_path_factory, capsys):
