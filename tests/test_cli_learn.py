@@ -264,8 +264,9 @@ def test_check_policy_that_does_not_fit(tmp_path, capsys):
     capsys.readouterr()
     case1 = str(ROOT / "examples" / "case1.toml")
     assert main(["check", case1, "--ltl", "F G t", "--policy", str(run)]) == 2
-    err = capsys.readouterr().err
-    assert "does not fit" in err and len(err.strip().splitlines()) == 1
+    err = capsys.readouterr().err  # another task: the run's own is the only one it fits
+    assert "was learned for the task G F r1 & G F r2, not F G t" in err
+    assert len(err.strip().splitlines()) == 1
     assert main(["check", case1, "--policy", str(tmp_path / "nothing")]) == 2
     assert "holds no ltlrl learn result" in capsys.readouterr().err
 

@@ -81,10 +81,11 @@ def test_resume_with_a_model_of_the_same_shape_is_refused(run, tmp_path, capsys)
     assert record["model"] == "case1" and record["seed"] == 0 and record["simulator"] == "table"
     assert set(record["model_hash"]) == {"states", "initial", "actions", "transitions", "labels"}
     assert record["r_f"] == 0.99 and record["tau"] == 100 and record["automaton_hash"]
+    assert record["settings"]["episodes"] == 120 and record["settings"]["target"] is None
 
 
 def test_the_fingerprint_names_each_part_that_changed():
-    from ltlrl.learning.fingerprint import model_fingerprint
+    from ltlrl.fingerprint import model_fingerprint
     from ltlrl.models import load_model
 
     a, b = load_model("case1"), load_model("case2")
@@ -96,7 +97,7 @@ def test_the_fingerprint_names_each_part_that_changed():
 def test_an_environment_of_another_id_is_named():
     import gymnasium
 
-    from ltlrl.learning.fingerprint import env_fingerprint
+    from ltlrl.fingerprint import env_fingerprint
     from ltlrl.learning.state import LearningState
 
     small = env_fingerprint(gymnasium.make("FrozenLake-v1"))

@@ -494,7 +494,7 @@ def _learn(args: argparse.Namespace, status) -> int:
         "frontier": bool(result.spec.frontier),
         "verified": not args.no_verify,
         "acceptance_sets": int(result.spec.acceptance_sets),
-        "fingerprint": fingerprint_of(result.state),
+        "fingerprint": fingerprint_of(result),
     }
     if on_env:
         summary.update(

@@ -23,6 +23,8 @@ import sys
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
+from types import FrameType
+from typing import Any
 
 
 @contextmanager
@@ -33,9 +35,9 @@ def deferred() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    caught: list[tuple] = []
+    caught: list[tuple[int, FrameType | None]] = []
 
-    def note(signum, frame) -> None:
+    def note(signum: int, frame: FrameType | None) -> None:
         caught.append((signum, frame))
 
     try:
@@ -60,7 +62,7 @@ def redelivered() -> Iterator[None]:
     instead of printing it, for the block."""
     before = sys.unraisablehook
 
-    def hook(unraisable) -> None:
+    def hook(unraisable: Any) -> None:
         if isinstance(unraisable.exc_value, KeyboardInterrupt):
             _thread.interrupt_main(signal.SIGINT)
         else:

@@ -382,8 +382,8 @@ def learn_env(
     env_name = name or (
         env.spec.id if getattr(env, "spec", None) is not None else type(env.unwrapped).__name__
     )
+    from ltlrl.fingerprint import automaton_fingerprint, env_fingerprint
     from ltlrl.learning.api import _task_id
-    from ltlrl.learning.fingerprint import automaton_fingerprint, env_fingerprint
 
     identity = {
         "task": _task_id(task, aut),

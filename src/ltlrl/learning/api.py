@@ -50,7 +50,7 @@ from typing import Any
 from ltlrl.automata import task_automaton
 from ltlrl.automata.ldgba import LDGBA
 from ltlrl.errors import SettingsError, TaskError, check_propositions
-from ltlrl.learning.fingerprint import automaton_fingerprint, model_fingerprint
+from ltlrl.fingerprint import automaton_fingerprint, model_fingerprint
 from ltlrl.learning.loop import Progress, Verifier, train
 from ltlrl.learning.model_based import Certifier, ModelBasedLearner, Planner
 from ltlrl.learning.qlearning import QLearner

@@ -12,7 +12,7 @@ learner's update rules are written once, the array path is the very function it 
 same kernels. An exception raised by the Python simulator inside the kernel (a
 labeler's :class:`~ltlrl.envs.LabelerError`, an environment's error) surfaces
 unchanged from the kernel call. A Ctrl-C while the compiled kernel runs is held until
-it returns (:func:`ltlrl.interrupt.deferred`: numba's object-mode glue cannot be cut),
+it returns (:func:`ltlrl.interrupt.deferred`: numba's object-mode glue must not be interrupted),
 so it surfaces at an episode boundary, as on the array path; the compilation before
 stays interruptible.
 

@@ -18,6 +18,7 @@ the learner's structure on a model and refuses one that does not fit.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import os
@@ -60,20 +61,20 @@ def _csv_bytes(header: list[str], rows) -> bytes:
 
 def write_run(out: Path, result: LearningResult, model: PLMDP | None, summary: dict) -> None:
     """Write every file of the module docstring into ``out`` (created if missing), all
-    or nothing: into a hidden folder inside ``out`` first, then renamed into place with
-    Ctrl-C held back (a full disk or an interrupt leaves ``out`` as it was). The names of
+    or nothing: into a hidden folder inside ``out`` first, then renamed into place (a
+    full disk leaves ``out`` as it was), with Ctrl-C held back until they are. The names of
     states and labels come from the learner's structure (``model`` is not needed: an
     environment's run has none)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(dir=out, prefix=".writing-"))
-    try:
-        _write_files(stage, result, summary)
-        with deferred():
+    with deferred():  # a run learned is a run kept: Ctrl-C waits for the files
+        stage = Path(tempfile.mkdtemp(dir=out, prefix=".writing-"))
+        try:
+            _write_files(stage, result, summary)
             for f in sorted(stage.iterdir(), key=lambda f: f.name == "checkpoint.npz"):
                 os.replace(f, out / f.name)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
 
 
 def _write_files(out: Path, result: LearningResult, summary: dict) -> None:
@@ -258,11 +259,14 @@ def new_folders(out: str | Path | None) -> Iterator[None]:
                 break
 
 
-def fingerprint_of(state) -> dict:
+def fingerprint_of(result: LearningResult) -> dict:
     """What produced a run, as ``result.json`` records it: the checkpoint's record of
     the model's content (or the environment's id and arguments), the task and its
-    automaton, the simulator, the seed and every learning setting."""
-    return {k: v for k, v in state.settings.items() if k != "labels"}
+    automaton, the simulator, the seed and the learning settings a resume must agree
+    on, and under ``settings`` every field of the settings of the last call."""
+    record = {k: v for k, v in result.state.settings.items() if k != "labels"}
+    record["settings"] = dataclasses.asdict(result.settings)
+    return record
 
 
 def check_resume(path: str | Path, *, recipe: str | None, ldba: bool, seed: int | None) -> dict:

@@ -510,6 +510,8 @@ def check_type(f: dataclasses.Field, value: Any) -> None:
     (e.g. ``int | None``): the one type check of every setting, whoever gives it (the
     API, a sweep file; the command line's flags are typed by their parsers)."""
     kinds = [k.strip() for k in str(f.type).split("|")]
+    if "str" in kinds and len(kinds) > 1:  # a schedule: text, number or object (validate)
+        return
     if any(k not in _KINDS for k in kinds) or any(_KINDS[k][0](value) for k in kinds):
         return
     words = " or ".join(_KINDS[k][1] for k in kinds)

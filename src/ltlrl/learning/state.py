@@ -20,7 +20,7 @@ import numpy as np
 
 from ltlrl.atomic import atomic_write
 from ltlrl.errors import NPZ_DAMAGED, CheckpointError
-from ltlrl.learning.fingerprint import env_change, model_change
+from ltlrl.fingerprint import env_change, model_change
 from ltlrl.learning.kernel import P_CONVERGED, P_EPISODES, P_STEPS, P_UPDATES
 
 FORMAT = "ltlrl-learning-state/1"

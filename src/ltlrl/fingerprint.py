@@ -2,10 +2,12 @@
 
 A run's checkpoint and ``result.json`` record them (beside every setting, the simulator
 and the seed), so that ``--resume`` can refuse a model that merely has the same shape
-(:meth:`~.state.LearningState.mismatches` names the difference). A fingerprint is a short
-SHA-256 of the content, per part where the user can tell the parts apart: a model's
-states, actions, transition probabilities and labels; an environment's id (with its
-version) and the arguments it was made with.
+(:meth:`ltlrl.learning.state.LearningState.mismatches` names the difference). A
+fingerprint is a short SHA-256 of the content, per part where the user can tell the parts
+apart: a model's states, actions, transition probabilities and labels; an environment's
+id (with its version) and the arguments it was made with. The digest of a model covers
+its probability arrays, which is why this module is not in ``ltlrl.learning``: the
+learners never read them (a digest is no learning).
 """
 
 from __future__ import annotations
@@ -80,13 +82,13 @@ def automaton_fingerprint(aut: Any) -> str:
     return _digest(aut.to_hoa())
 
 
-def model_change(was: dict, now: dict) -> str:
+def model_change(was: dict[str, str], now: dict[str, str]) -> str:
     """The parts that differ between two model fingerprints, in the user's words."""
     parts = [word for key, word in MODEL_PARTS.items() if was.get(key) != now.get(key)]
     return (", ".join(parts) or "its content") + " changed"
 
 
-def env_change(was: dict, now: dict) -> str:
+def env_change(was: dict[str, str], now: dict[str, str]) -> str:
     """How two environment fingerprints differ, in the user's words."""
     if was.get("id") != now.get("id"):
         return f"{now.get('id')} vs the run's {was.get('id')}"
