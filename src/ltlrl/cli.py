@@ -369,12 +369,9 @@ def _learn(args: argparse.Namespace, status) -> int:
         from ltlrl.learning.run_dir import check_resume
 
         recorded = check_resume(args.resume, recipe=args.recipe, ldba=args.ldba, seed=args.seed)
-        if recipe_name is None and args.learner is None:  # a resumed run keeps its recipe
-            recipe_name = (
-                recorded.get("recipe")
-                if recorded.get("recipe") in learning_settings.RECIPES
-                else None
-            )
+        kept = recorded.get("recipe")
+        if recipe_name is None and args.learner is None and kept in learning_settings.RECIPES:
+            recipe_name = kept  # a resumed run keeps its recipe
     args.seed = 0 if args.seed is None else args.seed
     learners = _learners()
     if args.learner is not None:
