@@ -10,6 +10,7 @@ ltlrl: its traceback is shown, with how to report it.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -19,6 +20,7 @@ from pathlib import Path
 
 from ltlrl import __version__
 from ltlrl.errors import LtlrlError
+from ltlrl.interrupt import redelivered
 from ltlrl.logic.formula import Formula
 from ltlrl.logic.parser import LTLSyntaxError, parse
 
@@ -28,6 +30,16 @@ class UsageError(LtlrlError):
 
 
 class _Parser(argparse.ArgumentParser):
+    def parse_args(self, args=None, namespace=None):  # an unknown flag points to its verb
+        ns, extras = self.parse_known_args(args, namespace)
+        if extras:
+            verb = f"ltlrl {ns.verb}" if getattr(ns, "verb", None) else "ltlrl"
+            self.exit(
+                2,
+                f"ltlrl: error: unrecognized arguments: {' '.join(extras)} (see '{verb} --help')\n",
+            )
+        return ns
+
     def error(self, message: str):  # one line, status 2, as for every other bad input
         self.exit(
             2,
@@ -35,6 +47,17 @@ class _Parser(argparse.ArgumentParser):
             if " " in self.prog
             else f"ltlrl: error: {message} (see 'ltlrl --help')\n",
         )
+
+
+def seed_arg(text: str) -> int:
+    """A ``--seed``: a non-negative integer."""
+    try:
+        seed = int(text)
+    except ValueError:
+        seed = -1
+    if seed < 0:
+        raise argparse.ArgumentTypeError(f"a seed is a non-negative integer, not {text!r}")
+    return seed
 
 
 def read_formula(text: str) -> Formula:
@@ -340,29 +363,33 @@ def _learners() -> dict:
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
+    from ltlrl.learning.run_dir import new_folders
     from ltlrl.progress import Status
 
-    with Status(enabled=not args.quiet, mode=args.progress) as status:
+    # Folders --out creates are removed again unless a run is written into them.
+    with new_folders(args.out), Status(enabled=not args.quiet, mode=args.progress) as status:
         return _learn(args, status)
 
 
 def _learn(args: argparse.Namespace, status) -> int:
     from ltlrl.learning import settings as learning_settings
+    from ltlrl.learning.run_dir import fingerprint_of
     from ltlrl.progress import format_rate
     from ltlrl.verify import learn
 
     status.phase(f"loading {args.model}")
-    model = _load_model(args.model, args.const)
+    model = dataclasses.replace(_load_model(args.model, args.const), name=args.model)
     status.clear()
     task = _task_of(model, args.ltl, args.model)
     recipe_name = args.recipe
-    if recipe_name is None and args.learner is None and args.resume:
-        try:  # a resumed run keeps its recipe
-            recorded = json.loads((Path(args.resume) / "result.json").read_text())["recipe"]
-        except (OSError, ValueError, KeyError, TypeError):
-            recorded = None
-        if recorded in learning_settings.RECIPES:
-            recipe_name = recorded
+    if args.resume:  # the run's record: refuses another --recipe, --ldba or --seed
+        from ltlrl.learning.run_dir import check_resume
+
+        recorded = check_resume(args.resume, recipe=args.recipe, ldba=args.ldba, seed=args.seed)
+        kept = recorded.get("recipe")
+        if recipe_name is None and args.learner is None and kept in learning_settings.RECIPES:
+            recipe_name = kept  # a resumed run keeps its recipe
+    args.seed = 0 if args.seed is None else args.seed
     learners = _learners()
     if args.learner is not None:
         wanted = learners[args.learner]
@@ -395,8 +422,6 @@ def _learn(args: argparse.Namespace, status) -> int:
     out = Path(args.out) if args.out else None
     if args.resume:
         resume = Path(args.resume) / "checkpoint.npz"
-        if not resume.is_file():
-            raise UsageError(f"no checkpoint to resume in {args.resume} (expected {resume})")
         out = out or Path(args.resume)
     if out is not None:  # fail now, not after the learning
         _check_out(
@@ -450,13 +475,14 @@ def _learn(args: argparse.Namespace, status) -> int:
         "steps_per_second": float(result.total_steps_per_second),  # every run of it
         "seconds": round(result.total_seconds, 6),
         "stop_reason": result.stop_reason,
-        "seed": args.seed,
+        "seed": result.state.settings.get("seed", args.seed),  # a resume keeps the run's
         "recipe": recipe_name,
         "learner": result.learner,
         "ldba": bool(args.ldba),
         "frontier": bool(result.spec.frontier),
         "verified": not args.no_verify,
         "acceptance_sets": int(result.spec.acceptance_sets),
+        "fingerprint": fingerprint_of(result),
     }
     if on_env:
         summary.update(
@@ -564,7 +590,7 @@ def _same_dir(a: Path, b: Path) -> bool:
 def _check_out(out: Path, *, force: bool, resuming: bool) -> None:
     """Refuse to replace a run unless --force (or it is the run being resumed), and make
     sure ``out`` can be written before any learning starts."""
-    from ltlrl.atomic import check_writable
+    from ltlrl.atomic import check_writable, unwritable
 
     if (
         not force
@@ -579,7 +605,7 @@ def _check_out(out: Path, *, force: bool, resuming: bool) -> None:
     try:
         check_writable(out)
     except OSError as exc:
-        raise UsageError(f"cannot write to {out}: {exc.strerror or exc}") from None
+        raise UsageError(f"cannot write to {out}: {unwritable(out, exc)}") from None
 
 
 def _write_run_somewhere(out: Path, result, model, summary) -> tuple[Path, int]:
@@ -633,15 +659,16 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         raise UsageError("--jobs must be at least 1")
     if args.episodes is not None and args.episodes < 1:
         raise UsageError("--episodes must be at least 1")
-    from ltlrl.atomic import check_writable
+    from ltlrl.atomic import check_writable, unwritable
 
     try:  # before any work, not after a minute of it
         check_writable(args.out)
     except OSError as exc:
-        raise UsageError(f"cannot write to {args.out}: {exc.strerror or exc}") from None
+        raise UsageError(f"cannot write to {args.out}: {unwritable(args.out, exc)}") from None
+    from ltlrl.learning.run_dir import new_folders
     from ltlrl.progress import Status
 
-    with Status(enabled=not args.quiet) as status:
+    with new_folders(args.out), Status(enabled=not args.quiet) as status:
         report = reproduce(
             cases,
             args.out,
@@ -666,17 +693,20 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         sys.stderr.write(f"ltlrl: {line}\n")
         sys.stderr.flush()
 
-    summary = run_sweep(
-        sweep.cells,
-        args.out,
-        jobs=args.jobs,
-        ray=args.ray,
-        models=sweep.models,
-        spec={"file": str(args.sweep), **sweep.doc},
-        force=args.force,
-        retry_failed=args.retry_failed,
-        log=None if args.quiet else log,
-    )
+    from ltlrl.learning.run_dir import new_folders
+
+    with new_folders(args.out):
+        summary = run_sweep(
+            sweep.cells,
+            args.out,
+            jobs=args.jobs,
+            ray=args.ray,
+            models=sweep.models,
+            spec={"file": str(args.sweep), **sweep.doc},
+            force=args.force,
+            retry_failed=args.retry_failed,
+            log=None if args.quiet else log,
+        )
     out = {k: v for k, v in summary.items() if k != "records"}
     out["results"] = str(Path(args.out) / "results.csv")
     if args.json:
@@ -702,7 +732,7 @@ def _add_learn_arguments(lp: argparse.ArgumentParser) -> None:
     lp.add_argument("--ltl", metavar="FORMULA", help="the task (default: the model file's)")
     from ltlrl.learning.settings import RECIPES, add_arguments
 
-    lp.add_argument("--seed", type=int, default=0)
+    lp.add_argument("--seed", type=seed_arg, default=None, help="seed of a fresh run (default 0)")
     lp.add_argument(
         "--out",
         metavar="DIR",
@@ -836,7 +866,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         "--policy",
         metavar="RUN_DIR",
         help="also the exact probability of the "
-        "policy saved by 'ltlrl learn --out RUN_DIR' (its task, unless --ltl)",
+        "policy saved by 'ltlrl learn --out RUN_DIR', for the task it was learned for",
     )
     c.add_argument(
         "--quiet",
@@ -855,7 +885,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     )
     ce.add_argument("model", metavar="MODEL", help=MODEL_HELP)
     ce.add_argument("--policy", metavar="RUN_DIR", required=True)
-    ce.add_argument("--ltl", metavar="FORMULA", help="the task (default: the run's)")
+    ce.add_argument("--ltl", metavar="FORMULA", help=argparse.SUPPRESS)  # only the run's own
     ce.add_argument(
         "--pmin",
         type=float,
@@ -870,7 +900,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         metavar="N",
         help="samples per choice (default: what PMIN and DELTA need)",
     )
-    ce.add_argument("--seed", type=int, default=0)
+    ce.add_argument("--seed", type=seed_arg, default=0)
     ce.add_argument("--json", action="store_true", help="machine-readable summary")
     ce.add_argument("--const", metavar="N=V,...", help="PRISM constants")
     ce.set_defaults(func=_cmd_certify)
@@ -900,7 +930,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         help="the model file or bundled example's name (default: the one recorded in result.json)",
     )
     pl.add_argument("--steps", type=int, default=25, help="trajectory length (default 25)")
-    pl.add_argument("--seed", type=int, default=0)
+    pl.add_argument("--seed", type=seed_arg, default=0)
     pl.add_argument(
         "--exact",
         action=argparse.BooleanOptionalAction,
@@ -956,7 +986,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         help="no progress line on stderr (there is none when it is not a terminal)",
     )
     rp.add_argument("--out", required=True, metavar="DIR")
-    rp.add_argument("--seed", type=int, default=0)
+    rp.add_argument("--seed", type=seed_arg, default=0)
     rp.add_argument("--episodes", type=int, help="learning budget per run")
     rp.set_defaults(func=_cmd_reproduce)
     sw = sub.add_parser(
@@ -1038,10 +1068,10 @@ REPORT = (
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser(only=_verb(argv))
-    args = parser.parse_args(argv)
     try:
-        status = args.func(args)
+        with redelivered():  # a Ctrl-C while numba compiles is not lost in its callbacks
+            args = build_parser(only=_verb(argv)).parse_args(argv)  # imports: Ctrl-C too
+            status = args.func(args)
         sys.stdout.flush()  # a write error shows here, not at interpreter exit
         return status
     except LtlrlError as exc:  # the user's input or data (UsageError included)

@@ -88,14 +88,19 @@ def learn(
 
 def finish(result: LearningResult) -> LearningResult:
     """``result`` with the model-based learner's certificate (from its own samples),
-    unless interrupted."""
+    unless interrupted (a Ctrl-C during the certificate makes the run an interrupted
+    one: its state is whole, and a resume certifies it)."""
     if result.learner == "model-based" and result.stop_reason != "interrupted":
         from ltlrl.learning.model_based import record_certificate
 
-        result.certificate = certify_learned(result).summary()
-        record_certificate(
-            result.state, result.certificate["lower_bound"], result.certificate["upper_bound"]
-        )
+        try:
+            result.certificate = certify_learned(result).summary()
+        except KeyboardInterrupt:
+            result.stop_reason = result.state.stop_reason = "interrupted"
+        else:
+            record_certificate(
+                result.state, result.certificate["lower_bound"], result.certificate["upper_bound"]
+            )
     return result
 
 
