@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from ltlrl.automata.hoa import write_hoa
+from ltlrl.automata.ldgba import LDGBA
 from ltlrl.models.plmdp import PLMDP
 
 #: A model's parts, in the order a difference is named, with the user's word for each.
@@ -77,9 +79,9 @@ def env_fingerprint(env: Any) -> dict[str, str]:
     return {"id": str(spec.id), "kwargs": _digest(kwargs)}
 
 
-def automaton_fingerprint(aut: Any) -> str:
+def automaton_fingerprint(aut: LDGBA) -> str:
     """A digest of the automaton's HOA text (states, edges, acceptance marks)."""
-    return _digest(aut.to_hoa())
+    return _digest(write_hoa(aut))
 
 
 def model_change(was: dict[str, str], now: dict[str, str]) -> str:
