@@ -17,6 +17,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from ltlrl import __version__
 from ltlrl.errors import LtlrlError
@@ -127,9 +128,10 @@ def _model_file(arg: str) -> str:
 def _cmd_examples(args: argparse.Namespace) -> int:
     from ltlrl.models import bundled, load_model
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for name in bundled.names():
         path = bundled.model_path(name)
+        assert path is not None  # names() lists the examples with a model file
         model = load_model(path)
         rows.append(
             {
@@ -272,7 +274,7 @@ def _check(args: argparse.Namespace, status) -> int:
         out["each_state"] = {name: float(v) for name, v in zip(model.state_names, each)}
     if run is not None:
         out["policy"] = str(args.policy)
-        out["policy_probability"] = float(policy_p)
+        out["policy_probability"] = None if policy_p is None else float(policy_p)
     if args.json:
         sys.stdout.write(json.dumps(out) + "\n")
         return 0
@@ -430,7 +432,7 @@ def _learn(args: argparse.Namespace, status) -> int:
             resuming=args.resume is not None and _same_dir(out, Path(args.resume)),
         )
     progress = status.progress
-    target_task = task
+    target_task: Any = task  # the formula, or with --ldba its one-set automaton
     if args.ldba:  # the paper's Fig. 4 baseline: one accepting set (round counter)
         from ltlrl.automata.degeneralize import degeneralize
         from ltlrl.automata.translation import translate

@@ -141,7 +141,7 @@ class EnvSimulator(CallbackSimulator):
         self.state: Any = None
         self.steps = 0  # of the current episode
         self.truncated = False  # the last step truncated the episode: no further step
-        self._pending = self._reset(seed=self.seed)  # the first episode's reset
+        self._pending: tuple[int, int] | None = self._reset(seed=self.seed)  # first reset
         self.initial_state = self._pending[0]
 
     # -- the environment, with its errors -----------------------------------------------
@@ -166,13 +166,13 @@ class EnvSimulator(CallbackSimulator):
                 )
         else:
             try:
-                s = self.index.get(obs)
+                found = self.index.get(obs)
             except TypeError:
                 raise EnvError(
                     f"the environment observed {obs!r}, which is not hashable: "
                     "ltlrl's learners need discrete observations"
                 ) from None
-            if s is None:
+            if found is None:
                 if len(self.index) >= self.num_states:
                     raise EnvError(
                         f"the environment showed more than capacity = "
@@ -180,6 +180,8 @@ class EnvSimulator(CallbackSimulator):
                         f"{obs!r}); give a larger capacity"
                     )
                 s = self.index[obs] = len(self.index)
+            else:
+                s = found
         self.seen[s] = True
         return s
 
@@ -309,7 +311,7 @@ def episode_steps(cfg: Loop, tau: int) -> int:
 def horizon(env: gymnasium.Env, cfg: Loop) -> int:
     """τ: the settings' ``steps``, else the environment's time limit (EnvError if
     neither: the environment would never end an episode)."""
-    steps = getattr(cfg, "steps", None)
+    steps = cfg.steps
     tau = int(steps) if steps is not None else time_limit(env)
     if tau is None:
         raise EnvError(
@@ -379,9 +381,8 @@ def learn_env(
         state_names=sim.state_names(),
         frontier=use_frontier,
     )
-    env_name = name or (
-        env.spec.id if getattr(env, "spec", None) is not None else type(env.unwrapped).__name__
-    )
+    env_spec = getattr(env, "spec", None)  # duck-typed environments may have none
+    env_name = name or (env_spec.id if env_spec is not None else type(env.unwrapped).__name__)
     from ltlrl.fingerprint import automaton_fingerprint, env_fingerprint
     from ltlrl.learning.api import _task_id
 

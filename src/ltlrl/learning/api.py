@@ -144,7 +144,7 @@ def learn(
         task = model.task
         if task is None:
             raise TaskError(f"model {model.name!r} records no task; pass task=...")
-    steps = getattr(cfg, "steps", None)
+    steps = cfg.steps
     if steps is not None and int(steps) < 1:
         raise SettingsError(f"the episode length τ (steps) must be at least 1, not {steps}")
     tau = steps if steps is not None else model.horizon

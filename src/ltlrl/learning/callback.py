@@ -76,7 +76,7 @@ NO_TABLES = (np.zeros(1, dtype=np.int64),)
 _REBOUND: dict[Callable, Callable] = {}
 
 
-def rebind(kernel: Callable) -> Callable:
+def rebind(kernel: Any) -> Callable:
     """``kernel`` (a numba dispatcher) compiled again with the Python simulator's
     sampling in place of the array one (module docstring); once per kernel and
     process (not cached on disk: object-mode code cannot be)."""

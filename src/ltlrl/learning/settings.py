@@ -94,6 +94,13 @@ class Loop:
         "stop once the greedy policy, on the keys it reaches, has "
         "not changed for SETTLE checkpoints in a row (0: never)",
     )
+    steps: int | None = setting(
+        None,
+        "episode length τ (none: the model's horizon)",
+        symbol="τ",
+        learning=True,
+        flag_type=_optional_int,
+    )
 
     def replace(self, **changes: Any) -> Loop:
         """A copy with some fields changed (unknown names raise TypeError)."""
@@ -109,6 +116,10 @@ class Loop:
             raise SettingsError(f"target must lie in (0, 1] (0 or None: never), not {self.target}")
         if self.settle < 0:
             raise SettingsError("settle must be >= 0")
+        if self.steps is not None and self.steps < 1:
+            raise SettingsError(
+                f"the episode length τ (steps) must be at least 1, not {self.steps}"
+            )
 
 
 @dataclass(frozen=True)
@@ -176,13 +187,6 @@ class QLearning(Loop):
     frontier: bool = setting(
         True, "learn on the E-LDGBA product (with the frontier T)", learning=True
     )
-    steps: int | None = setting(
-        None,
-        "episode length τ (none: the model's horizon)",
-        symbol="τ",
-        learning=True,
-        flag_type=_optional_int,
-    )
     reset_on_accept: bool = setting(
         False, "count τ from the last accepting step instead of the episode's start", learning=True
     )
@@ -210,10 +214,6 @@ class QLearning(Loop):
             raise SettingsError("need 0 < U < 1 and K >= 0")
         if self.window < 1:
             raise SettingsError("window must be >= 1")
-        if self.steps is not None and self.steps < 1:
-            raise SettingsError(
-                f"the episode length τ (steps) must be at least 1, not {self.steps}"
-            )
         if self.max_steps_factor < 1:
             raise SettingsError("max_steps_factor must be >= 1")
         as_epsilon(self.epsilon)
@@ -327,13 +327,6 @@ class ModelBased(Loop):
     )
     max_rounds: int = setting(20, "at most this many plan rounds", learning=True)
     max_outcomes: int = setting(64, "distinct outcomes (s', l') stored per choice", learning=True)
-    steps: int | None = setting(
-        None,
-        "episode length τ (none: the model's horizon)",
-        symbol="τ",
-        learning=True,
-        flag_type=_optional_int,
-    )
     step_budget: int | None = setting(
         None,
         "total simulator steps of a run (none: "
@@ -398,10 +391,6 @@ class ModelBased(Loop):
             or (self.step_budget is not None and self.step_budget < 1)
         ):
             raise SettingsError("need max_rounds, max_outcomes and step_budget >= 1")
-        if self.steps is not None and self.steps < 1:
-            raise SettingsError(
-                f"the episode length τ (steps) must be at least 1, not {self.steps}"
-            )
 
 
 @dataclass(frozen=True)
@@ -581,7 +570,10 @@ def recipe_defaults(name: str) -> str:
 
 
 def add_arguments(
-    parser: argparse.ArgumentParser, cls: type[Loop] = QLearning, *, skip: Collection[str] = ()
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup,
+    cls: type = QLearning,
+    *,
+    skip: Collection[str] = (),
 ) -> set[str]:
     """One ``--flag`` per flag field of ``cls`` (default None: the recipe's value
     applies), with the field's help, symbol and each recipe's value
@@ -617,7 +609,7 @@ def add_arguments(
     return added
 
 
-def overrides_from(args: argparse.Namespace, cls: type[Loop] = QLearning) -> dict[str, Any]:
+def overrides_from(args: argparse.Namespace, cls: type = QLearning) -> dict[str, Any]:
     """The fields given on the command line (the flags of :func:`add_arguments`)."""
     out = {}
     for f in dataclasses.fields(cls):

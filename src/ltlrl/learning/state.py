@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -165,7 +167,7 @@ class LearningState:
             "episodes_target": self.episodes_target,
             "dtypes": {k: v.dtype.str for k, v in arrays.items()},
         }
-        packed = {k: _compact(v) for k, v in arrays.items()}
+        packed: dict[str, Any] = {k: _compact(v) for k, v in arrays.items()}
         return atomic_write(
             path, lambda fh: np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **packed)
         )
@@ -183,9 +185,10 @@ class LearningState:
         )
         try:
             with np.load(path, allow_pickle=False) as z:
-                meta = json.loads(str(z["meta"]))
-                if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+                read_meta = json.loads(str(z["meta"]))
+                if not isinstance(read_meta, dict) or read_meta.get("format") != FORMAT:
                     raise CheckpointError(damaged)
+                meta: dict[str, Any] = read_meta
                 dtypes = meta.get("dtypes", {})
                 files = set(z.files)
 
@@ -193,7 +196,7 @@ class LearningState:
                     arr = z[name]
                     return arr.astype(np.dtype(dtypes[name])) if name in dtypes else arr.copy()
 
-                arrays = {k: read(k) for k in _ARRAYS if k in files}
+                arrays: dict[str, Any] = {k: read(k) for k in _ARRAYS if k in files}
                 extra = {k[len(_EXTRA) :]: read(k) for k in z.files if k.startswith(_EXTRA)}
             state = cls(
                 settings=meta["settings"],
@@ -285,7 +288,7 @@ class LearningState:
                 )
         return out
 
-    def require_compatible(self, settings: dict, missing: list[str] = ()) -> None:
+    def require_compatible(self, settings: dict, missing: Sequence[str] = ()) -> None:
         """Raise :class:`~ltlrl.errors.CheckpointError` unless a run with ``settings``
         may resume this state (``missing``: further problems the caller found)."""
         bad = self.mismatches(settings) + list(missing)
@@ -308,14 +311,15 @@ def _compact(arr: np.ndarray) -> np.ndarray:
                 return small
         return arr
     lo, hi = int(arr.min()), int(arr.max())
-    for dt in (
+    ints: tuple[type[np.integer], ...] = (
         (np.uint8, np.uint16, np.uint32, np.uint64)
         if lo >= 0
         else (np.int8, np.int16, np.int32, np.int64)
-    ):
-        info = np.iinfo(dt)
+    )
+    for it in ints:
+        info = np.iinfo(it)
         if info.min <= lo and hi <= info.max:
-            return arr.astype(dt) if np.dtype(dt).itemsize < arr.dtype.itemsize else arr
+            return arr.astype(it) if np.dtype(it).itemsize < arr.dtype.itemsize else arr
     return arr
 
 

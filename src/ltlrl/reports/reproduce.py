@@ -216,6 +216,7 @@ def reproduce_label_case(name: str, out: Path, seed: int = 0, episodes: int = 50
     from ltlrl.analysis import max_probability_product, policy_flow
 
     exact = max_probability_product(res.product)
+    assert exact.strategy is not None  # asked for by default
     path = greedy_trajectory(res.product, policy, 25, seed)
     long_path = greedy_trajectory(res.product, policy, model.horizon, seed)
     opt_path = greedy_trajectory(exact.product, exact.strategy, model.horizon, seed)
