@@ -36,6 +36,10 @@ import numpy as np
 from ltlrl.automata.ldgba import LDGBA
 from ltlrl.models.plmdp import PLMDP
 
+#: The paper's reward and discount of eqs. 6-7 (r_F, γ_F): the semantic layer's defaults.
+PAPER_R_F = 0.99
+PAPER_GAMMA_F = 0.9999
+
 
 def frontier_step(T, M, full: int):
     """(T', accepting) of an edge with marks M at frontier T (bitmasks; numpy arrays or

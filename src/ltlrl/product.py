@@ -27,16 +27,14 @@ import numpy as np
 from numba import njit
 
 from ltlrl.automata.ldgba import LDGBA
-from ltlrl.embedded import EmbeddedAutomaton, label_table
+from ltlrl.embedded import PAPER_GAMMA_F, PAPER_R_F, EmbeddedAutomaton, label_table
 from ltlrl.errors import check_propositions
 from ltlrl.models.plmdp import PLMDP
 
 EPSILON = -1  # choice_action of an ε-action (an automaton jump)
 SINK = -2  # choice_action of the sink's self-loop
 
-#: The paper's reward and discount of eqs. 6-7 (r_F, γ_F): the semantic layer's defaults.
-PAPER_R_F = 0.99
-PAPER_GAMMA_F = 0.9999
+__all__ = ["EPMDP", "build_product", "PAPER_R_F", "PAPER_GAMMA_F", "EPSILON", "SINK"]
 
 #: δ and marks per (automaton state, model label): :func:`ltlrl.embedded.label_table`.
 automaton_table = label_table

@@ -429,8 +429,8 @@ class ModelBasedLearner:
             int(st.progress[P_STEPS]) >= self.budget or phase[PH_ROUNDS] >= cfg.max_rounds
         )
         explore_again = False
-        # Samples the rules still asked for when the budget ended (an exploration cut
-        # short included): the run then stops for its budget, not by convergence.
+        # Samples the rules still asked for when the budget ended (an exploration that
+        # ended early included): the run then stops for its budget, not by convergence.
         wanted_more = phase[PH_DONE] == 2
         why = x["why"]
         if cfg.escalate and not phase[PH_ESCALATED] and value < ESCALATE_BELOW:

@@ -26,10 +26,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ltlrl.embedded import PAPER_GAMMA_F, PAPER_R_F
 from ltlrl.errors import SettingsError, UnknownSettingError
 from ltlrl.learning.confidence import choice_share, label_share, support_samples
 from ltlrl.learning.schedules import as_alpha, as_epsilon
-from ltlrl.product import PAPER_GAMMA_F, PAPER_R_F
 
 
 def setting(
