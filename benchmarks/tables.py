@@ -30,6 +30,11 @@ def _md(head: Sequence[str], rows: Sequence[Sequence[object]], align: str) -> st
     return "\n".join(lines)
 
 
+def _made_by(commands: Sequence[str]) -> str:
+    """The commands that wrote the results, one per line."""
+    return "Made by " + ", ".join(f"`python3 {c}`" for c in commands) + "."
+
+
 def _num(x: float | None, spec: str) -> str:
     return "–" if x is None else format(x, spec)
 
@@ -63,7 +68,7 @@ def suite() -> str:
         )
     head = ["recipe", "runs", "success", "median steps", "p90 steps", "median s", "p90 s"]
     head += ["\\|U(x0) − P\\| ≤ 0.05", "worst P/Pmax"]
-    return _md(head, rows, "lrrrrrrrr")
+    return _md(head, rows, "lrrrrrrrr") + "\n\n" + _made_by(commands)
 
 
 def table1() -> str:
@@ -84,7 +89,7 @@ def table1() -> str:
     ]
     head = ["grid", "MDP states", "steps", "seconds", "exact P of its policy (Pmax)"]
     head += ["certified P ≥", "certified Pmax ≤", "stop"]
-    return _md(head, rows, "lrrrrrrl")
+    return _md(head, rows, "lrrrrrrl") + "\n\n" + _made_by([" ".join(data["command"])])
 
 
 def toytext() -> str:
@@ -108,7 +113,117 @@ def toytext() -> str:
     return _md(head, rows, "lllrrrrr")
 
 
-TABLES: dict[str, Callable[[], str]] = {"suite": suite, "table1": table1, "toytext": toytext}
+def check_vs_storm() -> str:
+    """``ltlrl check`` against Storm end to end (whole processes), with both configurations."""
+    data = _load("check_vs_storm.json")
+
+    def pm(r: dict) -> str:
+        return _num(r.get("pmax"), ".7g")
+
+    def yes(x: bool | None) -> str:
+        return "–" if x is None else ("yes" if x else "**no**")
+
+    def cell(r: dict) -> list[str]:
+        if "error" in r:
+            return ["failed", "–"]
+        return [f"{r['seconds']:.2f}", f"{r['peak_mb']:,.0f}"]
+
+    rows = []
+    for r in data["rows"]:
+        ours, storm, sound = r["ltlrl"], r["storm"], r.get("storm_sound", {})
+        rows.append(
+            [
+                r["model"],
+                f"`{r['task']}`",
+                f"{storm.get('states', 0):,}",
+                f"{storm.get('transitions', 0):,}",
+                pm(ours),
+                pm(storm),
+                pm(sound),
+                f"{yes(r['agree'])} / {yes(r.get('agree_sound'))}",
+                *cell(ours),
+                *cell(storm),
+                *cell(sound),
+                _num(r.get("ratio"), ".2f"),
+            ]
+        )
+    head = ["model", "task", "Storm states", "transitions", "ltlrl Pmax", "Storm Pmax"]
+    head += ["Storm sound Pmax", "agree (default / sound)", "ltlrl s", "ltlrl MB"]
+    head += ["Storm s", "Storm MB", "sound s", "sound MB", "ltlrl s / Storm s"]
+    table = _md(head, rows, "llrrrrrlrrrrrrr")
+    label = f" (run labelled `{data['label']}`)" if data.get("label") else ""
+    return (
+        f"{table}\n\nMeasured {data['date']}{label} on {data['machine']}, "
+        f"{data['repeat']} run(s) of each process (medians){', quick' if data['quick'] else ''}. "
+        f"Storm: {data['storm']}. ltlrl: `python -m ltlrl check FILE --ltl TASK --json`, "
+        "one process, `OMP_NUM_THREADS=1`."
+    )
+
+
+def translator_sizes() -> str:
+    """ltlrl's LDGBA sizes against Owl's published symmetric (EKS20) ones, and times."""
+    s = _load("translator_sizes.json")["summary"]
+    rows = [
+        ["formulas (at most 7 atoms)", f"{s['formulas']:,}"],
+        ["translated", f"{s['translated']:,} ({s['failed']} failed)"],
+        [
+            "ε-free states, ltlrl / Owl",
+            f"{s['ours_eps_free_states']:,} / {s['owl_symmetric_states']:,}",
+        ],
+        ["ratio", f"{s['ratio']:.3f}"],
+        ["smaller / equal / larger than Owl", f"{s['smaller']} / {s['equal']} / {s['larger']}"],
+        ["same number of acceptance sets", f"{s['sets_equal']:,}"],
+        [
+            "translation ms: median / p95 / max",
+            f"{s['median_ms']:.1f} / {s['p95_ms']:.1f} / {s['max_ms']:,.0f}",
+        ],
+    ]
+    return _md(["", "value"], rows, "lr")
+
+
+def mungojerrie() -> str:
+    """The Mungojerrie suite: ltlrl's Pmax against the csv's published value and Storm's."""
+    data = _load("mungojerrie.json")
+    s = data["summary"]
+    rows = [
+        ["rows of the csv", s["rows"]],
+        ["checked (property is LTL over the model's labels, model loads)", s["checked"]],
+        ["equal to the csv's value (1e-4)", s["agree"]],
+        ["different from the csv's value", s["mismatch"]],
+        ["checked by Storm too", s["storm_checked"]],
+        ["equal to Storm's value", s["agree_storm"]],
+        ["different from Storm's value", s["differs_from_storm"]],
+        ["not LTL over the model's labels", s["not_ltl"]],
+        ["model does not load", s["errors"]],
+        [
+            "seconds: total / median / max",
+            f"{s['total_seconds']:.1f} / {s['median_seconds']:.3f} / {s['max_seconds']:.1f}",
+        ],
+    ]
+    summary = _md(["", "rows"], rows, "lr")
+    differ = [
+        [
+            f"`{r['model']}`",
+            f"`{r['property']}`",
+            r["expected"],
+            _num(r["pmax"], ".6g"),
+            _num(r.get("storm"), ".6g"),
+        ]
+        for r in data["rows"]
+        if r["status"] == "ok" and not r["agrees"]
+    ]
+    head = ["model", "property", "csv", "ltlrl Pmax", "Storm Pmax"]
+    return summary + "\n\nThe rows whose csv value differs:\n\n" + _md(head, differ, "llrrr")
+
+
+TABLES: dict[str, Callable[[], str]] = {
+    "check_vs_storm": check_vs_storm,
+    "mungojerrie": mungojerrie,
+    "suite": suite,
+    "table1": table1,
+    "toytext": toytext,
+    "translator_sizes": translator_sizes,
+}
 
 
 def render(name: str) -> str:
