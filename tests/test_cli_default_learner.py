@@ -100,7 +100,7 @@ def test_a_finished_model_based_run_has_nothing_to_do_and_keeps_its_record(tmp_p
 
 
 def test_an_episode_cap_resumes_to_the_learners_own_stop_bit_for_bit(tmp_path, capsys):
-    """The README's resume example, with the default learner."""
+    """The resume example of ``docs/learning.md``, with the default learner."""
     whole, part = tmp_path / "whole", tmp_path / "part"
     assert main(["learn", "case2", "--out", str(whole), "--quiet", "--json"]) == 0
     assert (

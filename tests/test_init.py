@@ -53,8 +53,8 @@ def test_every_public_name_resolves_and_gym_is_an_attribute():
 
 
 def test_gym_after_a_plain_import_in_a_fresh_interpreter():
-    """The README's ``ltlrl.gym.EPMDPEnv(model)`` raised AttributeError after
-    ``import ltlrl``."""
+    """The docs' ``ltlrl.gym.EPMDPEnv(model)`` (``docs/environments.md``) raised
+    AttributeError after ``import ltlrl``."""
     code = (
         "import ltlrl\nenv = ltlrl.gym.EPMDPEnv(ltlrl.load_model('example1'))\n"
         "obs, info = env.reset(seed=0)\nprint(type(env).__name__, 'action_mask' in info)"

@@ -1,4 +1,6 @@
-"""The README's Python snippets run as written (from a folder holding ``examples/``)."""
+"""The README's Python snippets run as written (from a folder holding ``examples/``), and
+two examples it used to hold, now on the docs pages (``docs/models.md``,
+``docs/checking.md``), do what they say. Every docs page's snippets: ``test_docs.py``."""
 
 from __future__ import annotations
 
@@ -12,8 +14,8 @@ SNIPPETS = re.findall(r"```python\n(.*?)```", (ROOT / "README.md").read_text(), 
 
 
 def test_the_readme_has_snippets():
-    assert len(SNIPPETS) >= 4
-    assert any("ltlrl.gym.EPMDPEnv" in s for s in SNIPPETS)
+    assert len(SNIPPETS) >= 1
+    assert any("ltlrl.learn(" in s for s in SNIPPETS)
 
 
 @pytest.mark.parametrize("index", range(len(SNIPPETS)))
@@ -27,10 +29,12 @@ def test_snippet_runs_as_written(index, tmp_path, monkeypatch):
 
 
 def test_the_label_tables_example_loads(tmp_path):
-    """The README's ``[[label]]`` example (documented before only in an error message)."""
+    """The ``[[label]]`` example of the model formats page (documented before only in an
+    error message)."""
     from ltlrl.models import load_model
 
-    (block,) = re.findall(r"```toml\n(.*?)```", (ROOT / "README.md").read_text(), re.S)
+    text = (ROOT / "docs" / "models.md").read_text()
+    (block,) = re.findall(r"```toml\n(.*?)```", text, re.S)
     block = "\n".join(line.strip() for line in block.splitlines())
     path = tmp_path / "labels.toml"
     path.write_text('name = "labels"\nrows = 5\ncols = 5\nstart = [4, 0]\n' + block)
@@ -46,7 +50,7 @@ def test_the_label_tables_example_loads(tmp_path):
     assert label(0, 4) == label(0, 0) == {frozenset({"Base1"}): 0.5, frozenset(): 0.5}
 
 
-def test_the_prism_example_of_the_readme_runs_as_written():
+def test_the_prism_example_of_the_docs_runs_as_written():
     import json
     import subprocess
     import sys
@@ -54,7 +58,7 @@ def test_the_prism_example_of_the_readme_runs_as_written():
     pytest.importorskip("stormpy")
     line = next(
         ln
-        for ln in (ROOT / "README.md").read_text().splitlines()
+        for ln in (ROOT / "docs" / "checking.md").read_text().splitlines()
         if ln.startswith("ltlrl check examples/walk.prism")
     )
     argv = line.split("#")[0].split()

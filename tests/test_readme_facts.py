@@ -1,12 +1,15 @@
-"""What the README states is what the code and the committed results say (issue 17,
-item 17): grid and JSON keys documented with their values, every shipped example listed
-by ``ltlrl examples``, the suite's numbers read from ``benchmarks/results/``."""
+"""What the documentation states is what the code and the committed results say (issue 17,
+item 17): grid and JSON keys documented with their values (``docs/models.md``), every
+shipped example listed by ``ltlrl examples``, the suite's numbers read from
+``benchmarks/results/`` (``docs/benchmarks.md``, whose table ``benchmarks/tables.py``
+makes)."""
 
 from __future__ import annotations
 
 import collections
 import json
 import re
+import sys
 from pathlib import Path
 
 import pytest
@@ -15,18 +18,19 @@ from ltlrl.cli import main
 from ltlrl.models import grid
 
 ROOT = Path(__file__).resolve().parents[1]
-README = (ROOT / "README.md").read_text()
+MODELS = (ROOT / "docs" / "models.md").read_text()
+BENCHMARKS = (ROOT / "docs" / "benchmarks.md").read_text()
 RESULTS = ROOT / "benchmarks" / "results"
 
 
 def test_start_corner_values_are_documented():
     for corner in grid._CORNERS:
-        assert f'`"{corner}"`' in README, corner
-    assert '`"top-left"` (the default)' in README
+        assert f'`"{corner}"`' in MODELS, corner
+    assert '`"top-left"` (the default)' in MODELS
 
 
 def test_initial_label_format_is_documented_and_as_documented(tmp_path):
-    assert re.search(r"`initial_label` \(the first label, fixed: a list of propositions", README)
+    assert re.search(r"`initial_label` \(the first label, fixed: a list of propositions", MODELS)
     import ltlrl
 
     doc = json.loads((ROOT / "examples" / "example1.json").read_text())
@@ -55,10 +59,15 @@ def _suite(name: str) -> dict:
 
 
 def _row(recipe: str) -> list[str]:
+    """The recipe's row of the suite table as the docs build renders it."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import tables
+
+    assert "<!-- table: suite -->" in BENCHMARKS.splitlines()
     line = next(
-        ln for ln in README.splitlines() if re.match(rf"\| \**{re.escape(recipe)}\**[ |(]", ln)
+        ln for ln in tables.render("suite").splitlines() if ln.startswith(f"| `{recipe}` |")
     )
-    return [c.strip().strip("*") for c in line.strip("|").split("|")]
+    return [c.strip() for c in line.strip("|").split("|")]
 
 
 @pytest.mark.parametrize(
@@ -75,14 +84,14 @@ def _row(recipe: str) -> list[str]:
 def test_the_suite_table_is_the_committed_results(recipe, file):
     a = _suite(file)["summary"][recipe]["all"]
     row = _row(recipe)
-    assert row[1:] == [
-        str(a["runs"]),
-        f"{100 * a['success_rate']:.1f} %",
+    assert row[1:8] == [
+        f"{a['runs']:,}",
+        f"{100 * a['success_rate']:.1f}%",
         f"{a['steps_median']:,.0f}",
         f"{a['steps_p90']:,.0f}",
         f"{a['seconds_median']:.2f}",
         f"{a['seconds_p90']:.2f}",
-        f"{100 * a['value_within']:.0f} %",
+        f"{100 * a['value_within']:.0f}%",
     ]
 
 
@@ -91,16 +100,18 @@ def test_the_suite_paragraph_counts_are_the_committed_results():
     failed = [r for r in runs if not r["success"]]
     models = collections.Counter(r["task"].split("/")[1] for r in failed)
     words = {1: "one", 2: "two", 3: "three", 4: "four", 5: "five"}
-    assert f"its {len(failed)} failures are on {words[len(models)]} Mungojerrie models" in README
+    assert (
+        f"its {len(failed)} failures are on {words[len(models)]} Mungojerrie models" in BENCHMARKS
+    )
     assert all(r["origin"] == "mungojerrie" for r in failed)
     others = [r for r in runs if r["origin"] != "mungojerrie"]
     assert all(r["success"] for r in others)
-    assert f"({len(others)} of\n{len(others)} runs)" in README or (
-        f"({len(others)} of {len(others)} runs)" in " ".join(README.split())
+    assert f"({len(others)} of\n{len(others)} runs)" in BENCHMARKS or (
+        f"({len(others)} of {len(others)} runs)" in " ".join(BENCHMARKS.split())
     )
     for m in models:
-        assert f"`{m}`" in README
-    flat = " ".join(README.split())
+        assert f"`{m}`" in BENCHMARKS
+    flat = " ".join(BENCHMARKS.split())
     ub = sum(r["upper_bound"] - r["pmax"] <= 0.01 for r in runs) / len(runs)
     assert f"within 0.01 of Pmax on {100 * ub:.0f} % of runs" in flat
     tight = _suite("model_based_tight")["runs"]

@@ -292,12 +292,12 @@ def test_a_missing_sweep_file_is_one_line(tmp_path, capsys):
     assert code == 2 and err == f"ltlrl: error: no such sweep file: {tmp_path / 'none.toml'}\n"
 
 
-def test_the_readme_sweep_file_expands_as_it_says(tmp_path):
+def test_the_docs_sweep_file_expands_as_it_says(tmp_path):
     import re
     from pathlib import Path
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    section = readme.split("## Sweeps", 1)[1]
+    page = (Path(__file__).resolve().parents[1] / "docs" / "sweeps.md").read_text()
+    section = page.split("# Sweeps", 1)[1]
     block = re.search(r"```text\n(.*?)```", section, re.S).group(1)
     (tmp_path / "SWEEP.toml").write_text(block)
     sweep = load_sweep(tmp_path / "SWEEP.toml")
