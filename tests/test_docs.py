@@ -46,7 +46,7 @@ def test_snippet_runs_as_written(page, index, code, tmp_path, monkeypatch):
 
 
 def test_nothing_links_to_shared():
-    for path in [ROOT / "mkdocs.yml", *PAGES]:
+    for path in [ROOT / "README.md", ROOT / "mkdocs.yml", *PAGES]:
         assert "../shared" not in path.read_text(), path
 
 
@@ -88,3 +88,10 @@ def test_the_site_builds_with_warnings_as_errors(tmp_path):
     changelog = (tmp_path / "changelog" / "index.html").read_text()
     first = (ROOT / "CHANGELOG.md").read_text().splitlines()[0].lstrip("# ")
     assert first in changelog
+
+
+def test_the_readmes_links_reach_files_that_exist():
+    links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", (ROOT / "README.md").read_text())
+    assert any(link.startswith("docs/") for link in links)
+    for link in links:
+        assert (ROOT / link).is_file(), link
