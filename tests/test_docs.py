@@ -86,8 +86,8 @@ def test_the_site_builds_with_warnings_as_errors(tmp_path):
     assert "<!-- table:" not in bench and bench.count("<table>") == 7
     assert (tmp_path / "reproduce" / "report" / "index.html").exists()
     changelog = (tmp_path / "changelog" / "index.html").read_text()
-    first = (ROOT / "CHANGELOG.md").read_text().splitlines()[0].lstrip("# ")
-    assert first in changelog
+    entries = [ln[2:] for ln in (ROOT / "CHANGELOG.md").read_text().splitlines() if ln[:2] == "- "]
+    assert entries and entries[0].split("`")[0] in changelog  # the file itself, included
 
 
 def test_the_readmes_links_reach_files_that_exist():
