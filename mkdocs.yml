@@ -3,6 +3,9 @@ site_description: Learn control policies that maximise the probability of satisf
 docs_dir: docs
 site_dir: site
 strict: true
+# The reward-density sweep's own records (ltlrl reproduce writes them; git-ignored).
+exclude_docs: |
+  reproduce/sweeps/
 
 theme:
   name: material

@@ -15,7 +15,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
-PAGES = sorted(DOCS.rglob("*.md"))
+EXCLUDED = DOCS / "reproduce" / "sweeps"  # a reproduce run's records (mkdocs.yml excludes them)
+PAGES = sorted(p for p in DOCS.rglob("*.md") if EXCLUDED not in p.parents)
 SNIPPETS = [
     (page, i, code)
     for page in PAGES
