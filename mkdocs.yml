@@ -21,6 +21,7 @@ nav:
   - Checking a model exactly: checking.md
   - Learning and recipes: learning.md
   - Certificates: certificates.md
+  - Your runs, kept: runs.md
   - Environments: environments.md
   - Sweeps: sweeps.md
   - Benchmarks: benchmarks.md

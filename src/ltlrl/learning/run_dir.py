@@ -21,9 +21,14 @@ the learner's structure on a model and refuses one that does not fit.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
-import zipfile
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,10 +37,17 @@ import numpy as np
 from ltlrl.atomic import atomic_write
 from ltlrl.automata.degeneralize import degeneralize
 from ltlrl.automata.translation import task_automaton
-from ltlrl.errors import LtlrlError
+from ltlrl.errors import NPZ_DAMAGED, LtlrlError
+from ltlrl.interrupt import deferred
 from ltlrl.learning.result import LearningResult
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.models.plmdp import PLMDP
+
+#: The header of each numeric table of a run directory.
+TABLE_COLUMNS = {
+    "curves.csv": ("episode", "steps", "reward", "accepting_steps", "value"),
+    "checkpoints.csv": ("episode", "steps", "policy_probability"),
+}
 
 
 class RunDirError(LtlrlError, ValueError):
@@ -51,11 +63,24 @@ def _csv_bytes(header: list[str], rows) -> bytes:
 
 
 def write_run(out: Path, result: LearningResult, model: PLMDP | None, summary: dict) -> None:
-    """Write every file of the module docstring into ``out`` (created if missing); the
-    names of states and labels come from the learner's structure (``model`` is not
-    needed: an environment's run has none)."""
+    """Write every file of the module docstring into ``out`` (created if missing), all
+    or nothing: into a hidden folder inside ``out`` first, then renamed into place (a
+    full disk leaves ``out`` as it was), with Ctrl-C held back until they are. The names of
+    states and labels come from the learner's structure (``model`` is not needed: an
+    environment's run has none)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    with deferred():  # a run learned is a run kept: Ctrl-C waits for the files
+        stage = Path(tempfile.mkdtemp(dir=out, prefix=".writing-"))
+        try:
+            _write_files(stage, result, summary)
+            for f in sorted(stage.iterdir(), key=lambda f: f.name == "checkpoint.npz"):
+                os.replace(f, out / f.name)
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+
+
+def _write_files(out: Path, result: LearningResult, summary: dict) -> None:
     spec = result.spec
     atomic_write(
         out / "result.json", lambda fh: fh.write((json.dumps(summary, indent=1) + "\n").encode())
@@ -118,9 +143,7 @@ def write_run(out: Path, result: LearningResult, model: PLMDP | None, summary: d
     )
     atomic_write(
         out / "curves.csv",
-        lambda fh: fh.write(
-            _csv_bytes(["episode", "steps", "reward", "accepting_steps", "value"], curves)
-        ),
+        lambda fh: fh.write(_csv_bytes(list(TABLE_COLUMNS["curves.csv"]), curves)),
     )
     if len(result.check_episode):
         checks = (
@@ -129,7 +152,7 @@ def write_run(out: Path, result: LearningResult, model: PLMDP | None, summary: d
         )
         atomic_write(
             out / "checkpoints.csv",
-            lambda fh: fh.write(_csv_bytes(["episode", "steps", "policy_probability"], checks)),
+            lambda fh: fh.write(_csv_bytes(list(TABLE_COLUMNS["checkpoints.csv"]), checks)),
         )
     plans = result.state.extra.get("plans")
     if plans is not None and len(plans):
@@ -184,6 +207,12 @@ class Run:
     def spec_for(self, model: PLMDP, task=None) -> LearnerSpec:
         """The learner's structure on ``model``; RunDirError if the saved policy does not
         fit it (another model, task or product)."""
+        if task is not None and str(task) != str(self.task):
+            raise RunDirError(
+                f"the policy in {self.path} was learned for the task {self.task}, not "
+                f"{task}: a policy is a table over its own task's automaton; leave out "
+                "--ltl (or check the other task without --policy)"
+            )
         labels = self.summary.get("labels")  # an environment's run: its own alphabet
         try:
             spec = LearnerSpec.build(
@@ -198,7 +227,7 @@ class Run:
             raise RunDirError(
                 f"the policy in {self.path} does not fit this model and task: it has "
                 f"{self.q.shape[0]:,} product keys x {self.q.shape[1]} actions, the model "
-                f"with task {self.task if task is None else task!r} has "
+                f"with task {self.task} has "
                 f"{spec.num_keys:,} x {spec.width}"
             )
         widths = spec.row_widths()
@@ -212,18 +241,95 @@ def read_run(path: str | Path) -> Run:
     path = Path(path)
     if not (path / "result.json").is_file() or not (path / "q.npz").is_file():
         raise RunDirError(f"{path} holds no ltlrl learn result (result.json, q.npz)")
-    try:
-        summary = json.loads((path / "result.json").read_text())
-        summary["task"], summary["model"]  # noqa: B018 (must be present)
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise RunDirError(f"cannot read {path / 'result.json'}: {exc}") from None
+    summary = read_summary(path)
     try:
         with np.load(path / "q.npz", allow_pickle=False) as z:
             q, policy = z["q"], z["policy"]
             best = z["best_policy"] if "best_policy" in z else None
             counts = z["counts"] if "counts" in z else None
-    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile):
+    except NPZ_DAMAGED:
         raise RunDirError(
             f"cannot read {path / 'q.npz'}: it is damaged or not written by ltlrl learn"
         ) from None
     return Run(path=path, summary=summary, q=q, policy=policy, best_policy=best, counts=counts)
+
+
+@contextmanager
+def new_folders(out: str | Path | None) -> Iterator[None]:
+    """Remove again, on leaving the block, the folders of ``out`` that did not exist on
+    entering it and are still empty: a run that stopped before it was written (bad
+    input, Ctrl-C while preparing, a full disk) leaves nothing behind."""
+    if out is None:
+        yield
+        return
+    out = Path(out).absolute()
+    fresh = [p for p in (out, *out.parents) if not p.exists()]
+    try:
+        yield
+    finally:
+        for p in fresh:  # deepest first
+            try:
+                p.rmdir()
+            except OSError:  # not empty (a run is there), or gone: keep going up no more
+                break
+
+
+def fingerprint_of(result: LearningResult) -> dict:
+    """What produced a run, as ``result.json`` records it: the checkpoint's record of
+    the model's content (or the environment's id and arguments), the task and its
+    automaton, the simulator, the seed and the learning settings a resume must agree
+    on, and under ``settings`` every field of the settings of the last call."""
+    record = {k: v for k, v in result.state.settings.items() if k != "labels"}
+    record["settings"] = dataclasses.asdict(result.settings)
+    return record
+
+
+def check_resume(path: str | Path, *, recipe: str | None, ldba: bool, seed: int | None) -> dict:
+    """The summary recorded in the run directory ``path``, for ``ltlrl learn --resume``;
+    RunDirError, on one line in the command line's terms, when it cannot be resumed as
+    asked: no checkpoint, a damaged ``result.json``, another ``--recipe`` or ``--ldba``
+    than the run's, or a ``--seed`` (a resumed run continues its own random state, so
+    the seed it records stays the one that reproduces it)."""
+    path = Path(path)
+    if not (path / "checkpoint.npz").is_file():
+        raise RunDirError(f"no checkpoint to resume in {path} (expected {path / 'checkpoint.npz'})")
+    summary = read_summary(path)
+    was = summary.get("recipe")
+    if recipe is not None and was is not None and recipe != was:
+        raise RunDirError(
+            f"the run in {path} was learned with --recipe {was}, not {recipe}; resume it "
+            "without --recipe (a resumed run keeps its own)"
+        )
+    if bool(summary.get("ldba")) != bool(ldba):
+        how = "with" if summary.get("ldba") else "without"
+        raise RunDirError(
+            f"the run in {path} was learned {how} --ldba (on the "
+            f"{'degeneralised LDBA' if summary.get('ldba') else 'E-LDGBA'}); resume it "
+            f"{how} --ldba"
+        )
+    if seed is not None and seed != summary.get("seed"):
+        raise RunDirError(
+            f"--seed {seed} does not apply to a resumed run: it continues the random "
+            f"state of the run in {path} (seed {summary.get('seed')}); leave --seed out"
+        )
+    return summary
+
+
+def read_summary(path: str | Path) -> dict:
+    """``result.json`` of the run directory ``path`` (RunDirError, one line, if it is
+    missing or damaged)."""
+    file = Path(path) / "result.json"
+    try:
+        summary = json.loads(file.read_bytes().decode())
+        if not isinstance(summary, dict) or not all(k in summary for k in _REQUIRED):
+            raise ValueError("not an ltlrl learn result")
+    except FileNotFoundError:
+        raise RunDirError(f"{path} holds no ltlrl learn result (no result.json)") from None
+    except (OSError, ValueError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else "not its JSON"
+        raise RunDirError(f"{file} is damaged: cannot read it ({why})") from None
+    return summary
+
+
+#: Entries every ``result.json`` written by ltlrl learn has.
+_REQUIRED = ("task", "model", "seed", "episodes")
