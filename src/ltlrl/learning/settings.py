@@ -77,7 +77,7 @@ class Loop:
         "--episodes more, or finishes its own budget; for the "
         "model-based learner, which stops by itself, a cap)",
     )
-    check_every: int = setting(
+    check_every: int | None = setting(
         50,
         "look at the greedy policy every N episodes: its exact "
         "probability when a verifier is given, and the settled "
