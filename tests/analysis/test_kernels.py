@@ -3,6 +3,8 @@ interval iteration against Storm and against the exact (policy-iteration) values
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -16,8 +18,12 @@ from ltlrl.analysis import (
     max_probability_each_state,
     policy_probability_product,
 )
+from ltlrl.analysis.mec import mec_decomposition
+from ltlrl.analysis.reachability import max_reachability
 from ltlrl.automata import translate
 from ltlrl.logic import parse
+from ltlrl.models import load_model
+from ltlrl.product import build_product
 from tests.random_models import random_plmdp, random_task
 
 
@@ -181,3 +187,66 @@ def test_product_without_frontier_gives_the_same_pmax():
         b = max_probability_each_state(m, aut, frontier=False, exact=False)
         np.testing.assert_allclose(a, b, atol=1e-6, err_msg=str(f))
     assert multi >= 10
+
+
+@pytest.mark.parametrize("every", [1, 3])
+def test_extrapolated_bounds_contain_the_exact_values(every):
+    """Interval iteration with an extrapolation attempt every ``every`` sweeps: the
+    verified guesses keep the bounds around the exact (policy-iteration) values and as
+    narrow as asked for."""
+    rng = np.random.default_rng(80)
+    between = held = 0
+    for _ in range(150):
+        m, f = _case(rng)
+        product = build_product(m, translate(f), frontier=False)
+        target = mec_decomposition(product).accepting_states()
+        exact = max_reachability(product, target, exact=True, strategy=True)
+        for e in (every, 0):
+            r = max_reachability(
+                product, target, exact=False, strategy=False, precision=1e-6, extrapolate_every=e
+            )
+            assert (r.lower <= exact.values + 1e-9).all(), str(f)
+            assert (exact.values <= r.upper + 1e-9).all(), str(f)
+            x0 = product.init_states
+            lo, hi = r.lower[x0] @ product.init_probs, r.upper[x0] @ product.init_probs
+            assert hi - lo <= 1e-6 * max(lo, 1e-300)
+            held += r.extrapolations
+        between += bool(((exact.values > 1e-6) & (exact.values < 1 - 1e-6)).any())
+    assert between >= 10
+    assert held > 0
+
+
+@pytest.mark.parametrize("n,k", [(2, 2), (2, 6), (3, 2), (3, 4)])
+def test_extrapolated_bounds_contain_storm_on_consensus(tmp_path, n, k):
+    """The slowly mixing consensus protocol (QVBS), other constants than the benchmark's:
+    the bounds contain Storm's value, width at most the precision, and the extrapolation
+    saves sweeps."""
+    stormpy = pytest.importorskip("stormpy")
+    src = Path(__file__).resolve().parents[2].parent / "shared/data/qvbs/consensus.4-4/model.prism"
+    if not src.exists():
+        pytest.skip("QVBS consensus model not at hand")
+    text = src.read_text().replace("const int N=4;", f"const int N={n};")
+    text = text.replace("const int K = 4;", f"const int K = {k};")
+    path = tmp_path / "consensus.prism"
+    path.write_text(text)
+    program = stormpy.parse_prism_program(str(path))
+    props = stormpy.parse_properties('Pmax=? [ F ("finished" & !"agree") ]', program)
+    built = stormpy.build_model(program, props)
+    env = stormpy.environments.sound()
+    env.solver().min_max().precision = stormpy.Rational("1/1000000000000")
+    want = stormpy.model_checking(built, props[0], environment=env)
+    want = want.get_value(built.initial_states[0])
+    product = build_product(
+        load_model(str(path)), translate(parse("F (finished & !agree)")), frontier=False
+    )
+    target = mec_decomposition(product).accepting_states()
+    x0, p0 = product.init_states, product.init_probs
+    sweeps = {}
+    for e in (16, 0):
+        r = max_reachability(product, target, exact=False, strategy=False, extrapolate_every=e)
+        lo, hi = float(r.lower[x0] @ p0), float(r.upper[x0] @ p0)
+        assert lo - 1e-12 <= want <= hi + 1e-12, (e, lo, want, hi)
+        assert hi - lo <= 1e-6 * lo
+        sweeps[e] = r.sweeps
+        assert (r.extrapolations > 0) == (e > 0)
+    assert sweeps[16] < sweeps[0]

@@ -463,6 +463,77 @@ def prob1e(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, start):
             return U
 
 
+#: Sweeps of :func:`interval_iteration` before a component's first extrapolation attempt
+#: (the default of its ``extrapolate_every``); the wait doubles after each failed attempt.
+EXTRAPOLATE_EVERY = 16
+#: Relative slack of a verified guess for the rounding of one Bellman step (float64
+#: sums of a few terms err by a few units of 1e-16; the checks and the bounds they give
+#: are widened by this, on the safe side).
+_ROUNDING = 1e-13
+#: The part of the extrapolated remaining distance that a guess covers.
+_EXTRAPOLATE_SHARE = 0.9
+
+
+@njit(cache=True)
+def _extrapolate(m, B, D, G, cl, cu, uptr, cptr, inext, iprob, rate):
+    """Optimistic bounds (after Hartmanns & Kaminski's optimistic value iteration, CAV
+    2020), verified. Where the sweeps converge geometrically at ``rate`` (the ratio of
+    the last two sweeps' largest moves), each bound's remaining distance to the value is
+    about its last move × rate / (1 − rate); a guess covers most of it. A guessed upper
+    bound G with B(G) <= G (one Bellman step of the upper operator) is inductive, hence
+    above the least fixpoint, the value; a guessed lower bound G with G <= B(G) is below
+    the greatest fixpoint, which is the value too because the component's end components
+    are collapsed (the fixpoint is unique). Either verified guess replaces its bound by
+    B(G), still sound and tighter; a failed one changes nothing. Returns whether some
+    guess held."""
+    r = _EXTRAPOLATE_SHARE * rate / (1.0 - rate)
+    for j in range(m):
+        lo = B[j, 0] + D[j, 0] * r
+        hi = B[j, 1] - D[j, 1] * r
+        if hi < lo:
+            mid = 0.5 * (lo + hi)
+            lo = max(mid, B[j, 0])
+            hi = min(mid, B[j, 1])
+        G[j, 0] = lo
+        G[j, 1] = hi
+    okl = True
+    oku = True
+    for j in range(m):
+        lo = 0.0
+        hi = 0.0
+        for cc in range(uptr[j], uptr[j + 1]):
+            sl = cl[cc]
+            su = cu[cc]
+            for it in range(cptr[cc], cptr[cc + 1]):
+                y = inext[it]
+                sl += iprob[it] * G[y, 0]
+                su += iprob[it] * G[y, 1]
+            if sl > lo:
+                lo = sl
+            if su > hi:
+                hi = su
+        if lo < G[j, 0] * (1.0 - _ROUNDING):
+            okl = False
+        if hi > G[j, 1] * (1.0 + _ROUNDING):
+            oku = False
+        if not (okl or oku):
+            return False
+        D[j, 0] = lo
+        D[j, 1] = hi
+    for j in range(m):
+        if okl:
+            lo = min(D[j, 0], G[j, 0]) * (1.0 - _ROUNDING)
+            if lo > B[j, 0]:
+                B[j, 0] = lo
+        if oku:
+            hi = max(D[j, 1], G[j, 1]) * (1.0 + _ROUNDING)
+            if hi < B[j, 1]:
+                B[j, 1] = hi
+        if B[j, 1] < B[j, 0]:  # rounding only
+            B[j, 1] = B[j, 0]
+    return True
+
+
 @njit(cache=True)
 def interval_iteration(
     choice_ptr,
@@ -478,6 +549,7 @@ def interval_iteration(
     max_sweeps,
     L,
     U,
+    extrapolate_every=EXTRAPOLATE_EVERY,
 ):
     """Sound bounds on maximum reachability of the value-1 states ``one``, where
     ``maybe`` are the undecided states (every other state has value 0).
@@ -489,13 +561,17 @@ def interval_iteration(
     by Gauss–Seidel sweeps over their units, each until its largest relative gap
     (U − L) / L is at most max(precision / 2, 1.001 × the largest relative gap of the
     states it leads to), so the gaps downstream are never asked to shrink below what
-    flows in; the caller checks the initial states' gap and tightens if needed.
+    flows in; the caller checks the initial states' gap and tightens if needed. On slowly
+    mixing components (consensus) the sweeps alone converge geometrically at a rate close
+    to 1; every ``extrapolate_every`` sweeps (0: never; doubled after a failure) both
+    bounds are extrapolated towards the value and kept where one Bellman step verifies
+    them (:func:`_extrapolate`).
 
     ``L`` and ``U`` (in and out) hold sound bounds to start from: 1 on ``one``, 0 off
     ``maybe``, e.g. 0 and 1 on ``maybe`` or the bounds of an earlier call.
 
-    Returns (transitions and choices visited by the sweeps, the most sweeps one
-    component took)."""
+    Returns (transitions and choices visited by the sweeps and verifications, the most
+    sweeps one component took, extrapolations that held)."""
     n = len(choice_ptr) - 1
     # Units: a MEC (keyed by its block) or a lone maybe state; grouped by topo component.
     ncomp = 0
@@ -575,8 +651,11 @@ def interval_iteration(
     inext = np.empty(E, dtype=np.int64)
     iprob = np.empty(E)
     B = np.empty((nunits, 2))
+    D = np.empty((nunits, 2))
+    G = np.empty((nunits, 2))
     visited = 0
     max_in_comp = 0
+    held = 0
     tiny = 1e-300
     for k in range(ncomp):
         u0, u1 = comp_units[k], comp_units[k + 1]
@@ -618,9 +697,13 @@ def interval_iteration(
         cptr[nc] = ni
         goal = max(0.5 * precision, 1.001 * ingap)
         sweeps = 0
+        prev = 0.0
+        wait = extrapolate_every
+        next_try = extrapolate_every
         while True:
             sweeps += 1
             worst = 0.0
+            moved = 0.0
             for j in range(m):
                 lo = 0.0
                 hi = 0.0
@@ -641,6 +724,10 @@ def interval_iteration(
                     hi = B[j, 1]
                 if hi < lo:  # rounding only
                     hi = lo
+                D[j, 0] = lo - B[j, 0]
+                D[j, 1] = B[j, 1] - hi
+                if D[j, 0] + D[j, 1] > moved * max(lo, tiny):
+                    moved = (D[j, 0] + D[j, 1]) / max(lo, tiny)
                 B[j, 0] = lo
                 B[j, 1] = hi
                 if hi - lo > worst * max(lo, tiny):
@@ -648,10 +735,19 @@ def interval_iteration(
             visited += ni + nc
             if worst <= goal or sweeps >= max_sweeps or ni == 0:
                 break
+            if extrapolate_every > 0 and sweeps >= next_try and 0.0 < moved < prev:
+                visited += ni + nc
+                if _extrapolate(m, B, D, G, cl, cu, uptr, cptr, inext, iprob, moved / prev):
+                    held += 1
+                    wait = extrapolate_every
+                else:
+                    wait *= 2
+                next_try = sweeps + wait
+            prev = moved
         if sweeps > max_in_comp:
             max_in_comp = sweeps
         for u in range(u0, u1):
             for i in range(ustart[u], ustart[u + 1]):
                 L[order[i]] = B[u - u0, 0]
                 U[order[i]] = B[u - u0, 1]
-    return visited, max_in_comp
+    return visited, max_in_comp, held

@@ -69,6 +69,7 @@ class ReachResult:
     upper: np.ndarray  # sound upper bound per state
     max_sweeps_in_scc: int = 0  # the most Gauss–Seidel sweeps one SCC took
     exact: bool = False  # values refined by policy iteration
+    extrapolations: int = 0  # verified extrapolations of the interval iteration
     #: seconds per phase: "prob01" (graph precomputation), "mec_maybe" (MECs and SCCs of
     #: the maybe states), "vi" (interval iteration), "strategy" (refinement, strategy)
     phases: dict = field(default_factory=dict)
@@ -102,14 +103,21 @@ PRECISION = 1e-6
 _SEED_PRECISION = 1e-10
 
 
-def _bounds(product: EPMDP, one: np.ndarray, maybe: np.ndarray, precision: float, max_sweeps: int):
+def _bounds(
+    product: EPMDP,
+    one: np.ndarray,
+    maybe: np.ndarray,
+    precision: float,
+    max_sweeps: int,
+    extrapolate_every: int = kernels.EXTRAPOLATE_EVERY,
+):
     """Sound (lower, upper) bounds of every state and the work done (see the module
     docstring, step 2): (lower, upper, transitions visited, largest sweeps in one SCC,
-    seconds of the MEC decomposition of the maybe states)."""
+    seconds of the MEC decomposition of the maybe states, verified extrapolations)."""
     lower = np.where(one, 1.0, 0.0)
     upper = np.where(one | maybe, 1.0, 0.0)
     if not maybe.any():
-        return lower, upper, 0, 0, 0.0
+        return lower, upper, 0, 0, 0.0, 0
     t0 = time.perf_counter()
     block, active, topo = kernels.mec(
         product.choice_ptr,
@@ -119,10 +127,10 @@ def _bounds(product: EPMDP, one: np.ndarray, maybe: np.ndarray, precision: float
         maybe,
     )
     t_mec = time.perf_counter() - t0
-    visited, worst = 0, 0
+    visited, worst, held = 0, 0, 0
     goal = precision
     for _ in range(60):  # each round halves the goal; the bounds carry over
-        v, w = kernels.interval_iteration(
+        v, w, h = kernels.interval_iteration(
             product.choice_ptr,
             product.trans_ptr,
             product.trans_next,
@@ -136,15 +144,17 @@ def _bounds(product: EPMDP, one: np.ndarray, maybe: np.ndarray, precision: float
             max_sweeps,
             lower,
             upper,
+            extrapolate_every,
         )
         visited += v
+        held += h
         worst = max(worst, w)
         lo = float(np.dot(product.init_probs, lower[product.init_states]))
         hi = float(np.dot(product.init_probs, upper[product.init_states]))
         if hi - lo <= precision * lo or w >= max_sweeps:
             break
         goal /= 2
-    return lower, upper, visited, worst, t_mec
+    return lower, upper, visited, worst, t_mec, held
 
 
 def max_reachability(
@@ -160,6 +170,7 @@ def max_reachability(
     fast: bool = True,
     one_strategy: bool = True,
     strategy: bool = True,
+    extrapolate_every: int = kernels.EXTRAPOLATE_EVERY,
 ) -> ReachResult:
     """Maximum probability to reach ``target`` from every state, sound bounds on it and a
     deterministic memoryless strategy, optimal or (without ``exact``) within the bounds'
@@ -173,7 +184,8 @@ def max_reachability(
     (:mod:`ltlrl.analysis.fastest`). ``one_strategy=False`` leaves the strategy of the
     value-1 states to the caller (they keep their first choice). ``strategy=False``: the
     values and bounds only (the values are the bounds' midpoints, no refinement, and
-    every state keeps its first choice).
+    every state keeps its first choice). ``extrapolate_every``: of
+    :func:`~ltlrl.analysis.kernels.interval_iteration` (0: plain interval iteration).
     """
     want_strategy = strategy
     target = np.asarray(target, dtype=bool)
@@ -194,8 +206,13 @@ def max_reachability(
     t1 = time.perf_counter()
     if exact is None:
         exact = n_maybe <= SOLVE_LIMIT
-    lower, upper, visited, worst, t_mec = _bounds(
-        product, one, maybe, min(precision, _SEED_PRECISION) if exact else precision, max_sweeps
+    lower, upper, visited, worst, t_mec, held = _bounds(
+        product,
+        one,
+        maybe,
+        min(precision, _SEED_PRECISION) if exact else precision,
+        max_sweeps,
+        extrapolate_every,
     )
     t2 = time.perf_counter()
     values = np.where(one, 1.0, 0.0)
@@ -265,6 +282,7 @@ def max_reachability(
         upper=upper,
         max_sweeps_in_scc=worst,
         exact=bool(exact),
+        extrapolations=held,
         phases={
             "prob01": t1 - t0,
             "mec_maybe": t_mec,
