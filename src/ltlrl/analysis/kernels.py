@@ -443,22 +443,49 @@ def prob1e(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, start):
     """Prob1E as a greatest fixpoint: U ← states of ``start`` (targets added) reaching the
     target through choices that stay in U, until stable. The choices that stay in U are
     kept up to date as states leave it (through the reverse edges), so a round costs one
-    backward search."""
+    backward search. The search reads each entering edge's choice and owner from arrays
+    laid out along the reverse edges (built once), so a round's memory accesses out of
+    order are the two flags per edge, not four lookups."""
     n = len(choice_ptr) - 1
     tc = owners(trans_ptr)
+    cs = owners(choice_ptr)
+    E = len(rev)
+    rc = np.empty(E, dtype=np.int32)
+    rx = np.empty(E, dtype=np.int32)
+    for k in range(E):
+        c = tc[rev[k]]
+        rc[k] = c
+        rx[k] = cs[c]
     U = start | target
     ok = inside(choice_ptr, trans_ptr, trans_next, U, np.ones(len(trans_ptr) - 1, dtype=np.bool_))
+    reached = np.zeros(n, dtype=np.bool_)
+    queue = np.empty(n, dtype=np.int32)
     while True:
-        R = backward_reach(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, ok)
+        tail = 0
+        for x in range(n):
+            reached[x] = target[x]
+            if target[x]:
+                queue[tail] = x
+                tail += 1
+        head = 0
+        while head < tail:
+            y = queue[head]
+            head += 1
+            for k in range(rev_ptr[y], rev_ptr[y + 1]):
+                x = rx[k]
+                if not reached[x] and ok[rc[k]]:
+                    reached[x] = True
+                    queue[tail] = x
+                    tail += 1
         same = True
         for x in range(n):
-            if U[x] and not R[x]:
+            if U[x] and not reached[x]:
                 same = False
                 U[x] = False
                 for c in range(choice_ptr[x], choice_ptr[x + 1]):
                     ok[c] = False
                 for k in range(rev_ptr[x], rev_ptr[x + 1]):
-                    ok[tc[rev[k]]] = False
+                    ok[rc[k]] = False
         if same:
             return U
 
