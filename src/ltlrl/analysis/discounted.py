@@ -24,8 +24,6 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import diags, identity
-from scipy.sparse.linalg import spsolve
 
 from ltlrl.analysis.graph import choice_matrix
 from ltlrl.analysis.policy import policy_probability_product
@@ -86,6 +84,9 @@ def reward_optimal(
 ) -> DiscountedResult:
     """Optimal values and greedy policy of the discounted objective (module docstring),
     and that policy's exact satisfaction probability."""
+    from scipy.sparse import diags, identity
+    from scipy.sparse.linalg import spsolve
+
     if not (0.0 < r_f < 1.0 and 0.0 < gamma_f < 1.0):
         raise ValueError("r_F and γ_F must lie strictly between 0 and 1")
     t0 = time.perf_counter()

@@ -16,8 +16,6 @@ strategy over them is as good as the initial one.
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import identity
-from scipy.sparse.linalg import spsolve
 
 from ltlrl.analysis.graph import choice_matrix, choice_owner
 from ltlrl.product import EPMDP
@@ -31,6 +29,9 @@ SOLVE_LIMIT = 20_000
 def expected_steps(product: EPMDP, region: np.ndarray, strategy: np.ndarray, P=None) -> np.ndarray:
     """Expected steps until ``strategy`` leaves ``region`` (0 outside; the strategy must
     be proper on the region)."""
+    from scipy.sparse import identity
+    from scipy.sparse.linalg import spsolve
+
     P = choice_matrix(product) if P is None else P
     idx = np.nonzero(region)[0]
     E = np.zeros(product.num_states)

@@ -8,12 +8,15 @@ product's choices selecting the choices a computation may use.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from ltlrl.analysis import kernels
 from ltlrl.product import EPMDP
+
+if TYPE_CHECKING:
+    from scipy.sparse import csr_matrix
 
 
 def choice_owner(product: EPMDP) -> np.ndarray:
@@ -31,6 +34,8 @@ def choice_matrix(product: EPMDP) -> csr_matrix:
 
     Duplicate (choice, successor) entries, if any, are summed.
     """
+    from scipy.sparse import csr_matrix
+
     C, n = product.num_choices, product.num_states
     # Copies: sum_duplicates sorts in place and must not touch the product's arrays.
     m = csr_matrix(
@@ -97,6 +102,9 @@ def attractor(
     The chosen choices form a tree towards the target, so a memoryless policy following
     them inside a region it cannot leave reaches the target almost surely.
     """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
     n, C = product.num_states, product.num_choices
     P = choice_matrix(product).tocoo()
     keep = choice_mask[P.row] & (P.data > 0)

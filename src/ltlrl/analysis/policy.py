@@ -15,14 +15,16 @@ obtained by one sparse linear solve over the transient states that can reach one
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-from scipy.sparse import csr_matrix, identity
-from scipy.sparse.csgraph import breadth_first_order, connected_components
-from scipy.sparse.linalg import spsolve
 
 from ltlrl.analysis.tasks import Task, task_product
 from ltlrl.models.plmdp import PLMDP
 from ltlrl.product import EPMDP
+
+if TYPE_CHECKING:
+    from scipy.sparse import csr_matrix
 
 
 def policy_from_local(product: EPMDP, local: np.ndarray) -> np.ndarray:
@@ -46,6 +48,9 @@ def induced_chain(
     """The states visited from x0 (or from the product states ``starts``) under
     ``policy`` (sorted) and the induced transition matrix among them. Raises ValueError
     if a visited state's entry is not one of its choices."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import breadth_first_order
+
     n = product.num_states
     policy = np.asarray(policy, dtype=np.int64)
     if policy.shape != (n,):
@@ -82,6 +87,8 @@ def policy_state_probabilities(
     """Per product state, the probability that ``policy`` satisfies the task from it,
     for the states visited from x0 (or from the product states ``starts``; NaN
     elsewhere)."""
+    from scipy.sparse.csgraph import connected_components
+
     policy = np.asarray(policy, dtype=np.int64)
     visited, M = induced_chain(product, policy, starts)
     m = len(visited)
@@ -104,6 +111,10 @@ def policy_state_probabilities(
 def _chain_reach(M: csr_matrix, good: np.ndarray) -> np.ndarray:
     """Probability to reach a ``good`` state from every state of the chain ``M``: zero
     where no good state is reachable (backward search), one sparse solve for the rest."""
+    from scipy.sparse import csr_matrix, identity
+    from scipy.sparse.csgraph import breadth_first_order
+    from scipy.sparse.linalg import spsolve
+
     m = M.shape[0]
     rev = M.T.tocsr()
     root = m

@@ -38,10 +38,9 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.sparse import csr_matrix, identity
-from scipy.sparse.linalg import spsolve
 
 from ltlrl.analysis import kernels
 from ltlrl.analysis.fastest import SOLVE_LIMIT, fastest
@@ -55,6 +54,9 @@ from ltlrl.analysis.graph import (
     reverse_edges,
 )
 from ltlrl.product import EPMDP
+
+if TYPE_CHECKING:
+    from scipy.sparse import csr_matrix
 
 
 @dataclass(eq=False)
@@ -89,6 +91,9 @@ def _solve_policy(
     P: csr_matrix, strat: np.ndarray, maybe_idx: np.ndarray, one: np.ndarray
 ) -> np.ndarray:
     """Reachability values of the maybe states under a proper strategy."""
+    from scipy.sparse import identity
+    from scipy.sparse.linalg import spsolve
+
     rows = P[strat[maybe_idx]]
     A = identity(len(maybe_idx), format="csc") - rows[:, maybe_idx].tocsc()
     b = np.asarray(rows[:, np.nonzero(one)[0]].sum(axis=1)).ravel()
@@ -218,7 +223,7 @@ def max_reachability(
     values = np.where(one, 1.0, 0.0)
     P = (
         choice_matrix(product)
-        if (n_maybe and exact) or (fast and one.sum() <= SOLVE_LIMIT)
+        if (n_maybe and exact) or (want_strategy and fast and one.sum() <= SOLVE_LIMIT)
         else None
     )
     if one_strategy and want_strategy:
