@@ -7,6 +7,7 @@ import random
 import numpy as np
 import pytest
 
+from ltlrl import product as product_module
 from ltlrl.automata import translate
 from ltlrl.models.plmdp import PLMDP
 from ltlrl.product import EPSILON, SINK, build_product
@@ -237,8 +238,13 @@ def test_frontier_reset_uses_f_minus_m():
             assert prod.choice_accepting[c] and prod.decode(y)[3] == frozenset({2})
 
 
+@pytest.mark.parametrize("hashed", [False, True])
 @pytest.mark.parametrize("seed", range(40))
-def test_random_products_match_reference(seed):
+def test_random_products_match_reference(seed, hashed, monkeypatch):
+    """Against the reference construction, with the key -> index map as a plain array
+    over the key space (small models) and as the hash table that large key spaces get."""
+    if hashed:
+        monkeypatch.setattr(product_module, "_dense_limit", lambda model: 0)
     rng = random.Random(seed)
     model = random_plmdp(rng)
     task = rng.choice(

@@ -140,6 +140,13 @@ def _ranges(ptr: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return owner, starts + offsets
 
 
+def _dense_limit(model: PLMDP) -> int:
+    """The largest key space that :func:`_explore` maps by a plain array (8 bytes a key):
+    4 Mi keys (32 MB) or four keys per (state, label) pair of the model, whichever is
+    more; about what a hash table over the reachable product takes, usually less."""
+    return max(1 << 22, 4 * int(model.label_ptr[-1]))
+
+
 @njit(cache=True, inline="always")
 def _slot(hkeys, key, shift):
     """The open-addressing slot of ``key`` (its own, or the empty one it would take) in a
@@ -179,24 +186,38 @@ def _explore(
     L,
     QNT,
     NT,
+    dense,
 ):
     """The reachable product from the (sorted, unique) ``seeds`` keys, breadth-first
     level by level, each level's new keys numbered in increasing order (the order the
     module docstring's numpy construction gives). Successors are keys here (-1: the
-    sink); the caller maps them to indices."""
-    cap = 1 << 12
-    shift = 52
-    while cap < 4 * len(seeds):
-        cap <<= 1
-        shift -= 1
-    hkeys = np.full(cap, -1, dtype=np.int64)
-    hvals = np.empty(cap, dtype=np.int64)
+    sink); the caller maps them to indices.
+
+    ``dense`` > 0: the key space has that many keys and the key -> index map is an
+    array over all of them (one read per lookup, no probing); otherwise an
+    open-addressing hash table."""
+    if dense > 0:
+        cap = dense
+        shift = -1
+        hkeys = np.empty(0, dtype=np.int64)
+        hvals = np.full(dense, -1, dtype=np.int64)
+    else:
+        cap = 1 << 12
+        shift = 52
+        while cap < 4 * len(seeds):
+            cap <<= 1
+            shift -= 1
+        hkeys = np.full(cap, -1, dtype=np.int64)
+        hvals = np.empty(cap, dtype=np.int64)
     keys = np.empty(max(16, len(seeds)), dtype=np.int64)
     n = 0
     for k in seeds:
-        i = _slot(hkeys, k, shift)
-        hkeys[i] = k
-        hvals[i] = n
+        if dense > 0:
+            hvals[k] = n
+        else:
+            i = _slot(hkeys, k, shift)
+            hkeys[i] = k
+            hvals[i] = n
         keys[n] = k
         n += 1
     ch_count = np.empty(1024, dtype=np.int64)  # transitions per choice
@@ -281,15 +302,20 @@ def _explore(
             k = t_key[t]
             if k < 0:
                 continue
-            i = _slot(hkeys, k, shift)
-            if hkeys[i] != -1:
-                continue
-            hkeys[i] = k
-            hvals[i] = -2
+            if dense > 0:
+                if hvals[k] != -1:
+                    continue
+                hvals[k] = -2
+            else:
+                i = _slot(hkeys, k, shift)
+                if hkeys[i] != -1:
+                    continue
+                hkeys[i] = k
+                hvals[i] = -2
             newbuf = _grow(newbuf, nnew + 1)
             newbuf[nnew] = k
             nnew += 1
-            if 2 * (n + nnew) > len(hkeys):  # rehash at half load
+            if dense <= 0 and 2 * (n + nnew) > len(hkeys):  # rehash at half load
                 old_k, old_v = hkeys, hvals
                 shift -= 1
                 hkeys = np.full(2 * len(old_k), -1, dtype=np.int64)
@@ -302,7 +328,7 @@ def _explore(
         fresh = np.sort(newbuf[:nnew])
         keys = _grow(keys, n + nnew)
         for k in fresh:
-            hvals[_slot(hkeys, k, shift)] = n
+            hvals[k if dense > 0 else _slot(hkeys, k, shift)] = n
             keys[n] = k
             n += 1
         lo, hi = hi, n
@@ -310,7 +336,10 @@ def _explore(
     t_next = np.empty(nt, dtype=np.int64)
     for t in range(nt):
         k = t_key[t]
-        t_next[t] = -1 if k < 0 else hvals[_slot(hkeys, k, shift)]
+        if k < 0:
+            t_next[t] = -1
+        else:
+            t_next[t] = hvals[k] if dense > 0 else hvals[_slot(hkeys, k, shift)]
     return (
         keys[:n].copy(),
         st_count[:n].copy(),
@@ -391,6 +420,7 @@ def build_product(model: PLMDP, aut: LDGBA, *, frontier: bool = True, starts=Non
         L,
         QNT,
         NT,
+        keyspace.size if keyspace.size <= _dense_limit(model) else 0,
     )
     n = len(keys_all)
     sink_used = bool((tn < 0).any())
