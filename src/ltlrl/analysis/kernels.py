@@ -510,9 +510,9 @@ def _extrapolate(m, B, D, G, cl, cu, uptr, cptr, inext, iprob, rate):
     bound G with B(G) <= G (one Bellman step of the upper operator) is inductive, hence
     above the least fixpoint, the value; a guessed lower bound G with G <= B(G) is below
     the greatest fixpoint, which is the value too because the component's end components
-    are collapsed (the fixpoint is unique). Either verified guess replaces its bound by
-    B(G), still sound and tighter; a failed one changes nothing. Returns whether some
-    guess held."""
+    are collapsed (the fixpoint is unique). A verified guess replaces its bound where it
+    is tighter (by G or B(G), whichever is looser, widened by ``_ROUNDING``); a failed
+    one changes nothing. Returns whether some guess held."""
     r = _EXTRAPOLATE_SHARE * rate / (1.0 - rate)
     for j in range(m):
         lo = B[j, 0] + D[j, 0] * r
