@@ -79,7 +79,9 @@ def env_fingerprint(env: Any) -> dict[str, str]:
 
 def automaton_fingerprint(aut: Any) -> str:
     """A digest of the automaton's HOA text (states, edges, acceptance marks)."""
-    return _digest(aut.to_hoa())
+    from ltlrl.automata.hoa import write_hoa
+
+    return _digest(write_hoa(aut))
 
 
 def model_change(was: dict[str, str], now: dict[str, str]) -> str:
