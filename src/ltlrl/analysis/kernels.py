@@ -196,10 +196,10 @@ def mec(choice_ptr, trans_ptr, trans_next, allowed, state_ok):
     tc = owners(trans_ptr)
     cs = owners(choice_ptr)
     rev_ptr, rev = reverse_edges(n, trans_next)
-    queue = np.empty(n, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int32)
     # Choices with a successor outside leave every block: the first check drops them.
     active = allowed.copy()
-    nact = np.zeros(n, dtype=np.int64)
+    nact = np.zeros(n, dtype=np.int32)
     for x in range(n):
         for c in range(choice_ptr[x], choice_ptr[x + 1]):
             if not state_ok[x]:
@@ -210,20 +210,22 @@ def mec(choice_ptr, trans_ptr, trans_next, allowed, state_ok):
     for x in range(n):
         if state_ok[x]:
             region[x] = -2
-    index = np.full(n, -1, dtype=np.int64)
-    low = np.empty(n, dtype=np.int64)
+    index = np.full(n, -1, dtype=np.int32)
+    low = np.empty(n, dtype=np.int32)
     onstack = np.zeros(n, dtype=np.bool_)
-    stack = np.empty(n, dtype=np.int64)
-    cs_node = np.empty(n, dtype=np.int64)
+    stack = np.empty(n, dtype=np.int32)
+    cs_node = np.empty(n, dtype=np.int32)
     cs_t = np.empty(n, dtype=np.int64)
-    members = np.empty(n, dtype=np.int64)
-    buf = np.empty(n, dtype=np.int64)
+    members = np.empty(n, dtype=np.int32)
+    buf = np.empty(n, dtype=np.int32)
     # Blocks: id -> [start, end) in members. Splits make at most n - 1 more blocks
     # overall, a block that lost choices without splitting is renumbered once, and each
     # state leaves as a choiceless singleton at most once.
-    bstart = np.empty(5 * n + 5, dtype=np.int64)
-    bend = np.empty(5 * n + 5, dtype=np.int64)
-    comp_start = np.empty(n + 1, dtype=np.int64)
+    # int32 throughout (states, positions, block ids < 5n): the work arrays are most of
+    # the decomposition's memory.
+    bstart = np.empty(5 * n + 5, dtype=np.int32)
+    bend = np.empty(5 * n + 5, dtype=np.int32)
+    comp_start = np.empty(n + 1, dtype=np.int32)
     nid, pos = _tarjan(
         np.arange(n),
         -2,
@@ -245,7 +247,7 @@ def mec(choice_ptr, trans_ptr, trans_next, allowed, state_ok):
         comp_start,
     )
     topo = region.copy()
-    work = np.empty(5 * n + 5, dtype=np.int64)
+    work = np.empty(5 * n + 5, dtype=np.int32)
     nwork = 0
     for b in range(nid):
         bstart[b] = comp_start[b]
