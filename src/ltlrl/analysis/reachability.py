@@ -38,10 +38,9 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.sparse import csr_matrix, identity
-from scipy.sparse.linalg import spsolve
 
 from ltlrl.analysis import kernels
 from ltlrl.analysis.fastest import SOLVE_LIMIT, fastest
@@ -56,6 +55,9 @@ from ltlrl.analysis.graph import (
 )
 from ltlrl.product import EPMDP
 
+if TYPE_CHECKING:
+    from scipy.sparse import csr_matrix
+
 
 @dataclass(eq=False)
 class ReachResult:
@@ -69,6 +71,7 @@ class ReachResult:
     upper: np.ndarray  # sound upper bound per state
     max_sweeps_in_scc: int = 0  # the most Gauss–Seidel sweeps one SCC took
     exact: bool = False  # values refined by policy iteration
+    extrapolations: int = 0  # verified extrapolations of the interval iteration
     #: seconds per phase: "prob01" (graph precomputation), "mec_maybe" (MECs and SCCs of
     #: the maybe states), "vi" (interval iteration), "strategy" (refinement, strategy)
     phases: dict = field(default_factory=dict)
@@ -88,6 +91,9 @@ def _solve_policy(
     P: csr_matrix, strat: np.ndarray, maybe_idx: np.ndarray, one: np.ndarray
 ) -> np.ndarray:
     """Reachability values of the maybe states under a proper strategy."""
+    from scipy.sparse import identity
+    from scipy.sparse.linalg import spsolve
+
     rows = P[strat[maybe_idx]]
     A = identity(len(maybe_idx), format="csc") - rows[:, maybe_idx].tocsc()
     b = np.asarray(rows[:, np.nonzero(one)[0]].sum(axis=1)).ravel()
@@ -102,14 +108,21 @@ PRECISION = 1e-6
 _SEED_PRECISION = 1e-10
 
 
-def _bounds(product: EPMDP, one: np.ndarray, maybe: np.ndarray, precision: float, max_sweeps: int):
+def _bounds(
+    product: EPMDP,
+    one: np.ndarray,
+    maybe: np.ndarray,
+    precision: float,
+    max_sweeps: int,
+    extrapolate_every: int = kernels.EXTRAPOLATE_EVERY,
+):
     """Sound (lower, upper) bounds of every state and the work done (see the module
     docstring, step 2): (lower, upper, transitions visited, largest sweeps in one SCC,
-    seconds of the MEC decomposition of the maybe states)."""
+    seconds of the MEC decomposition of the maybe states, verified extrapolations)."""
     lower = np.where(one, 1.0, 0.0)
     upper = np.where(one | maybe, 1.0, 0.0)
     if not maybe.any():
-        return lower, upper, 0, 0, 0.0
+        return lower, upper, 0, 0, 0.0, 0
     t0 = time.perf_counter()
     block, active, topo = kernels.mec(
         product.choice_ptr,
@@ -119,10 +132,10 @@ def _bounds(product: EPMDP, one: np.ndarray, maybe: np.ndarray, precision: float
         maybe,
     )
     t_mec = time.perf_counter() - t0
-    visited, worst = 0, 0
+    visited, worst, held = 0, 0, 0
     goal = precision
     for _ in range(60):  # each round halves the goal; the bounds carry over
-        v, w = kernels.interval_iteration(
+        v, w, h = kernels.interval_iteration(
             product.choice_ptr,
             product.trans_ptr,
             product.trans_next,
@@ -136,15 +149,17 @@ def _bounds(product: EPMDP, one: np.ndarray, maybe: np.ndarray, precision: float
             max_sweeps,
             lower,
             upper,
+            extrapolate_every,
         )
         visited += v
+        held += h
         worst = max(worst, w)
         lo = float(np.dot(product.init_probs, lower[product.init_states]))
         hi = float(np.dot(product.init_probs, upper[product.init_states]))
         if hi - lo <= precision * lo or w >= max_sweeps:
             break
         goal /= 2
-    return lower, upper, visited, worst, t_mec
+    return lower, upper, visited, worst, t_mec, held
 
 
 def max_reachability(
@@ -160,6 +175,7 @@ def max_reachability(
     fast: bool = True,
     one_strategy: bool = True,
     strategy: bool = True,
+    extrapolate_every: int = kernels.EXTRAPOLATE_EVERY,
 ) -> ReachResult:
     """Maximum probability to reach ``target`` from every state, sound bounds on it and a
     deterministic memoryless strategy, optimal or (without ``exact``) within the bounds'
@@ -173,7 +189,8 @@ def max_reachability(
     (:mod:`ltlrl.analysis.fastest`). ``one_strategy=False`` leaves the strategy of the
     value-1 states to the caller (they keep their first choice). ``strategy=False``: the
     values and bounds only (the values are the bounds' midpoints, no refinement, and
-    every state keeps its first choice).
+    every state keeps its first choice). ``extrapolate_every``: of
+    :func:`~ltlrl.analysis.kernels.interval_iteration` (0: plain interval iteration).
     """
     want_strategy = strategy
     target = np.asarray(target, dtype=bool)
@@ -194,14 +211,19 @@ def max_reachability(
     t1 = time.perf_counter()
     if exact is None:
         exact = n_maybe <= SOLVE_LIMIT
-    lower, upper, visited, worst, t_mec = _bounds(
-        product, one, maybe, min(precision, _SEED_PRECISION) if exact else precision, max_sweeps
+    lower, upper, visited, worst, t_mec, held = _bounds(
+        product,
+        one,
+        maybe,
+        min(precision, _SEED_PRECISION) if exact else precision,
+        max_sweeps,
+        extrapolate_every,
     )
     t2 = time.perf_counter()
     values = np.where(one, 1.0, 0.0)
     P = (
         choice_matrix(product)
-        if (n_maybe and exact) or (fast and one.sum() <= SOLVE_LIMIT)
+        if (n_maybe and exact) or (want_strategy and fast and one.sum() <= SOLVE_LIMIT)
         else None
     )
     if one_strategy and want_strategy:
@@ -265,6 +287,7 @@ def max_reachability(
         upper=upper,
         max_sweeps_in_scc=worst,
         exact=bool(exact),
+        extrapolations=held,
         phases={
             "prob01": t1 - t0,
             "mec_maybe": t_mec,
