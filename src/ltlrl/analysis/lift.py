@@ -51,7 +51,7 @@ def lift_strategy(ep: EPMDP, plain: PmaxResult) -> np.ndarray:
     same model and automaton without the frontier, with its strategy (see the module
     docstring). ``ValueError`` if the two products do not fit together."""
     pp = plain.product
-    if plain.strategy is None or pp.frontier or not ep.frontier:
+    if plain.strategy is None or plain.mecs is None or pp.frontier or not ep.frontier:
         raise ValueError("need a frontier-free Pmax result with a strategy and an EP-MDP")
     proj = _projection(ep, pp)
     if (proj < 0).any():

@@ -64,10 +64,10 @@ class PmaxResult:
     mec_count: int
     accepting_mec_states: np.ndarray
     seconds: float
-    mecs: MECDecomposition = dataclasses.field(repr=False, default=None)
+    mecs: MECDecomposition | None = dataclasses.field(repr=False, default=None)
     #: seconds per phase: "mec" and those of :attr:`ReachResult.phases`
     phases: dict = dataclasses.field(default_factory=dict)
-    reach: ReachResult = dataclasses.field(repr=False, default=None)
+    reach: ReachResult | None = dataclasses.field(repr=False, default=None)
 
     def per_mdp_state(self) -> np.ndarray:
         """Pmax when starting in each MDP state s, as far as this product knows it.
@@ -186,12 +186,12 @@ def max_probability_product(
         one_strategy=False,
         strategy=strategy,
     )
+    chosen: np.ndarray | None = None
     if strategy:
         t1 = time.perf_counter()
-        reach.strategy = _value_one_strategy(product, mecs, reach.one, reach.strategy, fast)
+        chosen = _value_one_strategy(product, mecs, reach.one, reach.strategy, fast)
+        reach.strategy = chosen
         reach.phases["strategy"] += time.perf_counter() - t1
-    else:
-        reach.strategy = None
     values = reach.values
     pmax = float(np.dot(product.init_probs, values[product.init_states]))
     lo = float(np.dot(product.init_probs, reach.lower[product.init_states]))
@@ -201,7 +201,7 @@ def max_probability_product(
         pmax_lower=max(lo, 0.0),
         pmax_upper=min(hi, 1.0),
         values=values,
-        strategy=reach.strategy,
+        strategy=chosen,
         product=product,
         mec_count=mecs.count,
         accepting_mec_states=in_acc,

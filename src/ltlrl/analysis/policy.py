@@ -183,7 +183,7 @@ def policy_flow(product: EPMDP, policy: np.ndarray, steps: int) -> np.ndarray:
     pair = product.state_s[src].astype(np.int64) * n + np.where(
         dst == product.sink, 0, product.state_s[np.maximum(dst, 0)]
     ).astype(np.int64)
-    d = np.zeros(product.num_states)
+    d: np.ndarray = np.zeros(product.num_states)
     np.add.at(d, product.init_states, product.init_probs)
     flow = np.zeros(n * n)
     for _ in range(int(steps)):

@@ -196,11 +196,11 @@ def max_reachability(
     target = np.asarray(target, dtype=bool)
     owner = choice_owner(product)
     base = np.asarray(product.choice_ptr[:-1], dtype=np.int64)
-    strategy = base.copy()
+    chosen = base.copy()
     if not want_strategy:
         exact = False
     if target_strategy is not None:
-        strategy[target] = target_strategy[target]
+        chosen[target] = target_strategy[target]
     t0 = time.perf_counter()
     rev = reverse_edges(product)
     can = backward_reachable(product, target, rev=rev)
@@ -229,27 +229,28 @@ def max_reachability(
     if one_strategy and want_strategy:
         # Attractor towards the target inside Prob1E, then made fast.
         inside_one = choices_inside(product, one)
-        _, strategy = attractor(product, target, inside_one, strategy)
+        _, chosen = attractor(product, target, inside_one, chosen)
         if fast:
-            strategy = fastest(product, one & ~target, inside_one, strategy, P=P)
+            chosen = fastest(product, one & ~target, inside_one, chosen, P=P)
     improvements = 0
     if n_maybe and not exact:
         values = np.where(maybe, 0.5 * (lower + upper), values)
         if want_strategy:
-            strategy = _greedy_proper(product, lower, one, maybe, owner, strategy, rev)
+            chosen = _greedy_proper(product, lower, one, maybe, owner, chosen, rev)
     elif n_maybe:
         maybe_idx = np.nonzero(maybe)[0]
         mchoices = np.nonzero(maybe[owner])[0]
+        assert P is not None  # built whenever there is an exact refinement
         Pm = P[mchoices]
         starts = np.searchsorted(owner[mchoices], maybe_idx)
         lengths = np.diff(np.append(starts, len(mchoices)))
         v = lower.copy()
-        # Initial proper strategy: value-maximising, distance-decreasing choices.
+        # Initial proper chosen: value-maximising, distance-decreasing choices.
         q = Pm @ v
         best, _ = _segment_best(q, starts)
         good = np.zeros(product.num_choices, dtype=bool)
         good[mchoices] = q >= np.repeat(best, lengths) - 1e-9
-        reached, strat = attractor(product, one, good, strategy)
+        reached, strat = attractor(product, one, good, chosen)
         if not reached[maybe].all():
             allm = np.zeros(product.num_choices, dtype=bool)
             allm[mchoices] = True
@@ -270,7 +271,7 @@ def max_reachability(
             opt[mchoices] = q >= np.repeat(v[maybe_idx], lengths) - 1e-11
             strat = fastest(product, maybe, opt, strat, P=P)
         values = v
-        strategy = strat
+        chosen = strat
     np.clip(values, 0.0, 1.0, out=values)
     values[one] = 1.0
     values[zero] = 0.0
@@ -278,7 +279,7 @@ def max_reachability(
     upper = np.maximum(upper, values)
     return ReachResult(
         values=values,
-        strategy=strategy,
+        strategy=chosen,
         zero=zero,
         one=one,
         sweeps=visited / max(1, int(np.diff(product.trans_ptr)[maybe[owner]].sum())),
