@@ -11,13 +11,12 @@ kernel returns at an episode boundary and the run folder is either before or aft
 A Ctrl-C can also land in a callback that C code makes into Python and that cannot pass
 an exception on (llvmlite's ctypes callbacks while numba compiles): Python then prints
 "Exception ignored ..." with a traceback and carries on as if nothing happened. Inside
-:func:`redelivered` such a Ctrl-C is delivered again to the main thread's next line of
-Python instead, silently.
+:func:`redelivered` such a Ctrl-C is delivered again to the main thread a moment later
+(from a timer thread, once the callback has returned), silently.
 """
 
 from __future__ import annotations
 
-import _thread
 import signal
 import sys
 import threading
@@ -56,6 +55,10 @@ def deferred() -> Iterator[None]:
                 raise KeyboardInterrupt
 
 
+#: Seconds after which a swallowed Ctrl-C is delivered again (the hook has long returned).
+_REDELIVER_AFTER = 0.05
+
+
 @contextmanager
 def redelivered() -> Iterator[None]:
     """Deliver a Ctrl-C swallowed by a callback from C code (module docstring) again,
@@ -64,7 +67,15 @@ def redelivered() -> Iterator[None]:
 
     def hook(unraisable: Any) -> None:
         if isinstance(unraisable.exc_value, KeyboardInterrupt):
-            _thread.interrupt_main(signal.SIGINT)
+            # Not from here: interrupting the main thread from inside the hook raises the
+            # KeyboardInterrupt in the hook itself (Python checks for signals right after
+            # the call), which Python then prints as "Exception ignored". A timer thread
+            # delivers it once the hook has returned; should it land in a callback again,
+            # this hook sends it on again.
+            main = threading.main_thread().ident
+            timer = threading.Timer(_REDELIVER_AFTER, signal.pthread_kill, (main, signal.SIGINT))
+            timer.daemon = True
+            timer.start()
         else:
             before(unraisable)
 
