@@ -349,30 +349,9 @@ def mec(choice_ptr, trans_ptr, trans_next, allowed, state_ok):
 @njit(cache=True)
 def backward_reach(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, allowed):
     """States with a path through ``allowed`` choices to a ``target`` state (targets
-    included)."""
-    n = len(choice_ptr) - 1
-    cs = owners(choice_ptr)
-    tc = owners(trans_ptr)
-    reached = target.copy()
-    queue = np.empty(n, dtype=np.int64)
-    head = 0
-    tail = 0
-    for x in range(n):
-        if reached[x]:
-            queue[tail] = x
-            tail += 1
-    while head < tail:
-        y = queue[head]
-        head += 1
-        for k in range(rev_ptr[y], rev_ptr[y + 1]):
-            c = tc[rev[k]]
-            if allowed[c]:
-                x = cs[c]
-                if not reached[x]:
-                    reached[x] = True
-                    queue[tail] = x
-                    tail += 1
-    return reached
+    included): :func:`attract`'s reached states, its choices dropped."""
+    scratch = np.zeros(len(choice_ptr) - 1, dtype=np.int64)
+    return attract(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, allowed, scratch)
 
 
 @njit(cache=True)
