@@ -31,9 +31,9 @@ probabilities), and on that product, with the intervals per transition:
   bounds); its lower bound is the certificate's (:mod:`ltlrl.certificate`, step 5:
   uncertified choices absorbing and rejecting, bottom components exact, interval
   iteration from 0).
-* **The plan's deficit**: the states the plan reaches whose plan choice is not
-  certified, and per state the choice that leads to one (breadth first over the known
-  transitions): where the learner's second kind of episode goes.
+* **The plan's deficit**: the MDP choices the plan takes at the states it reaches
+  whose support is not certified: what the plan's lower bound waits for, and where the
+  learner's second kind of episode goes (its own route there, from the samples).
 
 Every number is sound whenever every interval and certified support is (the learner's
 good event); value iteration may stop early, which only loosens a bound.
@@ -437,9 +437,8 @@ def interval_bounds(m: IntervalModel) -> Bounds:
         lower2, _ = policy_lower_bound(product, robust, unknown, t_lo, t_hi, init_lo, init_hi)
         if lower2 > lower:
             lower, policy = lower2, robust
-    # -- the plan's deficit: states it reaches whose choice is not certified; episodes
-    # of the second kind go there (breadth first over every known transition) ----------
-    low, to_deficit = _deficit_routes(product, policy, unknown, choice_ptr, ptr, nxt)
+    # -- the plan's deficit: the uncertified MDP choices it takes where it reaches --------
+    deficit = _deficit(product, policy, unknown, dist, C)
     init_vals = upper_state[product.init_states]
     if init_ok:
         upper = bound_at_start(init_vals, init_lo, init_hi, True)
@@ -459,9 +458,7 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     act_key[kx] = np.where(a >= 0, a - product.choice_ptr[:-1][real], -1)
     rows[kx] = policy[real] - product.choice_ptr[:-1][real]
     act_low = np.full(nkeys, -1, dtype=np.int32)
-    act_low[kx] = low[real] - product.choice_ptr[:-1][real]
-    gap_low = gap.copy()
-    gap_low[kx[to_deficit[real]]] = 1.0  # on the way to a deficit: never stop
+    act_low[kx] = rows[kx]
     return Bounds(
         lower=float(max(0.0, lower - 1e-12)) if 0 < lower < 1 else float(lower),
         upper=float(min(1.0, upper + 1e-12)) if 0 < upper < 1 else float(upper),
@@ -470,22 +467,16 @@ def interval_bounds(m: IntervalModel) -> Bounds:
         act=act_key,
         gap=gap,
         act_low=act_low,
-        gap_low=gap_low,
+        deficit=deficit,
         product_states=int(n),
     )
 
 
-def _deficit_routes(
-    product: EPMDP,
-    policy: np.ndarray,
-    unknown: np.ndarray,
-    choice_ptr: np.ndarray,
-    ptr: np.ndarray,
-    nxt: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per product state the choice leading (breadth first over known transitions)
-    towards a state the plan reaches whose plan choice is not certified, the plan's own
-    choice where none is reachable; and whether one is."""
+def _deficit(
+    product: EPMDP, policy: np.ndarray, unknown: np.ndarray, dist: np.ndarray, C: int
+) -> np.ndarray:
+    """(C,) bool: the MDP choices (distributions) the plan takes at the product states it
+    reaches (over the point estimate's transitions) whose support is not certified."""
     from scipy.sparse import csr_matrix
 
     n = product.num_states
@@ -497,14 +488,10 @@ def _deficit_routes(
     start = np.zeros(n, dtype=bool)
     start[product.init_states] = True
     reach = reachable(g.tocsr(), start)
-    deficit = reach & unknown[policy]
-    low = np.full(n + 1, -1, dtype=np.int64)
-    low[:n][deficit] = policy[deficit]
-    nc1 = len(ptr) - 1
-    _route(choice_ptr, ptr, nxt, np.ones(nc1, dtype=np.bool_), np.zeros(n + 1, dtype=np.int64), low)
-    to_deficit = low[:n] >= 0
-    low = np.where(to_deficit, low[:n], policy)
-    return low, to_deficit
+    d = dist[policy[reach & unknown[policy]]]
+    out = np.zeros(C, dtype=bool)
+    out[d[d >= 0]] = True
+    return out
 
 
 def _can_reach(nn: int, src: np.ndarray, dst: np.ndarray, good: np.ndarray) -> np.ndarray:

@@ -16,9 +16,13 @@ optimistic choice of the last bound computation, upper bounds within ``tie`` of 
 settled towards the plan's choice, then the least sampled; at a key not explored yet the
 least sampled MDP choice) and end after τ steps, in the sink, or at a key whose bounds are
 within ``stop_gap`` (BRTDP, Brázdil et al. 2014): they lower the upper bound. The
-others walk (breadth first over the known transitions) to a state the plan reaches whose plan
-choice is not certified yet and take it: they raise the plan's lower bound, which waits
-for exactly those choices (the certificate's floor). The simulator draws the successor:
+others go for the plan's *deficit*, the MDP choices it takes where it reaches whose
+support is not certified yet: they raise the plan's lower bound, which waits for
+exactly those choices (the certificate's floor). Their route is the fewest expected
+steps to an open deficit choice over the observed outcomes' frequencies, avoiding labels
+the automaton blocks on (:func:`.bounded_kernel.deficit_route`); the kernel recomputes
+it each time a tenth more of the deficit is filled, and returns for new bounds once all
+of it is. The simulator draws the successor:
 the learner cannot pick it, so where the bounds differ is reached by the choices and by
 ending episodes where they do not.
 
@@ -77,7 +81,13 @@ from typing import Any
 
 import numpy as np
 
-from ltlrl.learning.bounded_kernel import RET_GROW, Outcomes, bounded_episodes
+from ltlrl.learning.bounded_kernel import (
+    RET_GROW,
+    RET_RECHECK,
+    Outcomes,
+    bounded_episodes,
+    deficit_route,
+)
 from ltlrl.learning.confidence import clopper_pearson
 from ltlrl.learning.rng import seed_state
 from ltlrl.learning.settings import Bounded, learning_fields
@@ -125,8 +135,8 @@ class Bounds:
     act: np.ndarray
     gap: np.ndarray
     product_states: int
-    act_low: np.ndarray  # the route to the plan's uncertified choices (-1: none)
-    gap_low: np.ndarray  # where episodes of the second kind stop
+    act_low: np.ndarray  # the plan's row entry per key (-1: a key the product lacks)
+    deficit: np.ndarray  # (C,) bool: the plan's uncertified MDP choices where it reaches
 
 
 #: The engine's contract (:func:`ltlrl.interval_bounds.interval_bounds`).
@@ -142,6 +152,19 @@ NO_BUDGET = int(np.iinfo(np.int64).max // 2)
 
 #: One row per bound computation (the learning curve ``checks``).
 CHECK_COLUMNS = ("steps", "episodes", "estimate", "lower_bound", "upper_bound")
+
+
+#: Gauss–Seidel sweeps of a route computation (:func:`.bounded_kernel.deficit_route`).
+ROUTE_SWEEPS = 50
+
+
+def _deficit_tables(spec: LearnerSpec, D: int) -> dict[str, np.ndarray]:
+    """The deficit's tables in a fresh state (and an older run's): none yet."""
+    return {
+        "deficit": np.zeros(D, dtype=np.int8),
+        "route": np.full(spec.num_states, -1, dtype=np.int32),
+        "pending": np.zeros(2, dtype=np.int64),  # open, reroute at
+    }
 
 
 def task_classes(spec: LearnerSpec) -> tuple[np.ndarray, np.ndarray]:
@@ -249,6 +272,14 @@ class BoundedLearner:
         self.levels = sample_levels(settings.level_start, settings.level_ratio)
         C = len(spec.choice_action)
         self.D = C + 1
+        # The automaton's step per label class, and the classes it blocks on wherever it is.
+        qt_next = spec.embedded.qt_next.reshape(-1, spec.num_labels)
+        rep = np.array([int(np.nonzero(self.proj == c)[0][0]) for c in range(self.LC)])
+        self.qt_next_c = np.ascontiguousarray(qt_next[:, rep].ravel(), dtype=np.int64)
+        self.dead: np.ndarray = np.all(self.qt_next_c.reshape(-1, self.LC) < 0, axis=0)
+        # The draws at which every support is certified: the first such level.
+        first = np.argmax(self._support_certified(np.arange(len(self.levels))))
+        self.n_cert = int(self.levels[first])
         fields = learning_fields(settings)
         fields.pop("steps")
         record = {**fields, "tau": self.tau, "learner": self.name, **identity}
@@ -277,7 +308,7 @@ class BoundedLearner:
                 "act": np.full(nkeys, -1, dtype=np.int32),
                 "gap": np.ones(nkeys),
                 "act_low": np.full(nkeys, -1, dtype=np.int32),
-                "gap_low": np.ones(nkeys),
+                **_deficit_tables(spec, self.D),
                 "rows": np.zeros(nkeys, dtype=np.int32),
                 # lower, upper, estimate, steps of the last check, next check, stop
                 # code, seconds in the bound computations
@@ -291,6 +322,8 @@ class BoundedLearner:
                 record, [] if "o_s" in state.extra else ["no bounded learner's tables"]
             )
             state.extra.setdefault("final", np.array([0.0, 1.0, 0.0, -1.0]))  # older runs
+            for name, table in _deficit_tables(spec, self.D).items():
+                state.extra.setdefault(name, table)
         self.state = state
         simulator.attach(state)
         # The kernel on this simulator (a Python one, an environment's, rebinds it).
@@ -319,6 +352,8 @@ class BoundedLearner:
             ret = self._episodes(stop_episode, limit)
             if ret == RET_GROW:
                 self._grow()
+            elif ret == RET_RECHECK:
+                status[4] = st.steps  # the deficit is filled: new bounds at once
             elif st.steps >= self.budget:
                 self._check()
                 if not st.converged:
@@ -368,9 +403,6 @@ class BoundedLearner:
     def _episodes(self, stop_episode: int, limit: int) -> int:
         st, x, spec = self.state, self.state.extra, self.spec
         e = spec.embedded
-        qt_next = e.qt_next.reshape(-1, spec.num_labels)
-        rep = np.array([int(np.nonzero(self.proj == c)[0][0]) for c in range(self.LC)])
-        qt_next_c = np.ascontiguousarray(qt_next[:, rep].ravel(), dtype=np.int64)
         ret: int = self._kernel(
             self.sim.data,
             spec.choice_ptr,
@@ -379,31 +411,21 @@ class BoundedLearner:
             self.LC,
             self.QT,
             spec.initial_qt,
-            qt_next_c,
+            self.qt_next_c,
             e.qt_jump_ptr,
             e.qt_jump,
             x["act"],
             x["gap"],
             x["act_low"],
-            x["gap_low"],
+            x["route"],
+            x["deficit"],
+            self.n_cert,
+            x["pending"],
+            self.dead,
+            ROUTE_SWEEPS,
             self.settings.stop_gap_value(),
             self._up_share(),
-            Outcomes(
-                x["N"],
-                x["head"],
-                x["o_next"],
-                x["o_d"],
-                x["o_s"],
-                x["o_l"],
-                x["o_n"],
-                x["o_k"],
-                x["n_slots"],
-                self.levels,
-                x["lev_j"],
-                x["dirty"],
-                x["certified"],
-                x["contra"],
-            ),
+            self._outcomes(),
             st.rng,
             st.progress,
             stop_episode,
@@ -414,10 +436,34 @@ class BoundedLearner:
 
     def _up_share(self) -> int:
         """Episodes of the upper bound's kind per ten: as the upper bound's part of the
-        gap at x0 (U - estimate against estimate - lower), between 1 and 9."""
+        gap at x0 (U - estimate against estimate - lower), between 1 and 9 (each kind
+        finds what the other cannot: a better plan, the plan's own proof)."""
         lower, upper, est = (float(v) for v in self.state.extra["status"][:3])
         a, b = max(upper - est, 0.0), max(est - lower, 0.0)
         return int(min(9, max(1, round(10 * a / (a + b))))) if a + b > 0 else 5
+
+    def _deficit(self, deficit: np.ndarray) -> None:
+        """The plan's new deficit (its uncertified MDP choices), the routes to it from
+        the samples, and the pending count at which the kernel asks for new bounds."""
+        x = self.state.extra
+        C = self.D - 1
+        x["deficit"][:C] = deficit
+        x["route"][:] = deficit_route(
+            self.spec.choice_ptr,
+            self._outcomes(),
+            x["deficit"],
+            self.n_cert,
+            self.dead,
+            ROUTE_SWEEPS,
+        )
+        open_ = int(np.count_nonzero(deficit & (x["N"][:C] < self.n_cert)))
+        x["pending"][:] = open_, open_ * 9 // 10
+
+    def _outcomes(self) -> Outcomes:
+        x = self.state.extra
+        return Outcomes(
+            **{name: x[name] for name in Outcomes._fields if name != "levels"}, levels=self.levels
+        )
 
     def _grow(self) -> None:
         x = self.state.extra
@@ -449,11 +495,16 @@ class BoundedLearner:
         x["contra"][below] += 1
         x["o_lo"][sl] = np.maximum(lo, cfg.p_min)
         x["o_hi"][sl] = np.maximum(hi, x["o_lo"][sl])
-        jd = x["lev_j"][dirty]
-        ad = cfg.delta / (self.D * (jd + 1.0) * (jd + 2.0))
-        miss = K * np.exp(self.levels[jd] * math.log1p(-cfg.p_min))
-        x["certified"][dirty] = miss <= ad / 2
+        x["certified"][dirty] = self._support_certified(x["lev_j"][dirty])
         x["dirty"][dirty] = 0
+
+    def _support_certified(self, j: np.ndarray) -> np.ndarray:
+        """Whether a support is certified at level indices ``j`` (step 3 (a))."""
+        cfg = self.settings
+        alpha = cfg.delta / (self.D * (j + 1.0) * (j + 2.0))
+        miss = self._support_bound() * np.exp(self.levels[j] * math.log1p(-cfg.p_min))
+        out: np.ndarray = miss <= alpha / 2
+        return out
 
     def _support_bound(self) -> int:
         cfg = self.settings
@@ -505,7 +556,7 @@ class BoundedLearner:
         x["act"][:] = b.act
         x["gap"][:] = b.gap
         x["act_low"][:] = b.act_low
-        x["gap_low"][:] = b.gap_low
+        self._deficit(b.deficit)
         status = x["status"]
         status[0], status[1], status[2], status[3] = b.lower, b.upper, b.estimate, st.steps
         row = np.array([[st.steps, st.episodes, b.estimate, b.lower, b.upper]], dtype=float)

@@ -5,11 +5,18 @@ on the learner's own product keys k = (s · LC + lc) · QT + qt (lc the label *c
 label projected onto the task's propositions; qt = q · NT + T the automaton state and
 frontier). Of every ten episodes the first ``up_share`` take row entry ``act_up[k]``
 (the upper bound's choice the last bound computation left there) and end at a key whose
-bounds are within ``stop_gap`` (``gap_up``); the others take ``act_low[k]`` (the route
-to the plan's uncertified choices) and stop by ``gap_low`` (never on the way to such a
-choice). Where no entry was left (a key not explored yet) the least sampled MDP choice
-of s is taken. Every episode also ends after τ steps or in the sink, and never on the
-gap before its first draw.
+bounds are within ``stop_gap`` (``gap``). The others go for the plan's *deficit*, its
+uncertified MDP choices (``deficit[c]`` with N[c] below ``n_cert``, the draws at which a
+support is certified; ``pending[0]`` counts them): at MDP state s they take
+``route[s]`` (:func:`deficit_route`: fewest expected steps to an open deficit choice over
+the observed outcomes, avoiding the label classes ``dead`` the automaton blocks on;
+recomputed here each time a tenth more of the deficit is filled, ``pending[1]``); where
+no route leads, the route's target is filled already, or nothing is pending, they follow
+the plan ``act_low[k]`` and stop by ``gap``. Where no entry was left (a key not explored
+yet) the least sampled MDP choice of s is taken. Every episode also ends after τ steps
+or in the sink, and never on the gap before its first draw. Once the whole deficit is
+filled the kernel returns at once (RET_RECHECK, the episode cut) so that the caller
+recomputes the bounds.
 
 Every MDP step's outcome (s', lc') is recorded for its choice c: an outcome table per
 choice that grows (a linked list of slots; when the slots run out the kernel returns and
@@ -36,8 +43,9 @@ from ltlrl.learning.rng import load, store
 from ltlrl.learning.simulator import sample_reset, sample_step
 
 #: Why :func:`bounded_episodes` returned: the episodes asked for are done, the step
-#: budget is spent, or the outcome slots are full (grow them and call again).
-RET_DONE, RET_BUDGET, RET_GROW = range(3)
+#: budget is spent, the outcome slots are full (grow them and call again), or enough of
+#: the deficit was filled to recompute the bounds.
+RET_DONE, RET_BUDGET, RET_GROW, RET_RECHECK = range(4)
 
 
 class Outcomes(NamedTuple):
@@ -108,9 +116,14 @@ def bounded_episodes(
     qt_jump_ptr: np.ndarray,
     qt_jump: np.ndarray,
     act_up: np.ndarray,
-    gap_up: np.ndarray,
+    gap: np.ndarray,
     act_low: np.ndarray,
-    gap_low: np.ndarray,
+    route: np.ndarray,
+    deficit: np.ndarray,
+    n_cert: int,
+    pending: np.ndarray,
+    dead: np.ndarray,
+    sweeps: int,
     stop_gap: float,
     up_share: int,
     tab: Outcomes,
@@ -120,8 +133,9 @@ def bounded_episodes(
     tau: int,
     budget: int,
 ) -> int:
-    """Episodes until ``progress[0] == stop_episode``, the step budget or full slots
-    (module docstring); returns RET_DONE, RET_BUDGET or RET_GROW. ``progress`` is the
+    """Episodes until ``progress[0] == stop_episode``, the step budget, full slots or
+    the deficit filled enough (module docstring); returns RET_DONE, RET_BUDGET, RET_GROW
+    or RET_RECHECK. ``progress`` is the
     learning state's (episodes, steps, ...); the generator state ``rs`` advances."""
     st = load(rs)
     N, n_slots = tab.N, tab.n_slots
@@ -145,13 +159,18 @@ def bounded_episodes(
         # plan's uncertified choices (what its lower bound waits for).
         up = progress[0] % 10 < up_share
         act = act_up if up else act_low
-        gap = gap_up if up else gap_low
         while t < tau:
             k = (s * LC + lc) * QT + qt
-            if ns > 0 and gap[k] <= stop_gap:  # (only after a draw: a reset alone has none)
-                break
+            r = -1 if up or pending[0] <= 0 else route[s]
+            if r >= 0 and deficit[choice_ptr[s] + r] and N[choice_ptr[s] + r] >= n_cert:
+                r = -1  # the deficit this route led to is filled (until the next reroute)
+            if r >= 0:
+                u = r
+            else:
+                if ns > 0 and gap[k] <= stop_gap:  # (only after a draw: a reset has none)
+                    break
+                u = act[k]
             nA = choice_ptr[s + 1] - choice_ptr[s]
-            u = act[k]
             if u < 0:  # unexplored: the least sampled choice (first on ties)
                 u = 0
                 for a in range(1, nA):
@@ -168,9 +187,107 @@ def bounded_episodes(
             _record(c, s2, lc2, tab)
             progress[1] += 1
             ns += 1
+            if deficit[c] and N[c] == n_cert:
+                pending[0] -= 1
+                if pending[0] == 0:  # the whole deficit filled: new bounds
+                    ret = RET_RECHECK
+                    break
+                if pending[0] <= pending[1]:  # a tenth more filled: new routes
+                    route[:] = deficit_route(choice_ptr, tab, deficit, n_cert, dead, sweeps)
+                    pending[1] = pending[0] * 9 // 10
             if nq < 0:  # the automaton blocks: the sink
                 break
             s, lc, qt = s2, lc2, nq
         progress[0] += 1
+        if ret == RET_RECHECK:
+            break
     store(st, rs)
     return ret
+
+
+@njit(cache=True)
+def deficit_route(
+    choice_ptr: np.ndarray,
+    tab: Outcomes,
+    deficit: np.ndarray,
+    n_cert: int,
+    dead: np.ndarray,
+    sweeps: int,
+) -> np.ndarray:
+    """Per MDP state the action with the fewest expected steps to an open deficit choice
+    (``deficit[c]`` and N[c] < ``n_cert``; taking one costs a step), over the observed
+    outcomes' frequencies; -1 where no observed path leads to one. An outcome into such a
+    state, or with a label class ``dead`` (the automaton blocks on it whatever its
+    state: the episode ends), costs ``S + 1`` steps (the walk is lost). Gauss–Seidel
+    sweeps in breadth-first order back from the deficit, from 0 (below the fixed point),
+    at most ``sweeps``."""
+    S = len(choice_ptr) - 1
+    N, head, o_next, o_s, o_l, o_n = tab.N, tab.head, tab.o_next, tab.o_s, tab.o_l, tab.o_n
+    owner = np.empty(choice_ptr[S], dtype=np.int64)
+    for z in range(S):
+        owner[choice_ptr[z] : choice_ptr[z + 1]] = z
+    # Reverse edges s' -> z over every observed outcome of z's choices.
+    deg = np.zeros(S + 1, dtype=np.int64)
+    for c in range(choice_ptr[S]):
+        i = head[c]
+        while i >= 0:
+            deg[o_s[i] + 1] += 1
+            i = o_next[i]
+    rptr = np.cumsum(deg)
+    rev = np.empty(rptr[S], dtype=np.int64)
+    fill = rptr[:S].copy()
+    for c in range(choice_ptr[S]):
+        i = head[c]
+        while i >= 0:
+            rev[fill[o_s[i]]] = owner[c]
+            fill[o_s[i]] += 1
+            i = o_next[i]
+    order = np.empty(S, dtype=np.int64)
+    seen = np.zeros(S, dtype=np.bool_)
+    qn = 0
+    for z in range(S):
+        for c in range(choice_ptr[z], choice_ptr[z + 1]):
+            if deficit[c] and N[c] < n_cert and not seen[z]:
+                seen[z] = True
+                order[qn] = z
+                qn += 1
+    qh = 0
+    while qh < qn:
+        y = order[qh]
+        qh += 1
+        for k in range(rptr[y], rptr[y + 1]):
+            z = rev[k]
+            if not seen[z]:
+                seen[z] = True
+                order[qn] = z
+                qn += 1
+    lost = float(S + 1)
+    T = np.zeros(S)
+    route = np.full(S, -1, dtype=np.int32)
+    for _ in range(sweeps):
+        change = 0.0
+        for idx in range(qn):
+            z = order[idx]
+            best = np.inf
+            arg = -1
+            for c in range(choice_ptr[z], choice_ptr[z + 1]):
+                if deficit[c] and N[c] < n_cert:
+                    v = 1.0 - 1e-9 * (N[c] / n_cert)  # the least filled first
+                elif N[c] == 0:
+                    continue
+                else:
+                    acc = 0.0
+                    i = head[c]
+                    while i >= 0:
+                        y = o_s[i]
+                        acc += o_n[i] * (T[y] if seen[y] and not dead[o_l[i]] else lost)
+                        i = o_next[i]
+                    v = 1.0 + acc / N[c]
+                if v < best:
+                    best, arg = v, c - choice_ptr[z]
+            change = max(change, abs(best - T[z]) / best)
+            T[z] = best
+            route[z] = arg
+        if change < 1e-3:
+            break
+    return route
