@@ -31,9 +31,11 @@ probabilities), and on that product, with the intervals per transition:
   bounds); its lower bound is the certificate's (:mod:`ltlrl.certificate`, step 5:
   uncertified choices absorbing and rejecting, bottom components exact, interval
   iteration from 0).
-* **The plan's deficit**: the MDP choices the plan takes at the states it reaches
-  whose support is not certified: what the plan's lower bound waits for, and where the
-  learner's second kind of episode goes (its own route there, from the samples).
+* **The deficit**: the MDP choices the plan takes at the states it reaches whose support
+  is not certified (what the plan's lower bound waits for) and, while the upper bound is
+  above the estimate's Pmax, those the optimistic choices take where they reach (what
+  the upper bound waits for): where the learner's second kind of episode goes (its own
+  route there, from the samples).
 
 Every number is sound whenever every interval and certified support is (the learner's
 good event); value iteration may stop early, which only loosens a bound.
@@ -396,8 +398,9 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     plain = ~collapse[:n] & ~target[:n]
     sp = np.zeros(n + 1, dtype=bool)
     sp[:n] = plain
+    no_prefer = np.full(n + 1, -1, dtype=np.int64)  # ties: the least sampled
     best_state = _best_choice(
-        choice_ptr, np.arange(nc + 1), ptr, tnode, lo, hi, val, sp, prefer, count, True, m.tie
+        choice_ptr, np.arange(nc + 1), ptr, tnode, lo, hi, val, sp, no_prefer, count, True, m.tie
     )
     act[:n][plain] = best_state[:n][plain]
     bc = best_node[node[:n]]
@@ -438,7 +441,6 @@ def interval_bounds(m: IntervalModel) -> Bounds:
         if lower2 > lower:
             lower, policy = lower2, robust
     # -- the plan's deficit: the uncertified MDP choices it takes where it reaches --------
-    deficit = _deficit(product, policy, unknown, dist, C)
     init_vals = upper_state[product.init_states]
     if init_ok:
         upper = bound_at_start(init_vals, init_lo, init_hi, True)
@@ -447,6 +449,9 @@ def interval_bounds(m: IntervalModel) -> Bounds:
             np.append(init_vals, 1.0), np.append(init_lo, 0.0), np.append(init_hi, 1.0), True
         )
         lower = 0.0 if not init_ok else lower
+    deficit = _deficit(product, policy, unknown, dist, C)
+    if upper > res.pmax + 1e-9:  # the upper bound is above the estimate: what it rests on
+        deficit |= _deficit(product, np.where(act[:n] >= 0, act[:n], policy), unknown, dist, C)
     nkeys = spec.num_states * m.num_classes * QT
     gap = np.ones(nkeys)
     act_key = np.full(nkeys, -1, dtype=np.int32)
@@ -475,8 +480,9 @@ def interval_bounds(m: IntervalModel) -> Bounds:
 def _deficit(
     product: EPMDP, policy: np.ndarray, unknown: np.ndarray, dist: np.ndarray, C: int
 ) -> np.ndarray:
-    """(C,) bool: the MDP choices (distributions) the plan takes at the product states it
-    reaches (over the point estimate's transitions) whose support is not certified."""
+    """(C,) bool: the MDP choices (distributions) the strategy ``policy`` takes at the
+    product states it reaches (over the point estimate's transitions) whose support is
+    not certified."""
     from scipy.sparse import csr_matrix
 
     n = product.num_states
