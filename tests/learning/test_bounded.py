@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 import ltlrl
-from ltlrl.learning.bounded import sample_levels, task_classes
+from ltlrl.learning.bounded import (
+    certified_level,
+    level_schedule,
+    sample_levels,
+    task_classes,
+)
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.verify import ExactVerifier
 from tests.random_models import random_plmdp, random_task
@@ -80,6 +85,32 @@ def test_levels_are_a_fixed_geometric_schedule():
     lv = sample_levels(10, 1.5, top=1000)
     assert lv[0] == 10 and (np.diff(lv) > 0).all() and lv[-1] <= 1000
     assert list(lv[:4]) == [10, 15, 23, 34]
+
+
+@pytest.mark.parametrize("p_min, delta, D, K", [(0.01, 0.05, 476, 100), (0.2, 0.01, 9, 5)])
+def test_level_schedule_spends_delta_over_d_with_half_on_the_certifying_level(p_min, delta, D, K):
+    levels, alpha = level_schedule(10, 1.5, delta, D, K, p_min)
+    assert (np.diff(levels) > 0).all()
+    assert alpha.sum() <= delta / D * (1 + 1e-12) and alpha.sum() >= 0.99 * delta / D
+    n_star = certified_level(p_min, delta / (2 * D), K)
+    (j,) = np.nonzero(levels == n_star)[0]
+    assert alpha[j] == delta / (2 * D)
+    # n* is the fewest draws that certify a support at its share, and no earlier level does
+    assert K * (1 - p_min) ** n_star <= alpha[j] / 2 < K * (1 - p_min) ** (n_star - 1)
+    assert all(K * (1 - p_min) ** n > a / 2 for n, a in zip(levels[:j], alpha[:j]))
+
+
+def test_a_support_stays_certified_past_the_certifying_level():
+    """Counts that pass n* and the next level between two checks still certify."""
+    model = ltlrl.load_model("case1")
+    r, _, _ = _run(model, None, 1)
+    x, cfg = r.state.extra, r.settings
+    _, classes = task_classes(r.spec)
+    K = min(int(1 / cfg.p_min + 1e-12), r.spec.num_states * len(classes))
+    passed = x["N"] >= certified_level(cfg.p_min, cfg.delta / (2 * len(x["N"])), K)
+    assert passed.sum() > 10
+    assert (x["certified"][passed] > 0).all()
+    assert (x["certified"][~passed] == 0).all()
 
 
 def test_p_min_contradiction_is_reported():

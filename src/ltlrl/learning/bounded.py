@@ -42,18 +42,25 @@ The argument (anytime validity)
    the i-th time d is sampled the simulator hands out its i-th draw. Which d is sampled
    next depends on the past only, so the outcomes of d in the order drawn are iid
    (every draw is recorded; no selection at all).
-2. *Levels.* A fixed schedule n_0 < n_1 < ... (``levels``: n_j = ⌈n0 · r^j⌉, the same
-   for every d). When d's count reaches n_j its counts are frozen: the counts among the
-   first n_j draws. Intervals of d are only ever computed from its last frozen level.
+2. *Levels.* A fixed schedule of sample counts, the same for every d, each with its
+   share α_j of the confidence (:func:`level_schedule`): the geometric levels
+   ⌈n0 · r^i⌉ with α = δ / (2 D (i + 1)(i + 2)), and one level n* with α* = δ / (2 D),
+   the fewest draws whose support is certified at α* (step 3 (a); with K below,
+   n* = ⌈ln(2K / α*) / -ln(1 - p_min)⌉): most of the confidence goes where a support
+   gets certified, so that a choice needs about half the draws a geometric level with
+   its (i + 1)(i + 2) share would ask. When d's count reaches a level n_j its counts are
+   frozen: the counts among the first n_j draws. Intervals of d are only ever computed
+   from its last frozen level.
 3. *Per level.* With K = min(⌊1/p_min⌋, S · LC) (the most outcomes of probability
-   >= p_min) and α_{d,j} = δ / (D (j + 1)(j + 2)): (a) the support is *certified* at
-   level j iff K (1 - p_min)^{n_j} <= α_{d,j} / 2; then the first n_j draws miss an
-   outcome of probability >= p_min with probability at most α_{d,j} / 2; (b) each
-   outcome of the true support gets the Clopper–Pearson interval from its count among
-   the first n_j draws at level α_{d,j} / (2K), missing with probability at most
-   α_{d,j} / (2K) each (an outcome seen is in the support: p >= p_min under the
+   >= p_min): (a) the support is *certified* at level j iff K (1 - p_min)^{n_j} <= α_j / 2;
+   then the first n_j draws miss an outcome of probability >= p_min with probability at
+   most α_j / 2 (and so do all later draws: a support certified stays certified); (b)
+   each outcome of the true support gets the Clopper–Pearson interval from its count
+   among the first n_j draws at level α_j / (2K), missing with probability at most
+   α_j / (2K) each (an outcome seen is in the support: p >= p_min under the
    assumption, so the interval is intersected with [p_min, 1]).
-4. *Union.* Σ_d Σ_j α_{d,j} = δ. So with probability >= 1 - δ every frozen level of
+4. *Union.* Σ_j α_j = δ / (2D) + δ / (2D) · Σ_i 1 / ((i + 1)(i + 2)) = δ / D per
+   distribution, Σ_d = δ. So with probability >= 1 - δ every frozen level of
    every distribution is right at once — the *good event*, a statement about the tapes
    made before anything is drawn. Every bound computed at any time, from any frozen
    levels, holds on it; checking after every batch and stopping at a data-dependent time
@@ -189,6 +196,26 @@ def sample_levels(start: int, ratio: float, top: int = 1 << 40) -> np.ndarray:
     return np.array(out, dtype=np.int64)
 
 
+def certified_level(p_min: float, alpha: float, K: int) -> int:
+    """The fewest draws n with K (1 - p_min)^n <= alpha / 2: a support is certified."""
+    return max(1, math.ceil(math.log(2 * K / alpha) / -math.log1p(-p_min)))
+
+
+def level_schedule(
+    start: int, ratio: float, delta: float, D: int, K: int, p_min: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(levels, their α) of the module docstring's step 2: the geometric levels and n*,
+    in increasing order; Σ α = δ / D."""
+    n_star = certified_level(p_min, delta / (2 * D), K)
+    geo = sample_levels(start, ratio)
+    geo = geo[geo != n_star]
+    i = np.arange(len(geo), dtype=np.float64)
+    levels = np.append(geo, n_star)
+    alpha = np.append(delta / (2 * D * (i + 1) * (i + 2)), delta / (2 * D))
+    order = np.argsort(levels, kind="stable")
+    return levels[order], alpha[order]
+
+
 def contradictions(state: LearningState, settings: Bounded) -> int:
     """Distributions whose samples contradict p_min (module docstring)."""
     x = state.extra
@@ -269,17 +296,24 @@ class BoundedLearner:
         self.proj, self.class_mask = task_classes(spec)
         self.LC = len(self.class_mask)
         self.QT = spec.num_q * spec.num_frontiers
-        self.levels = sample_levels(settings.level_start, settings.level_ratio)
         C = len(spec.choice_action)
         self.D = C + 1
+        self.levels, self.alpha = level_schedule(
+            settings.level_start,
+            settings.level_ratio,
+            settings.delta,
+            self.D,
+            self._support_bound(),
+            settings.p_min,
+        )
         # The automaton's step per label class, and the classes it blocks on wherever it is.
         qt_next = spec.embedded.qt_next.reshape(-1, spec.num_labels)
         rep = np.array([int(np.nonzero(self.proj == c)[0][0]) for c in range(self.LC)])
         self.qt_next_c = np.ascontiguousarray(qt_next[:, rep].ravel(), dtype=np.int64)
         self.dead: np.ndarray = np.all(self.qt_next_c.reshape(-1, self.LC) < 0, axis=0)
         # The draws at which every support is certified: the first such level.
-        first = np.argmax(self._support_certified(np.arange(len(self.levels))))
-        self.n_cert = int(self.levels[first])
+        self.j_cert = int(np.argmax(self._support_certified(np.arange(len(self.levels)))))
+        self.n_cert = int(self.levels[self.j_cert])
         fields = learning_fields(settings)
         fields.pop("steps")
         record = {**fields, "tau": self.tau, "learner": self.name, **identity}
@@ -487,23 +521,22 @@ class BoundedLearner:
         j = x["lev_j"][d[sl]]
         nj = self.levels[j].astype(np.float64)
         K = self._support_bound()
-        alpha = cfg.delta / (self.D * (j + 1.0) * (j + 2.0))
-        lo, hi = clopper_pearson(x["o_k"][sl], nj, alpha / (2 * K))
+        lo, hi = clopper_pearson(x["o_k"][sl], nj, self.alpha[j] / (2 * K))
         # A seen outcome whose interval lies below p_min contradicts it (counted once
         # per distribution and level).
         below = np.unique(d[sl][(hi < cfg.p_min) & (x["o_n"][sl] > 0)])
         x["contra"][below] += 1
         x["o_lo"][sl] = np.maximum(lo, cfg.p_min)
         x["o_hi"][sl] = np.maximum(hi, x["o_lo"][sl])
-        x["certified"][dirty] = self._support_certified(x["lev_j"][dirty])
+        # (certified at level n*: its first n* draws hold the support, whatever follows)
+        x["certified"][dirty] |= x["lev_j"][dirty] >= self.j_cert
         x["dirty"][dirty] = 0
 
     def _support_certified(self, j: np.ndarray) -> np.ndarray:
         """Whether a support is certified at level indices ``j`` (step 3 (a))."""
         cfg = self.settings
-        alpha = cfg.delta / (self.D * (j + 1.0) * (j + 2.0))
         miss = self._support_bound() * np.exp(self.levels[j] * math.log1p(-cfg.p_min))
-        out: np.ndarray = miss <= alpha / 2
+        out: np.ndarray = miss <= self.alpha[j] / 2
         return out
 
     def _support_bound(self) -> int:
