@@ -422,6 +422,9 @@ def run_record(rec: dict, task: Task) -> dict:
                 "upper_bound",
                 "p_min",
                 "true_p_min",
+                "n_star",
+                "policy_choices",
+                "floor_ratio",
             )
         },
     }
@@ -453,7 +456,14 @@ def summarise(runs: Sequence[dict]) -> dict:
             sum(r["value_error"] <= VALUE_TOLERANCE for r in ok) / len(ok) if ok else None
         ),
         "worst_ratio": min((r["probability"] / r["pmax"] for r in ok), default=None),
+        # samples over the floor its certificate implies (n* times the policy's choices)
+        "floor_median": _median([r.get("floor_ratio") for r in ok]),
     }
+
+
+def _median(vals: Sequence[float | None]) -> float | None:
+    have = [v for v in vals if v is not None]
+    return float(np.median(have)) if have else None
 
 
 def summary_tables(runs: Sequence[dict]) -> dict:
@@ -484,6 +494,7 @@ def print_table(recipe: str, table: dict, runs: Sequence[dict], max_failures: in
     head = (
         f"{'group':<28}{'runs':>6}{'success':>9}{'steps med':>12}{'p90':>12}"
         f"{'s med':>8}{'p90':>8}{'|U-p|<=.05':>11}{'worst p/Pmax':>13}{'errors':>7}"
+        f"{'floor x':>9}"
     )
     print(
         f"\nrecipe {recipe} (success: p >= {SUCCESS_RATIO} Pmax; quantiles over runs without error)"
@@ -499,7 +510,7 @@ def print_table(recipe: str, table: dict, runs: Sequence[dict], max_failures: in
             f"{_fmt(s['steps_median'], ',.0f'):>12}{_fmt(s['steps_p90'], ',.0f'):>12}"
             f"{_fmt(s['seconds_median'], '.2f'):>8}{_fmt(s['seconds_p90'], '.2f'):>8}"
             f"{_fmt(s['value_within'], '.0%'):>11}{_fmt(s['worst_ratio'], '.3f'):>13}"
-            f"{s['errors']:>7}"
+            f"{s['errors']:>7}{_fmt(s.get('floor_median'), '.1f'):>9}"
         )
     failed: dict[str, list[dict]] = {}
     for r in runs:

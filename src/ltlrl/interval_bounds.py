@@ -32,7 +32,8 @@ probabilities), and on that product, with the intervals per transition:
   uncertified choices absorbing and rejecting, bottom components exact, interval
   iteration from 0).
 * **The deficit**: the MDP choices the plan takes at the states it reaches whose support
-  is not certified (what the plan's lower bound waits for) and, while the upper bound is
+  is not certified and the initial label's distribution unless certified (what the
+  plan's lower bound waits for) and, while the upper bound is
   above the estimate's Pmax, those the optimistic choices take where they reach (what
   the upper bound waits for): where the learner's second kind of episode goes (its own
   route there, from the samples).
@@ -48,6 +49,7 @@ from numba import njit
 
 from ltlrl.analysis import kernels
 from ltlrl.analysis.pmax import max_probability_product
+from ltlrl.analysis.policy import induced_chain
 from ltlrl.certificate import bound_at_start, box_expectation, policy_lower_bound, reachable
 from ltlrl.csr import group_by
 from ltlrl.learning.bounded import Bounds, IntervalModel
@@ -450,6 +452,7 @@ def interval_bounds(m: IntervalModel) -> Bounds:
         )
         lower = 0.0 if not init_ok else lower
     deficit = _deficit(product, policy, unknown, dist, C)
+    deficit[C] = not init_ok  # the initial label: a draw per episode
     if upper > res.pmax + 1e-9:  # the upper bound is above the estimate: what it rests on
         deficit |= _deficit(product, np.where(act[:n] >= 0, act[:n], policy), unknown, dist, C)
     nkeys = spec.num_states * m.num_classes * QT
@@ -480,22 +483,12 @@ def interval_bounds(m: IntervalModel) -> Bounds:
 def _deficit(
     product: EPMDP, policy: np.ndarray, unknown: np.ndarray, dist: np.ndarray, C: int
 ) -> np.ndarray:
-    """(C,) bool: the MDP choices (distributions) the strategy ``policy`` takes at the
-    product states it reaches (over the point estimate's transitions) whose support is
-    not certified."""
-    from scipy.sparse import csr_matrix
-
-    n = product.num_states
-    tp = product.trans_ptr
-    cnt = tp[policy + 1] - tp[policy]
-    src = np.repeat(np.arange(n), cnt)
-    idx = np.repeat(tp[policy] - np.cumsum(cnt) + cnt, cnt) + np.arange(cnt.sum())
-    g = csr_matrix((np.ones(len(src), dtype=np.int8), (src, product.trans_next[idx])), shape=(n, n))
-    start = np.zeros(n, dtype=bool)
-    start[product.init_states] = True
-    reach = reachable(g.tocsr(), start)
-    d = dist[policy[reach & unknown[policy]]]
-    out = np.zeros(C, dtype=bool)
+    """(C + 1,) bool: the MDP choices (distributions) the strategy ``policy`` takes at
+    the product states it visits from x0 (over the point estimate's transitions) whose
+    support is not certified (the initial label's entry C is left to the caller)."""
+    visited, _ = induced_chain(product, policy)
+    d = dist[policy[visited][unknown[policy[visited]]]]
+    out = np.zeros(C + 1, dtype=bool)
     out[d[d >= 0]] = True
     return out
 

@@ -187,4 +187,6 @@ def _certified(result: LearningResult) -> LearningResult:
         result.state.stop_reason = "interrupted"
         return dataclasses.replace(result, stop_reason="interrupted")
     record_certificate(result.state, certificate["lower_bound"], certificate["upper_bound"])
+    spec = result.spec  # the draws per choice its certificate vouches for a support from
+    certificate["n_star"] = result.settings.top_up_samples(len(spec.choice_action), spec.num_states)
     return dataclasses.replace(result, certificate=certificate)

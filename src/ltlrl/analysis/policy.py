@@ -84,6 +84,20 @@ def induced_chain(
     return visited, M.tocsr()
 
 
+def policy_mdp_choices(product: EPMDP, policy: np.ndarray) -> np.ndarray:
+    """The MDP choices (indices into ``product.model``'s choices, sorted, distinct) that
+    ``policy`` takes at the product states it visits from x0: what a learner must have
+    sampled to vouch for the policy."""
+    visited, _ = induced_chain(product, policy)
+    c = np.asarray(policy, dtype=np.int64)[visited]
+    mdp = product.choice_action[c] >= 0  # not an ε-jump, not the sink's loop
+    x, c = visited[mdp], c[mdp]
+    # a state's MDP choices come first among its product choices, in the model's order
+    local = c - product.choice_ptr[x]
+    out: np.ndarray = np.unique(product.model.choice_ptr[product.state_s[x]] + local)
+    return out
+
+
 def policy_state_probabilities(
     product: EPMDP, policy: np.ndarray, starts: np.ndarray | None = None
 ) -> np.ndarray:

@@ -143,7 +143,7 @@ class Bounds:
     gap: np.ndarray
     product_states: int
     act_low: np.ndarray  # the plan's row entry per key (-1: a key the product lacks)
-    deficit: np.ndarray  # (C,) bool: the plan's uncertified MDP choices where it reaches
+    deficit: np.ndarray  # (C + 1,) bool: uncertified distributions the bounds wait for
 
 
 #: The engine's contract (:func:`ltlrl.interval_bounds.interval_bounds`).
@@ -261,6 +261,7 @@ def certificate_summary(state: LearningState, settings: Bounded) -> dict[str, An
         "stop": stop_name(state),
         "checks": int(len(x["checks"])) + int(final),
         "contradictions": contradictions(state, settings),
+        "n_star": int(x["n_star"][0]),  # draws per choice that certify its support
         "distinct_outcomes": int(x["n_slots"][0]),
         "seconds": float(x["status"][6]),  # in the bound computations
     }
@@ -343,6 +344,7 @@ class BoundedLearner:
                 "gap": np.ones(nkeys),
                 "act_low": np.full(nkeys, -1, dtype=np.int32),
                 **_deficit_tables(spec, self.D),
+                "n_star": np.array([self.n_cert], dtype=np.int64),
                 "rows": np.zeros(nkeys, dtype=np.int32),
                 # lower, upper, estimate, steps of the last check, next check, stop
                 # code, seconds in the bound computations
@@ -358,6 +360,7 @@ class BoundedLearner:
             state.extra.setdefault("final", np.array([0.0, 1.0, 0.0, -1.0]))  # older runs
             for name, table in _deficit_tables(spec, self.D).items():
                 state.extra.setdefault(name, table)
+            state.extra.setdefault("n_star", np.array([self.n_cert], dtype=np.int64))
         self.state = state
         simulator.attach(state)
         # The kernel on this simulator (a Python one, an environment's, rebinds it).
@@ -480,8 +483,7 @@ class BoundedLearner:
         """The plan's new deficit (its uncertified MDP choices), the routes to it from
         the samples, and the pending count at which the kernel asks for new bounds."""
         x = self.state.extra
-        C = self.D - 1
-        x["deficit"][:C] = deficit
+        x["deficit"][:] = deficit
         x["route"][:] = deficit_route(
             self.spec.choice_ptr,
             self._outcomes(),
@@ -490,7 +492,9 @@ class BoundedLearner:
             self.dead,
             ROUTE_SWEEPS,
         )
-        open_ = int(np.count_nonzero(deficit & (x["N"][:C] < self.n_cert)))
+        C = self.D - 1
+        x["deficit"][C] &= x["N"][C] < self.n_cert
+        open_ = int(np.count_nonzero(deficit[:C] & (x["N"][:C] < self.n_cert)))
         x["pending"][:] = open_, open_ * 9 // 10
 
     def _outcomes(self) -> Outcomes:

@@ -16,7 +16,9 @@ the plan ``act_low[k]`` and stop by ``gap``. Where no entry was left (a key not 
 yet) the least sampled MDP choice of s is taken. Every episode also ends after τ steps
 or in the sink, and never on the gap before its first draw. Once the whole deficit is
 filled the kernel returns at once (RET_RECHECK, the episode cut) so that the caller
-recomputes the bounds.
+recomputes the bounds. The initial label's distribution (index C) is drawn at every
+reset: when it is all the deficit has left (``deficit[C]``, nothing pending), episodes of
+the second kind are resets alone, and the kernel returns once it has ``n_cert`` draws.
 
 Every MDP step's outcome (s', lc') is recorded for its choice c: an outcome table per
 choice that grows (a linked list of slots; when the slots run out the kernel returns and
@@ -149,15 +151,21 @@ def bounded_episodes(
         if n_slots[0] + tau + 2 > cap:
             ret = RET_GROW
             break
-        s, li, st = sample_reset(sim, st)
-        lc = proj[li]
-        _record(C, s, lc, tab)
-        qt = initial_qt
-        t = 0
-        ns = 0  # MDP steps of this episode
         # Two kinds of episode: the upper bound's choices (BRTDP), or the route to the
         # plan's uncertified choices (what its lower bound waits for).
         up = progress[0] % 10 < up_share
+        s, li, st = sample_reset(sim, st)
+        lc = proj[li]
+        _record(C, s, lc, tab)
+        if deficit[C] and pending[0] == 0 and not up:  # the initial label alone is left:
+            progress[0] += 1  # resets alone draw it
+            if N[C] == n_cert:
+                ret = RET_RECHECK
+                break
+            continue
+        qt = initial_qt
+        t = 0
+        ns = 0  # MDP steps of this episode
         act = act_up if up else act_low
         while t < tau:
             k = (s * LC + lc) * QT + qt

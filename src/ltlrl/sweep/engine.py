@@ -82,6 +82,9 @@ RESULT_COLUMNS = (
     "p_min",
     "samples",
     "true_p_min",
+    "n_star",
+    "policy_choices",
+    "floor_ratio",
     "missed_support",
     "host",
 )
@@ -313,9 +316,18 @@ def run_cell(cell: Cell, model: PLMDP | None = None, digest: str | None = None) 
             rec.update(
                 {
                     k: result.certificate.get(k)
-                    for k in ("lower_bound", "upper_bound", "delta", "p_min", "samples")
+                    for k in ("lower_bound", "upper_bound", "delta", "p_min", "samples", "n_star")
                 }
             )
+            # The floor its certificate implies: n* draws of every choice the policy takes.
+            from ltlrl.analysis import policy_mdp_choices
+
+            reached = policy_mdp_choices(
+                product, result.spec.product_policy(product, result.policy)
+            )
+            rec["policy_choices"] = int(len(reached))
+            if rec["n_star"]:
+                rec["floor_ratio"] = rec["steps"] / max(1, rec["n_star"] * len(reached))
             from ltlrl.learning.model_based import learned_samples
             from ltlrl.learning.settings import ModelBased
 
