@@ -7,6 +7,20 @@ PL-MDPs (10-60 states, 2-4 actions), each paired with one of the task families i
 pairs that ltlrl loads and translates (product <= 20,000 states). Every task keeps its
 exact Pmax; tasks with Pmax = 0 are dropped.
 
+The origin ``stress`` (opt-in: only with ``--origin stress`` or ``--family`` naming one of
+its families, so the default selection and every existing task's name, order and seed
+stay as they were) holds the families of :mod:`stress_tasks`, one per cause of issue 20:
+``small-prob`` (outcomes of 0.01-0.05 on the route that matters), ``rare-label`` (goal
+labels of 0.02-0.1), ``large-grid`` (15 x 15 to 30 x 30, 3-4 goals), ``many-actions``
+(12-20 per state), ``sparse-large`` (200-2000 states), ``near-tie`` (two routes 1.1-2 %
+apart), ``lock`` (combination locks) and ``noisy-props`` (4-6 irrelevant propositions
+of probability 0.5 on every cell), :data:`STRESS_PER_FAMILY` tasks each, drawn until
+Pmax > 0 and the product has at most 20,000 states. Every task records the smallest
+non-zero probabilities of its model (:func:`probability_floor`): over transitions and
+labels as the model has them (the engine's ``true_p_min``), with labels projected onto
+the task's atoms, and over joint outcomes (next state, projected label) of a choice,
+what a learner whose outcomes are those pairs needs p_min to bound.
+
 The runner learns every task with every recipe and seed under the model-free protocol
 (``verify=False``, no ``target``: nothing reads p_S or p_L during learning), then scores
 the returned greedy policy exactly, through the sweep engine (:mod:`ltlrl.sweep`: one
@@ -20,6 +34,10 @@ interrupted run keeps what it did).
         [--ray ADDRESS] [--sweep-dir DIR] [--force] [--retry-failed] [--limit N]
         [--family F ...] [--origin O ...] [--suite-seed 0] [--list]
         [--out benchmarks/results/suite.json]
+
+    python3 benchmarks/suite.py --origin stress --list
+    python3 benchmarks/suite.py --recipes model-based,bounded --origin stress --seeds 3 \
+        --max-seconds 60 --out benchmarks/results/stress_v1.json
 """
 
 from __future__ import annotations
@@ -46,17 +64,19 @@ from ltlrl.models.builder import build_plmdp
 from ltlrl.models.grid import grid_from_dict
 from ltlrl.reports.sweep_figure import summary_figure
 from ltlrl.sweep import SUCCESS_RATIO, Cell, run_sweep
+from stress_tasks import STRESS_FAMILIES
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
 MUNGOJERRIE = ROOT.parent / "shared" / "data" / "mungojerrie"
-ORIGINS = ("grid", "random", "bundled", "mungojerrie")
+ORIGINS = ("grid", "random", "bundled", "mungojerrie", "stress")
 VALUE_TOLERANCE = 0.05
 MAX_PRODUCT_STATES = 20_000
 MJ_STATE_BOUND = 200_000  # skip PRISM files whose variable ranges allow more states
 DEFAULT_TAU = 100
 GRIDS_PER_FAMILY = 6
 RANDOMS_PER_FAMILY = 4
+STRESS_PER_FAMILY = 4
 WALL_SHARE = 0.35  # grids (with hazards) split by a wall with one risky door
 TRAP_SHARE = 0.5  # random PL-MDPs with absorbing trap states
 ATTEMPTS = 25  # redraws of a generated model until its Pmax > 0
@@ -88,7 +108,7 @@ class Task:
 
     name: str
     family: str
-    origin: str  # "grid" | "random" | "bundled" | "mungojerrie"
+    origin: str  # one of ORIGINS
     model: PLMDP
     task: str
     pmax: float
@@ -354,15 +374,75 @@ def mungojerrie_tasks(suite: Path = MUNGOJERRIE) -> list[Task]:
     return out
 
 
-def generate(seed: int = 0) -> list[Task]:
+def stress_tasks(
+    seed: int, per_family: int = STRESS_PER_FAMILY, families: Sequence[str] | None = None
+) -> list[Task]:
+    """``per_family`` tasks of each stress family (all, or those named), each (family,
+    index) its own stream: drawn until Pmax > 0 and the product has at most
+    :data:`MAX_PRODUCT_STATES` states."""
+    out = []
+    for f, (family, spec) in enumerate(STRESS_FAMILIES.items()):
+        if families is not None and family not in families:
+            continue
+        for i in range(per_family):
+            name = f"stress/{family}/{i}"
+            formula = spec.tasks[i % len(spec.tasks)]
+            rng = np.random.default_rng([seed, ORIGINS.index("stress"), f, i])
+            for _ in range(ATTEMPTS):
+                model = spec.make(rng, formula, name)
+                product = task_product(model, formula)
+                if product.num_states > MAX_PRODUCT_STATES:
+                    continue
+                pmax = float(max_probability_product(product).pmax)
+                if pmax > 0:
+                    task = Task(name, family, "stress", model, formula, pmax, product.num_states)
+                    out.append(task)
+                    break
+            else:
+                print(f"  {name}: no draw in {ATTEMPTS} with Pmax > 0, left out", file=sys.stderr)
+    return out
+
+
+def generate(seed: int = 0, stress: bool | Sequence[str] = False) -> list[Task]:
     """The whole suite, deterministic given ``seed``: grids, random PL-MDPs, bundled
-    examples, Mungojerrie pairs (in that order)."""
+    examples, Mungojerrie pairs (in that order), then the stress tasks if ``stress``
+    (True: every stress family; a list: those families)."""
     return [
         *_generated(seed, "grid", GRIDS_PER_FAMILY, _grid_model),
         *_generated(seed, "random", RANDOMS_PER_FAMILY, random_plmdp),
         *bundled_tasks(),
         *mungojerrie_tasks(),
+        *(stress_tasks(seed, families=None if stress is True else stress) if stress else ()),
     ]
+
+
+_FLOORS: dict[tuple[str, int], dict[str, float]] = {}
+
+
+def probability_floor(task: Task) -> dict[str, float]:
+    """The smallest non-zero probabilities of the task's model (cached by task): ``model``
+    over its transitions and labels as they are (what the sweep engine records as
+    ``true_p_min``), ``task`` with labels projected onto the task's atoms (irrelevant
+    propositions summed out), ``joint`` over the outcomes (s', projected label) of every
+    choice, p_S(s'|c) p_L(l|s')."""
+    key = (task.name, id(task.model))
+    if key not in _FLOORS:
+        m = task.model
+        keep = sum(1 << i for i, p in enumerate(m.props) if p in _atoms(task.task))
+        owner = np.repeat(np.arange(m.num_states), np.diff(m.label_ptr))
+        proj = np.unique(np.stack([owner, m.label_set & keep]), axis=1, return_inverse=True)[1]
+        proj_prob = np.bincount(proj.ravel(), weights=m.label_prob)
+        proj_owner = np.zeros(len(proj_prob), dtype=np.int64)
+        proj_owner[proj.ravel()] = owner
+        least = np.full(m.num_states, np.inf)
+        np.minimum.at(least, proj_owner, proj_prob)
+        trans = m.trans_prob[m.trans_prob > 0]
+        _FLOORS[key] = {
+            "model": float(min(trans.min(), m.label_prob[m.label_prob > 0].min())),
+            "task": float(min(trans.min(), proj_prob[proj_prob > 0].min())),
+            "joint": float((m.trans_prob * least[m.trans_next])[m.trans_prob > 0].min()),
+        }
+    return _FLOORS[key]
 
 
 # -- running and scoring ------------------------------------------------------------------
@@ -427,6 +507,8 @@ def run_record(rec: dict, task: Task) -> dict:
                 "floor_ratio",
             )
         },
+        "p_min_task": probability_floor(task)["task"],
+        "p_min_joint": probability_floor(task)["joint"],
     }
     if out["seconds"] is None:  # failed: the cell's wall time
         out["seconds"] = rec.get("wall_seconds")
@@ -621,6 +703,7 @@ def _task_info(t: Task) -> dict:
         "states": t.model.num_states,
         "product_states": t.product_states,
         "tau": t.model.horizon,
+        "p_min": probability_floor(t),
     }
 
 
@@ -678,7 +761,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         nargs="+",
         action="extend",
         default=None,
-        help=f"only these families ({', '.join(FAMILIES)}, bundled, mungojerrie)",
+        help=f"only these families ({', '.join(FAMILIES)}, bundled, mungojerrie; "
+        f"stress: {', '.join(STRESS_FAMILIES)})",
     )
     ap.add_argument(
         "--origin",
@@ -686,7 +770,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="extend",
         default=None,
         choices=ORIGINS,
-        help="only these origins",
+        help="only these origins (stress only when named)",
     )
     ap.add_argument("--suite-seed", type=int, default=0, help="seed of the generator")
     ap.add_argument("--list", action="store_true", help="print the tasks and exit")
@@ -720,15 +804,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         except KeyError:
             raise SystemExit(f"no recipe {r!r}") from None
 
-    known = {*FAMILIES, "bundled", "mungojerrie"}
+    known = {*FAMILIES, "bundled", "mungojerrie", *STRESS_FAMILIES}
     if args.family and not set(args.family) <= known:
         raise SystemExit(
             f"unknown family {sorted(set(args.family) - known)} (have: {', '.join(sorted(known))})"
         )
 
+    stress = sorted(set(args.family or ()) & set(STRESS_FAMILIES))
+    if args.origin and "stress" in args.origin and not stress:
+        stress = list(STRESS_FAMILIES)
     t0 = time.perf_counter()
     try:
-        all_tasks = generate(args.suite_seed)
+        if (
+            stress
+            and set(args.origin or ["stress"]) == {"stress"}
+            and set(args.family or stress) <= set(STRESS_FAMILIES)
+        ):
+            all_tasks = stress_tasks(args.suite_seed, families=stress)  # nothing else asked for
+        else:
+            all_tasks = generate(args.suite_seed, stress=stress)
     except KeyboardInterrupt:
         print("\ninterrupted while generating the suite")
         return 130
@@ -739,17 +833,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"generated {len(all_tasks)} tasks (seed {args.suite_seed}) in {gen_seconds:.1f} s: "
         + ", ".join(f"{o} {n}" for o, n in counts.items())
         + f"; {sum(t.pmax < 1 - 1e-9 for t in all_tasks)} with Pmax < 1; "
-        f"selected {len(tasks)}"
+        f"selected {len(tasks)}" + ("" if stress else " (stress tasks: opt-in, --origin stress)")
     )
     if args.list:
         print(
             f"{'name':<34}{'family':<15}{'origin':<12}{'states':>7}{'product':>9}"
-            f"{'tau':>5}{'Pmax':>8}  task"
+            f"{'tau':>5}{'Pmax':>8}{'p_min':>9}{'task':>9}{'joint':>9}  task"
         )
         for t in tasks:
+            floor = probability_floor(t)
             print(
                 f"{t.name:<34}{t.family:<15}{t.origin:<12}{t.model.num_states:>7}"
-                f"{t.product_states:>9}{t.model.horizon:>5}{t.pmax:>8.4f}  {t.task[:60]}"
+                f"{t.product_states:>9}{t.model.horizon:>5}{t.pmax:>8.4f}"
+                f"{floor['model']:>9.4f}{floor['task']:>9.4f}{floor['joint']:>9.5f}"
+                f"  {t.task[:60]}"
             )
         return 0
 
