@@ -125,8 +125,8 @@ def small_prob(rng: np.random.Generator, task: str, name: str) -> PLMDP:
     of a state follows a Hamiltonian cycle over the non-goal states) and 1-2 rare ones of
     probability 0.01-0.05 each: a goal (with probability 0.3) or any state, and a hazard
     (with probability 0.7). Goal states (2-5 % of them, at least one) are entered only by
-    rare outcomes, and their last action stays surely; hazards (``u`` surely, 5-10 %) are main successors too. Pmax is decided
-    by the ratios of small probabilities."""
+    rare outcomes, and their last action stays surely; hazards (``u`` surely, 5-10 %) are
+    main successors too. Pmax is decided by the ratios of small probabilities."""
     atoms = [a for a in sorted(parse(task).atoms()) if a != "u"]
     n = int(rng.integers(20, 61))
     states = [int(s) for s in rng.permutation(n)]
