@@ -416,33 +416,27 @@ def generate(seed: int = 0, stress: bool | Sequence[str] = False) -> list[Task]:
     ]
 
 
-_FLOORS: dict[tuple[str, int], dict[str, float]] = {}
-
-
 def probability_floor(task: Task) -> dict[str, float]:
-    """The smallest non-zero probabilities of the task's model (cached by task): ``model``
+    """The smallest non-zero probabilities of the task's model: ``model``
     over its transitions and labels as they are (what the sweep engine records as
     ``true_p_min``), ``task`` with labels projected onto the task's atoms (irrelevant
     propositions summed out), ``joint`` over the outcomes (s', projected label) of every
     choice, p_S(s'|c) p_L(l|s')."""
-    key = (task.name, id(task.model))
-    if key not in _FLOORS:
-        m = task.model
-        keep = sum(1 << i for i, p in enumerate(m.props) if p in _atoms(task.task))
-        owner = np.repeat(np.arange(m.num_states), np.diff(m.label_ptr))
-        proj = np.unique(np.stack([owner, m.label_set & keep]), axis=1, return_inverse=True)[1]
-        proj_prob = np.bincount(proj.ravel(), weights=m.label_prob)
-        proj_owner = np.zeros(len(proj_prob), dtype=np.int64)
-        proj_owner[proj.ravel()] = owner
-        least = np.full(m.num_states, np.inf)
-        np.minimum.at(least, proj_owner, proj_prob)
-        trans = m.trans_prob[m.trans_prob > 0]
-        _FLOORS[key] = {
-            "model": float(min(trans.min(), m.label_prob[m.label_prob > 0].min())),
-            "task": float(min(trans.min(), proj_prob[proj_prob > 0].min())),
-            "joint": float((m.trans_prob * least[m.trans_next])[m.trans_prob > 0].min()),
-        }
-    return _FLOORS[key]
+    m = task.model
+    keep = sum(1 << i for i, p in enumerate(m.props) if p in _atoms(task.task))
+    owner = np.repeat(np.arange(m.num_states), np.diff(m.label_ptr))
+    proj = np.unique(np.stack([owner, m.label_set & keep]), axis=1, return_inverse=True)[1]
+    proj_prob = np.bincount(proj.ravel(), weights=m.label_prob)
+    proj_owner = np.zeros(len(proj_prob), dtype=np.int64)
+    proj_owner[proj.ravel()] = owner
+    least = np.full(m.num_states, np.inf)  # per state, its least projected label
+    np.minimum.at(least, proj_owner, proj_prob)
+    trans = m.trans_prob[m.trans_prob > 0]
+    return {
+        "model": float(min(trans.min(), m.label_prob[m.label_prob > 0].min())),
+        "task": float(min(trans.min(), proj_prob[proj_prob > 0].min())),
+        "joint": float((m.trans_prob * least[m.trans_next])[m.trans_prob > 0].min()),
+    }
 
 
 # -- running and scoring ------------------------------------------------------------------
@@ -507,9 +501,9 @@ def run_record(rec: dict, task: Task) -> dict:
                 "floor_ratio",
             )
         },
-        "p_min_task": probability_floor(task)["task"],
-        "p_min_joint": probability_floor(task)["joint"],
     }
+    floor = probability_floor(task)
+    out.update(p_min_task=floor["task"], p_min_joint=floor["joint"])
     if out["seconds"] is None:  # failed: the cell's wall time
         out["seconds"] = rec.get("wall_seconds")
     if rec.get("missed_support") is not None:
@@ -634,15 +628,23 @@ def comparison(runs: Sequence[dict]) -> None:
 def certificates(runs: Sequence[dict]) -> dict | None:
     """Soundness and tightness of the certificates the runs carry (model-based): a
     violation is a lower bound above the policy's exact probability or an upper bound
-    below Pmax; split by whether the assumption p_min held on the task's model."""
+    below Pmax; split by whether the assumption p_min held on the task's model (on its
+    transitions and labels, and, where recorded, on its joint outcomes)."""
     mine = [r for r in runs if r.get("lower_bound") is not None and r["probability"] is not None]
     if not mine:
         return None
     out = {}
-    for name, group in (
+    splits = [
         ("assumption holds", [r for r in mine if r["true_p_min"] >= r["p_min"]]),
         ("assumption fails", [r for r in mine if r["true_p_min"] < r["p_min"]]),
-    ):
+    ]
+    joint = [r for r in mine if r.get("p_min_joint") is not None]
+    if joint:  # on outcomes (s', label): what a learner over joint outcomes assumes
+        splits += [
+            ("joint >= p_min", [r for r in joint if r["p_min_joint"] >= r["p_min"]]),
+            ("joint < p_min", [r for r in joint if r["p_min_joint"] < r["p_min"]]),
+        ]
+    for name, group in splits:
         low = [r for r in group if r["lower_bound"] > r["probability"] + 1e-9]
         up = [r for r in group if r["upper_bound"] < r["pmax"] - 1e-9]
         ratios = [r["lower_bound"] / r["probability"] for r in group if r["probability"] > 0]

@@ -230,3 +230,23 @@ def test_the_command_line_lists_the_stress_origin(capsys):
     for i in range(suite.STRESS_PER_FAMILY):
         assert f"stress/lock/{i}" in out
     assert "stress/near-tie/0" not in out
+
+
+def test_certificates_split_by_the_joint_floor(capsys):
+    def run(p_min_joint: float, lower: float) -> dict:
+        return {
+            "lower_bound": lower,
+            "upper_bound": 1.0,
+            "probability": 0.6,
+            "pmax": 0.6,
+            "p_min": 0.01,
+            "true_p_min": 0.02,
+            "p_min_joint": p_min_joint,
+            "success": True,
+        }
+
+    out = suite.certificates([run(0.001, 0.7), run(0.001, 0.5), run(0.02, 0.59)])
+    assert out["assumption holds"]["runs"] == 3 and out["assumption holds"]["lower_violations"] == 1
+    assert (out["joint < p_min"]["runs"], out["joint < p_min"]["lower_violations"]) == (2, 1)
+    assert (out["joint >= p_min"]["runs"], out["joint >= p_min"]["lower_violations"]) == (1, 0)
+    assert "joint < p_min" in capsys.readouterr().out
