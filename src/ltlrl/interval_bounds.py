@@ -32,7 +32,8 @@ probabilities), and on that product, with the intervals per transition:
   uncertified choices absorbing and rejecting, bottom components exact, interval
   iteration from 0).
 * **The deficit**: the MDP choices the plan takes at the states it reaches whose support
-  is not certified and the initial label's distribution unless certified (what the
+  is not certified and whose estimated value is positive (elsewhere certifying them
+  cannot raise the lower bound), and the initial label's distribution unless certified (what the
   plan's lower bound waits for) and, while the upper bound is
   above the estimate's Pmax, those the optimistic choices take where they reach (what
   the upper bound waits for): where the learner's second kind of episode goes (its own
@@ -451,10 +452,11 @@ def interval_bounds(m: IntervalModel) -> Bounds:
             np.append(init_vals, 1.0), np.append(init_lo, 0.0), np.append(init_hi, 1.0), True
         )
         lower = 0.0 if not init_ok else lower
-    deficit = _deficit(product, policy, unknown, dist, C)
+    deficit = _deficit(product, policy, unknown & (np.asarray(res.values)[owner[:nc]] > 0), dist, C)
     deficit[C] = not init_ok  # the initial label: a draw per episode
+    explore = np.zeros(C + 1, dtype=bool)
     if upper > res.pmax + 1e-9:  # the upper bound is above the estimate: what it rests on
-        deficit |= _deficit(product, np.where(act[:n] >= 0, act[:n], policy), unknown, dist, C)
+        explore = _deficit(product, np.where(act[:n] >= 0, act[:n], policy), unknown, dist, C)
     nkeys = spec.num_states * m.num_classes * QT
     gap = np.ones(nkeys)
     act_key = np.full(nkeys, -1, dtype=np.int32)
@@ -476,6 +478,7 @@ def interval_bounds(m: IntervalModel) -> Bounds:
         gap=gap,
         act_low=act_low,
         deficit=deficit,
+        explore=explore & ~deficit,
         product_states=int(n),
     )
 

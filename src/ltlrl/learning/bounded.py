@@ -143,7 +143,8 @@ class Bounds:
     gap: np.ndarray
     product_states: int
     act_low: np.ndarray  # the plan's row entry per key (-1: a key the product lacks)
-    deficit: np.ndarray  # (C + 1,) bool: uncertified distributions the bounds wait for
+    deficit: np.ndarray  # (C + 1,) bool: uncertified distributions the lower bound waits for
+    explore: np.ndarray  # (C + 1,) bool: others the upper bound's choices take
 
 
 #: The engine's contract (:func:`ltlrl.interval_bounds.interval_bounds`).
@@ -168,7 +169,7 @@ ROUTE_SWEEPS = 50
 def _deficit_tables(spec: LearnerSpec, D: int) -> dict[str, np.ndarray]:
     """The deficit's tables in a fresh state (and an older run's): none yet."""
     return {
-        "deficit": np.zeros(D, dtype=np.int8),
+        "target": np.zeros(D, dtype=np.int64),
         "route": np.full(spec.num_states, -1, dtype=np.int32),
         "pending": np.zeros(2, dtype=np.int64),  # open, reroute at
     }
@@ -455,8 +456,7 @@ class BoundedLearner:
             x["gap"],
             x["act_low"],
             x["route"],
-            x["deficit"],
-            self.n_cert,
+            x["target"],
             x["pending"],
             self.dead,
             ROUTE_SWEEPS,
@@ -479,22 +479,30 @@ class BoundedLearner:
         a, b = max(upper - est, 0.0), max(est - lower, 0.0)
         return int(min(9, max(1, round(10 * a / (a + b))))) if a + b > 0 else 5
 
-    def _deficit(self, deficit: np.ndarray) -> None:
-        """The plan's new deficit (its uncertified MDP choices), the routes to it from
-        the samples, and the pending count at which the kernel asks for new bounds."""
-        x = self.state.extra
-        x["deficit"][:] = deficit
+    def _deficit(self, deficit: np.ndarray, explore: np.ndarray) -> None:
+        """The draws each distribution is wanted to reach (its ``target``): n* for the
+        plan's uncertified choices and the initial label; for the others the upper
+        bound's choices take, twice their draws (at least ``explore_start``, at most n*);
+        every choice of a state seen, ``explore_start`` (so that exploration goes breadth
+        first); the routes there from the samples; and the pending count at which the
+        kernel asks for new bounds."""
+        x, cfg = self.state.extra, self.settings
+        N, C = x["N"], self.D - 1
+        target = np.zeros(self.D, dtype=np.int64)
+        seen = np.zeros(self.spec.num_states, dtype=bool)  # (entered with a label the
+        n = int(x["n_slots"][0])  # automaton does not block on: its choices can be taken)
+        seen[x["o_s"][:n][~self.dead[x["o_l"][:n]]]] = True
+        seen[self.spec.initial_state] = True
+        target[:C] = np.where(np.repeat(seen, np.diff(self.spec.choice_ptr)), cfg.explore_start, 0)
+        grow = np.clip(2 * N, cfg.explore_start, self.n_cert)
+        target[explore] = grow[explore]
+        target[deficit] = self.n_cert
+        target[N >= target] = 0  # (filled already)
+        x["target"][:] = target
         x["route"][:] = deficit_route(
-            self.spec.choice_ptr,
-            self._outcomes(),
-            x["deficit"],
-            self.n_cert,
-            self.dead,
-            ROUTE_SWEEPS,
+            self.spec.choice_ptr, self._outcomes(), x["target"], self.dead, ROUTE_SWEEPS
         )
-        C = self.D - 1
-        x["deficit"][C] &= x["N"][C] < self.n_cert
-        open_ = int(np.count_nonzero(deficit[:C] & (x["N"][:C] < self.n_cert)))
+        open_ = int(np.count_nonzero(target[:C]))
         x["pending"][:] = open_, open_ * 9 // 10
 
     def _outcomes(self) -> Outcomes:
@@ -593,7 +601,7 @@ class BoundedLearner:
         x["act"][:] = b.act
         x["gap"][:] = b.gap
         x["act_low"][:] = b.act_low
-        self._deficit(b.deficit)
+        self._deficit(b.deficit, b.explore)
         status = x["status"]
         status[0], status[1], status[2], status[3] = b.lower, b.upper, b.estimate, st.steps
         row = np.array([[st.steps, st.episodes, b.estimate, b.lower, b.upper]], dtype=float)

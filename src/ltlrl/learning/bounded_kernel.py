@@ -5,20 +5,21 @@ on the learner's own product keys k = (s · LC + lc) · QT + qt (lc the label *c
 label projected onto the task's propositions; qt = q · NT + T the automaton state and
 frontier). Of every ten episodes the first ``up_share`` take row entry ``act_up[k]``
 (the upper bound's choice the last bound computation left there) and end at a key whose
-bounds are within ``stop_gap`` (``gap``). The others go for the plan's *deficit*, its
-uncertified MDP choices (``deficit[c]`` with N[c] below ``n_cert``, the draws at which a
-support is certified; ``pending[0]`` counts them): at MDP state s they take
-``route[s]`` (:func:`deficit_route`: fewest expected steps to an open deficit choice over
-the observed outcomes, avoiding the label classes ``dead`` the automaton blocks on;
-recomputed here each time a tenth more of the deficit is filled, ``pending[1]``); where
-no route leads, the route's target is filled already, or nothing is pending, they follow
-the plan ``act_low[k]`` and stop by ``gap``. Where no entry was left (a key not explored
+bounds are within ``stop_gap`` (``gap``). The others go for the *deficit*: the choices c
+with fewer draws N[c] than their ``target[c]`` (the plan's uncertified choices want the
+draws that certify a support; ``pending[0]`` counts the open ones): at MDP state s they
+take ``route[s]`` (:func:`deficit_route`: the discounted probability of reaching an open deficit
+choice over the observed outcomes, avoiding the label classes ``dead`` the automaton blocks on;
+recomputed here each time a tenth more of the deficit is filled, ``pending[1]``, and
+when a route leads to a target filled already, at most once per max(1000, C) steps, the
+least sampled choice there in between); where no route leads or nothing is pending,
+they follow the plan ``act_low[k]`` and stop by ``gap``. Where no entry was left (a key not explored
 yet) the least sampled MDP choice of s is taken. Every episode also ends after τ steps
 or in the sink, and never on the gap before its first draw. Once the whole deficit is
 filled the kernel returns at once (RET_RECHECK, the episode cut) so that the caller
 recomputes the bounds. The initial label's distribution (index C) is drawn at every
-reset: when it is all the deficit has left (``deficit[C]``, nothing pending), episodes of
-the second kind are resets alone, and the kernel returns once it has ``n_cert`` draws.
+reset: when it is all the deficit has left (N[C] < ``target[C]``, nothing pending),
+episodes of the second kind are resets alone, and the kernel returns once it has them.
 
 Every MDP step's outcome (s', lc') is recorded for its choice c: an outcome table per
 choice that grows (a linked list of slots; when the slots run out the kernel returns and
@@ -48,6 +49,9 @@ from ltlrl.learning.simulator import sample_reset, sample_step
 #: budget is spent, the outcome slots are full (grow them and call again), or enough of
 #: the deficit was filled to recompute the bounds.
 RET_DONE, RET_BUDGET, RET_GROW, RET_RECHECK = range(4)
+
+#: Discount per step of :func:`deficit_route`'s reach probability.
+ROUTE_GAMMA = 0.99
 
 
 class Outcomes(NamedTuple):
@@ -121,8 +125,7 @@ def bounded_episodes(
     gap: np.ndarray,
     act_low: np.ndarray,
     route: np.ndarray,
-    deficit: np.ndarray,
-    n_cert: int,
+    target: np.ndarray,
     pending: np.ndarray,
     dead: np.ndarray,
     sweeps: int,
@@ -142,6 +145,8 @@ def bounded_episodes(
     st = load(rs)
     N, n_slots = tab.N, tab.n_slots
     C = N.shape[0] - 1  # distributions: the MDP choices, then the initial label
+    reroute_gap = max(1000, C)  # steps between routes recomputed on a stale target
+    last_route = np.full(1, -reroute_gap, dtype=np.int64)
     cap = len(tab.o_s)
     ret = RET_DONE
     while progress[0] < stop_episode:
@@ -157,9 +162,9 @@ def bounded_episodes(
         s, li, st = sample_reset(sim, st)
         lc = proj[li]
         _record(C, s, lc, tab)
-        if deficit[C] and pending[0] == 0 and not up:  # the initial label alone is left:
-            progress[0] += 1  # resets alone draw it
-            if N[C] == n_cert:
+        if N[C] <= target[C] and pending[0] == 0 and not up:  # the initial label alone
+            progress[0] += 1  # is left: resets alone draw it
+            if N[C] == target[C]:
                 ret = RET_RECHECK
                 break
             continue
@@ -170,9 +175,17 @@ def bounded_episodes(
         while t < tau:
             k = (s * LC + lc) * QT + qt
             r = -1 if up or pending[0] <= 0 else route[s]
-            if r >= 0 and deficit[choice_ptr[s] + r] and N[choice_ptr[s] + r] >= n_cert:
-                r = -1  # the deficit this route led to is filled (until the next reroute)
-            if r >= 0:
+            stale = r >= 0 and 0 < target[choice_ptr[s] + r] <= N[choice_ptr[s] + r]
+            if stale and progress[1] - last_route[0] >= reroute_gap:
+                # the target this route led to is filled: new routes (at most once per
+                # reroute_gap steps; in between, the least sampled choice here)
+                route[:] = deficit_route(choice_ptr, tab, target, dead, sweeps)
+                last_route[0] = progress[1]
+                r = route[s]
+                stale = r >= 0 and 0 < target[choice_ptr[s] + r] <= N[choice_ptr[s] + r]
+            if stale:
+                u = -1
+            elif r >= 0:
                 u = r
             else:
                 if ns > 0 and gap[k] <= stop_gap:  # (only after a draw: a reset has none)
@@ -195,13 +208,14 @@ def bounded_episodes(
             _record(c, s2, lc2, tab)
             progress[1] += 1
             ns += 1
-            if deficit[c] and N[c] == n_cert:
+            if N[c] == target[c]:
                 pending[0] -= 1
                 if pending[0] == 0:  # the whole deficit filled: new bounds
                     ret = RET_RECHECK
                     break
                 if pending[0] <= pending[1]:  # a tenth more filled: new routes
-                    route[:] = deficit_route(choice_ptr, tab, deficit, n_cert, dead, sweeps)
+                    route[:] = deficit_route(choice_ptr, tab, target, dead, sweeps)
+                    last_route[0] = progress[1]
                     pending[1] = pending[0] * 9 // 10
             if nq < 0:  # the automaton blocks: the sink
                 break
@@ -217,18 +231,17 @@ def bounded_episodes(
 def deficit_route(
     choice_ptr: np.ndarray,
     tab: Outcomes,
-    deficit: np.ndarray,
-    n_cert: int,
+    target: np.ndarray,
     dead: np.ndarray,
     sweeps: int,
 ) -> np.ndarray:
-    """Per MDP state the action with the fewest expected steps to an open deficit choice
-    (``deficit[c]`` and N[c] < ``n_cert``; taking one costs a step), over the observed
-    outcomes' frequencies; -1 where no observed path leads to one. An outcome into such a
-    state, or with a label class ``dead`` (the automaton blocks on it whatever its
-    state: the episode ends), costs ``S + 1`` steps (the walk is lost). Gauss–Seidel
-    sweeps in breadth-first order back from the deficit, from 0 (below the fixed point),
-    at most ``sweeps``."""
+    """Per MDP state the action most likely to reach an open deficit choice soon
+    (N[c] < ``target[c]``): the discounted probability (ROUTE_GAMMA per step) over the
+    observed outcomes' frequencies, an outcome with a label class ``dead`` (the automaton
+    blocks on it whatever its state: the episode ends) worth 0; -1 where no observed
+    path leads to one. Gauss–Seidel sweeps in breadth-first order back from the deficit,
+    from 0 (below the fixed point: a detour that makes no progress decays, so the choices
+    are proper), at most ``sweeps``."""
     S = len(choice_ptr) - 1
     N, head, o_next, o_s, o_l, o_n = tab.N, tab.head, tab.o_next, tab.o_s, tab.o_l, tab.o_n
     owner = np.empty(choice_ptr[S], dtype=np.int64)
@@ -255,7 +268,7 @@ def deficit_route(
     qn = 0
     for z in range(S):
         for c in range(choice_ptr[z], choice_ptr[z + 1]):
-            if deficit[c] and N[c] < n_cert and not seen[z]:
+            if N[c] < target[c] and not seen[z]:
                 seen[z] = True
                 order[qn] = z
                 qn += 1
@@ -269,33 +282,32 @@ def deficit_route(
                 seen[z] = True
                 order[qn] = z
                 qn += 1
-    lost = float(S + 1)
-    T = np.zeros(S)
+    V = np.zeros(S)
     route = np.full(S, -1, dtype=np.int32)
     for _ in range(sweeps):
         change = 0.0
         for idx in range(qn):
             z = order[idx]
-            best = np.inf
+            best = 0.0
             arg = -1
             for c in range(choice_ptr[z], choice_ptr[z + 1]):
-                if deficit[c] and N[c] < n_cert:
-                    v = 1.0 - 1e-9 * (N[c] / n_cert)  # the least filled first
+                if N[c] < target[c]:
+                    v = 1.0 + 1e-9 * (1.0 - N[c] / target[c])  # the least filled first
                 elif N[c] == 0:
                     continue
                 else:
                     acc = 0.0
                     i = head[c]
                     while i >= 0:
-                        y = o_s[i]
-                        acc += o_n[i] * (T[y] if seen[y] and not dead[o_l[i]] else lost)
+                        if not dead[o_l[i]]:
+                            acc += o_n[i] * V[o_s[i]]
                         i = o_next[i]
-                    v = 1.0 + acc / N[c]
-                if v < best:
+                    v = ROUTE_GAMMA * acc / N[c]
+                if v > best:
                     best, arg = v, c - choice_ptr[z]
-            change = max(change, abs(best - T[z]) / best)
-            T[z] = best
+            change = max(change, abs(best - V[z]))
+            V[z] = best
             route[z] = arg
-        if change < 1e-3:
+        if change < 1e-12:
             break
     return route

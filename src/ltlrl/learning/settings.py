@@ -613,6 +613,13 @@ class Bounded(Loop):
         Interval(1.0, None, "neither"),
         learning=True,
     )
+    explore_start: int = setting(
+        20,
+        "draws first asked of a choice the upper bound's strategy takes where the plan "
+        "does not (doubled at each check it still does, up to the draws that certify it)",
+        Interval(1),
+        learning=True,
+    )
     check_growth: float = setting(
         1.25,
         "recompute the bounds each time the samples grew by this factor",
