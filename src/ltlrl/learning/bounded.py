@@ -162,6 +162,10 @@ NO_BUDGET = int(np.iinfo(np.int64).max // 2)
 CHECK_COLUMNS = ("steps", "episodes", "estimate", "lower_bound", "upper_bound")
 
 
+#: At most this many episodes in ten follow the upper bound's choices: the deficit's
+#: targets explore breadth first, which long optimistic walks do not.
+UP_SHARE_MAX = 3
+
 #: Gauss–Seidel sweeps of a route computation (:func:`.bounded_kernel.deficit_route`).
 ROUTE_SWEEPS = 50
 
@@ -170,8 +174,10 @@ def _deficit_tables(spec: LearnerSpec, D: int) -> dict[str, np.ndarray]:
     """The deficit's tables in a fresh state (and an older run's): none yet."""
     return {
         "target": np.zeros(D, dtype=np.int64),
+        "wait": np.zeros(D, dtype=np.int64),  # 1: the plan's lower bound waits for it
         "route": np.full(spec.num_states, -1, dtype=np.int32),
-        "pending": np.zeros(2, dtype=np.int64),  # open, reroute at
+        # open, reroute at, open of ``wait``, the step of the last route
+        "pending": np.array([0, 0, 0, -(1 << 40)], dtype=np.int64),
     }
 
 
@@ -359,8 +365,9 @@ class BoundedLearner:
                 record, [] if "o_s" in state.extra else ["no bounded learner's tables"]
             )
             state.extra.setdefault("final", np.array([0.0, 1.0, 0.0, -1.0]))  # older runs
-            for name, table in _deficit_tables(spec, self.D).items():
-                state.extra.setdefault(name, table)
+            for name, table in _deficit_tables(spec, self.D).items():  # (older layouts)
+                if np.shape(state.extra.get(name)) != table.shape:
+                    state.extra[name] = table
             state.extra.setdefault("n_star", np.array([self.n_cert], dtype=np.int64))
         self.state = state
         simulator.attach(state)
@@ -457,6 +464,7 @@ class BoundedLearner:
             x["act_low"],
             x["route"],
             x["target"],
+            x["wait"],
             x["pending"],
             self.dead,
             ROUTE_SWEEPS,
@@ -473,11 +481,10 @@ class BoundedLearner:
 
     def _up_share(self) -> int:
         """Episodes of the upper bound's kind per ten: as the upper bound's part of the
-        gap at x0 (U - estimate against estimate - lower), between 1 and 9 (each kind
-        finds what the other cannot: a better plan, the plan's own proof)."""
+        gap at x0 (U - estimate against estimate - lower), between 1 and UP_SHARE_MAX."""
         lower, upper, est = (float(v) for v in self.state.extra["status"][:3])
         a, b = max(upper - est, 0.0), max(est - lower, 0.0)
-        return int(min(9, max(1, round(10 * a / (a + b))))) if a + b > 0 else 5
+        return int(min(UP_SHARE_MAX, max(1, round(10 * a / (a + b))))) if a + b > 0 else 1
 
     def _deficit(self, deficit: np.ndarray, explore: np.ndarray) -> None:
         """The draws each distribution is wanted to reach (its ``target``): n* for the
@@ -502,8 +509,10 @@ class BoundedLearner:
         x["route"][:] = deficit_route(
             self.spec.choice_ptr, self._outcomes(), x["target"], self.dead, ROUTE_SWEEPS
         )
+        x["wait"][:] = deficit & (target > 0)
+        x["wait"][C] = 0  # (the initial label's draws are counted by the kernel itself)
         open_ = int(np.count_nonzero(target[:C]))
-        x["pending"][:] = open_, open_ * 9 // 10
+        x["pending"][:] = open_, open_ * 9 // 10, int(x["wait"].sum()), self.state.steps
 
     def _outcomes(self) -> Outcomes:
         x = self.state.extra

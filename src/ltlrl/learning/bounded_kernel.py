@@ -16,8 +16,9 @@ least sampled choice there in between); where no route leads or nothing is pendi
 they follow the plan ``act_low[k]`` and stop by ``gap``. Where no entry was left (a key not explored
 yet) the least sampled MDP choice of s is taken. Every episode also ends after τ steps
 or in the sink, and never on the gap before its first draw. Once the whole deficit is
-filled the kernel returns at once (RET_RECHECK, the episode cut) so that the caller
-recomputes the bounds. The initial label's distribution (index C) is drawn at every
+filled, or the part of it the plan's lower bound waits for (``wait[c]``, ``pending[2]``
+of them open; ``pending[3]``: the step of the last route), the kernel returns at once (RET_RECHECK, the episode cut) so that the
+caller recomputes the bounds. The initial label's distribution (index C) is drawn at every
 reset: when it is all the deficit has left (N[C] < ``target[C]``, nothing pending),
 episodes of the second kind are resets alone, and the kernel returns once it has them.
 
@@ -126,6 +127,7 @@ def bounded_episodes(
     act_low: np.ndarray,
     route: np.ndarray,
     target: np.ndarray,
+    wait: np.ndarray,
     pending: np.ndarray,
     dead: np.ndarray,
     sweeps: int,
@@ -146,7 +148,6 @@ def bounded_episodes(
     N, n_slots = tab.N, tab.n_slots
     C = N.shape[0] - 1  # distributions: the MDP choices, then the initial label
     reroute_gap = max(1000, C)  # steps between routes recomputed on a stale target
-    last_route = np.full(1, -reroute_gap, dtype=np.int64)
     cap = len(tab.o_s)
     ret = RET_DONE
     while progress[0] < stop_episode:
@@ -176,11 +177,11 @@ def bounded_episodes(
             k = (s * LC + lc) * QT + qt
             r = -1 if up or pending[0] <= 0 else route[s]
             stale = r >= 0 and 0 < target[choice_ptr[s] + r] <= N[choice_ptr[s] + r]
-            if stale and progress[1] - last_route[0] >= reroute_gap:
+            if stale and progress[1] - pending[3] >= reroute_gap:
                 # the target this route led to is filled: new routes (at most once per
                 # reroute_gap steps; in between, the least sampled choice here)
                 route[:] = deficit_route(choice_ptr, tab, target, dead, sweeps)
-                last_route[0] = progress[1]
+                pending[3] = progress[1]
                 r = route[s]
                 stale = r >= 0 and 0 < target[choice_ptr[s] + r] <= N[choice_ptr[s] + r]
             if stale:
@@ -210,12 +211,13 @@ def bounded_episodes(
             ns += 1
             if N[c] == target[c]:
                 pending[0] -= 1
-                if pending[0] == 0:  # the whole deficit filled: new bounds
-                    ret = RET_RECHECK
-                    break
+                pending[2] -= wait[c]
+                if pending[0] == 0 or (wait[c] and pending[2] == 0):
+                    ret = RET_RECHECK  # the deficit (or what the lower bound waits for)
+                    break  # is filled: new bounds
                 if pending[0] <= pending[1]:  # a tenth more filled: new routes
                     route[:] = deficit_route(choice_ptr, tab, target, dead, sweeps)
-                    last_route[0] = progress[1]
+                    pending[3] = progress[1]
                     pending[1] = pending[0] * 9 // 10
             if nq < 0:  # the automaton blocks: the sink
                 break
