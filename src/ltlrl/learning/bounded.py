@@ -366,7 +366,7 @@ class BoundedLearner:
             )
             state.extra.setdefault("final", np.array([0.0, 1.0, 0.0, -1.0]))  # older runs
             for name, table in _deficit_tables(spec, self.D).items():  # (older layouts)
-                if np.shape(state.extra.get(name)) != table.shape:
+                if name not in state.extra or state.extra[name].shape != table.shape:
                     state.extra[name] = table
             state.extra.setdefault("n_star", np.array([self.n_cert], dtype=np.int64))
         self.state = state
