@@ -7,6 +7,7 @@ import pytest
 
 from ltlrl.analysis import (
     max_probability,
+    max_probability_product,
     policy_from_local,
     policy_probability,
     policy_probability_product,
@@ -153,3 +154,41 @@ def test_flow_counts_expected_moves():
             if p.sink >= 0:
                 d[p.sink] = 0.0
         assert np.allclose(policy_flow(p, pol, steps), expect, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["case1", "case2", "office"])
+def test_policy_mdp_choices_are_the_choices_taken_where_the_policy_goes(name):
+    """Against a walk of the product by hand: every visited state's chosen product
+    choice, named by its MDP state and action."""
+    import ltlrl
+    from ltlrl.analysis import policy_mdp_choices
+    from ltlrl.analysis.tasks import task_automaton
+    from ltlrl.product import build_product
+
+    model = ltlrl.load_model(name)
+    product = build_product(model, task_automaton(model.task))
+    for policy in (
+        np.asarray(max_probability_product(product).strategy),
+        product.choice_ptr[:-1]
+        + (np.arange(product.num_states) % 2) * (np.diff(product.choice_ptr) > 1),
+    ):
+        seen, todo, want = set(), list(product.init_states), set()
+        while todo:
+            x = int(todo.pop())
+            if x in seen:
+                continue
+            seen.add(x)
+            c = int(policy[x])
+            if product.choice_action[c] >= 0:
+                s = int(product.state_s[x])
+                a = int(product.choice_action[c])
+                (k,) = [
+                    k
+                    for k in range(model.choice_ptr[s], model.choice_ptr[s + 1])
+                    if model.choice_action[k] == a
+                ]
+                want.add(k)
+            todo += [
+                int(y) for y in product.trans_next[product.trans_ptr[c] : product.trans_ptr[c + 1]]
+            ]
+        assert policy_mdp_choices(product, policy).tolist() == sorted(want)
