@@ -65,9 +65,9 @@ def test_examples_near_optimal_and_certified(name):
 
 def test_step_budget_is_reported_as_budget():
     model = ltlrl.load_model("case1")
-    r, pmax, p = _run(model, None, 1, step_budget=30_000, check_min_steps=5_000)
+    r, pmax, p = _run(model, None, 1, step_budget=3_000, check_min_steps=1_000)
     assert r.stop_reason == "budget" and r.certificate["stop"] == "step budget"
-    assert r.steps >= 30_000
+    assert r.steps >= 3_000
     assert r.certificate["lower_bound"] <= p + 1e-9
     assert r.certificate["upper_bound"] >= pmax - 1e-9
 
@@ -106,7 +106,7 @@ def test_a_support_stays_certified_past_the_certifying_level():
     r, _, _ = _run(model, None, 1)
     x, cfg = r.state.extra, r.settings
     _, classes = task_classes(r.spec)
-    K = min(int(1 / cfg.p_min + 1e-12), r.spec.num_states * len(classes))
+    K = min(int(1 / cfg.p_min + 1e-12), max(r.spec.num_states, len(classes)))
     passed = x["N"] >= certified_level(cfg.p_min, cfg.delta / (2 * len(x["N"])), K)
     assert passed.sum() > 10
     assert (x["certified"][passed] > 0).all()

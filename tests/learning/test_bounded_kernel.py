@@ -40,38 +40,55 @@ def _tables(num_dists: int, outcomes: list[tuple[int, int, int, int]]) -> Outcom
     )
 
 
-def test_routes_take_the_likely_way_avoid_dead_labels_and_stop_where_nothing_leads():
-    # States 0-4, two actions each (choice 2s + a). From 0: a0 reaches 1 surely, a1 only
-    # one time in ten (else it stays). From 1: a0 reaches 2 surely, a1 reaches 2 too but
-    # half of the time with label class 1, on which the automaton blocks. State 2's a1 is
-    # the open target. State 3 only loops; state 4 was never entered.
-    choice_ptr = np.arange(0, 11, 2)
+def _five_states() -> tuple[np.ndarray, Outcomes]:
+    """States 0-4, two actions each (choice 2s + a; C = 10; the initial label 10; state
+    y's label 11 + y). From 0: a0 reaches 1 surely, a1 one time in ten (else it stays).
+    From 1: a0 reaches 2, a1 reaches 4, whose label is a blocking one half of the time.
+    2's a1 has 3 draws; 3 only loops; 4 leads to 2."""
     tab = _tables(
-        11,
+        16,
         [
             (0, 1, 0, 10),
             (1, 1, 0, 1),
             (1, 0, 0, 9),
             (2, 2, 0, 10),
-            (3, 2, 0, 5),
-            (3, 2, 1, 5),
+            (3, 4, 0, 10),
             (4, 2, 0, 10),
             (5, 1, 0, 3),
             (6, 3, 0, 10),
             (7, 3, 0, 10),
+            (8, 2, 0, 10),
+            (9, 2, 0, 10),
+            (11, 0, 0, 9),
+            (12, 1, 0, 21),
+            (13, 2, 0, 43),
+            (15, 4, 0, 5),
+            (15, 4, 1, 5),
         ],
     )
-    target = np.zeros(11, dtype=np.int64)
-    target[5] = 20  # (3 draws so far)
+    return np.arange(0, 11, 2), tab
+
+
+def test_routes_take_the_likely_way_avoid_dead_labels_and_stop_where_nothing_leads():
+    choice_ptr, tab = _five_states()
     dead = np.array([False, True])
-    route = deficit_route(choice_ptr, tab, target, dead, 50)
-    assert route.tolist() == [0, 0, 1, -1, -1]
+    target = np.zeros(16, dtype=np.int64)
+    target[5] = 20  # 2's a1 (3 draws so far)
+    assert deficit_route(choice_ptr, tab, target, dead, 50).tolist() == [0, 0, 1, -1, 0]
     target[5] = 3  # filled: no deficit left, no route
     assert (deficit_route(choice_ptr, tab, target, dead, 50) == -1).all()
 
 
+def test_a_state_short_of_label_draws_is_reached_by_entering_it():
+    choice_ptr, tab = _five_states()
+    target = np.zeros(16, dtype=np.int64)
+    target[15] = 20  # 4's labels (10 draws so far)
+    route = deficit_route(choice_ptr, tab, target, np.array([False, True]), 50)
+    assert route.tolist() == [0, 1, 1, -1, 0]
+
+
 def test_the_least_filled_target_first():
     choice_ptr = np.array([0, 2])
-    tab = _tables(3, [(0, 0, 0, 5), (1, 0, 0, 1)])
-    target = np.array([20, 20, 0])
+    tab = _tables(4, [(0, 0, 0, 5), (1, 0, 0, 1), (3, 0, 0, 6)])
+    target = np.array([20, 20, 0, 0])
     assert deficit_route(choice_ptr, tab, target, np.array([False]), 5).tolist() == [1]

@@ -4,9 +4,14 @@ Read top to bottom.
 
 **What is learned.** Labels are projected onto the task's propositions first (a label
 *class* lc: the label's bits of the propositions the automaton reads; irrelevant
-propositions cost nothing). Each MDP choice c is a distribution over joint outcomes
-(s', lc'), and the initial label class is one more distribution (unless the model fixes
-l0): D = C + 1 distributions. Their outcome tables grow with what is seen (no cap).
+propositions cost nothing). As the PL-MDP factors a step, each MDP choice c is a
+distribution over successors s', each state s' one over the label class it shows on
+entering (whichever choice led there), and the initial label class one more: D = C + S + 1
+distributions, every probability of each at least p_min when the model's are (a joint
+outcome (s', lc') of a choice may be as small as p_min², so it is never one). Their
+outcome tables grow with what is seen (no cap). A choice's joint outcomes, for the
+engine, are every successor seen with every label class seen there, at the product of
+the two probabilities and of the two intervals (:meth:`BoundedLearner.interval_model`).
 
 **Episodes** (:func:`.bounded_kernel.bounded_episodes`) start at x0 and alternate
 between two kinds, in the proportion of the two parts of the gap at x0 (upper bound
@@ -305,7 +310,8 @@ class BoundedLearner:
         self.LC = len(self.class_mask)
         self.QT = spec.num_q * spec.num_frontiers
         C = len(spec.choice_action)
-        self.D = C + 1
+        # distributions: the C choices' successors, the initial label, each state's label
+        self.C, self.D = C, C + 1 + spec.num_states
         self.levels, self.alpha = level_schedule(
             settings.level_start,
             settings.level_ratio,
@@ -487,32 +493,46 @@ class BoundedLearner:
         return int(min(UP_SHARE_MAX, max(1, round(10 * a / (a + b))))) if a + b > 0 else 1
 
     def _deficit(self, deficit: np.ndarray, explore: np.ndarray) -> None:
-        """The draws each distribution is wanted to reach (its ``target``): n* for the
-        plan's uncertified choices and the initial label; for the others the upper
-        bound's choices take, twice their draws (at least ``explore_start``, at most n*);
-        every choice of a state seen, ``explore_start`` (so that exploration goes breadth
-        first); the routes there from the samples; and the pending count at which the
-        kernel asks for new bounds."""
-        x, cfg = self.state.extra, self.settings
-        N, C = x["N"], self.D - 1
+        """The draws each distribution is wanted to reach (its ``target``), from the
+        engine's ``deficit`` and ``explore`` (over choices and the initial label): n* for
+        the plan's uncertified choices (the successor distribution if it is not
+        certified, and the label distribution of every successor seen that is not) and
+        for the initial label; for the others the upper bound's choices take, twice
+        their draws (at least ``explore_start``, at most n*); every choice of a state
+        entered with a label the automaton does not block on, ``explore_start`` (so that
+        exploration goes breadth first); the routes there from the samples; and the
+        pending counts at which the kernel asks for new routes and bounds."""
+        x, cfg, spec = self.state.extra, self.settings, self.spec
+        N, C, S = x["N"], self.C, spec.num_states
+        n = int(x["n_slots"][0])
+        d, y, lc = x["o_d"][:n], x["o_s"][:n], x["o_l"][:n]
+        label_slot = d > C
+        seen = np.zeros(S, dtype=bool)
+        seen[y[label_slot & ~self.dead[lc]]] = True
+        seen[spec.initial_state] = True
         target = np.zeros(self.D, dtype=np.int64)
-        seen = np.zeros(self.spec.num_states, dtype=bool)  # (entered with a label the
-        n = int(x["n_slots"][0])  # automaton does not block on: its choices can be taken)
-        seen[x["o_s"][:n][~self.dead[x["o_l"][:n]]]] = True
-        seen[self.spec.initial_state] = True
-        target[:C] = np.where(np.repeat(seen, np.diff(self.spec.choice_ptr)), cfg.explore_start, 0)
-        grow = np.clip(2 * N, cfg.explore_start, self.n_cert)
-        target[explore] = grow[explore]
-        target[deficit] = self.n_cert
+        target[:C] = np.where(np.repeat(seen, np.diff(spec.choice_ptr)), cfg.explore_start, 0)
+        grow = np.clip(2 * N[:C], cfg.explore_start, self.n_cert)
+        target[:C][explore[:C]] = grow[explore[:C]]
+        wait = np.zeros(self.D, dtype=bool)
+        cert = x["certified"] > 0
+        wait[:C] = deficit[:C] & ~cert[:C]
+        succ = d < C  # transition slots of the deficit's choices: their successors' labels
+        hit = succ & deficit[np.minimum(d, C)]
+        wait[C + 1 + np.unique(y[hit])] = True
+        wait[C + 1 :] &= ~cert[C + 1 :]
+        wait[C] = deficit[C]
+        target[wait] = self.n_cert
         target[N >= target] = 0  # (filled already)
+        wait &= target > 0
+        wait[C] = False  # (the initial label's draws are counted by the kernel itself)
         x["target"][:] = target
+        x["wait"][:] = wait
         x["route"][:] = deficit_route(
-            self.spec.choice_ptr, self._outcomes(), x["target"], self.dead, ROUTE_SWEEPS
+            spec.choice_ptr, self._outcomes(), x["target"], self.dead, ROUTE_SWEEPS
         )
-        x["wait"][:] = deficit & (target > 0)
-        x["wait"][C] = 0  # (the initial label's draws are counted by the kernel itself)
-        open_ = int(np.count_nonzero(target[:C]))
-        x["pending"][:] = open_, open_ * 9 // 10, int(x["wait"].sum()), self.state.steps
+        open_ = int(np.count_nonzero(target)) - int(target[C] > 0)
+        x["pending"][:] = open_, open_ * 9 // 10, int(wait.sum()), self.state.steps
 
     def _outcomes(self) -> Outcomes:
         x = self.state.extra
@@ -562,19 +582,46 @@ class BoundedLearner:
 
     def _support_bound(self) -> int:
         cfg = self.settings
-        return max(1, min(math.floor(1.0 / cfg.p_min + 1e-12), self.spec.num_states * self.LC))
+        most = max(self.spec.num_states, self.LC)  # successors, or label classes
+        return max(1, min(math.floor(1.0 / cfg.p_min + 1e-12), most))
 
     def interval_model(self) -> IntervalModel:
-        """The samples as an :class:`IntervalModel` (intervals brought up to date)."""
+        """The samples as an :class:`IntervalModel` (intervals brought up to date): per
+        choice its joint outcomes (s', lc'), every successor seen with every label class
+        seen at s', as the PL-MDP factors them: probability p(s'|c) p(lc'|s'), interval
+        the product of the two boxes (sound when both hold); a choice is certified when
+        its successors' support and the label support of each of them are."""
         self._intervals()
-        x = self.state.extra
+        x, C, spec = self.state.extra, self.C, self.spec
         n = int(x["n_slots"][0])
-        d = x["o_d"][:n]
-        order = np.lexsort((x["o_l"][:n], x["o_s"][:n], d))
-        d_ptr = np.zeros(self.D + 1, dtype=np.int64)
-        d_ptr[1:] = np.cumsum(np.bincount(d, minlength=self.D))
+        d, y, lc = x["o_d"][:n], x["o_s"][:n], x["o_l"][:n]
+        cnt, lo, hi = x["o_n"][:n], x["o_lo"][:n], x["o_hi"][:n]
         N = np.maximum(x["N"], 1)
-        spec = self.spec
+        # label slots of each state, grouped
+        lab = np.nonzero(d > C)[0]
+        lab = lab[np.argsort(y[lab], kind="stable")]
+        lab_ptr = np.zeros(spec.num_states + 1, dtype=np.int64)
+        lab_ptr[1:] = np.cumsum(np.bincount(y[lab], minlength=spec.num_states))
+        tr = np.nonzero(d < C)[0]
+        k = lab_ptr[y[tr] + 1] - lab_ptr[y[tr]]
+        t_of = np.repeat(tr, k)  # a joint outcome per (transition slot, label slot of s')
+        l_of = lab[np.repeat(lab_ptr[y[tr]] - np.cumsum(k) + k, k) + np.arange(k.sum())]
+        init = np.nonzero(d == C)[0]
+        jd = np.concatenate([d[t_of], d[init]])
+        js = np.concatenate([y[t_of], y[init]])
+        jl = np.concatenate([lc[l_of], lc[init]])
+        jp = np.concatenate(
+            [cnt[t_of] / N[d[t_of]] * cnt[l_of] / N[d[l_of]], cnt[init] / N[C]]
+        )
+        jlo = np.concatenate([lo[t_of] * lo[l_of], lo[init]])
+        jhi = np.concatenate([np.minimum(1.0, hi[t_of] * hi[l_of]), hi[init]])
+        order = np.lexsort((jl, js, jd))
+        d_ptr = np.zeros(C + 2, dtype=np.int64)
+        d_ptr[1:] = np.cumsum(np.bincount(jd, minlength=C + 1))
+        cert = x["certified"] > 0
+        certified = cert[: C + 1].copy()  # (every successor's labels certified too)
+        bad_label = ~cert[C + 1 + y[tr]]
+        certified[:C] &= np.bincount(d[tr][bad_label], minlength=C) == 0
         init_class = int(self.proj[spec.initial_label]) if spec.initial_label >= 0 else 0
         return IntervalModel(
             spec=spec,
@@ -582,14 +629,14 @@ class BoundedLearner:
             class_mask=self.class_mask,
             initial_class=init_class,
             d_ptr=d_ptr,
-            out_s=x["o_s"][:n][order],
-            out_l=x["o_l"][:n][order],
-            out_p=x["o_n"][:n][order] / N[d[order]],
-            out_lo=x["o_lo"][:n][order],
-            out_hi=x["o_hi"][:n][order],
-            known=x["lev_j"] >= 0,
-            certified=x["certified"] > 0,
-            count=x["N"].copy(),
+            out_s=js[order],
+            out_l=jl[order],
+            out_p=jp[order],
+            out_lo=jlo[order],
+            out_hi=jhi[order],
+            known=x["lev_j"][: C + 1] >= 0,
+            certified=certified,
+            count=x["N"][: C + 1].copy(),
             tie=self.settings.tie_value(),
         )
 

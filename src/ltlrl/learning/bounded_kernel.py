@@ -23,14 +23,16 @@ label's distribution (index C) is drawn at every reset: when it is all the defic
 left (N[C] < ``target[C]``, nothing pending), episodes of the second kind are resets
 alone, and the kernel returns once it has them.
 
-Every MDP step's outcome (s', lc') is recorded for its choice c: an outcome table per
-choice that grows (a linked list of slots; when the slots run out the kernel returns and
-the caller grows them), never capped. When N[c] reaches its next sample *level*
-``levels[j]`` the counts of c's outcomes are copied (``o_k``: the counts among the first
-``levels[j]`` draws, what the confidence intervals are computed from) and c is marked
-``dirty``. A new outcome of a choice whose support was already certified
-(``certified[c]``) is counted in ``contra[c]``: it contradicts p_min (or the rare bad
-event). The initial label is distribution index C (the last row of the tables).
+Every MDP step's outcome (s', lc') is recorded twice, as the PL-MDP factors it: the
+successor s' for its choice c (distribution c, label field 0), and the label class lc'
+for s' (distribution C + 1 + s', the label a state shows on entering, whichever choice
+led there); the initial label is distribution C. Each distribution's outcome table
+grows (a linked list of slots; when the slots run out the kernel returns and the caller
+grows them), never capped. When N[d] reaches its next sample *level* ``levels[j]`` the
+counts of d's outcomes are copied (``o_k``: the counts among the first ``levels[j]``
+draws, what the confidence intervals are computed from) and d is marked ``dirty``. A new
+outcome of a distribution whose support was already certified (``certified[d]``) is
+counted in ``contra[d]``: it contradicts p_min (or the rare bad event).
 
 The simulator is the opaque tuple ``sim``, handed unopened to
 :func:`~ltlrl.learning.simulator.sample_reset` and
@@ -147,7 +149,8 @@ def bounded_episodes(
     learning state's (episodes, steps, ...); the generator state ``rs`` advances."""
     st = load(rs)
     N, n_slots = tab.N, tab.n_slots
-    C = N.shape[0] - 1  # distributions: the MDP choices, then the initial label
+    S = len(choice_ptr) - 1
+    C = choice_ptr[S]  # distributions: the MDP choices, the initial label, the states' labels
     reroute_gap = max(1000, C)  # steps between routes recomputed on a stale target
     cap = len(tab.o_s)
     ret = RET_DONE
@@ -155,7 +158,7 @@ def bounded_episodes(
         if progress[1] >= budget:
             ret = RET_BUDGET
             break
-        if n_slots[0] + tau + 2 > cap:
+        if n_slots[0] + 2 * tau + 2 > cap:
             ret = RET_GROW
             break
         # Two kinds of episode: the upper bound's choices (BRTDP), or the route to the
@@ -207,19 +210,22 @@ def bounded_episodes(
             nq = qt_next[qt * LC + lc]
             s2, l2, st = sample_step(sim, c, st)
             lc2 = proj[l2]
-            _record(c, s2, lc2, tab)
+            _record(c, s2, 0, tab)  # the successor, for c
+            _record(C + 1 + s2, s2, lc2, tab)  # its label, for s2
             progress[1] += 1
             ns += 1
-            if N[c] == target[c]:
-                pending[0] -= 1
-                pending[2] -= wait[c]
-                if pending[0] == 0 or (wait[c] and pending[2] == 0):
-                    ret = RET_RECHECK  # the deficit (or what the lower bound waits for)
-                    break  # is filled: new bounds
-                if pending[0] <= pending[1]:  # a tenth more filled: new routes
-                    route[:] = deficit_route(choice_ptr, tab, target, dead, sweeps)
-                    pending[3] = progress[1]
-                    pending[1] = pending[0] * 9 // 10
+            for d in (c, C + 1 + s2):
+                if N[d] == target[d]:
+                    pending[0] -= 1
+                    pending[2] -= wait[d]
+                    if pending[0] == 0 or (wait[d] and pending[2] == 0):
+                        ret = RET_RECHECK  # the deficit (or what the lower bound waits
+                    elif pending[0] <= pending[1]:  # for) is filled: new bounds; a tenth
+                        route[:] = deficit_route(choice_ptr, tab, target, dead, sweeps)
+                        pending[3] = progress[1]  # more filled: new routes
+                        pending[1] = pending[0] * 9 // 10
+            if ret == RET_RECHECK:
+                break
             if nq < 0:  # the automaton blocks: the sink
                 break
             s, lc, qt = s2, lc2, nq
@@ -238,21 +244,34 @@ def deficit_route(
     dead: np.ndarray,
     sweeps: int,
 ) -> np.ndarray:
-    """Per MDP state the action most likely to reach an open deficit choice soon
-    (N[c] < ``target[c]``): the discounted probability (ROUTE_GAMMA per step) over the
-    observed outcomes' frequencies, an outcome with a label class ``dead`` (the automaton
-    blocks on it whatever its state: the episode ends) worth 0; -1 where no observed
-    path leads to one. Gauss–Seidel sweeps in breadth-first order back from the deficit,
+    """Per MDP state the action most likely to reach an open deficit soon: a choice c
+    with N[c] < ``target[c]``, or a state whose label distribution (index C + 1 + y) is
+    short of its target (entering it draws one): the discounted probability
+    (ROUTE_GAMMA per step) over the observed successors' frequencies, times the share of
+    a successor's labels seen that are not ``dead`` (the automaton blocks on them
+    whatever its state: the episode ends); -1 where no observed path leads to one. Gauss–Seidel sweeps in breadth-first order back from the deficit,
     from 0 (below the fixed point: a detour that makes no progress decays, so the choices
     are proper), at most ``sweeps``."""
     S = len(choice_ptr) - 1
+    C = choice_ptr[S]
     N, head, o_next, o_s, o_l, o_n = tab.N, tab.head, tab.o_next, tab.o_s, tab.o_l, tab.o_n
-    owner = np.empty(choice_ptr[S], dtype=np.int64)
+    lab_open = N[C + 1 :] < target[C + 1 :]  # entering the state draws its label
+    alive = np.ones(S)  # the share of its labels seen that the automaton does not block on
+    for y in range(S):
+        if N[C + 1 + y] > 0:
+            bad = 0
+            i = head[C + 1 + y]
+            while i >= 0:
+                if dead[o_l[i]]:
+                    bad += o_n[i]
+                i = o_next[i]
+            alive[y] = 1.0 - bad / N[C + 1 + y]
+    owner = np.empty(C, dtype=np.int64)
     for z in range(S):
         owner[choice_ptr[z] : choice_ptr[z + 1]] = z
     # Reverse edges s' -> z over every observed outcome of z's choices.
     deg = np.zeros(S + 1, dtype=np.int64)
-    for c in range(choice_ptr[S]):
+    for c in range(C):
         i = head[c]
         while i >= 0:
             deg[o_s[i] + 1] += 1
@@ -260,7 +279,7 @@ def deficit_route(
     rptr = np.cumsum(deg)
     rev = np.empty(rptr[S], dtype=np.int64)
     fill = rptr[:S].copy()
-    for c in range(choice_ptr[S]):
+    for c in range(C):
         i = head[c]
         while i >= 0:
             rev[fill[o_s[i]]] = owner[c]
@@ -271,7 +290,12 @@ def deficit_route(
     qn = 0
     for z in range(S):
         for c in range(choice_ptr[z], choice_ptr[z + 1]):
-            if N[c] < target[c] and not seen[z]:
+            i = head[c]
+            hit = N[c] < target[c]
+            while i >= 0 and not hit:
+                hit = lab_open[o_s[i]]
+                i = o_next[i]
+            if hit and not seen[z]:
                 seen[z] = True
                 order[qn] = z
                 qn += 1
@@ -302,8 +326,8 @@ def deficit_route(
                     acc = 0.0
                     i = head[c]
                     while i >= 0:
-                        if not dead[o_l[i]]:
-                            acc += o_n[i] * V[o_s[i]]
+                        y = o_s[i]
+                        acc += o_n[i] * (1.0 if lab_open[y] else alive[y] * V[y])
                         i = o_next[i]
                     v = ROUTE_GAMMA * acc / N[c]
                 if v > best:
