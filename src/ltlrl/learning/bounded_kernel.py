@@ -249,9 +249,10 @@ def deficit_route(
     short of its target (entering it draws one): the discounted probability
     (ROUTE_GAMMA per step) over the observed successors' frequencies, times the share of
     a successor's labels seen that are not ``dead`` (the automaton blocks on them
-    whatever its state: the episode ends); -1 where no observed path leads to one. Gauss–Seidel sweeps in breadth-first order back from the deficit,
-    from 0 (below the fixed point: a detour that makes no progress decays, so the choices
-    are proper), at most ``sweeps``."""
+    whatever its state: the episode ends); -1 where no observed path leads to one.
+    Gauss–Seidel sweeps in breadth-first order back from the deficit, from 0 (below the
+    fixed point: a detour that makes no progress decays, so the choices are proper), at
+    most ``sweeps``."""
     S = len(choice_ptr) - 1
     C = choice_ptr[S]
     N, head, o_next, o_s, o_l, o_n = tab.N, tab.head, tab.o_next, tab.o_s, tab.o_l, tab.o_n
