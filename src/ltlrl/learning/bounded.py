@@ -610,9 +610,7 @@ class BoundedLearner:
         jd = np.concatenate([d[t_of], d[init]])
         js = np.concatenate([y[t_of], y[init]])
         jl = np.concatenate([lc[l_of], lc[init]])
-        jp = np.concatenate(
-            [cnt[t_of] / N[d[t_of]] * cnt[l_of] / N[d[l_of]], cnt[init] / N[C]]
-        )
+        jp = np.concatenate([cnt[t_of] / N[d[t_of]] * cnt[l_of] / N[d[l_of]], cnt[init] / N[C]])
         jlo = np.concatenate([lo[t_of] * lo[l_of], lo[init]])
         jhi = np.concatenate([np.minimum(1.0, hi[t_of] * hi[l_of]), hi[init]])
         order = np.lexsort((jl, js, jd))
