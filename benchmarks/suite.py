@@ -550,17 +550,21 @@ def comparison(runs: Sequence[dict]) -> None:
 
 
 def certificates(runs: Sequence[dict]) -> dict | None:
-    """Soundness and tightness of the certificates the runs carry (model-based): a
+    """Soundness and tightness of the certificates the runs carry, per recipe: a
     violation is a lower bound above the policy's exact probability or an upper bound
     below Pmax; split by whether the assumption p_min held on the task's model."""
     mine = [r for r in runs if r.get("lower_bound") is not None and r["probability"] is not None]
     if not mine:
         return None
     out = {}
-    for name, group in (
-        ("assumption holds", [r for r in mine if r["true_p_min"] >= r["p_min"]]),
-        ("assumption fails", [r for r in mine if r["true_p_min"] < r["p_min"]]),
-    ):
+    groups = []
+    for recipe in dict.fromkeys(r["recipe"] for r in mine):
+        rs = [r for r in mine if r["recipe"] == recipe]
+        groups += [
+            (f"{recipe}: p_min holds", [r for r in rs if r["true_p_min"] >= r["p_min"]]),
+            (f"{recipe}: p_min fails", [r for r in rs if r["true_p_min"] < r["p_min"]]),
+        ]
+    for name, group in groups:
         low = [r for r in group if r["lower_bound"] > r["probability"] + 1e-9]
         up = [r for r in group if r["upper_bound"] < r["pmax"] - 1e-9]
         ratios = [r["lower_bound"] / r["probability"] for r in group if r["probability"] > 0]
@@ -575,6 +579,11 @@ def certificates(runs: Sequence[dict]) -> dict | None:
             "median_gap": float(np.median([r["upper_bound"] - r["lower_bound"] for r in group]))
             if group
             else None,
+            "share_gap_le_001": (
+                sum(r["upper_bound"] - r["lower_bound"] <= 0.01 + 1e-12 for r in group) / len(group)
+                if group
+                else None
+            ),
         }
     trap = [r for r in mine if r.get("missed_support")]
     print(
@@ -584,14 +593,15 @@ def certificates(runs: Sequence[dict]) -> dict | None:
     )
     print(f"\ncertificates (delta {mine[0].get('delta', 0.05)}, p_min {mine[0]['p_min']}):")
     print(
-        f"{'':<18}{'runs':>6}{'LB > p':>8}{'UB < Pmax':>10}{'med LB/p':>10}"
-        f"{'LB>=.95p':>10}{'med gap':>9}"
+        f"{'':<32}{'runs':>6}{'LB > p':>8}{'UB < Pmax':>10}{'med LB/p':>10}"
+        f"{'LB>=.95p':>10}{'med gap':>9}{'gap<=.01':>9}"
     )
     for name, c in out.items():
         print(
-            f"{name:<18}{c['runs']:>6}{c['lower_violations']:>8}{c['upper_violations']:>10}"
+            f"{name:<32}{c['runs']:>6}{c['lower_violations']:>8}{c['upper_violations']:>10}"
             f"{_fmt(c['median_lower_over_p'], '.3f'):>10}"
             f"{_fmt(c['share_lower_ge_095p'], '.0%'):>10}{_fmt(c['median_gap'], '.3f'):>9}"
+            f"{_fmt(c['share_gap_le_001'], '.0%'):>9}"
         )
     return out
 

@@ -172,7 +172,7 @@ CHECK_COLUMNS = ("steps", "episodes", "estimate", "lower_bound", "upper_bound")
 UP_SHARE_MAX = 3
 
 #: Gauss–Seidel sweeps of a route computation (:func:`.bounded_kernel.deficit_route`).
-ROUTE_SWEEPS = 50
+ROUTE_SWEEPS = 20
 
 
 def _deficit_tables(spec: LearnerSpec, D: int) -> dict[str, np.ndarray]:
