@@ -18,7 +18,7 @@ yet) the least sampled MDP choice of s is taken. Every episode also ends after Ï
 or in the sink, and never on the gap before its first draw. Once the whole deficit is
 filled, or the part of it the plan's lower bound waits for (``wait[c]``, ``pending[2]``
 of them open; ``pending[3]``: the step of the last route), the kernel returns at once
-(RET_RECHECK, the episode cut) so that the caller recomputes the bounds. The initial
+(RET_RECHECK, ending the episode) so that the caller recomputes the bounds. The initial
 label's distribution (index C) is drawn at every reset: when it is all the deficit has
 left (N[C] < ``target[C]``, nothing pending), episodes of the second kind are resets
 alone, and the kernel returns once it has them.
