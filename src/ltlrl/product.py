@@ -459,6 +459,8 @@ def build_product(
         counts = np.append(counts, 1)
         trans_next = np.append(trans_next, np.int32(sink))
         trans_prob = np.append(trans_prob, 1.0)
+    if NT == 1:  # no frontier: T is 0 everywhere, in pages the system maps only when written
+        T = np.zeros(len(s), dtype=np.int64)
     choice_ptr = np.zeros(len(per_state) + 1, dtype=np.int64)
     choice_ptr[1:] = np.cumsum(per_state)
     trans_ptr = np.zeros(len(counts) + 1, dtype=np.int64)

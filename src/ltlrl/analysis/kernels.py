@@ -53,6 +53,27 @@ def reverse_edges(n: int, trans_next: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 
 @njit(cache=True)
+def _entering_choices(
+    trans_next: np.ndarray, tc: np.ndarray, n: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The choices of the transitions entering each state, ``rev[rev_ptr[y]:rev_ptr[y + 1]]``
+    (int32), in the order of :func:`reverse_edges`: the choice of each entering transition
+    rather than the transition, and filled from the top, so no second pointer array."""
+    rev_ptr = np.zeros(n + 1, dtype=np.int64)
+    for t in range(len(trans_next)):
+        rev_ptr[trans_next[t]] += 1
+    for y in range(1, n):
+        rev_ptr[y] += rev_ptr[y - 1]
+    rev_ptr[n] = len(trans_next)
+    rev = np.empty(len(trans_next), dtype=np.int32)
+    for t in range(len(trans_next) - 1, -1, -1):
+        y = trans_next[t]
+        rev_ptr[y] -= 1
+        rev[rev_ptr[y]] = tc[t]
+    return rev_ptr, rev
+
+
+@njit(cache=True)
 def _tarjan(
     roots: np.ndarray,
     rid: int,
@@ -218,7 +239,7 @@ def mec(
     # The reverse edges, for the cascade below: built the first time a block loses a
     # choice (a product that is one end component, a grid's, never needs them).
     rev_ptr = np.empty(0, dtype=np.int64)
-    rev = np.empty(0, dtype=np.int64)
+    rev = np.empty(0, dtype=np.int32)
     queue = np.empty(n, dtype=np.int32)
     # Choices with a successor outside leave every block: the first check drops them.
     active = allowed.copy()
@@ -249,8 +270,10 @@ def mec(
     bstart = np.empty(5 * n + 5, dtype=np.int32)
     bend = np.empty(5 * n + 5, dtype=np.int32)
     comp_start = np.empty(n + 1, dtype=np.int32)
+    for x in range(n):  # the first search's roots: every state (buf is free until later)
+        buf[x] = x
     nid, pos = _tarjan(
-        np.arange(n),
+        buf,
         -2,
         region,
         choice_ptr,
@@ -306,7 +329,7 @@ def mec(
         if not changed or e - s == 1:
             continue
         if len(rev_ptr) == 0:
-            rev_ptr, rev = reverse_edges(n, trans_next)
+            rev_ptr, rev = _entering_choices(trans_next, tc, n)
         # States left without a choice leave the block at once, and so, in cascade, do
         # the choices into them (saves a search per peeled layer).
         qn = 0
@@ -323,7 +346,7 @@ def mec(
             region[x] = nid  # a final singleton without a choice
             nid += 1
             for k in range(rev_ptr[x], rev_ptr[x + 1]):
-                c = tc[rev[k]]
+                c = rev[k]
                 if active[c]:
                     o = cs[c]
                     if region[o] == b:
@@ -574,6 +597,8 @@ def prob1e(
             return U
 
 
+_INT32 = 2**31 - 1  # work arrays of int32 hold counts below this
+
 #: Sweeps of :func:`interval_iteration` before a component's first extrapolation attempt
 #: (the default of its ``extrapolate_every``); the wait doubles after each failed attempt.
 EXTRAPOLATE_EVERY = 16
@@ -714,6 +739,12 @@ def interval_iteration(
     Returns (transitions and choices visited by the sweeps and verifications, the most
     sweeps one component took, extrapolations that held)."""
     n = len(choice_ptr) - 1
+    C = len(trans_ptr) - 1
+    E = len(trans_next)
+    # The work arrays hold states, units and positions among the transitions as int32
+    # (half the memory of the sweeps' index arrays), which needs these counts to fit.
+    if n >= _INT32 or E >= _INT32:
+        raise ValueError("interval_iteration: 2**31 states or transitions or more")
     # Units: a MEC (keyed by its block) or a lone maybe state; grouped by topo component.
     ncomp = 0
     for x in range(n):
@@ -727,14 +758,14 @@ def interval_iteration(
                     in_mec[x] = True
                     break
     # Order maybe states by component, MEC members together (by block id).
-    comp_count = np.zeros(ncomp + 1, dtype=np.int64)
+    comp_count = np.zeros(ncomp + 1, dtype=np.int32)
     for x in range(n):
         if maybe[x]:
             comp_count[topo[x] + 1] += 1
     for k in range(ncomp):
         comp_count[k + 1] += comp_count[k]
     fill = comp_count[:-1].copy()
-    order = np.empty(comp_count[ncomp], dtype=np.int64)
+    order = np.empty(comp_count[ncomp], dtype=np.int32)
     for x in range(n):
         if maybe[x]:
             order[fill[topo[x]]] = x
@@ -755,9 +786,9 @@ def interval_iteration(
                 order[s + i] = seg[perm[i]]
     # Unit boundaries in `order`.
     m = len(order)
-    ustart = np.empty(m + 1, dtype=np.int64)
+    ustart = np.empty(m + 1, dtype=np.int32)
     nunits = 0
-    comp_units = np.empty(ncomp + 1, dtype=np.int64)
+    comp_units = np.empty(ncomp + 1, dtype=np.int32)
     k = 0
     for i in range(m):
         x = order[i]
@@ -776,20 +807,18 @@ def interval_iteration(
         comp_units[k] = nunits
         k += 1
     ustart[nunits] = m
-    unit_of = np.full(n, -1, dtype=np.int64)
+    unit_of = np.full(n, -1, dtype=np.int32)
     for u in range(nunits):
         for i in range(ustart[u], ustart[u + 1]):
             unit_of[order[i]] = u
     # One component at a time in local arrays: its units' exit choices, each with the
     # constant part from states outside the component (already final) and its
     # transitions to the component's own units, so a sweep touches nothing else.
-    C = len(trans_ptr) - 1
-    E = len(trans_next)
-    uptr = np.empty(nunits + 1, dtype=np.int64)
-    cptr = np.empty(C + 1, dtype=np.int64)
+    uptr = np.empty(nunits + 1, dtype=np.int32)
+    cptr = np.empty(C + 1, dtype=np.int32)
     cl = np.empty(C)
     cu = np.empty(C)
-    inext = np.empty(E, dtype=np.int64)
+    inext = np.empty(E, dtype=np.int32)
     iprob = np.empty(E)
     B = np.empty((nunits, 2))
     D = np.empty((nunits, 2))

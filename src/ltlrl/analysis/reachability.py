@@ -198,15 +198,10 @@ def max_reachability(
     """
     want_strategy = strategy
     target = np.asarray(target, dtype=bool)
-    owner = choice_owner(product)
-    base = np.asarray(product.choice_ptr[:-1], dtype=np.int64)
-    chosen = base.copy()
     if not want_strategy:
         exact = False
-    if target_strategy is not None:
-        chosen[target] = target_strategy[target]
     t0 = time.perf_counter()
-    rev = reverse_edges(product)
+    rev: tuple[np.ndarray, np.ndarray] | None = reverse_edges(product)
     can = backward_reachable(product, target, rev=rev)
     zero = ~can
     one = prob1_max(product, target, allowed=can, rev=rev)
@@ -215,6 +210,8 @@ def max_reachability(
     t1 = time.perf_counter()
     if exact is None:
         exact = n_maybe <= SOLVE_LIMIT
+    if not (want_strategy and n_maybe and not exact):
+        rev = None  # only the greedy strategy reads them again: not held through the bounds
     lower, upper, visited, worst, t_mec, held = _bounds(
         product,
         one,
@@ -224,6 +221,11 @@ def max_reachability(
         extrapolate_every,
     )
     t2 = time.perf_counter()
+    # Every state's first choice, until a strategy is made.
+    chosen = np.asarray(product.choice_ptr[:-1], dtype=np.int64).copy()
+    if target_strategy is not None:
+        chosen[target] = target_strategy[target]
+    owner = choice_owner(product) if want_strategy else None
     values = np.where(one, 1.0, 0.0)
     P = (
         choice_matrix(product)
@@ -240,8 +242,10 @@ def max_reachability(
     if n_maybe and not exact:
         values = np.where(maybe, 0.5 * (lower + upper), values)
         if want_strategy:
+            assert owner is not None and rev is not None  # kept for the greedy strategy
             chosen = _greedy_proper(product, lower, one, maybe, owner, chosen, rev)
     elif n_maybe:
+        assert owner is not None  # an exact refinement makes a strategy
         maybe_idx = np.nonzero(maybe)[0]
         mchoices = np.nonzero(maybe[owner])[0]
         assert P is not None  # built whenever there is an exact refinement
@@ -286,7 +290,7 @@ def max_reachability(
         strategy=chosen,
         zero=zero,
         one=one,
-        sweeps=visited / max(1, int(np.diff(product.trans_ptr)[maybe[owner]].sum())),
+        sweeps=visited / max(1, _transitions_of(product, maybe)),
         improvements=improvements,
         lower=lower,
         upper=upper,
@@ -300,6 +304,12 @@ def max_reachability(
             "strategy": time.perf_counter() - t2,
         },
     )
+
+
+def _transitions_of(product: EPMDP, states: np.ndarray) -> int:
+    """The number of transitions of the choices of ``states`` (a bool mask)."""
+    per_state = np.diff(product.trans_ptr[product.choice_ptr])
+    return int(per_state[states].sum())
 
 
 def _greedy_proper(

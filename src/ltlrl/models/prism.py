@@ -157,7 +157,7 @@ def _load_native(p: Path, where: str, definitions: dict[str, str], builtin_label
         props += [b for b in BUILTIN_LABELS if b not in props]
     return _deterministic_plmdp(
         where,
-        state_names=LazyNames(S, built.state_names),
+        state_names=LazyNames(S, built.namer()),
         action_names=action_names,
         initial=0,
         choice_ptr=built.choice_ptr,

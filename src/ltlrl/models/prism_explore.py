@@ -28,7 +28,9 @@ probabilities do not sum to one, a negative probability) name the file and the l
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from numba import njit
@@ -1148,23 +1150,34 @@ class Built:
 
     def column(self, v: int) -> np.ndarray:
         """Variable v's value in every state."""
-        lay = self.layout
-        return lay.low[v] + ((self.keys >> lay.offset[v]) & lay.mask[v])
+        return _column(self.keys, self.layout, v)
 
     def state_names(self) -> list[str]:
         """``x=0,b=true`` per state (variables in Storm's order)."""
-        parts = []
-        for v, (name, kind) in enumerate(zip(self.layout.names, self.layout.kinds)):
-            values = self.column(v)
-            uniq, inverse = np.unique(values, return_inverse=True)
-            if kind == "bool":
-                text = [f"{name}={'true' if u else 'false'}" for u in uniq]
-            else:
-                text = [f"{name}={int(u)}" for u in uniq]
-            parts.append(np.array(text, dtype=object)[inverse.ravel()].tolist())
-        if not parts:
-            return [""] * len(self.keys)
-        return list(map(",".join, zip(*parts)))
+        return _state_names(self.keys, self.layout)
+
+    def namer(self) -> Callable[[], list[str]]:
+        """:meth:`state_names` for later, holding the state keys alone (not the rest of
+        the exploration's arrays, which the model may not keep)."""
+        return partial(_state_names, self.keys, self.layout)
+
+
+def _column(keys: np.ndarray, layout: _Layout, v: int) -> np.ndarray:
+    return layout.low[v] + ((keys >> layout.offset[v]) & layout.mask[v])
+
+
+def _state_names(keys: np.ndarray, layout: _Layout) -> list[str]:
+    parts = []
+    for v, (name, kind) in enumerate(zip(layout.names, layout.kinds)):
+        uniq, inverse = np.unique(_column(keys, layout, v), return_inverse=True)
+        if kind == "bool":
+            text = [f"{name}={'true' if u else 'false'}" for u in uniq]
+        else:
+            text = [f"{name}={int(u)}" for u in uniq]
+        parts.append(np.array(text, dtype=object)[inverse.ravel()].tolist())
+    if not parts:
+        return [""] * len(keys)
+    return list(map(",".join, zip(*parts)))
 
 
 def build(program: PrismProgram, given: dict[str, Expr], where: str) -> Built:
