@@ -207,6 +207,7 @@ def _check(args: argparse.Namespace, status) -> int:
     from ltlrl.analysis import max_probability_each_state, max_probability_product
     from ltlrl.analysis.reachability import PRECISION
     from ltlrl.automata import task_automaton
+    from ltlrl.memory import release
     from ltlrl.product import build_product
 
     if args.precision is None:
@@ -216,6 +217,7 @@ def _check(args: argparse.Namespace, status) -> int:
     t0 = time.perf_counter()
     status.phase(f"loading {args.model}")
     model = _load_model(args.model, args.const)
+    release()  # the loader's temporaries (the explorer's hash table, ...)
     run = None
     if args.policy is not None:
         from ltlrl.learning.run_dir import read_run
@@ -237,6 +239,7 @@ def _check(args: argparse.Namespace, status) -> int:
         f"building the product ({model.num_states:,} states x {aut.num_states} automaton states)"
     )
     product = build_product(model, aut, frontier=frontier)
+    release()  # the product builder's key map and buffers
     status.phase(
         f"exact Pmax on {product.num_states:,} product states (end components, interval iteration)"
     )

@@ -701,6 +701,22 @@ def _extrapolate(
 
 
 @njit(cache=True)
+def _group_mecs(order: np.ndarray, s: int, e: int, block: np.ndarray, in_mec: np.ndarray) -> None:
+    """Reorder ``order[s:e]``: a MEC's members adjacent (by block id), the lone states in
+    reverse order of discovery. Its own function, so that its work arrays are freed
+    before the sweeps' are made."""
+    if e - s > 1:
+        keyv = np.empty(e - s, dtype=np.int64)
+        for i in range(s, e):
+            x = order[i]
+            keyv[i - s] = block[x] if in_mec[x] else -1 - x
+        perm = np.argsort(keyv, kind="mergesort")
+        seg = order[s:e].copy()
+        for i in range(e - s):
+            order[s + i] = seg[perm[i]]
+
+
+@njit(cache=True)
 def interval_iteration(
     choice_ptr: np.ndarray,
     trans_ptr: np.ndarray,
@@ -774,16 +790,7 @@ def interval_iteration(
     # reverse order of discovery (in a product built breadth-first that is roughly from
     # the far end towards the initial states: measured 5x fewer sweeps than forwards).
     for k in range(ncomp):
-        s, e = comp_count[k], comp_count[k + 1]
-        if e - s > 1:
-            keyv = np.empty(e - s, dtype=np.int64)
-            for i in range(s, e):
-                x = order[i]
-                keyv[i - s] = block[x] if in_mec[x] else -1 - x
-            perm = np.argsort(keyv, kind="mergesort")
-            seg = order[s:e].copy()
-            for i in range(e - s):
-                order[s + i] = seg[perm[i]]
+        _group_mecs(order, comp_count[k], comp_count[k + 1], block, in_mec)
     # Unit boundaries in `order`.
     m = len(order)
     ustart = np.empty(m + 1, dtype=np.int32)

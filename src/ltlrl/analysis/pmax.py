@@ -39,6 +39,7 @@ from ltlrl.analysis.graph import attractor, choice_owner, choices_inside
 from ltlrl.analysis.mec import MECDecomposition, mec_decomposition
 from ltlrl.analysis.reachability import PRECISION, ReachResult, max_reachability
 from ltlrl.analysis.tasks import Task, task_automaton
+from ltlrl.memory import release
 from ltlrl.models.plmdp import PLMDP
 from ltlrl.product import EPMDP, build_product
 
@@ -180,6 +181,7 @@ def max_probability_product(
     t0 = time.perf_counter()
     mecs = mec_decomposition(product, accepting_only=True)
     in_acc = mecs.accepting_states()
+    release()  # the decomposition's work arrays
     t_mec = time.perf_counter() - t0
     reach = max_reachability(
         product,

@@ -53,6 +53,7 @@ from ltlrl.analysis.graph import (
     prob1_max,
     reverse_edges,
 )
+from ltlrl.memory import release
 from ltlrl.product import EPMDP
 
 if TYPE_CHECKING:
@@ -135,6 +136,7 @@ def _bounds(
         _NO_MARKS,
         0,
     )
+    release()  # the decomposition's work arrays, before the sweeps' are made
     t_mec = time.perf_counter() - t0
     visited, worst, held = 0, 0, 0
     goal = precision
@@ -212,6 +214,7 @@ def max_reachability(
         exact = n_maybe <= SOLVE_LIMIT
     if not (want_strategy and n_maybe and not exact):
         rev = None  # only the greedy strategy reads them again: not held through the bounds
+    release()  # Prob0/Prob1E's work arrays (and the reverse edges)
     lower, upper, visited, worst, t_mec, held = _bounds(
         product,
         one,
