@@ -128,6 +128,10 @@ class EPMDP:
         return np.where(acc, 1.0 - r_f, 0.0), np.where(acc, r_f, gamma_f)
 
 
+#: States are int32 (successors, the key map): a product must have fewer (the sink too).
+_MAX_STATES = 2**31 - 2
+
+
 def _dense_limit(model: PLMDP) -> int:
     """The largest key space that :func:`_explore` maps by a plain array (8 bytes a key):
     4 Mi keys (32 MB) or eight keys per (state, label) pair of the model, whichever is
@@ -195,12 +199,13 @@ def _explore(
 
     ``dense`` > 0: the key space has that many keys and the key -> index map is an
     array over all of them (one read per lookup, no probing); otherwise an
-    open-addressing hash table."""
+    open-addressing hash table. The map's values and the successors are int32: more
+    states than that raise ValueError."""
     if dense > 0:
         cap = dense
         shift = -1
         hkeys = np.empty(0, dtype=np.int64)
-        hvals = np.full(dense, -1, dtype=np.int64)
+        hvals = np.full(dense, -1, dtype=np.int32)
     else:
         cap = 1 << 12
         shift = 52
@@ -208,7 +213,7 @@ def _explore(
             cap <<= 1
             shift -= 1
         hkeys = np.full(cap, -1, dtype=np.int64)
-        hvals = np.empty(cap, dtype=np.int64)
+        hvals = np.empty(cap, dtype=np.int32)
     # Per MDP state, the most transitions one product state over it can have.
     S = len(m_choice_ptr) - 1
     bound = np.zeros(S, dtype=np.int64)
@@ -328,12 +333,14 @@ def _explore(
                 old_k, old_v = hkeys, hvals
                 shift -= 1
                 hkeys = np.full(2 * len(old_k), -1, dtype=np.int64)
-                hvals = np.empty(2 * len(old_k), dtype=np.int64)
+                hvals = np.empty(2 * len(old_k), dtype=np.int32)
                 for q in range(len(old_k)):
                     if old_k[q] != -1:
                         r = _slot(hkeys, old_k[q], shift)
                         hkeys[r] = old_k[q]
                         hvals[r] = old_v[q]
+        if n + nnew >= _MAX_STATES:
+            raise ValueError("the product has 2**31 - 1 states or more")
         fresh = np.sort(newbuf[:nnew])
         keys = _grow(keys, n + nnew)
         for k in fresh:
@@ -423,7 +430,7 @@ def build_product(
         np.asarray(model.choice_ptr, dtype=np.int64),
         np.asarray(model.choice_action, dtype=np.int32),
         np.asarray(model.trans_ptr, dtype=np.int64),
-        np.asarray(model.trans_next, dtype=np.int64),
+        np.asarray(model.trans_next),  # int32 (no int64 copy); keys are formed in int64
         np.asarray(model.trans_prob, dtype=np.float64),
         np.asarray(model.label_ptr, dtype=np.int64),
         np.asarray(lab_index, dtype=np.int64),
@@ -442,14 +449,21 @@ def build_product(
     sink_used = bool((trans_next == n).any())
     sink = n if sink_used else -1
     init_index = np.searchsorted(seeds, ukeys)
-    s, li, q, T = decode(keys_all)
-    state_label = labels[li]
+    # Each array made in its final type at once and its intermediates dropped, so that
+    # the builder's peak holds one int64 temporary per state at a time, not five.
     state_key = keys_all.astype(np.int64)
+    del keys_all
+    s, li, q, T = decode(state_key)
+    state_s = s.astype(np.int32)
+    state_q = q.astype(np.int32)
+    del s, q
+    state_label = labels[li].astype(np.int64, copy=False)
+    del li
     if sink_used:  # the sink: one self-loop, never accepting
         state_key = np.append(state_key, -1)
-        s = np.append(s, -1)
+        state_s = np.append(state_s, np.int32(-1))
         state_label = np.append(state_label, 0)
-        q = np.append(q, -1)
+        state_q = np.append(state_q, np.int32(-1))
         T = np.append(T, 0)
         per_state = np.append(per_state, 1)
         choice_action = np.append(choice_action, SINK)
@@ -460,21 +474,23 @@ def build_product(
         trans_next = np.append(trans_next, np.int32(sink))
         trans_prob = np.append(trans_prob, 1.0)
     if NT == 1:  # no frontier: T is 0 everywhere, in pages the system maps only when written
-        T = np.zeros(len(s), dtype=np.int64)
+        T = np.zeros(len(state_s), dtype=np.int64)
     choice_ptr = np.zeros(len(per_state) + 1, dtype=np.int64)
     choice_ptr[1:] = np.cumsum(per_state)
+    del per_state
     trans_ptr = np.zeros(len(counts) + 1, dtype=np.int64)
     trans_ptr[1:] = np.cumsum(counts)
+    del counts
     arrays = dict(
-        state_s=s.astype(np.int32),
-        state_label=state_label.astype(np.int64),
-        state_q=q.astype(np.int32),
-        state_T=T.astype(np.int64),
+        state_s=state_s,
+        state_label=state_label,
+        state_q=state_q,
+        state_T=T.astype(np.int64, copy=False),
         choice_ptr=choice_ptr,
         choice_action=choice_action,
         choice_jump=choice_jump,
-        choice_accepting=choice_acc.astype(bool),
-        choice_marks=choice_marks.astype(np.int64),
+        choice_accepting=choice_acc.astype(bool, copy=False),
+        choice_marks=choice_marks.astype(np.int64, copy=False),
         trans_ptr=trans_ptr,
         trans_next=trans_next,
         trans_prob=trans_prob,

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ltlrl.analysis import kernels
-from ltlrl.analysis.graph import choice_owner
 from ltlrl.product import EPMDP
 
 
@@ -42,12 +41,15 @@ class MEC:
 @dataclass(frozen=True, eq=False)
 class MECDecomposition:
     """The MECs as arrays: ``state_mec[x]`` the MEC of state x (-1: none),
-    ``choice_mec[c]`` the MEC a choice is internal to (-1: not internal), ``marks[i]``
-    and ``accepting[i]`` per MEC; ``rounds`` is kept for callers (the work list has no
-    global rounds: 1)."""
+    ``internal_choices[c]`` whether choice c is internal to its owner's MEC (the owners
+    are read from ``choice_ptr``, the product's), ``marks[i]`` and ``accepting[i]`` per
+    MEC; ``rounds`` is kept for callers (the work list has no global rounds: 1).
+    :attr:`choice_mec` is made from them when asked for: an int64 per choice that the
+    analysis itself does not need held."""
 
     state_mec: np.ndarray
-    choice_mec: np.ndarray
+    internal_choices: np.ndarray
+    choice_ptr: np.ndarray
     marks: np.ndarray
     accepting: np.ndarray
     rounds: int
@@ -57,9 +59,16 @@ class MECDecomposition:
         return len(self.marks)
 
     @property
+    def choice_mec(self) -> np.ndarray:
+        """The MEC each choice is internal to (-1: not internal), int64."""
+        owner = kernels.owners(self.choice_ptr)
+        out: np.ndarray = np.where(self.internal_choices, self.state_mec[owner], -1)
+        return out
+
+    @property
     def internal(self) -> np.ndarray:
         """Bool mask of the choices internal to some MEC."""
-        return self.choice_mec >= 0
+        return self.internal_choices.copy()
 
     def accepting_states(self) -> np.ndarray:
         """Bool mask of the states lying in an accepting MEC."""
@@ -71,10 +80,9 @@ class MECDecomposition:
 
     def accepting_choices(self) -> np.ndarray:
         """Bool mask of the choices internal to an accepting MEC."""
-        m = self.choice_mec
-        out = np.zeros(len(m), dtype=bool)
-        inside = m >= 0
-        out[inside] = self.accepting[m[inside]]
+        out: np.ndarray = (
+            self.internal_choices & self.accepting_states()[kernels.owners(self.choice_ptr)]
+        )
         return out
 
     def components(self) -> list[MEC]:
@@ -117,7 +125,7 @@ def mec_decomposition(product: EPMDP, *, accepting_only: bool = False) -> MECDec
         np.asarray(product.choice_marks, dtype=np.int64),
         need,
     )
-    cs = choice_owner(product)
+    cs = kernels.owners(product.choice_ptr)  # int32: half choice_owner's memory
     has_choice = np.bincount(cs[active], minlength=n) > 0
     # Renumber the blocks of states keeping a choice as MECs 0..m-1.
     members = np.nonzero(has_choice)[0]
@@ -128,13 +136,17 @@ def mec_decomposition(product: EPMDP, *, accepting_only: bool = False) -> MECDec
     state_mec[members] = rank[mec_of]
     count = len(uniq)
     marks = np.zeros(count, dtype=np.int64)
-    choice_mec = np.where(active, state_mec[cs], -1)
     if active.any():
-        np.bitwise_or.at(marks, choice_mec[active], product.choice_marks[active])
+        np.bitwise_or.at(marks, state_mec[cs[active]], product.choice_marks[active])
     full = (1 << product.acceptance_sets) - 1
     accepting = (marks & full) == full
     return MECDecomposition(
-        state_mec=state_mec, choice_mec=choice_mec, marks=marks, accepting=accepting, rounds=1
+        state_mec=state_mec,
+        internal_choices=active,
+        choice_ptr=product.choice_ptr,
+        marks=marks,
+        accepting=accepting,
+        rounds=1,
     )
 
 
