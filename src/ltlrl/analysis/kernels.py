@@ -234,13 +234,14 @@ def mec(
     choice's edges between ``state_ok`` states (reverse topological order; -1 outside):
     the order in which values over those states can be solved."""
     n = len(choice_ptr) - 1
+    if 5 * n + 5 >= _INT32 or len(trans_next) >= _INT32:
+        raise ValueError("mec: too many states or transitions for its int32 work arrays")
     tc = owners(trans_ptr)
     cs = owners(choice_ptr)
     # The reverse edges, for the cascade below: built the first time a block loses a
     # choice (a product that is one end component, a grid's, never needs them).
     rev_ptr = np.empty(0, dtype=np.int64)
     rev = np.empty(0, dtype=np.int32)
-    queue = np.empty(n, dtype=np.int32)
     # Choices with a successor outside leave every block: the first check drops them.
     active = allowed.copy()
     nact = np.zeros(n, dtype=np.int32)
@@ -259,14 +260,15 @@ def mec(
     onstack = np.zeros(n, dtype=np.bool_)
     stack = np.empty(n, dtype=np.int32)
     cs_node = np.empty(n, dtype=np.int32)
-    cs_t = np.empty(n, dtype=np.int64)
+    cs_t = np.empty(n, dtype=np.int32)
     members = np.empty(n, dtype=np.int32)
     buf = np.empty(n, dtype=np.int32)
+    queue = buf  # the cascade's queue is spent before buf is filled again
     # Blocks: id -> [start, end) in members. Splits make at most n - 1 more blocks
     # overall, a block that lost choices without splitting is renumbered once, and each
     # state leaves as a choiceless singleton at most once.
-    # int32 throughout (states, positions, block ids < 5n): the work arrays are most of
-    # the decomposition's memory.
+    # int32 throughout (states, positions, block ids < 5n, transitions: checked above):
+    # the work arrays are most of the decomposition's memory.
     bstart = np.empty(5 * n + 5, dtype=np.int32)
     bend = np.empty(5 * n + 5, dtype=np.int32)
     comp_start = np.empty(n + 1, dtype=np.int32)
@@ -645,7 +647,6 @@ def _extrapolate(
     m: int,
     B: np.ndarray,
     D: np.ndarray,
-    G: np.ndarray,
     cl: np.ndarray,
     cu: np.ndarray,
     uptr: np.ndarray,
@@ -663,8 +664,13 @@ def _extrapolate(
     the greatest fixpoint, which is the value too because the component's end components
     are collapsed (the fixpoint is unique). A verified guess replaces its bound where it
     is tighter (by G or B(G), whichever is looser, widened by ``_ROUNDING``); a failed
-    one changes nothing. Returns whether some guess held."""
+    one changes nothing. Returns whether some guess held.
+
+    ``D`` holds the last sweep's moves on entry and the guesses G after (made in place,
+    each from its own unit's moves); B(G) is computed twice, to check it and to use it,
+    rather than held in a third array of two floats per unit."""
     r = _EXTRAPOLATE_SHARE * rate / (1.0 - rate)
+    G = D
     for j in range(m):
         lo = B[j, 0] + D[j, 0] * r
         hi = B[j, 1] - D[j, 1] * r
@@ -684,15 +690,14 @@ def _extrapolate(
             oku = False
         if not (okl or oku):
             return False
-        D[j, 0] = lo
-        D[j, 1] = hi
-    for j in range(m):
+    for j in range(m):  # G is unchanged here: B(G) as checked
+        lo, hi = _bellman_pair(j, G, cl, cu, uptr, cptr, inext, iprob)
         if okl:
-            lo = min(D[j, 0], G[j, 0]) * (1.0 - _ROUNDING)
+            lo = min(lo, G[j, 0]) * (1.0 - _ROUNDING)
             if lo > B[j, 0]:
                 B[j, 0] = lo
         if oku:
-            hi = max(D[j, 1], G[j, 1]) * (1.0 + _ROUNDING)
+            hi = max(hi, G[j, 1]) * (1.0 + _ROUNDING)
             if hi < B[j, 1]:
                 B[j, 1] = hi
         if B[j, 1] < B[j, 0]:  # rounding only
@@ -829,7 +834,6 @@ def interval_iteration(
     iprob = np.empty(E)
     B = np.empty((nunits, 2))
     D = np.empty((nunits, 2))
-    G = np.empty((nunits, 2))
     visited = 0
     max_in_comp = 0
     held = 0
@@ -902,7 +906,8 @@ def interval_iteration(
                 break
             if extrapolate_every > 0 and sweeps >= next_try and 0.0 < moved < prev:
                 visited += ni + nc
-                if _extrapolate(m, B, D, G, cl, cu, uptr, cptr, inext, iprob, moved / prev):
+                if _extrapolate(m, B, D, cl, cu, uptr, cptr, inext, iprob, moved / prev):
+                    visited += ni + nc  # B(G) once more, to use it
                     held += 1
                     wait = extrapolate_every
                 else:

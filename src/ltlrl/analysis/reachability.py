@@ -122,10 +122,8 @@ def _bounds(
     """Sound (lower, upper) bounds of every state and the work done (see the module
     docstring, step 2): (lower, upper, transitions visited, largest sweeps in one SCC,
     seconds of the MEC decomposition of the maybe states, verified extrapolations)."""
-    lower = np.where(one, 1.0, 0.0)
-    upper = np.where(one | maybe, 1.0, 0.0)
     if not maybe.any():
-        return lower, upper, 0, 0, 0.0, 0
+        return np.where(one, 1.0, 0.0), np.where(one | maybe, 1.0, 0.0), 0, 0, 0.0, 0
     t0 = time.perf_counter()
     block, active, topo = kernels.mec(
         product.choice_ptr,
@@ -138,6 +136,8 @@ def _bounds(
     )
     release()  # the decomposition's work arrays, before the sweeps' are made
     t_mec = time.perf_counter() - t0
+    lower = np.where(one, 1.0, 0.0)
+    upper = np.where(one | maybe, 1.0, 0.0)
     visited, worst, held = 0, 0, 0
     goal = precision
     for _ in range(60):  # each round halves the goal; the bounds carry over
