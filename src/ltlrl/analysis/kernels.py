@@ -232,7 +232,8 @@ def mec(
     ``active[c]`` whether choice c is internal to its owner's MEC (a state lies in a MEC
     iff it keeps an active choice), ``topo[x]`` the SCC of x in the graph of every allowed
     choice's edges between ``state_ok`` states (reverse topological order; -1 outside):
-    the order in which values over those states can be solved."""
+    the order in which values over those states can be solved. ``block`` and ``topo``
+    are int32, as the work arrays."""
     n = len(choice_ptr) - 1
     if 5 * n + 5 >= _INT32 or len(trans_next) >= _INT32:
         raise ValueError("mec: too many states or transitions for its int32 work arrays")
@@ -251,7 +252,7 @@ def mec(
                 active[c] = False
             elif active[c]:
                 nact[x] += 1
-    region = np.full(n, -1, dtype=np.int64)
+    region = np.full(n, -1, dtype=np.int32)
     for x in range(n):
         if state_ok[x]:
             region[x] = -2
