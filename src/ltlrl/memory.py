@@ -21,7 +21,8 @@ __all__ = ["release"]
 
 def _malloc_trim() -> Callable[[int], int] | None:
     try:  # the symbols the process has loaded: the C library's among them
-        return ctypes.CDLL(None).malloc_trim  # type: ignore[no-any-return]
+        trim: Callable[[int], int] = ctypes.CDLL(None).malloc_trim
+        return trim
     except (OSError, AttributeError, TypeError):  # not glibc (musl, macOS, Windows)
         return None
 
