@@ -139,11 +139,9 @@ def test_prob0_prob1_match_fixpoints(g, data):
     choice_ptr, trans_ptr, trans_next = g
     n, C = len(choice_ptr) - 1, len(trans_ptr) - 1
     target = np.array(data.draw(st.lists(st.booleans(), min_size=n, max_size=n)))
-    rev_ptr, rev = kernels.reverse_edges(n, trans_next)
+    rev = kernels.entering(choice_ptr, trans_ptr, trans_next)
     cs, tc = _owner(choice_ptr), _owner(trans_ptr)
-    reach = kernels.backward_reach(
-        choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, np.ones(C, dtype=bool)
-    )
+    reach = kernels.backward_reach(choice_ptr, *rev, target, np.ones(C, dtype=bool))
     # Reference: iterate "some choice has a successor in R" to the least fixpoint.
     R = target.copy()
     while True:
@@ -155,7 +153,7 @@ def test_prob0_prob1_match_fixpoints(g, data):
             break
         R = new
     np.testing.assert_array_equal(reach, R)
-    one = kernels.prob1e(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, reach)
+    one = kernels.prob1e(choice_ptr, trans_ptr, trans_next, *rev, target, reach)
     # Prob1E states: value 1 in a fixpoint of max reachability iterated long enough.
     v = target.astype(float)
     p = np.concatenate([np.full(k, 1.0 / k) for k in np.diff(trans_ptr)])

@@ -62,28 +62,32 @@ def choices_inside(
     )
 
 
-def reverse_edges(product: EPMDP) -> tuple[np.ndarray, np.ndarray]:
-    """The transitions entering each state as CSR (:func:`.kernels.reverse_edges`)."""
-    return kernels.reverse_edges(product.num_states, product.trans_next)
+#: (rev_ptr, rev_choice, rev_owner): :func:`.kernels.entering`
+Entering = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def reverse_edges(product: EPMDP) -> Entering:
+    """The edges entering each state as CSR, with their choices and those choices' states
+    (:func:`.kernels.entering`)."""
+    return kernels.entering(product.choice_ptr, product.trans_ptr, product.trans_next)
 
 
 def backward_reachable(
     product: EPMDP,
     target: np.ndarray,
     choice_mask: np.ndarray | None = None,
-    rev: tuple[np.ndarray, np.ndarray] | None = None,
+    rev: Entering | None = None,
 ) -> np.ndarray:
     """States from which some path through allowed choices reaches ``target`` (bool mask,
     target states included). ``rev``: :func:`reverse_edges` of the product, if at hand."""
     if choice_mask is None:
         choice_mask = np.ones(product.num_choices, dtype=bool)
-    rev_ptr, rev_t = reverse_edges(product) if rev is None else rev
+    rev_ptr, rev_c, rev_x = reverse_edges(product) if rev is None else rev
     return kernels.backward_reach(
         product.choice_ptr,
-        product.trans_ptr,
-        product.trans_next,
         rev_ptr,
-        rev_t,
+        rev_c,
+        rev_x,
         np.asarray(target, dtype=bool),
         np.asarray(choice_mask, dtype=bool),
     )
@@ -150,7 +154,7 @@ def prob1_max(
     product: EPMDP,
     target: np.ndarray,
     allowed: np.ndarray | None = None,
-    rev: tuple[np.ndarray, np.ndarray] | None = None,
+    rev: Entering | None = None,
 ) -> np.ndarray:
     """States where some strategy reaches ``target`` with probability 1 (Prob1E).
 
@@ -159,13 +163,14 @@ def prob1_max(
     start (default: all states).
     """
     start = np.ones(product.num_states, dtype=bool) if allowed is None else allowed
-    rev_ptr, rev_t = reverse_edges(product) if rev is None else rev
+    rev_ptr, rev_c, rev_x = reverse_edges(product) if rev is None else rev
     return kernels.prob1e(
         product.choice_ptr,
         product.trans_ptr,
         product.trans_next,
         rev_ptr,
-        rev_t,
+        rev_c,
+        rev_x,
         np.asarray(target, dtype=bool),
         np.asarray(start, dtype=bool),
     )

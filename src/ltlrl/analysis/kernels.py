@@ -11,6 +11,7 @@ bounded number of times per pass and allocates its work arrays once:
   successors come first);
 * :func:`mec` — maximal end components by SCC refinement on a work list of components
   (only a component that lost a choice is searched again);
+* :func:`entering` — the edges entering each state, with their choices and owners;
 * :func:`backward_reach`, :func:`prob1e` — states that reach a target through allowed
   choices, and those that reach it almost surely under some strategy (Prob1E);
 * :func:`interval_iteration` — sound lower and upper bounds on maximum reachability,
@@ -71,6 +72,27 @@ def _entering_choices(
         rev_ptr[y] -= 1
         rev[rev_ptr[y]] = tc[t]
     return rev_ptr, rev
+
+
+@njit(cache=True)
+def entering(
+    choice_ptr: np.ndarray, trans_ptr: np.ndarray, trans_next: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The edges entering each state as (rev_ptr, rev_choice, rev_owner): entry k of
+    ``rev_ptr[y]:rev_ptr[y + 1]`` is a transition into y (in the order of
+    :func:`reverse_edges`), its choice and that choice's state (int32 each). The
+    backward searches read these along the entering edges instead of looking up the
+    choice and the owner of each transition (two arrays more, and two accesses out of
+    order per edge)."""
+    n = len(choice_ptr) - 1
+    if n >= _INT32 or len(trans_next) >= _INT32:
+        raise ValueError("entering: 2**31 states or transitions or more")
+    rev_ptr, rev_choice = _entering_choices(trans_next, owners(trans_ptr), n)
+    cs = owners(choice_ptr)
+    rev_owner = np.empty(len(rev_choice), dtype=np.int32)
+    for k in range(len(rev_choice)):
+        rev_owner[k] = cs[rev_choice[k]]
+    return rev_ptr, rev_choice, rev_owner
 
 
 @njit(cache=True)
@@ -445,26 +467,25 @@ def _drop(
 @njit(cache=True)
 def backward_reach(
     choice_ptr: np.ndarray,
-    trans_ptr: np.ndarray,
-    trans_next: np.ndarray,
     rev_ptr: np.ndarray,
-    rev: np.ndarray,
+    rev_choice: np.ndarray,
+    rev_owner: np.ndarray,
     target: np.ndarray,
     allowed: np.ndarray,
 ) -> np.ndarray:
     """States with a path through ``allowed`` choices to a ``target`` state (targets
-    included): :func:`attract`'s reached states, its choices dropped."""
+    included): :func:`attract`'s reached states, its choices dropped. The entering edges
+    are :func:`entering`'s."""
     scratch = np.zeros(len(choice_ptr) - 1, dtype=np.int64)
-    return attract(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, allowed, scratch)
+    return attract(choice_ptr, rev_ptr, rev_choice, rev_owner, target, allowed, scratch)
 
 
 @njit(cache=True)
 def attract(
     choice_ptr: np.ndarray,
-    trans_ptr: np.ndarray,
-    trans_next: np.ndarray,
     rev_ptr: np.ndarray,
-    rev: np.ndarray,
+    rev_choice: np.ndarray,
+    rev_owner: np.ndarray,
     target: np.ndarray,
     allowed: np.ndarray,
     strategy: np.ndarray,
@@ -473,12 +494,10 @@ def attract(
     layers: (reached, strategy) where each reached non-target state gets in ``strategy``
     (updated in place) an allowed choice with a successor one layer closer; the choices
     form a tree towards the target, so inside a region they cannot leave they reach it
-    almost surely."""
+    almost surely. The entering edges are :func:`entering`'s."""
     n = len(choice_ptr) - 1
-    cs = owners(choice_ptr)
-    tc = owners(trans_ptr)
     reached = target.copy()
-    queue = np.empty(n, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int32)
     head = 0
     tail = 0
     for x in range(n):
@@ -489,9 +508,9 @@ def attract(
         y = queue[head]
         head += 1
         for k in range(rev_ptr[y], rev_ptr[y + 1]):
-            c = tc[rev[k]]
+            c = rev_choice[k]
             if allowed[c]:
-                x = cs[c]
+                x = rev_owner[k]
                 if not reached[x]:
                     reached[x] = True
                     strategy[x] = c
@@ -546,26 +565,18 @@ def prob1e(
     trans_ptr: np.ndarray,
     trans_next: np.ndarray,
     rev_ptr: np.ndarray,
-    rev: np.ndarray,
+    rc: np.ndarray,
+    rx: np.ndarray,
     target: np.ndarray,
     start: np.ndarray,
 ) -> np.ndarray:
     """Prob1E as a greatest fixpoint: U ← states of ``start`` (targets added) reaching the
     target through choices that stay in U, until stable. The choices that stay in U are
     kept up to date as states leave it (through the reverse edges), so a round costs one
-    backward search. The search reads each entering edge's choice and owner from arrays
-    laid out along the reverse edges (built once), so a round's memory accesses out of
+    backward search. The search reads each entering edge's choice ``rc`` and owner ``rx``
+    along the entering edges (:func:`entering`), so a round's memory accesses out of
     order are the two flags per edge, not four lookups."""
     n = len(choice_ptr) - 1
-    tc = owners(trans_ptr)
-    cs = owners(choice_ptr)
-    E = len(rev)
-    rc = np.empty(E, dtype=np.int32)
-    rx = np.empty(E, dtype=np.int32)
-    for k in range(E):
-        c = tc[rev[k]]
-        rc[k] = c
-        rx[k] = cs[c]
     U: np.ndarray = start | target
     ok = inside(choice_ptr, trans_ptr, trans_next, U, np.ones(len(trans_ptr) - 1, dtype=np.bool_))
     reached = np.zeros(n, dtype=np.bool_)

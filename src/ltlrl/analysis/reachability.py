@@ -45,6 +45,7 @@ import numpy as np
 from ltlrl.analysis import kernels
 from ltlrl.analysis.fastest import SOLVE_LIMIT, fastest
 from ltlrl.analysis.graph import (
+    Entering,
     attractor,
     backward_reachable,
     choice_matrix,
@@ -203,7 +204,7 @@ def max_reachability(
     if not want_strategy:
         exact = False
     t0 = time.perf_counter()
-    rev: tuple[np.ndarray, np.ndarray] | None = reverse_edges(product)
+    rev: Entering | None = reverse_edges(product)
     can = backward_reachable(product, target, rev=rev)
     zero = ~can
     one = prob1_max(product, target, allowed=can, rev=rev)
@@ -322,7 +323,7 @@ def _greedy_proper(
     maybe: np.ndarray,
     owner: np.ndarray,
     strategy: np.ndarray,
-    rev: tuple[np.ndarray, np.ndarray],
+    rev: Entering,
 ) -> np.ndarray:
     """Maybe states: a choice maximising the lower bounds' Q-value (to 1e-9), made proper
     by breadth-first layers towards the value-1 states (then towards any reached state)."""
@@ -331,20 +332,9 @@ def _greedy_proper(
     np.maximum.at(best, owner, q)
     good = maybe[owner] & (q >= best[owner] - 1e-9)
     strat = strategy.copy()
-    reached = kernels.attract(
-        product.choice_ptr, product.trans_ptr, product.trans_next, rev[0], rev[1], one, good, strat
-    )
+    reached = kernels.attract(product.choice_ptr, *rev, one, good, strat)
     if not reached[maybe].all():
-        kernels.attract(
-            product.choice_ptr,
-            product.trans_ptr,
-            product.trans_next,
-            rev[0],
-            rev[1],
-            reached,
-            maybe[owner] & ~reached[owner],
-            strat,
-        )
+        kernels.attract(product.choice_ptr, *rev, reached, maybe[owner] & ~reached[owner], strat)
     return strat
 
 
