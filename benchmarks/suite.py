@@ -422,6 +422,9 @@ def run_record(rec: dict, task: Task) -> dict:
                 "upper_bound",
                 "p_min",
                 "true_p_min",
+                "n_star",
+                "policy_choices",
+                "floor_ratio",
             )
         },
     }
@@ -453,7 +456,14 @@ def summarise(runs: Sequence[dict]) -> dict:
             sum(r["value_error"] <= VALUE_TOLERANCE for r in ok) / len(ok) if ok else None
         ),
         "worst_ratio": min((r["probability"] / r["pmax"] for r in ok), default=None),
+        # samples over the floor its certificate implies (n* times the policy's choices)
+        "floor_median": _median([r.get("floor_ratio") for r in ok]),
     }
+
+
+def _median(vals: Sequence[float | None]) -> float | None:
+    have = [v for v in vals if v is not None]
+    return float(np.median(have)) if have else None
 
 
 def summary_tables(runs: Sequence[dict]) -> dict:
@@ -484,6 +494,7 @@ def print_table(recipe: str, table: dict, runs: Sequence[dict], max_failures: in
     head = (
         f"{'group':<28}{'runs':>6}{'success':>9}{'steps med':>12}{'p90':>12}"
         f"{'s med':>8}{'p90':>8}{'|U-p|<=.05':>11}{'worst p/Pmax':>13}{'errors':>7}"
+        f"{'floor x':>9}"
     )
     print(
         f"\nrecipe {recipe} (success: p >= {SUCCESS_RATIO} Pmax; quantiles over runs without error)"
@@ -499,7 +510,7 @@ def print_table(recipe: str, table: dict, runs: Sequence[dict], max_failures: in
             f"{_fmt(s['steps_median'], ',.0f'):>12}{_fmt(s['steps_p90'], ',.0f'):>12}"
             f"{_fmt(s['seconds_median'], '.2f'):>8}{_fmt(s['seconds_p90'], '.2f'):>8}"
             f"{_fmt(s['value_within'], '.0%'):>11}{_fmt(s['worst_ratio'], '.3f'):>13}"
-            f"{s['errors']:>7}"
+            f"{s['errors']:>7}{_fmt(s.get('floor_median'), '.1f'):>9}"
         )
     failed: dict[str, list[dict]] = {}
     for r in runs:
@@ -539,17 +550,21 @@ def comparison(runs: Sequence[dict]) -> None:
 
 
 def certificates(runs: Sequence[dict]) -> dict | None:
-    """Soundness and tightness of the certificates the runs carry (model-based): a
+    """Soundness and tightness of the certificates the runs carry, per recipe: a
     violation is a lower bound above the policy's exact probability or an upper bound
     below Pmax; split by whether the assumption p_min held on the task's model."""
     mine = [r for r in runs if r.get("lower_bound") is not None and r["probability"] is not None]
     if not mine:
         return None
     out = {}
-    for name, group in (
-        ("assumption holds", [r for r in mine if r["true_p_min"] >= r["p_min"]]),
-        ("assumption fails", [r for r in mine if r["true_p_min"] < r["p_min"]]),
-    ):
+    groups = []
+    for recipe in dict.fromkeys(r["recipe"] for r in mine):
+        rs = [r for r in mine if r["recipe"] == recipe]
+        groups += [
+            (f"{recipe}: p_min holds", [r for r in rs if r["true_p_min"] >= r["p_min"]]),
+            (f"{recipe}: p_min fails", [r for r in rs if r["true_p_min"] < r["p_min"]]),
+        ]
+    for name, group in groups:
         low = [r for r in group if r["lower_bound"] > r["probability"] + 1e-9]
         up = [r for r in group if r["upper_bound"] < r["pmax"] - 1e-9]
         ratios = [r["lower_bound"] / r["probability"] for r in group if r["probability"] > 0]
@@ -564,6 +579,11 @@ def certificates(runs: Sequence[dict]) -> dict | None:
             "median_gap": float(np.median([r["upper_bound"] - r["lower_bound"] for r in group]))
             if group
             else None,
+            "share_gap_le_001": (
+                sum(r["upper_bound"] - r["lower_bound"] <= 0.01 + 1e-12 for r in group) / len(group)
+                if group
+                else None
+            ),
         }
     trap = [r for r in mine if r.get("missed_support")]
     print(
@@ -573,14 +593,15 @@ def certificates(runs: Sequence[dict]) -> dict | None:
     )
     print(f"\ncertificates (delta {mine[0].get('delta', 0.05)}, p_min {mine[0]['p_min']}):")
     print(
-        f"{'':<18}{'runs':>6}{'LB > p':>8}{'UB < Pmax':>10}{'med LB/p':>10}"
-        f"{'LB>=.95p':>10}{'med gap':>9}"
+        f"{'':<32}{'runs':>6}{'LB > p':>8}{'UB < Pmax':>10}{'med LB/p':>10}"
+        f"{'LB>=.95p':>10}{'med gap':>9}{'gap<=.01':>9}"
     )
     for name, c in out.items():
         print(
-            f"{name:<18}{c['runs']:>6}{c['lower_violations']:>8}{c['upper_violations']:>10}"
+            f"{name:<32}{c['runs']:>6}{c['lower_violations']:>8}{c['upper_violations']:>10}"
             f"{_fmt(c['median_lower_over_p'], '.3f'):>10}"
             f"{_fmt(c['share_lower_ge_095p'], '.0%'):>10}{_fmt(c['median_gap'], '.3f'):>9}"
+            f"{_fmt(c['share_gap_le_001'], '.0%'):>9}"
         )
     return out
 

@@ -31,9 +31,13 @@ probabilities), and on that product, with the intervals per transition:
   bounds); its lower bound is the certificate's (:mod:`ltlrl.certificate`, step 5:
   uncertified choices absorbing and rejecting, bottom components exact, interval
   iteration from 0).
-* **The plan's deficit**: the states the plan reaches whose plan choice is not
-  certified, and per state the choice that leads to one (breadth first over the known
-  transitions): where the learner's second kind of episode goes.
+* **The deficit**: the MDP choices the plan takes at the states it reaches whose support
+  is not certified and whose estimated value is positive (elsewhere certifying them
+  cannot raise the lower bound), and the initial label's distribution unless certified (what the
+  plan's lower bound waits for) and, while the upper bound is
+  above the estimate's Pmax, those the optimistic choices take where they reach (what
+  the upper bound waits for): where the learner's second kind of episode goes (its own
+  route there, from the samples).
 
 Every number is sound whenever every interval and certified support is (the learner's
 good event); value iteration may stop early, which only loosens a bound.
@@ -46,6 +50,7 @@ from numba import njit
 
 from ltlrl.analysis import kernels
 from ltlrl.analysis.pmax import max_probability_product
+from ltlrl.analysis.policy import induced_chain
 from ltlrl.certificate import bound_at_start, box_expectation, policy_lower_bound, reachable
 from ltlrl.csr import group_by
 from ltlrl.learning.bounded import Bounds, IntervalModel
@@ -396,8 +401,9 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     plain = ~collapse[:n] & ~target[:n]
     sp = np.zeros(n + 1, dtype=bool)
     sp[:n] = plain
+    no_prefer = np.full(n + 1, -1, dtype=np.int64)  # ties: the least sampled
     best_state = _best_choice(
-        choice_ptr, np.arange(nc + 1), ptr, tnode, lo, hi, val, sp, prefer, count, True, m.tie
+        choice_ptr, np.arange(nc + 1), ptr, tnode, lo, hi, val, sp, no_prefer, count, True, m.tie
     )
     act[:n][plain] = best_state[:n][plain]
     bc = best_node[node[:n]]
@@ -437,9 +443,7 @@ def interval_bounds(m: IntervalModel) -> Bounds:
         lower2, _ = policy_lower_bound(product, robust, unknown, t_lo, t_hi, init_lo, init_hi)
         if lower2 > lower:
             lower, policy = lower2, robust
-    # -- the plan's deficit: states it reaches whose choice is not certified; episodes
-    # of the second kind go there (breadth first over every known transition) ----------
-    low, to_deficit = _deficit_routes(product, policy, unknown, choice_ptr, ptr, nxt)
+    # -- the plan's deficit: the uncertified MDP choices it takes where it reaches --------
     init_vals = upper_state[product.init_states]
     if init_ok:
         upper = bound_at_start(init_vals, init_lo, init_hi, True)
@@ -448,6 +452,11 @@ def interval_bounds(m: IntervalModel) -> Bounds:
             np.append(init_vals, 1.0), np.append(init_lo, 0.0), np.append(init_hi, 1.0), True
         )
         lower = 0.0 if not init_ok else lower
+    deficit = _deficit(product, policy, unknown & (np.asarray(res.values)[owner[:nc]] > 0), dist, C)
+    deficit[C] = not init_ok  # the initial label: a draw per episode
+    explore = np.zeros(C + 1, dtype=bool)
+    if upper > res.pmax + 1e-9:  # the upper bound is above the estimate: what it rests on
+        explore = _deficit(product, np.where(act[:n] >= 0, act[:n], policy), unknown, dist, C)
     nkeys = spec.num_states * m.num_classes * QT
     gap = np.ones(nkeys)
     act_key = np.full(nkeys, -1, dtype=np.int32)
@@ -459,9 +468,7 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     act_key[kx] = np.where(a >= 0, a - product.choice_ptr[:-1][real], -1)
     rows[kx] = policy[real] - product.choice_ptr[:-1][real]
     act_low = np.full(nkeys, -1, dtype=np.int32)
-    act_low[kx] = low[real] - product.choice_ptr[:-1][real]
-    gap_low = gap.copy()
-    gap_low[kx[to_deficit[real]]] = 1.0  # on the way to a deficit: never stop
+    act_low[kx] = rows[kx]
     return Bounds(
         lower=float(max(0.0, lower - 1e-12)) if 0 < lower < 1 else float(lower),
         upper=float(min(1.0, upper + 1e-12)) if 0 < upper < 1 else float(upper),
@@ -470,41 +477,23 @@ def interval_bounds(m: IntervalModel) -> Bounds:
         act=act_key,
         gap=gap,
         act_low=act_low,
-        gap_low=gap_low,
+        deficit=deficit,
+        explore=explore & ~deficit,
         product_states=int(n),
     )
 
 
-def _deficit_routes(
-    product: EPMDP,
-    policy: np.ndarray,
-    unknown: np.ndarray,
-    choice_ptr: np.ndarray,
-    ptr: np.ndarray,
-    nxt: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Per product state the choice leading (breadth first over known transitions)
-    towards a state the plan reaches whose plan choice is not certified, the plan's own
-    choice where none is reachable; and whether one is."""
-    from scipy.sparse import csr_matrix
-
-    n = product.num_states
-    tp = product.trans_ptr
-    cnt = tp[policy + 1] - tp[policy]
-    src = np.repeat(np.arange(n), cnt)
-    idx = np.repeat(tp[policy] - np.cumsum(cnt) + cnt, cnt) + np.arange(cnt.sum())
-    g = csr_matrix((np.ones(len(src), dtype=np.int8), (src, product.trans_next[idx])), shape=(n, n))
-    start = np.zeros(n, dtype=bool)
-    start[product.init_states] = True
-    reach = reachable(g.tocsr(), start)
-    deficit = reach & unknown[policy]
-    low = np.full(n + 1, -1, dtype=np.int64)
-    low[:n][deficit] = policy[deficit]
-    nc1 = len(ptr) - 1
-    _route(choice_ptr, ptr, nxt, np.ones(nc1, dtype=np.bool_), np.zeros(n + 1, dtype=np.int64), low)
-    to_deficit = low[:n] >= 0
-    low = np.where(to_deficit, low[:n], policy)
-    return low, to_deficit
+def _deficit(
+    product: EPMDP, policy: np.ndarray, unknown: np.ndarray, dist: np.ndarray, C: int
+) -> np.ndarray:
+    """(C + 1,) bool: the MDP choices (distributions) the strategy ``policy`` takes at
+    the product states it visits from x0 (over the point estimate's transitions) whose
+    support is not certified (the initial label's entry C is left to the caller)."""
+    visited, _ = induced_chain(product, policy)
+    d = dist[policy[visited][unknown[policy[visited]]]]
+    out = np.zeros(C + 1, dtype=bool)
+    out[d[d >= 0]] = True
+    return out
 
 
 def _can_reach(nn: int, src: np.ndarray, dst: np.ndarray, good: np.ndarray) -> np.ndarray:

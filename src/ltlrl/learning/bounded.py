@@ -4,9 +4,14 @@ Read top to bottom.
 
 **What is learned.** Labels are projected onto the task's propositions first (a label
 *class* lc: the label's bits of the propositions the automaton reads; irrelevant
-propositions cost nothing). Each MDP choice c is a distribution over joint outcomes
-(s', lc'), and the initial label class is one more distribution (unless the model fixes
-l0): D = C + 1 distributions. Their outcome tables grow with what is seen (no cap).
+propositions cost nothing). As the PL-MDP factors a step, each MDP choice c is a
+distribution over successors s', each state s' one over the label class it shows on
+entering (whichever choice led there), and the initial label class one more: D = C + S + 1
+distributions, every probability of each at least p_min when the model's are (a joint
+outcome (s', lc') of a choice may be as small as p_min², so it is never one). Their
+outcome tables grow with what is seen (no cap). A choice's joint outcomes, for the
+engine, are every successor seen with every label class seen there, at the product of
+the two probabilities and of the two intervals (:meth:`BoundedLearner.interval_model`).
 
 **Episodes** (:func:`.bounded_kernel.bounded_episodes`) start at x0 and alternate
 between two kinds, in the proportion of the two parts of the gap at x0 (upper bound
@@ -16,9 +21,13 @@ optimistic choice of the last bound computation, upper bounds within ``tie`` of 
 settled towards the plan's choice, then the least sampled; at a key not explored yet the
 least sampled MDP choice) and end after τ steps, in the sink, or at a key whose bounds are
 within ``stop_gap`` (BRTDP, Brázdil et al. 2014): they lower the upper bound. The
-others walk (breadth first over the known transitions) to a state the plan reaches whose plan
-choice is not certified yet and take it: they raise the plan's lower bound, which waits
-for exactly those choices (the certificate's floor). The simulator draws the successor:
+others go for the plan's *deficit*, the MDP choices it takes where it reaches whose
+support is not certified yet: they raise the plan's lower bound, which waits for
+exactly those choices (the certificate's floor). Their route is the fewest expected
+steps to an open deficit choice over the observed outcomes' frequencies, avoiding labels
+the automaton blocks on (:func:`.bounded_kernel.deficit_route`); the kernel recomputes
+it each time a tenth more of the deficit is filled, and returns for new bounds once all
+of it is. The simulator draws the successor:
 the learner cannot pick it, so where the bounds differ is reached by the choices and by
 ending episodes where they do not.
 
@@ -38,18 +47,25 @@ The argument (anytime validity)
    the i-th time d is sampled the simulator hands out its i-th draw. Which d is sampled
    next depends on the past only, so the outcomes of d in the order drawn are iid
    (every draw is recorded; no selection at all).
-2. *Levels.* A fixed schedule n_0 < n_1 < ... (``levels``: n_j = ⌈n0 · r^j⌉, the same
-   for every d). When d's count reaches n_j its counts are frozen: the counts among the
-   first n_j draws. Intervals of d are only ever computed from its last frozen level.
+2. *Levels.* A fixed schedule of sample counts, the same for every d, each with its
+   share α_j of the confidence (:func:`level_schedule`): the geometric levels
+   ⌈n0 · r^i⌉ with α = δ / (2 D (i + 1)(i + 2)), and one level n* with α* = δ / (2 D),
+   the fewest draws whose support is certified at α* (step 3 (a); with K below,
+   n* = ⌈ln(2K / α*) / -ln(1 - p_min)⌉): most of the confidence goes where a support
+   gets certified, so that a choice needs about half the draws a geometric level with
+   its (i + 1)(i + 2) share would ask. When d's count reaches a level n_j its counts are
+   frozen: the counts among the first n_j draws. Intervals of d are only ever computed
+   from its last frozen level.
 3. *Per level.* With K = min(⌊1/p_min⌋, S · LC) (the most outcomes of probability
-   >= p_min) and α_{d,j} = δ / (D (j + 1)(j + 2)): (a) the support is *certified* at
-   level j iff K (1 - p_min)^{n_j} <= α_{d,j} / 2; then the first n_j draws miss an
-   outcome of probability >= p_min with probability at most α_{d,j} / 2; (b) each
-   outcome of the true support gets the Clopper–Pearson interval from its count among
-   the first n_j draws at level α_{d,j} / (2K), missing with probability at most
-   α_{d,j} / (2K) each (an outcome seen is in the support: p >= p_min under the
+   >= p_min): (a) the support is *certified* at level j iff K (1 - p_min)^{n_j} <= α_j / 2;
+   then the first n_j draws miss an outcome of probability >= p_min with probability at
+   most α_j / 2 (and so do all later draws: a support certified stays certified); (b)
+   each outcome of the true support gets the Clopper–Pearson interval from its count
+   among the first n_j draws at level α_j / (2K), missing with probability at most
+   α_j / (2K) each (an outcome seen is in the support: p >= p_min under the
    assumption, so the interval is intersected with [p_min, 1]).
-4. *Union.* Σ_d Σ_j α_{d,j} = δ. So with probability >= 1 - δ every frozen level of
+4. *Union.* Σ_j α_j = δ / (2D) + δ / (2D) · Σ_i 1 / ((i + 1)(i + 2)) = δ / D per
+   distribution, Σ_d = δ. So with probability >= 1 - δ every frozen level of
    every distribution is right at once — the *good event*, a statement about the tapes
    made before anything is drawn. Every bound computed at any time, from any frozen
    levels, holds on it; checking after every batch and stopping at a data-dependent time
@@ -77,7 +93,13 @@ from typing import Any
 
 import numpy as np
 
-from ltlrl.learning.bounded_kernel import RET_GROW, Outcomes, bounded_episodes
+from ltlrl.learning.bounded_kernel import (
+    RET_GROW,
+    RET_RECHECK,
+    Outcomes,
+    bounded_episodes,
+    deficit_route,
+)
 from ltlrl.learning.confidence import clopper_pearson
 from ltlrl.learning.rng import seed_state
 from ltlrl.learning.settings import Bounded, learning_fields
@@ -125,8 +147,9 @@ class Bounds:
     act: np.ndarray
     gap: np.ndarray
     product_states: int
-    act_low: np.ndarray  # the route to the plan's uncertified choices (-1: none)
-    gap_low: np.ndarray  # where episodes of the second kind stop
+    act_low: np.ndarray  # the plan's row entry per key (-1: a key the product lacks)
+    deficit: np.ndarray  # (C + 1,) bool: uncertified distributions the lower bound waits for
+    explore: np.ndarray  # (C + 1,) bool: others the upper bound's choices take
 
 
 #: The engine's contract (:func:`ltlrl.interval_bounds.interval_bounds`).
@@ -142,6 +165,25 @@ NO_BUDGET = int(np.iinfo(np.int64).max // 2)
 
 #: One row per bound computation (the learning curve ``checks``).
 CHECK_COLUMNS = ("steps", "episodes", "estimate", "lower_bound", "upper_bound")
+
+
+#: At most this many episodes in ten follow the upper bound's choices: the deficit's
+#: targets explore breadth first, which long optimistic walks do not.
+UP_SHARE_MAX = 3
+
+#: Gauss–Seidel sweeps of a route computation (:func:`.bounded_kernel.deficit_route`).
+ROUTE_SWEEPS = 20
+
+
+def _deficit_tables(spec: LearnerSpec, D: int) -> dict[str, np.ndarray]:
+    """The deficit's tables in a fresh state (and an older run's): none yet."""
+    return {
+        "target": np.zeros(D, dtype=np.int64),
+        "wait": np.zeros(D, dtype=np.int64),  # 1: the plan's lower bound waits for it
+        "route": np.full(spec.num_states, -1, dtype=np.int32),
+        # open, reroute at, open of ``wait``, the step of the last route
+        "pending": np.array([0, 0, 0, -(1 << 40)], dtype=np.int64),
+    }
 
 
 def task_classes(spec: LearnerSpec) -> tuple[np.ndarray, np.ndarray]:
@@ -164,6 +206,26 @@ def sample_levels(start: int, ratio: float, top: int = 1 << 40) -> np.ndarray:
             out.append(n)
         x *= ratio
     return np.array(out, dtype=np.int64)
+
+
+def certified_level(p_min: float, alpha: float, K: int) -> int:
+    """The fewest draws n with K (1 - p_min)^n <= alpha / 2: a support is certified."""
+    return max(1, math.ceil(math.log(2 * K / alpha) / -math.log1p(-p_min)))
+
+
+def level_schedule(
+    start: int, ratio: float, delta: float, D: int, K: int, p_min: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(levels, their α) of the module docstring's step 2: the geometric levels and n*,
+    in increasing order; Σ α = δ / D."""
+    n_star = certified_level(p_min, delta / (2 * D), K)
+    geo = sample_levels(start, ratio)
+    geo = geo[geo != n_star]
+    i = np.arange(len(geo), dtype=np.float64)
+    levels = np.append(geo, n_star)
+    alpha = np.append(delta / (2 * D * (i + 1) * (i + 2)), delta / (2 * D))
+    order = np.argsort(levels, kind="stable")
+    return levels[order], alpha[order]
 
 
 def contradictions(state: LearningState, settings: Bounded) -> int:
@@ -211,6 +273,7 @@ def certificate_summary(state: LearningState, settings: Bounded) -> dict[str, An
         "stop": stop_name(state),
         "checks": int(len(x["checks"])) + int(final),
         "contradictions": contradictions(state, settings),
+        "n_star": int(x["n_star"][0]),  # draws per choice that certify its support
         "distinct_outcomes": int(x["n_slots"][0]),
         "seconds": float(x["status"][6]),  # in the bound computations
     }
@@ -246,9 +309,25 @@ class BoundedLearner:
         self.proj, self.class_mask = task_classes(spec)
         self.LC = len(self.class_mask)
         self.QT = spec.num_q * spec.num_frontiers
-        self.levels = sample_levels(settings.level_start, settings.level_ratio)
         C = len(spec.choice_action)
-        self.D = C + 1
+        # distributions: the C choices' successors, the initial label, each state's label
+        self.C, self.D = C, C + 1 + spec.num_states
+        self.levels, self.alpha = level_schedule(
+            settings.level_start,
+            settings.level_ratio,
+            settings.delta,
+            self.D,
+            self._support_bound(),
+            settings.p_min,
+        )
+        # The automaton's step per label class, and the classes it blocks on wherever it is.
+        qt_next = spec.embedded.qt_next.reshape(-1, spec.num_labels)
+        rep = np.array([int(np.nonzero(self.proj == c)[0][0]) for c in range(self.LC)])
+        self.qt_next_c = np.ascontiguousarray(qt_next[:, rep].ravel(), dtype=np.int64)
+        self.dead: np.ndarray = np.all(self.qt_next_c.reshape(-1, self.LC) < 0, axis=0)
+        # The draws at which every support is certified: the first such level.
+        self.j_cert = int(np.argmax(self._support_certified(np.arange(len(self.levels)))))
+        self.n_cert = int(self.levels[self.j_cert])
         fields = learning_fields(settings)
         fields.pop("steps")
         record = {**fields, "tau": self.tau, "learner": self.name, **identity}
@@ -277,7 +356,8 @@ class BoundedLearner:
                 "act": np.full(nkeys, -1, dtype=np.int32),
                 "gap": np.ones(nkeys),
                 "act_low": np.full(nkeys, -1, dtype=np.int32),
-                "gap_low": np.ones(nkeys),
+                **_deficit_tables(spec, self.D),
+                "n_star": np.array([self.n_cert], dtype=np.int64),
                 "rows": np.zeros(nkeys, dtype=np.int32),
                 # lower, upper, estimate, steps of the last check, next check, stop
                 # code, seconds in the bound computations
@@ -291,6 +371,10 @@ class BoundedLearner:
                 record, [] if "o_s" in state.extra else ["no bounded learner's tables"]
             )
             state.extra.setdefault("final", np.array([0.0, 1.0, 0.0, -1.0]))  # older runs
+            for name, table in _deficit_tables(spec, self.D).items():  # (older layouts)
+                if name not in state.extra or state.extra[name].shape != table.shape:
+                    state.extra[name] = table
+            state.extra.setdefault("n_star", np.array([self.n_cert], dtype=np.int64))
         self.state = state
         simulator.attach(state)
         # The kernel on this simulator (a Python one, an environment's, rebinds it).
@@ -319,6 +403,8 @@ class BoundedLearner:
             ret = self._episodes(stop_episode, limit)
             if ret == RET_GROW:
                 self._grow()
+            elif ret == RET_RECHECK:
+                status[4] = st.steps  # the deficit is filled: new bounds at once
             elif st.steps >= self.budget:
                 self._check()
                 if not st.converged:
@@ -368,9 +454,6 @@ class BoundedLearner:
     def _episodes(self, stop_episode: int, limit: int) -> int:
         st, x, spec = self.state, self.state.extra, self.spec
         e = spec.embedded
-        qt_next = e.qt_next.reshape(-1, spec.num_labels)
-        rep = np.array([int(np.nonzero(self.proj == c)[0][0]) for c in range(self.LC)])
-        qt_next_c = np.ascontiguousarray(qt_next[:, rep].ravel(), dtype=np.int64)
         ret: int = self._kernel(
             self.sim.data,
             spec.choice_ptr,
@@ -379,31 +462,21 @@ class BoundedLearner:
             self.LC,
             self.QT,
             spec.initial_qt,
-            qt_next_c,
+            self.qt_next_c,
             e.qt_jump_ptr,
             e.qt_jump,
             x["act"],
             x["gap"],
             x["act_low"],
-            x["gap_low"],
+            x["route"],
+            x["target"],
+            x["wait"],
+            x["pending"],
+            self.dead,
+            ROUTE_SWEEPS,
             self.settings.stop_gap_value(),
             self._up_share(),
-            Outcomes(
-                x["N"],
-                x["head"],
-                x["o_next"],
-                x["o_d"],
-                x["o_s"],
-                x["o_l"],
-                x["o_n"],
-                x["o_k"],
-                x["n_slots"],
-                self.levels,
-                x["lev_j"],
-                x["dirty"],
-                x["certified"],
-                x["contra"],
-            ),
+            self._outcomes(),
             st.rng,
             st.progress,
             stop_episode,
@@ -414,10 +487,58 @@ class BoundedLearner:
 
     def _up_share(self) -> int:
         """Episodes of the upper bound's kind per ten: as the upper bound's part of the
-        gap at x0 (U - estimate against estimate - lower), between 1 and 9."""
+        gap at x0 (U - estimate against estimate - lower), between 1 and UP_SHARE_MAX."""
         lower, upper, est = (float(v) for v in self.state.extra["status"][:3])
         a, b = max(upper - est, 0.0), max(est - lower, 0.0)
-        return int(min(9, max(1, round(10 * a / (a + b))))) if a + b > 0 else 5
+        return int(min(UP_SHARE_MAX, max(1, round(10 * a / (a + b))))) if a + b > 0 else 1
+
+    def _deficit(self, deficit: np.ndarray, explore: np.ndarray) -> None:
+        """The draws each distribution is wanted to reach (its ``target``), from the
+        engine's ``deficit`` and ``explore`` (over choices and the initial label): n* for
+        the plan's uncertified choices (the successor distribution if it is not
+        certified, and the label distribution of every successor seen that is not) and
+        for the initial label; for the others the upper bound's choices take, twice
+        their draws (at least ``explore_start``, at most n*); every choice of a state
+        entered with a label the automaton does not block on, ``explore_start`` (so that
+        exploration goes breadth first); the routes there from the samples; and the
+        pending counts at which the kernel asks for new routes and bounds."""
+        x, cfg, spec = self.state.extra, self.settings, self.spec
+        N, C, S = x["N"], self.C, spec.num_states
+        n = int(x["n_slots"][0])
+        d, y, lc = x["o_d"][:n], x["o_s"][:n], x["o_l"][:n]
+        label_slot = d > C
+        seen = np.zeros(S, dtype=bool)
+        seen[y[label_slot & ~self.dead[lc]]] = True
+        seen[spec.initial_state] = True
+        target = np.zeros(self.D, dtype=np.int64)
+        target[:C] = np.where(np.repeat(seen, np.diff(spec.choice_ptr)), cfg.explore_start, 0)
+        grow = np.clip(2 * N[:C], cfg.explore_start, self.n_cert)
+        target[:C][explore[:C]] = grow[explore[:C]]
+        wait = np.zeros(self.D, dtype=bool)
+        cert = x["certified"] > 0
+        wait[:C] = deficit[:C] & ~cert[:C]
+        succ = d < C  # transition slots of the deficit's choices: their successors' labels
+        hit = succ & deficit[np.minimum(d, C)]
+        wait[C + 1 + np.unique(y[hit])] = True
+        wait[C + 1 :] &= ~cert[C + 1 :]
+        wait[C] = deficit[C]
+        target[wait] = self.n_cert
+        target[N >= target] = 0  # (filled already)
+        wait &= target > 0
+        wait[C] = False  # (the initial label's draws are counted by the kernel itself)
+        x["target"][:] = target
+        x["wait"][:] = wait
+        x["route"][:] = deficit_route(
+            spec.choice_ptr, self._outcomes(), x["target"], self.dead, ROUTE_SWEEPS
+        )
+        open_ = int(np.count_nonzero(target)) - int(target[C] > 0)
+        x["pending"][:] = open_, open_ * 9 // 10, int(wait.sum()), self.state.steps
+
+    def _outcomes(self) -> Outcomes:
+        x = self.state.extra
+        return Outcomes(
+            **{name: x[name] for name in Outcomes._fields if name != "levels"}, levels=self.levels
+        )
 
     def _grow(self) -> None:
         x = self.state.extra
@@ -441,35 +562,64 @@ class BoundedLearner:
         j = x["lev_j"][d[sl]]
         nj = self.levels[j].astype(np.float64)
         K = self._support_bound()
-        alpha = cfg.delta / (self.D * (j + 1.0) * (j + 2.0))
-        lo, hi = clopper_pearson(x["o_k"][sl], nj, alpha / (2 * K))
+        lo, hi = clopper_pearson(x["o_k"][sl], nj, self.alpha[j] / (2 * K))
         # A seen outcome whose interval lies below p_min contradicts it (counted once
         # per distribution and level).
         below = np.unique(d[sl][(hi < cfg.p_min) & (x["o_n"][sl] > 0)])
         x["contra"][below] += 1
         x["o_lo"][sl] = np.maximum(lo, cfg.p_min)
         x["o_hi"][sl] = np.maximum(hi, x["o_lo"][sl])
-        jd = x["lev_j"][dirty]
-        ad = cfg.delta / (self.D * (jd + 1.0) * (jd + 2.0))
-        miss = K * np.exp(self.levels[jd] * math.log1p(-cfg.p_min))
-        x["certified"][dirty] = miss <= ad / 2
+        # (certified at level n*: its first n* draws hold the support, whatever follows)
+        x["certified"][dirty] |= x["lev_j"][dirty] >= self.j_cert
         x["dirty"][dirty] = 0
+
+    def _support_certified(self, j: np.ndarray) -> np.ndarray:
+        """Whether a support is certified at level indices ``j`` (step 3 (a))."""
+        cfg = self.settings
+        miss = self._support_bound() * np.exp(self.levels[j] * math.log1p(-cfg.p_min))
+        out: np.ndarray = miss <= self.alpha[j] / 2
+        return out
 
     def _support_bound(self) -> int:
         cfg = self.settings
-        return max(1, min(math.floor(1.0 / cfg.p_min + 1e-12), self.spec.num_states * self.LC))
+        most = max(self.spec.num_states, self.LC)  # successors, or label classes
+        return max(1, min(math.floor(1.0 / cfg.p_min + 1e-12), most))
 
     def interval_model(self) -> IntervalModel:
-        """The samples as an :class:`IntervalModel` (intervals brought up to date)."""
+        """The samples as an :class:`IntervalModel` (intervals brought up to date): per
+        choice its joint outcomes (s', lc'), every successor seen with every label class
+        seen at s', as the PL-MDP factors them: probability p(s'|c) p(lc'|s'), interval
+        the product of the two boxes (sound when both hold); a choice is certified when
+        its successors' support and the label support of each of them are."""
         self._intervals()
-        x = self.state.extra
+        x, C, spec = self.state.extra, self.C, self.spec
         n = int(x["n_slots"][0])
-        d = x["o_d"][:n]
-        order = np.lexsort((x["o_l"][:n], x["o_s"][:n], d))
-        d_ptr = np.zeros(self.D + 1, dtype=np.int64)
-        d_ptr[1:] = np.cumsum(np.bincount(d, minlength=self.D))
+        d, y, lc = x["o_d"][:n], x["o_s"][:n], x["o_l"][:n]
+        cnt, lo, hi = x["o_n"][:n], x["o_lo"][:n], x["o_hi"][:n]
         N = np.maximum(x["N"], 1)
-        spec = self.spec
+        # label slots of each state, grouped
+        lab = np.nonzero(d > C)[0]
+        lab = lab[np.argsort(y[lab], kind="stable")]
+        lab_ptr = np.zeros(spec.num_states + 1, dtype=np.int64)
+        lab_ptr[1:] = np.cumsum(np.bincount(y[lab], minlength=spec.num_states))
+        tr = np.nonzero(d < C)[0]
+        k = lab_ptr[y[tr] + 1] - lab_ptr[y[tr]]
+        t_of = np.repeat(tr, k)  # a joint outcome per (transition slot, label slot of s')
+        l_of = lab[np.repeat(lab_ptr[y[tr]] - np.cumsum(k) + k, k) + np.arange(k.sum())]
+        init = np.nonzero(d == C)[0]
+        jd = np.concatenate([d[t_of], d[init]])
+        js = np.concatenate([y[t_of], y[init]])
+        jl = np.concatenate([lc[l_of], lc[init]])
+        jp = np.concatenate([cnt[t_of] / N[d[t_of]] * cnt[l_of] / N[d[l_of]], cnt[init] / N[C]])
+        jlo = np.concatenate([lo[t_of] * lo[l_of], lo[init]])
+        jhi = np.concatenate([np.minimum(1.0, hi[t_of] * hi[l_of]), hi[init]])
+        order = np.lexsort((jl, js, jd))
+        d_ptr = np.zeros(C + 2, dtype=np.int64)
+        d_ptr[1:] = np.cumsum(np.bincount(jd, minlength=C + 1))
+        cert = x["certified"] > 0
+        certified = cert[: C + 1].copy()  # (every successor's labels certified too)
+        bad_label = ~cert[C + 1 + y[tr]]
+        certified[:C] &= np.bincount(d[tr][bad_label], minlength=C) == 0
         init_class = int(self.proj[spec.initial_label]) if spec.initial_label >= 0 else 0
         return IntervalModel(
             spec=spec,
@@ -477,14 +627,14 @@ class BoundedLearner:
             class_mask=self.class_mask,
             initial_class=init_class,
             d_ptr=d_ptr,
-            out_s=x["o_s"][:n][order],
-            out_l=x["o_l"][:n][order],
-            out_p=x["o_n"][:n][order] / N[d[order]],
-            out_lo=x["o_lo"][:n][order],
-            out_hi=x["o_hi"][:n][order],
-            known=x["lev_j"] >= 0,
-            certified=x["certified"] > 0,
-            count=x["N"].copy(),
+            out_s=js[order],
+            out_l=jl[order],
+            out_p=jp[order],
+            out_lo=jlo[order],
+            out_hi=jhi[order],
+            known=x["lev_j"][: C + 1] >= 0,
+            certified=certified,
+            count=x["N"][: C + 1].copy(),
             tie=self.settings.tie_value(),
         )
 
@@ -505,7 +655,7 @@ class BoundedLearner:
         x["act"][:] = b.act
         x["gap"][:] = b.gap
         x["act_low"][:] = b.act_low
-        x["gap_low"][:] = b.gap_low
+        self._deficit(b.deficit, b.explore)
         status = x["status"]
         status[0], status[1], status[2], status[3] = b.lower, b.upper, b.estimate, st.steps
         row = np.array([[st.steps, st.episodes, b.estimate, b.lower, b.upper]], dtype=float)

@@ -5,20 +5,34 @@ on the learner's own product keys k = (s · LC + lc) · QT + qt (lc the label *c
 label projected onto the task's propositions; qt = q · NT + T the automaton state and
 frontier). Of every ten episodes the first ``up_share`` take row entry ``act_up[k]``
 (the upper bound's choice the last bound computation left there) and end at a key whose
-bounds are within ``stop_gap`` (``gap_up``); the others take ``act_low[k]`` (the route
-to the plan's uncertified choices) and stop by ``gap_low`` (never on the way to such a
-choice). Where no entry was left (a key not explored yet) the least sampled MDP choice
-of s is taken. Every episode also ends after τ steps or in the sink, and never on the
-gap before its first draw.
+bounds are within ``stop_gap`` (``gap``). The others go for the *deficit*: the choices c
+with fewer draws N[c] than their ``target[c]`` (the plan's uncertified choices want the
+draws that certify a support; ``pending[0]`` counts the open ones): at MDP state s they
+take ``route[s]`` (:func:`deficit_route`: the discounted probability of reaching an open deficit
+choice over the observed outcomes, avoiding the label classes ``dead`` the automaton blocks on;
+recomputed here each time a tenth more of the deficit is filled, ``pending[1]``, and
+when a route leads to a target filled already, at most once per max(1000, C) steps, the
+least sampled choice there in between); where no route leads or nothing is pending,
+they follow the plan ``act_low[k]`` and stop by ``gap``. Where no entry was left (a key not explored
+yet) the least sampled MDP choice of s is taken. Every episode also ends after τ steps
+or in the sink, and never on the gap before its first draw. Once the whole deficit is
+filled, or the part of it the plan's lower bound waits for (``wait[c]``, ``pending[2]``
+of them open; ``pending[3]``: the step of the last route), the kernel returns at once
+(RET_RECHECK, the episode cut) so that the caller recomputes the bounds. The initial
+label's distribution (index C) is drawn at every reset: when it is all the deficit has
+left (N[C] < ``target[C]``, nothing pending), episodes of the second kind are resets
+alone, and the kernel returns once it has them.
 
-Every MDP step's outcome (s', lc') is recorded for its choice c: an outcome table per
-choice that grows (a linked list of slots; when the slots run out the kernel returns and
-the caller grows them), never capped. When N[c] reaches its next sample *level*
-``levels[j]`` the counts of c's outcomes are copied (``o_k``: the counts among the first
-``levels[j]`` draws, what the confidence intervals are computed from) and c is marked
-``dirty``. A new outcome of a choice whose support was already certified
-(``certified[c]``) is counted in ``contra[c]``: it contradicts p_min (or the rare bad
-event). The initial label is distribution index C (the last row of the tables).
+Every MDP step's outcome (s', lc') is recorded twice, as the PL-MDP factors it: the
+successor s' for its choice c (distribution c, label field 0), and the label class lc'
+for s' (distribution C + 1 + s', the label a state shows on entering, whichever choice
+led there); the initial label is distribution C. Each distribution's outcome table
+grows (a linked list of slots; when the slots run out the kernel returns and the caller
+grows them), never capped. When N[d] reaches its next sample *level* ``levels[j]`` the
+counts of d's outcomes are copied (``o_k``: the counts among the first ``levels[j]``
+draws, what the confidence intervals are computed from) and d is marked ``dirty``. A new
+outcome of a distribution whose support was already certified (``certified[d]``) is
+counted in ``contra[d]``: it contradicts p_min (or the rare bad event).
 
 The simulator is the opaque tuple ``sim``, handed unopened to
 :func:`~ltlrl.learning.simulator.sample_reset` and
@@ -36,8 +50,12 @@ from ltlrl.learning.rng import load, store
 from ltlrl.learning.simulator import sample_reset, sample_step
 
 #: Why :func:`bounded_episodes` returned: the episodes asked for are done, the step
-#: budget is spent, or the outcome slots are full (grow them and call again).
-RET_DONE, RET_BUDGET, RET_GROW = range(3)
+#: budget is spent, the outcome slots are full (grow them and call again), or enough of
+#: the deficit was filled to recompute the bounds.
+RET_DONE, RET_BUDGET, RET_GROW, RET_RECHECK = range(4)
+
+#: Discount per step of :func:`deficit_route`'s reach probability.
+ROUTE_GAMMA = 0.99
 
 
 class Outcomes(NamedTuple):
@@ -108,9 +126,14 @@ def bounded_episodes(
     qt_jump_ptr: np.ndarray,
     qt_jump: np.ndarray,
     act_up: np.ndarray,
-    gap_up: np.ndarray,
+    gap: np.ndarray,
     act_low: np.ndarray,
-    gap_low: np.ndarray,
+    route: np.ndarray,
+    target: np.ndarray,
+    wait: np.ndarray,
+    pending: np.ndarray,
+    dead: np.ndarray,
+    sweeps: int,
     stop_gap: float,
     up_share: int,
     tab: Outcomes,
@@ -120,38 +143,60 @@ def bounded_episodes(
     tau: int,
     budget: int,
 ) -> int:
-    """Episodes until ``progress[0] == stop_episode``, the step budget or full slots
-    (module docstring); returns RET_DONE, RET_BUDGET or RET_GROW. ``progress`` is the
+    """Episodes until ``progress[0] == stop_episode``, the step budget, full slots or
+    the deficit filled enough (module docstring); returns RET_DONE, RET_BUDGET, RET_GROW
+    or RET_RECHECK. ``progress`` is the
     learning state's (episodes, steps, ...); the generator state ``rs`` advances."""
     st = load(rs)
     N, n_slots = tab.N, tab.n_slots
-    C = N.shape[0] - 1  # distributions: the MDP choices, then the initial label
+    S = len(choice_ptr) - 1
+    C = choice_ptr[S]  # distributions: the MDP choices, the initial label, the states' labels
+    reroute_gap = max(1000, C)  # steps between routes recomputed on a stale target
     cap = len(tab.o_s)
     ret = RET_DONE
     while progress[0] < stop_episode:
         if progress[1] >= budget:
             ret = RET_BUDGET
             break
-        if n_slots[0] + tau + 2 > cap:
+        if n_slots[0] + 2 * tau + 2 > cap:
             ret = RET_GROW
             break
-        s, li, st = sample_reset(sim, st)
-        lc = proj[li]
-        _record(C, s, lc, tab)
-        qt = initial_qt
-        t = 0
-        ns = 0  # MDP steps of this episode
         # Two kinds of episode: the upper bound's choices (BRTDP), or the route to the
         # plan's uncertified choices (what its lower bound waits for).
         up = progress[0] % 10 < up_share
+        s, li, st = sample_reset(sim, st)
+        lc = proj[li]
+        _record(C, s, lc, tab)
+        if N[C] <= target[C] and pending[0] == 0 and not up:  # the initial label alone
+            progress[0] += 1  # is left: resets alone draw it
+            if N[C] == target[C]:
+                ret = RET_RECHECK
+                break
+            continue
+        qt = initial_qt
+        t = 0
+        ns = 0  # MDP steps of this episode
         act = act_up if up else act_low
-        gap = gap_up if up else gap_low
         while t < tau:
             k = (s * LC + lc) * QT + qt
-            if ns > 0 and gap[k] <= stop_gap:  # (only after a draw: a reset alone has none)
-                break
+            r = -1 if up or pending[0] <= 0 else route[s]
+            stale = r >= 0 and 0 < target[choice_ptr[s] + r] <= N[choice_ptr[s] + r]
+            if stale and progress[1] - pending[3] >= reroute_gap:
+                # the target this route led to is filled: new routes (at most once per
+                # reroute_gap steps; in between, the least sampled choice here)
+                route[:] = deficit_route(choice_ptr, tab, target, dead, sweeps)
+                pending[3] = progress[1]
+                r = route[s]
+                stale = r >= 0 and 0 < target[choice_ptr[s] + r] <= N[choice_ptr[s] + r]
+            if stale:
+                u = -1
+            elif r >= 0:
+                u = r
+            else:
+                if ns > 0 and gap[k] <= stop_gap:  # (only after a draw: a reset has none)
+                    break
+                u = act[k]
             nA = choice_ptr[s + 1] - choice_ptr[s]
-            u = act[k]
             if u < 0:  # unexplored: the least sampled choice (first on ties)
                 u = 0
                 for a in range(1, nA):
@@ -165,12 +210,132 @@ def bounded_episodes(
             nq = qt_next[qt * LC + lc]
             s2, l2, st = sample_step(sim, c, st)
             lc2 = proj[l2]
-            _record(c, s2, lc2, tab)
+            _record(c, s2, 0, tab)  # the successor, for c
+            _record(C + 1 + s2, s2, lc2, tab)  # its label, for s2
             progress[1] += 1
             ns += 1
+            for d in (c, C + 1 + s2):
+                if N[d] == target[d]:
+                    pending[0] -= 1
+                    pending[2] -= wait[d]
+                    if pending[0] == 0 or (wait[d] and pending[2] == 0):
+                        ret = RET_RECHECK  # the deficit (or what the lower bound waits
+                    elif pending[0] <= pending[1]:  # for) is filled: new bounds; a tenth
+                        route[:] = deficit_route(choice_ptr, tab, target, dead, sweeps)
+                        pending[3] = progress[1]  # more filled: new routes
+                        pending[1] = pending[0] * 9 // 10
+            if ret == RET_RECHECK:
+                break
             if nq < 0:  # the automaton blocks: the sink
                 break
             s, lc, qt = s2, lc2, nq
         progress[0] += 1
+        if ret == RET_RECHECK:
+            break
     store(st, rs)
     return ret
+
+
+@njit(cache=True)
+def deficit_route(
+    choice_ptr: np.ndarray,
+    tab: Outcomes,
+    target: np.ndarray,
+    dead: np.ndarray,
+    sweeps: int,
+) -> np.ndarray:
+    """Per MDP state the action most likely to reach an open deficit soon: a choice c
+    with N[c] < ``target[c]``, or a state whose label distribution (index C + 1 + y) is
+    short of its target (entering it draws one): the discounted probability
+    (ROUTE_GAMMA per step) over the observed successors' frequencies, times the share of
+    a successor's labels seen that are not ``dead`` (the automaton blocks on them
+    whatever its state: the episode ends); -1 where no observed path leads to one.
+    Gauss–Seidel sweeps in breadth-first order back from the deficit, from 0 (below the
+    fixed point: a detour that makes no progress decays, so the choices are proper), at
+    most ``sweeps``."""
+    S = len(choice_ptr) - 1
+    C = choice_ptr[S]
+    N, head, o_next, o_s, o_l, o_n = tab.N, tab.head, tab.o_next, tab.o_s, tab.o_l, tab.o_n
+    lab_open = N[C + 1 :] < target[C + 1 :]  # entering the state draws its label
+    alive = np.ones(S)  # the share of its labels seen that the automaton does not block on
+    for y in range(S):
+        if N[C + 1 + y] > 0:
+            bad = 0
+            i = head[C + 1 + y]
+            while i >= 0:
+                if dead[o_l[i]]:
+                    bad += o_n[i]
+                i = o_next[i]
+            alive[y] = 1.0 - bad / N[C + 1 + y]
+    owner = np.empty(C, dtype=np.int64)
+    for z in range(S):
+        owner[choice_ptr[z] : choice_ptr[z + 1]] = z
+    # Reverse edges s' -> z over every observed outcome of z's choices.
+    deg = np.zeros(S + 1, dtype=np.int64)
+    for c in range(C):
+        i = head[c]
+        while i >= 0:
+            deg[o_s[i] + 1] += 1
+            i = o_next[i]
+    rptr = np.cumsum(deg)
+    rev = np.empty(rptr[S], dtype=np.int64)
+    fill = rptr[:S].copy()
+    for c in range(C):
+        i = head[c]
+        while i >= 0:
+            rev[fill[o_s[i]]] = owner[c]
+            fill[o_s[i]] += 1
+            i = o_next[i]
+    order = np.empty(S, dtype=np.int64)
+    seen = np.zeros(S, dtype=np.bool_)
+    qn = 0
+    for z in range(S):
+        for c in range(choice_ptr[z], choice_ptr[z + 1]):
+            i = head[c]
+            hit = N[c] < target[c]
+            while i >= 0 and not hit:
+                hit = lab_open[o_s[i]]
+                i = o_next[i]
+            if hit and not seen[z]:
+                seen[z] = True
+                order[qn] = z
+                qn += 1
+    qh = 0
+    while qh < qn:
+        y = order[qh]
+        qh += 1
+        for k in range(rptr[y], rptr[y + 1]):
+            z = rev[k]
+            if not seen[z]:
+                seen[z] = True
+                order[qn] = z
+                qn += 1
+    V = np.zeros(S)
+    route = np.full(S, -1, dtype=np.int32)
+    for _ in range(sweeps):
+        change = 0.0
+        for idx in range(qn):
+            z = order[idx]
+            best = 0.0
+            arg = -1
+            for c in range(choice_ptr[z], choice_ptr[z + 1]):
+                if N[c] < target[c]:
+                    v = 1.0 + 1e-9 * (1.0 - N[c] / target[c])  # the least filled first
+                elif N[c] == 0:
+                    continue
+                else:
+                    acc = 0.0
+                    i = head[c]
+                    while i >= 0:
+                        y = o_s[i]
+                        acc += o_n[i] * (1.0 if lab_open[y] else alive[y] * V[y])
+                        i = o_next[i]
+                    v = ROUTE_GAMMA * acc / N[c]
+                if v > best:
+                    best, arg = v, c - choice_ptr[z]
+            change = max(change, abs(best - V[z]))
+            V[z] = best
+            route[z] = arg
+        if change < 1e-12:
+            break
+    return route
