@@ -11,6 +11,7 @@ bounded number of times per pass and allocates its work arrays once:
   successors come first);
 * :func:`mec` — maximal end components by SCC refinement on a work list of components
   (only a component that lost a choice is searched again);
+* :func:`entering` — the edges entering each state, with their choices and owners;
 * :func:`backward_reach`, :func:`prob1e` — states that reach a target through allowed
   choices, and those that reach it almost surely under some strategy (Prob1E);
 * :func:`interval_iteration` — sound lower and upper bounds on maximum reachability,
@@ -50,6 +51,48 @@ def reverse_edges(n: int, trans_next: np.ndarray) -> tuple[np.ndarray, np.ndarra
         rev[fill[y]] = t
         fill[y] += 1
     return rev_ptr, rev
+
+
+@njit(cache=True)
+def _entering_choices(
+    trans_next: np.ndarray, tc: np.ndarray, n: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The choices of the transitions entering each state, ``rev[rev_ptr[y]:rev_ptr[y + 1]]``
+    (int32), in the order of :func:`reverse_edges`: the choice of each entering transition
+    rather than the transition, and filled from the top, so no second pointer array."""
+    rev_ptr = np.zeros(n + 1, dtype=np.int64)
+    for t in range(len(trans_next)):
+        rev_ptr[trans_next[t]] += 1
+    for y in range(1, n):
+        rev_ptr[y] += rev_ptr[y - 1]
+    rev_ptr[n] = len(trans_next)
+    rev = np.empty(len(trans_next), dtype=np.int32)
+    for t in range(len(trans_next) - 1, -1, -1):
+        y = trans_next[t]
+        rev_ptr[y] -= 1
+        rev[rev_ptr[y]] = tc[t]
+    return rev_ptr, rev
+
+
+@njit(cache=True)
+def entering(
+    choice_ptr: np.ndarray, trans_ptr: np.ndarray, trans_next: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The edges entering each state as (rev_ptr, rev_choice, rev_owner): entry k of
+    ``rev_ptr[y]:rev_ptr[y + 1]`` is a transition into y (in the order of
+    :func:`reverse_edges`), its choice and that choice's state (int32 each). The
+    backward searches read these along the entering edges instead of looking up the
+    choice and the owner of each transition (two arrays more, and two accesses out of
+    order per edge)."""
+    n = len(choice_ptr) - 1
+    if n >= _INT32 or len(trans_next) >= _INT32:
+        raise ValueError("entering: 2**31 states or transitions or more")
+    rev_ptr, rev_choice = _entering_choices(trans_next, owners(trans_ptr), n)
+    cs = owners(choice_ptr)
+    rev_owner = np.empty(len(rev_choice), dtype=np.int32)
+    for k in range(len(rev_choice)):
+        rev_owner[k] = cs[rev_choice[k]]
+    return rev_ptr, rev_choice, rev_owner
 
 
 @njit(cache=True)
@@ -211,15 +254,17 @@ def mec(
     ``active[c]`` whether choice c is internal to its owner's MEC (a state lies in a MEC
     iff it keeps an active choice), ``topo[x]`` the SCC of x in the graph of every allowed
     choice's edges between ``state_ok`` states (reverse topological order; -1 outside):
-    the order in which values over those states can be solved."""
+    the order in which values over those states can be solved. ``block`` and ``topo``
+    are int32, as the work arrays."""
     n = len(choice_ptr) - 1
+    if 5 * n + 5 >= _INT32 or len(trans_next) >= _INT32:
+        raise ValueError("mec: too many states or transitions for its int32 work arrays")
     tc = owners(trans_ptr)
     cs = owners(choice_ptr)
     # The reverse edges, for the cascade below: built the first time a block loses a
     # choice (a product that is one end component, a grid's, never needs them).
     rev_ptr = np.empty(0, dtype=np.int64)
-    rev = np.empty(0, dtype=np.int64)
-    queue = np.empty(n, dtype=np.int32)
+    rev = np.empty(0, dtype=np.int32)
     # Choices with a successor outside leave every block: the first check drops them.
     active = allowed.copy()
     nact = np.zeros(n, dtype=np.int32)
@@ -229,7 +274,7 @@ def mec(
                 active[c] = False
             elif active[c]:
                 nact[x] += 1
-    region = np.full(n, -1, dtype=np.int64)
+    region = np.full(n, -1, dtype=np.int32)
     for x in range(n):
         if state_ok[x]:
             region[x] = -2
@@ -238,19 +283,22 @@ def mec(
     onstack = np.zeros(n, dtype=np.bool_)
     stack = np.empty(n, dtype=np.int32)
     cs_node = np.empty(n, dtype=np.int32)
-    cs_t = np.empty(n, dtype=np.int64)
+    cs_t = np.empty(n, dtype=np.int32)
     members = np.empty(n, dtype=np.int32)
     buf = np.empty(n, dtype=np.int32)
+    queue = buf  # the cascade's queue is spent before buf is filled again
     # Blocks: id -> [start, end) in members. Splits make at most n - 1 more blocks
     # overall, a block that lost choices without splitting is renumbered once, and each
     # state leaves as a choiceless singleton at most once.
-    # int32 throughout (states, positions, block ids < 5n): the work arrays are most of
-    # the decomposition's memory.
+    # int32 throughout (states, positions, block ids < 5n, transitions: checked above):
+    # the work arrays are most of the decomposition's memory.
     bstart = np.empty(5 * n + 5, dtype=np.int32)
     bend = np.empty(5 * n + 5, dtype=np.int32)
     comp_start = np.empty(n + 1, dtype=np.int32)
+    for x in range(n):  # the first search's roots: every state (buf is free until later)
+        buf[x] = x
     nid, pos = _tarjan(
-        np.arange(n),
+        buf,
         -2,
         region,
         choice_ptr,
@@ -306,7 +354,7 @@ def mec(
         if not changed or e - s == 1:
             continue
         if len(rev_ptr) == 0:
-            rev_ptr, rev = reverse_edges(n, trans_next)
+            rev_ptr, rev = _entering_choices(trans_next, tc, n)
         # States left without a choice leave the block at once, and so, in cascade, do
         # the choices into them (saves a search per peeled layer).
         qn = 0
@@ -323,7 +371,7 @@ def mec(
             region[x] = nid  # a final singleton without a choice
             nid += 1
             for k in range(rev_ptr[x], rev_ptr[x + 1]):
-                c = tc[rev[k]]
+                c = rev[k]
                 if active[c]:
                     o = cs[c]
                     if region[o] == b:
@@ -419,26 +467,25 @@ def _drop(
 @njit(cache=True)
 def backward_reach(
     choice_ptr: np.ndarray,
-    trans_ptr: np.ndarray,
-    trans_next: np.ndarray,
     rev_ptr: np.ndarray,
-    rev: np.ndarray,
+    rev_choice: np.ndarray,
+    rev_owner: np.ndarray,
     target: np.ndarray,
     allowed: np.ndarray,
 ) -> np.ndarray:
     """States with a path through ``allowed`` choices to a ``target`` state (targets
-    included): :func:`attract`'s reached states, its choices dropped."""
+    included): :func:`attract`'s reached states, its choices dropped. The entering edges
+    are :func:`entering`'s."""
     scratch = np.zeros(len(choice_ptr) - 1, dtype=np.int64)
-    return attract(choice_ptr, trans_ptr, trans_next, rev_ptr, rev, target, allowed, scratch)
+    return attract(choice_ptr, rev_ptr, rev_choice, rev_owner, target, allowed, scratch)
 
 
 @njit(cache=True)
 def attract(
     choice_ptr: np.ndarray,
-    trans_ptr: np.ndarray,
-    trans_next: np.ndarray,
     rev_ptr: np.ndarray,
-    rev: np.ndarray,
+    rev_choice: np.ndarray,
+    rev_owner: np.ndarray,
     target: np.ndarray,
     allowed: np.ndarray,
     strategy: np.ndarray,
@@ -447,12 +494,10 @@ def attract(
     layers: (reached, strategy) where each reached non-target state gets in ``strategy``
     (updated in place) an allowed choice with a successor one layer closer; the choices
     form a tree towards the target, so inside a region they cannot leave they reach it
-    almost surely."""
+    almost surely. The entering edges are :func:`entering`'s."""
     n = len(choice_ptr) - 1
-    cs = owners(choice_ptr)
-    tc = owners(trans_ptr)
     reached = target.copy()
-    queue = np.empty(n, dtype=np.int64)
+    queue = np.empty(n, dtype=np.int32)
     head = 0
     tail = 0
     for x in range(n):
@@ -463,9 +508,9 @@ def attract(
         y = queue[head]
         head += 1
         for k in range(rev_ptr[y], rev_ptr[y + 1]):
-            c = tc[rev[k]]
+            c = rev_choice[k]
             if allowed[c]:
-                x = cs[c]
+                x = rev_owner[k]
                 if not reached[x]:
                     reached[x] = True
                     strategy[x] = c
@@ -520,26 +565,18 @@ def prob1e(
     trans_ptr: np.ndarray,
     trans_next: np.ndarray,
     rev_ptr: np.ndarray,
-    rev: np.ndarray,
+    rc: np.ndarray,
+    rx: np.ndarray,
     target: np.ndarray,
     start: np.ndarray,
 ) -> np.ndarray:
     """Prob1E as a greatest fixpoint: U ← states of ``start`` (targets added) reaching the
     target through choices that stay in U, until stable. The choices that stay in U are
     kept up to date as states leave it (through the reverse edges), so a round costs one
-    backward search. The search reads each entering edge's choice and owner from arrays
-    laid out along the reverse edges (built once), so a round's memory accesses out of
+    backward search. The search reads each entering edge's choice ``rc`` and owner ``rx``
+    along the entering edges (:func:`entering`), so a round's memory accesses out of
     order are the two flags per edge, not four lookups."""
     n = len(choice_ptr) - 1
-    tc = owners(trans_ptr)
-    cs = owners(choice_ptr)
-    E = len(rev)
-    rc = np.empty(E, dtype=np.int32)
-    rx = np.empty(E, dtype=np.int32)
-    for k in range(E):
-        c = tc[rev[k]]
-        rc[k] = c
-        rx[k] = cs[c]
     U: np.ndarray = start | target
     ok = inside(choice_ptr, trans_ptr, trans_next, U, np.ones(len(trans_ptr) - 1, dtype=np.bool_))
     reached = np.zeros(n, dtype=np.bool_)
@@ -573,6 +610,8 @@ def prob1e(
         if same:
             return U
 
+
+_INT32 = 2**31 - 1  # work arrays of int32 hold counts below this
 
 #: Sweeps of :func:`interval_iteration` before a component's first extrapolation attempt
 #: (the default of its ``extrapolate_every``); the wait doubles after each failed attempt.
@@ -620,7 +659,6 @@ def _extrapolate(
     m: int,
     B: np.ndarray,
     D: np.ndarray,
-    G: np.ndarray,
     cl: np.ndarray,
     cu: np.ndarray,
     uptr: np.ndarray,
@@ -638,8 +676,13 @@ def _extrapolate(
     the greatest fixpoint, which is the value too because the component's end components
     are collapsed (the fixpoint is unique). A verified guess replaces its bound where it
     is tighter (by G or B(G), whichever is looser, widened by ``_ROUNDING``); a failed
-    one changes nothing. Returns whether some guess held."""
+    one changes nothing. Returns whether some guess held.
+
+    ``D`` holds the last sweep's moves on entry and the guesses G after (made in place,
+    each from its own unit's moves); B(G) is computed twice, to check it and to use it,
+    rather than held in a third array of two floats per unit."""
     r = _EXTRAPOLATE_SHARE * rate / (1.0 - rate)
+    G = D
     for j in range(m):
         lo = B[j, 0] + D[j, 0] * r
         hi = B[j, 1] - D[j, 1] * r
@@ -659,20 +702,35 @@ def _extrapolate(
             oku = False
         if not (okl or oku):
             return False
-        D[j, 0] = lo
-        D[j, 1] = hi
-    for j in range(m):
+    for j in range(m):  # G is unchanged here: B(G) as checked
+        lo, hi = _bellman_pair(j, G, cl, cu, uptr, cptr, inext, iprob)
         if okl:
-            lo = min(D[j, 0], G[j, 0]) * (1.0 - _ROUNDING)
+            lo = min(lo, G[j, 0]) * (1.0 - _ROUNDING)
             if lo > B[j, 0]:
                 B[j, 0] = lo
         if oku:
-            hi = max(D[j, 1], G[j, 1]) * (1.0 + _ROUNDING)
+            hi = max(hi, G[j, 1]) * (1.0 + _ROUNDING)
             if hi < B[j, 1]:
                 B[j, 1] = hi
         if B[j, 1] < B[j, 0]:  # rounding only
             B[j, 1] = B[j, 0]
     return True
+
+
+@njit(cache=True)
+def _group_mecs(order: np.ndarray, s: int, e: int, block: np.ndarray, in_mec: np.ndarray) -> None:
+    """Reorder ``order[s:e]``: a MEC's members adjacent (by block id), the lone states in
+    reverse order of discovery. Its own function, so that its work arrays are freed
+    before the sweeps' are made."""
+    if e - s > 1:
+        keyv = np.empty(e - s, dtype=np.int64)
+        for i in range(s, e):
+            x = order[i]
+            keyv[i - s] = block[x] if in_mec[x] else -1 - x
+        perm = np.argsort(keyv, kind="mergesort")
+        seg = order[s:e].copy()
+        for i in range(e - s):
+            order[s + i] = seg[perm[i]]
 
 
 @njit(cache=True)
@@ -714,6 +772,12 @@ def interval_iteration(
     Returns (transitions and choices visited by the sweeps and verifications, the most
     sweeps one component took, extrapolations that held)."""
     n = len(choice_ptr) - 1
+    C = len(trans_ptr) - 1
+    E = len(trans_next)
+    # The work arrays hold states, units and positions among the transitions as int32
+    # (half the memory of the sweeps' index arrays), which needs these counts to fit.
+    if n >= _INT32 or E >= _INT32:
+        raise ValueError("interval_iteration: 2**31 states or transitions or more")
     # Units: a MEC (keyed by its block) or a lone maybe state; grouped by topo component.
     ncomp = 0
     for x in range(n):
@@ -727,14 +791,14 @@ def interval_iteration(
                     in_mec[x] = True
                     break
     # Order maybe states by component, MEC members together (by block id).
-    comp_count = np.zeros(ncomp + 1, dtype=np.int64)
+    comp_count = np.zeros(ncomp + 1, dtype=np.int32)
     for x in range(n):
         if maybe[x]:
             comp_count[topo[x] + 1] += 1
     for k in range(ncomp):
         comp_count[k + 1] += comp_count[k]
     fill = comp_count[:-1].copy()
-    order = np.empty(comp_count[ncomp], dtype=np.int64)
+    order = np.empty(comp_count[ncomp], dtype=np.int32)
     for x in range(n):
         if maybe[x]:
             order[fill[topo[x]]] = x
@@ -743,21 +807,12 @@ def interval_iteration(
     # reverse order of discovery (in a product built breadth-first that is roughly from
     # the far end towards the initial states: measured 5x fewer sweeps than forwards).
     for k in range(ncomp):
-        s, e = comp_count[k], comp_count[k + 1]
-        if e - s > 1:
-            keyv = np.empty(e - s, dtype=np.int64)
-            for i in range(s, e):
-                x = order[i]
-                keyv[i - s] = block[x] if in_mec[x] else -1 - x
-            perm = np.argsort(keyv, kind="mergesort")
-            seg = order[s:e].copy()
-            for i in range(e - s):
-                order[s + i] = seg[perm[i]]
+        _group_mecs(order, comp_count[k], comp_count[k + 1], block, in_mec)
     # Unit boundaries in `order`.
     m = len(order)
-    ustart = np.empty(m + 1, dtype=np.int64)
+    ustart = np.empty(m + 1, dtype=np.int32)
     nunits = 0
-    comp_units = np.empty(ncomp + 1, dtype=np.int64)
+    comp_units = np.empty(ncomp + 1, dtype=np.int32)
     k = 0
     for i in range(m):
         x = order[i]
@@ -776,24 +831,21 @@ def interval_iteration(
         comp_units[k] = nunits
         k += 1
     ustart[nunits] = m
-    unit_of = np.full(n, -1, dtype=np.int64)
+    unit_of = np.full(n, -1, dtype=np.int32)
     for u in range(nunits):
         for i in range(ustart[u], ustart[u + 1]):
             unit_of[order[i]] = u
     # One component at a time in local arrays: its units' exit choices, each with the
     # constant part from states outside the component (already final) and its
     # transitions to the component's own units, so a sweep touches nothing else.
-    C = len(trans_ptr) - 1
-    E = len(trans_next)
-    uptr = np.empty(nunits + 1, dtype=np.int64)
-    cptr = np.empty(C + 1, dtype=np.int64)
+    uptr = np.empty(nunits + 1, dtype=np.int32)
+    cptr = np.empty(C + 1, dtype=np.int32)
     cl = np.empty(C)
     cu = np.empty(C)
-    inext = np.empty(E, dtype=np.int64)
+    inext = np.empty(E, dtype=np.int32)
     iprob = np.empty(E)
     B = np.empty((nunits, 2))
     D = np.empty((nunits, 2))
-    G = np.empty((nunits, 2))
     visited = 0
     max_in_comp = 0
     held = 0
@@ -866,7 +918,8 @@ def interval_iteration(
                 break
             if extrapolate_every > 0 and sweeps >= next_try and 0.0 < moved < prev:
                 visited += ni + nc
-                if _extrapolate(m, B, D, G, cl, cu, uptr, cptr, inext, iprob, moved / prev):
+                if _extrapolate(m, B, D, cl, cu, uptr, cptr, inext, iprob, moved / prev):
+                    visited += ni + nc  # B(G) once more, to use it
                     held += 1
                     wait = extrapolate_every
                 else:
