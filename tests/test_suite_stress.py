@@ -243,10 +243,12 @@ def test_certificates_split_by_the_joint_floor(capsys):
             "true_p_min": 0.02,
             "p_min_joint": p_min_joint,
             "success": True,
+            "recipe": "bounded",
         }
 
     out = suite.certificates([run(0.001, 0.7), run(0.001, 0.5), run(0.02, 0.59)])
-    assert out["assumption holds"]["runs"] == 3 and out["assumption holds"]["lower_violations"] == 1
-    assert (out["joint < p_min"]["runs"], out["joint < p_min"]["lower_violations"]) == (2, 1)
-    assert (out["joint >= p_min"]["runs"], out["joint >= p_min"]["lower_violations"]) == (1, 0)
-    assert "joint < p_min" in capsys.readouterr().out
+    holds, low, high = (f"bounded: {k}" for k in ("p_min holds", "joint < p_min", "joint >= p_min"))
+    assert out[holds]["runs"] == 3 and out[holds]["lower_violations"] == 1
+    assert (out[low]["runs"], out[low]["lower_violations"]) == (2, 1)
+    assert (out[high]["runs"], out[high]["lower_violations"]) == (1, 0)
+    assert "bounded: joint < p_min" in capsys.readouterr().out

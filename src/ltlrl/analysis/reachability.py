@@ -45,6 +45,7 @@ import numpy as np
 from ltlrl.analysis import kernels
 from ltlrl.analysis.fastest import SOLVE_LIMIT, fastest
 from ltlrl.analysis.graph import (
+    Entering,
     attractor,
     backward_reachable,
     choice_matrix,
@@ -53,6 +54,7 @@ from ltlrl.analysis.graph import (
     prob1_max,
     reverse_edges,
 )
+from ltlrl.memory import release
 from ltlrl.product import EPMDP
 
 if TYPE_CHECKING:
@@ -121,10 +123,8 @@ def _bounds(
     """Sound (lower, upper) bounds of every state and the work done (see the module
     docstring, step 2): (lower, upper, transitions visited, largest sweeps in one SCC,
     seconds of the MEC decomposition of the maybe states, verified extrapolations)."""
-    lower = np.where(one, 1.0, 0.0)
-    upper = np.where(one | maybe, 1.0, 0.0)
     if not maybe.any():
-        return lower, upper, 0, 0, 0.0, 0
+        return np.where(one, 1.0, 0.0), np.where(one | maybe, 1.0, 0.0), 0, 0, 0.0, 0
     t0 = time.perf_counter()
     block, active, topo = kernels.mec(
         product.choice_ptr,
@@ -135,7 +135,10 @@ def _bounds(
         _NO_MARKS,
         0,
     )
+    release()  # the decomposition's work arrays, before the sweeps' are made
     t_mec = time.perf_counter() - t0
+    lower = np.where(one, 1.0, 0.0)
+    upper = np.where(one | maybe, 1.0, 0.0)
     visited, worst, held = 0, 0, 0
     goal = precision
     for _ in range(60):  # each round halves the goal; the bounds carry over
@@ -198,15 +201,10 @@ def max_reachability(
     """
     want_strategy = strategy
     target = np.asarray(target, dtype=bool)
-    owner = choice_owner(product)
-    base = np.asarray(product.choice_ptr[:-1], dtype=np.int64)
-    chosen = base.copy()
     if not want_strategy:
         exact = False
-    if target_strategy is not None:
-        chosen[target] = target_strategy[target]
     t0 = time.perf_counter()
-    rev = reverse_edges(product)
+    rev: Entering | None = reverse_edges(product)
     can = backward_reachable(product, target, rev=rev)
     zero = ~can
     one = prob1_max(product, target, allowed=can, rev=rev)
@@ -215,6 +213,9 @@ def max_reachability(
     t1 = time.perf_counter()
     if exact is None:
         exact = n_maybe <= SOLVE_LIMIT
+    if not (want_strategy and n_maybe and not exact):
+        rev = None  # only the greedy strategy reads them again: not held through the bounds
+    release()  # Prob0/Prob1E's work arrays (and the reverse edges)
     lower, upper, visited, worst, t_mec, held = _bounds(
         product,
         one,
@@ -224,6 +225,11 @@ def max_reachability(
         extrapolate_every,
     )
     t2 = time.perf_counter()
+    # Every state's first choice, until a strategy is made.
+    chosen = np.asarray(product.choice_ptr[:-1], dtype=np.int64).copy()
+    if target_strategy is not None:
+        chosen[target] = target_strategy[target]
+    owner = choice_owner(product) if want_strategy else None
     values = np.where(one, 1.0, 0.0)
     P = (
         choice_matrix(product)
@@ -240,8 +246,10 @@ def max_reachability(
     if n_maybe and not exact:
         values = np.where(maybe, 0.5 * (lower + upper), values)
         if want_strategy:
+            assert owner is not None and rev is not None  # kept for the greedy strategy
             chosen = _greedy_proper(product, lower, one, maybe, owner, chosen, rev)
     elif n_maybe:
+        assert owner is not None  # an exact refinement makes a strategy
         maybe_idx = np.nonzero(maybe)[0]
         mchoices = np.nonzero(maybe[owner])[0]
         assert P is not None  # built whenever there is an exact refinement
@@ -286,7 +294,7 @@ def max_reachability(
         strategy=chosen,
         zero=zero,
         one=one,
-        sweeps=visited / max(1, int(np.diff(product.trans_ptr)[maybe[owner]].sum())),
+        sweeps=visited / max(1, _transitions_of(product, maybe)),
         improvements=improvements,
         lower=lower,
         upper=upper,
@@ -302,6 +310,12 @@ def max_reachability(
     )
 
 
+def _transitions_of(product: EPMDP, states: np.ndarray) -> int:
+    """The number of transitions of the choices of ``states`` (a bool mask)."""
+    per_state = np.diff(product.trans_ptr[product.choice_ptr])
+    return int(per_state[states].sum())
+
+
 def _greedy_proper(
     product: EPMDP,
     lower: np.ndarray,
@@ -309,7 +323,7 @@ def _greedy_proper(
     maybe: np.ndarray,
     owner: np.ndarray,
     strategy: np.ndarray,
-    rev: tuple[np.ndarray, np.ndarray],
+    rev: Entering,
 ) -> np.ndarray:
     """Maybe states: a choice maximising the lower bounds' Q-value (to 1e-9), made proper
     by breadth-first layers towards the value-1 states (then towards any reached state)."""
@@ -318,20 +332,9 @@ def _greedy_proper(
     np.maximum.at(best, owner, q)
     good = maybe[owner] & (q >= best[owner] - 1e-9)
     strat = strategy.copy()
-    reached = kernels.attract(
-        product.choice_ptr, product.trans_ptr, product.trans_next, rev[0], rev[1], one, good, strat
-    )
+    reached = kernels.attract(product.choice_ptr, *rev, one, good, strat)
     if not reached[maybe].all():
-        kernels.attract(
-            product.choice_ptr,
-            product.trans_ptr,
-            product.trans_next,
-            rev[0],
-            rev[1],
-            reached,
-            maybe[owner] & ~reached[owner],
-            strat,
-        )
+        kernels.attract(product.choice_ptr, *rev, reached, maybe[owner] & ~reached[owner], strat)
     return strat
 
 
