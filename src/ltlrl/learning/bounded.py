@@ -404,7 +404,9 @@ class BoundedLearner:
             if ret == RET_GROW:
                 self._grow()
             elif ret == RET_RECHECK:
-                status[4] = st.steps  # the deficit is filled: new bounds at once
+                # the deficit is filled: new bounds, but not sooner than a quarter of
+                # check_min_steps after the last (each check solves the estimate anew)
+                status[4] = max(st.steps, status[3] + cfg.check_min_steps // 4)
             elif st.steps >= self.budget:
                 self._check()
                 if not st.converged:
