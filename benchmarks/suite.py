@@ -64,7 +64,7 @@ from ltlrl.models.builder import build_plmdp
 from ltlrl.models.grid import grid_from_dict
 from ltlrl.reports.sweep_figure import summary_figure
 from ltlrl.sweep import SUCCESS_RATIO, Cell, run_sweep
-from stress_tasks import STRESS_FAMILIES
+from stress_tasks import STRESS_FAMILIES, label_dists
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = ROOT / "examples"
@@ -220,7 +220,6 @@ def random_plmdp(rng: np.random.Generator, family: str, name: str) -> PLMDP:
             state_choices.append((a, {t: float(p) for t, p in zip(succ, probs)}))
         choices.append(state_choices)
     props = tuple(sorted(atoms))
-    bit = {p: 1 << i for i, p in enumerate(props)}
     holds: list[dict[str, float]] = [{} for _ in range(n)]
     for atom in props:
         if atom == "u":
@@ -236,17 +235,7 @@ def random_plmdp(rng: np.random.Generator, family: str, name: str) -> PLMDP:
             if j == 0 and atom in CERTAIN.get(family, ()):  # somewhere to stay for F G
                 a = choices[s][-1][0]
                 choices[s][-1] = (a, {s: 1.0})
-    labels: list[dict[int, float]] = []
-    for h in holds:
-        dist = {0: 1.0}
-        for atom, q in h.items():
-            new: dict[int, float] = {}
-            for mask, p in dist.items():
-                for m, w in ((mask, p * (1.0 - q)), (mask | bit[atom], p * q)):
-                    if w > 0:
-                        new[m] = new.get(m, 0.0) + w
-            dist = new
-        labels.append(dist)
+    labels = label_dists(holds, props)
     model = build_plmdp(
         [f"s{i}" for i in range(n)],
         actions,
