@@ -392,6 +392,8 @@ class BoundedLearner:
         status = x["status"]
         while not st.converged and st.episodes < stop_episode:
             if status[4] <= st.steps:
+                if st.episodes > start:  # back to the loop first: its callback (a wall
+                    break  # cap, progress) sees every check's interval, however long
                 self._check()
                 if st.converged:
                     break
