@@ -57,6 +57,11 @@ from ltlrl.learning.bounded import Bounds, IntervalModel
 from ltlrl.models.builder import plmdp_from_counts
 from ltlrl.product import EPMDP, build_product
 
+#: Sweeps of the point estimate's interval iteration, for the plan: its relative
+#: stopping rule can take millions of sweeps on states of tiny value, which a plan does
+#: not need (the plan's own bounds come from the intervals, not from these).
+PLAN_SWEEPS = 20_000
+
 #: Sweeps of the value iterations per call (every iterate is sound), and their tolerance.
 MAX_SWEEPS = 2000
 TOL = 1e-10
@@ -377,7 +382,7 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     _vi(node_ptr, cs, ptr, tnode, lo, hi, val, free, True, MAX_SWEEPS, TOL)
     upper_state = val[node[:n]]
     # -- the plan: the point estimate's optimum ---------------------------------------
-    res = max_probability_product(product, fast=False)
+    res = max_probability_product(product, fast=False, max_sweeps=PLAN_SWEEPS)
     policy = np.asarray(res.strategy, dtype=np.int64)
     count = np.full(nc + 1, np.iinfo(np.int64).max // 2, dtype=np.int64)  # jumps: last
     count[:nc][c_mdp] = m.count[dist[c_mdp]]

@@ -168,6 +168,7 @@ def max_probability_product(
     exact: bool | None = None,
     fast: bool = True,
     strategy: bool = True,
+    max_sweeps: int = 10_000_000,
 ) -> PmaxResult:
     """Pmax of the EP-MDP's task from its initial distribution (see the module docs).
 
@@ -177,6 +178,7 @@ def max_probability_product(
     next accepting step (resp. to leave the undecided region), among optimal choices
     (:mod:`ltlrl.analysis.fastest`); otherwise the most-likely-path attractors alone.
     ``strategy=False``: Pmax, its bounds and the values only (``strategy`` is None).
+    ``max_sweeps``: of the interval iteration (the bounds stay sound, only wider).
     """
     t0 = time.perf_counter()
     mecs = mec_decomposition(product, accepting_only=True)
@@ -191,6 +193,7 @@ def max_probability_product(
         fast=fast,
         one_strategy=False,
         strategy=strategy,
+        max_sweeps=max_sweeps,
     )
     chosen: np.ndarray | None = None
     if strategy:
