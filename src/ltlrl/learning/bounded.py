@@ -15,10 +15,10 @@ the two probabilities and of the two intervals (:meth:`BoundedLearner.interval_m
 
 **Episodes** (:func:`.bounded_kernel.bounded_episodes`) start at x0 and alternate
 between two kinds, in the proportion of the two parts of the gap at x0 (upper bound
-minus the estimate, against the estimate minus the plan's lower bound; 1 to 9 of every
-ten). The first follow the upper bound's choice at each product key (the
+minus the estimate, against the estimate minus the plan's lower bound; 1 to UP_SHARE_MAX
+of every ten). The first follow the upper bound's choice at each product key (the
 optimistic choice of the last bound computation, upper bounds within ``tie`` of the best
-settled towards the plan's choice, then the least sampled; at a key not explored yet the
+settled towards the least sampled; at a key not explored yet the
 least sampled MDP choice) and end after τ steps, in the sink, or at a key whose bounds are
 within ``stop_gap`` (BRTDP, Brázdil et al. 2014): they lower the upper bound. The
 others go for the plan's *deficit*, the MDP choices it takes where it reaches whose

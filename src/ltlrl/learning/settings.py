@@ -600,7 +600,7 @@ class Bounded(Loop):
     tie: float | None = setting(
         None,
         "an episode's choices within this of the best upper bound count as ties, settled "
-        "towards the plan's choice (none: epsilon_gap / 2)",
+        "towards the least sampled (none: epsilon_gap / 2)",
         Interval(0.0),
         learning=True,
     )
@@ -645,7 +645,7 @@ class Bounded(Loop):
         return self.epsilon_gap / 10 if self.stop_gap is None else float(self.stop_gap)
 
     def tie_value(self) -> float:
-        """Upper bounds within this of the best are ties, settled towards the plan."""
+        """Upper bounds within this of the best are ties, settled towards the least sampled."""
         return self.epsilon_gap / 2 if self.tie is None else float(self.tie)
 
 
