@@ -758,7 +758,8 @@ def resolve(recipe: str | Loop | None = None, **overrides: Any) -> Loop:
         )
     fields = {f.name: f for f in dataclasses.fields(base)}
     off = {n: None for n, v in overrides.items() if _is_off(fields[n], v)}
-    out = dataclasses.replace(base, **{**overrides, **off})
+    changes: dict[str, Any] = {**overrides, **off}
+    out = dataclasses.replace(base, **changes)
     out.validate()
     return out
 

@@ -102,7 +102,8 @@ def _pack_rows(ptr: np.ndarray) -> np.ndarray:
     size = np.diff(ptr)
     if len(size) and size.max() > _SIZE:
         raise ValueError(f"a distribution has more than {_SIZE} outcomes")
-    return (ptr[:-1].astype(np.int64) << _SHIFT) | size
+    packed: np.ndarray = (ptr[:-1].astype(np.int64) << _SHIFT) | size
+    return packed
 
 
 @njit(cache=True, inline="always")

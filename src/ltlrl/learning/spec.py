@@ -288,4 +288,5 @@ class LearnerSpec:
             raise ValueError("the product is not built over the learner's structure and automaton")
         key = self.keys_of(product)
         local = np.where(key >= 0, np.asarray(rows)[np.maximum(key, 0)], 0)
-        return product.choice_ptr[:-1] + local
+        out: np.ndarray = product.choice_ptr[:-1] + local
+        return out
