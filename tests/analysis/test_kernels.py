@@ -284,3 +284,98 @@ def test_extrapolated_bounds_contain_storm_on_consensus(tmp_path, n, k):
         sweeps[e] = r.sweeps
         assert (r.extrapolations > 0) == (e > 0)
     assert sweeps[16] < sweeps[0]
+
+
+def _walk_with_a_rare_exit(n: int, exit: float, reach: float):
+    """A Markov chain as CSR arrays: the initial state 0 goes to the target or (each with
+    probability 1/2) into a symmetric random walk on a ring of ``n`` states, which leaves
+    with probability ``exit`` a step, to the target with probability ``reach`` of that
+    and else to a sink. Every ring state has value ``reach``; state 0 (1 + reach) / 2."""
+    target, sink = n + 1, n + 2
+    rows = [[(1, 0.5), (target, 0.5)]]
+    for i in range(1, n + 1):
+        left, right = (i - 1 if i > 1 else n), (i + 1 if i < n else 1)
+        stay = 0.5 * (1 - exit)
+        rows.append(
+            [(left, stay), (right, stay), (target, exit * reach), (sink, exit * (1 - reach))]
+        )
+    rows += [[(target, 1.0)], [(sink, 1.0)]]
+    size = len(rows)
+    choice_ptr = np.arange(size + 1, dtype=np.int64)
+    trans_ptr = np.cumsum([0] + [len(r) for r in rows]).astype(np.int64)
+    trans_next = np.array([y for r in rows for y, _ in r], dtype=np.int64)
+    trans_prob = np.array([p for r in rows for _, p in r])
+    one = np.zeros(size, dtype=bool)
+    one[target] = True
+    maybe = ~one
+    maybe[sink] = False
+    return choice_ptr, trans_ptr, trans_next, trans_prob, one, maybe
+
+
+@pytest.mark.parametrize("every", [0, 16])
+def test_states_of_tiny_value_need_only_the_initial_states_precision(every):
+    """A slowly mixing component of value 1e-9 behind an initial state of value about
+    1/2: measured against the initial states' lower bound (``scale``), its gap needs to
+    be about 1e-7, not 1e-15, so the sweeps are fewer; the bounds stay sound either way
+    and the initial state's relative gap is within the precision."""
+    reach, precision = 1e-9, 1e-6
+    cp, tp, tn, pr, one, maybe = _walk_with_a_rare_exit(200, 1e-4, reach)
+    block, active, topo = kernels.mec(
+        cp, tp, tn, np.ones(len(tp) - 1, dtype=bool), maybe, np.zeros(0, dtype=np.int64), 0
+    )
+    sweeps = {}
+    for scale in (1e-300, 0.5):
+        lower = np.where(one, 1.0, 0.0)
+        upper = np.where(one | maybe, 1.0, 0.0)
+        _, sweeps[scale], _ = kernels.interval_iteration(
+            cp,
+            tp,
+            tn,
+            pr,
+            one,
+            maybe,
+            block,
+            active,
+            topo,
+            precision,
+            10**7,
+            lower,
+            upper,
+            every,
+            scale,
+        )
+        ring = slice(1, len(maybe) - 2)
+        assert (lower[ring] <= reach * (1 + 1e-12)).all()
+        assert (upper[ring] >= reach * (1 - 1e-12)).all()
+        init = 0.5 * (1 + reach)
+        assert lower[0] <= init * (1 + 1e-12) and upper[0] >= init * (1 - 1e-12)
+        assert upper[0] - lower[0] <= precision * lower[0]
+    assert sweeps[0.5] < 0.5 * sweeps[1e-300], sweeps
+
+
+def test_the_bounds_rounds_reach_the_precision_on_a_component_of_tiny_value():
+    """Through :func:`max_reachability`'s rounds (the first with an absolute gap, later
+    ones scaled by the initial states' lower bound): the same chain, the initial state's
+    bounds around its exact value and within the relative precision."""
+    from types import SimpleNamespace
+
+    from ltlrl.analysis.reachability import _bounds
+
+    reach, precision = 1e-9, 1e-6
+    cp, tp, tn, pr, one, maybe = _walk_with_a_rare_exit(200, 1e-4, reach)
+    chain = SimpleNamespace(
+        choice_ptr=cp,
+        trans_ptr=tp,
+        trans_next=tn,
+        trans_prob=pr,
+        num_choices=len(tp) - 1,
+        init_states=np.array([0]),
+        init_probs=np.array([1.0]),
+    )
+    lower, upper, *_ = _bounds(chain, one, maybe, precision, 10**7)  # type: ignore[arg-type]
+    init = 0.5 * (1 + reach)
+    assert lower[0] <= init * (1 + 1e-12) and upper[0] >= init * (1 - 1e-12)
+    assert upper[0] - lower[0] <= precision * lower[0]
+    ring = slice(1, len(maybe) - 2)
+    assert (lower[ring] <= reach * (1 + 1e-12)).all()
+    assert (upper[ring] >= reach * (1 - 1e-12)).all()

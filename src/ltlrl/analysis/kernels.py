@@ -749,6 +749,7 @@ def interval_iteration(
     L: np.ndarray,
     U: np.ndarray,
     extrapolate_every: int = EXTRAPOLATE_EVERY,
+    scale: float = 1e-300,
 ) -> tuple[int, int, int]:
     """Sound bounds on maximum reachability of the value-1 states ``one``, where
     ``maybe`` are the undecided states (every other state has value 0).
@@ -757,10 +758,15 @@ def interval_iteration(
     collapsed to one unit whose choices are its states' non-internal ones (inside a MEC
     the maximum is the best exit), so the Bellman operator has a unique fixpoint and
     iterating it from 1 converges from above. Components are solved in topological order
-    by Gauss–Seidel sweeps over their units, each until its largest relative gap
-    (U − L) / L is at most max(precision / 2, 1.001 × the largest relative gap of the
-    states it leads to), so the gaps downstream are never asked to shrink below what
-    flows in; the caller checks the initial states' gap and tightens if needed. On slowly
+    by Gauss–Seidel sweeps over their units, each until its largest scaled gap
+    (U − L) / max(L, ``scale``) is at most max(precision / 2, 1.001 × the largest scaled
+    gap of the states it leads to), so the gaps downstream are never asked to shrink
+    below what flows in; the caller checks the initial states' gap and tightens if
+    needed. ``scale`` is an absolute floor: states whose value is far below it need only
+    an absolute gap of about precision × scale (a caller asking for the initial states'
+    relative precision passes their lower bound), where a purely relative rule (the
+    default, ``scale`` ≈ 0) would sweep a slowly mixing component of tiny values until
+    its upper bounds fall to within the precision of, say, 1e-12. On slowly
     mixing components (consensus) the sweeps alone converge geometrically at a rate close
     to 1; every ``extrapolate_every`` sweeps (0: never; doubled after a failure) both
     bounds are extrapolated towards the value and kept where one Bellman step verifies
@@ -849,7 +855,7 @@ def interval_iteration(
     visited = 0
     max_in_comp = 0
     held = 0
-    tiny = 1e-300
+    ref = max(scale, 1e-300)  # the gaps are measured relative to max(L, ref)
     for k in range(ncomp):
         u0, u1 = comp_units[k], comp_units[k + 1]
         nc = 0
@@ -879,7 +885,7 @@ def interval_iteration(
                             sl += trans_prob[t] * L[y]
                             su += trans_prob[t] * U[y]
                             if maybe[y]:
-                                g = (U[y] - L[y]) / max(L[y], tiny)
+                                g = (U[y] - L[y]) / max(L[y], ref)
                                 if g > ingap:
                                     ingap = g
                     cl[nc] = sl
@@ -907,12 +913,12 @@ def interval_iteration(
                     hi = lo
                 D[j, 0] = lo - B[j, 0]
                 D[j, 1] = B[j, 1] - hi
-                if D[j, 0] + D[j, 1] > moved * max(lo, tiny):
-                    moved = (D[j, 0] + D[j, 1]) / max(lo, tiny)
+                if D[j, 0] + D[j, 1] > moved * max(lo, ref):
+                    moved = (D[j, 0] + D[j, 1]) / max(lo, ref)
                 B[j, 0] = lo
                 B[j, 1] = hi
-                if hi - lo > worst * max(lo, tiny):
-                    worst = (hi - lo) / max(lo, tiny)
+                if hi - lo > worst * max(lo, ref):
+                    worst = (hi - lo) / max(lo, ref)
             visited += ni + nc
             if worst <= goal or sweeps >= max_sweeps or ni == 0:
                 break

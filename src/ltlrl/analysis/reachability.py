@@ -10,9 +10,11 @@ strategies of the probability to reach ``target`` (a bool mask over states):
    are collapsed (inside one the maximum is its best exit), so the Bellman operator has
    one fixpoint and lower bounds iterated from 0 and upper bounds iterated from 1 both
    converge to it; strongly connected components are solved in topological order with
-   Gauss–Seidel sweeps until every state's relative gap (U − L) / L is at most
-   ``precision`` (:func:`ltlrl.analysis.kernels.interval_iteration`). The bounds are
-   sound whatever the number of sweeps; ``lower``/``upper`` hold them.
+   Gauss–Seidel sweeps until every state's gap (U − L) / max(L, L₀) is at most
+   ``precision``, L₀ the initial states' lower bound
+   (:func:`ltlrl.analysis.kernels.interval_iteration`), in rounds until the initial
+   states' relative gap is. The bounds are sound whatever the number of sweeps;
+   ``lower``/``upper`` hold them.
 3. When there are at most :data:`~ltlrl.analysis.fastest.SOLVE_LIMIT` maybe states
    (``exact=None``), exact refinement by policy iteration: an initial *proper* strategy
    (every maybe state picks a value-maximising choice that strictly decreases a
@@ -141,6 +143,10 @@ def _bounds(
     upper = np.where(one | maybe, 1.0, 0.0)
     visited, worst, held = 0, 0, 0
     goal = precision
+    # The first round asks for an absolute gap (scale 1); later ones measure each state's
+    # gap against max(its lower bound, the initial states' lower bound), so that states
+    # of tiny value are not resolved to a relative precision nobody asked for.
+    scale = 1.0
     for _ in range(60):  # each round halves the goal; the bounds carry over
         v, w, h = kernels.interval_iteration(
             product.choice_ptr,
@@ -157,6 +163,7 @@ def _bounds(
             lower,
             upper,
             extrapolate_every,
+            scale,
         )
         visited += v
         held += h
@@ -165,7 +172,10 @@ def _bounds(
         hi = float(np.dot(product.init_probs, upper[product.init_states]))
         if hi - lo <= precision * lo or w >= max_sweeps:
             break
-        goal /= 2
+        if scale > lo:
+            scale = lo if lo > 0 else 0.5 * hi
+        else:
+            goal /= 2
     return lower, upper, visited, worst, t_mec, held
 
 
@@ -188,9 +198,10 @@ def max_reachability(
     deterministic memoryless strategy, optimal or (without ``exact``) within the bounds'
     width of it (see the module docstring).
 
-    ``precision``: relative width of the bounds (at the initial states; every maybe
-    state's within about that). ``exact``: refine by policy iteration (default: when the
-    maybe states are at most :data:`~ltlrl.analysis.fastest.SOLVE_LIMIT`).
+    ``precision``: relative width of the bounds at the initial states (every maybe
+    state's width is within about precision × max(its lower bound, theirs)).
+    ``exact``: refine by policy iteration (default: when the maybe states are at most
+    :data:`~ltlrl.analysis.fastest.SOLVE_LIMIT`).
     ``fast``: among the optimal choices, reduce the expected number of steps until the
     value-1 region reaches the target and until the maybe region is left
     (:mod:`ltlrl.analysis.fastest`). ``one_strategy=False`` leaves the strategy of the
