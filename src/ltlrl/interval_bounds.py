@@ -57,8 +57,9 @@ from ltlrl.learning.bounded import Bounds, IntervalModel
 from ltlrl.models.builder import plmdp_from_counts
 from ltlrl.product import EPMDP, build_product
 
-#: Sweeps of the point estimate's interval iteration, for the plan: its relative
-#: stopping rule can take millions of sweeps on states of tiny value, which a plan does
+#: Sweeps of the point estimate's interval iteration, for the plan: on an estimate its
+#: upper bounds can fall very slowly (measured: a 2,152-state estimate whose optimistic
+#: choices circle with a leak of 4e-5 did not converge in 10 M sweeps), which a plan does
 #: not need (the plan's own bounds come from the intervals, not from these).
 PLAN_SWEEPS = 20_000
 

@@ -12,6 +12,7 @@ from ltlrl.learning.bounded import (
     sample_levels,
     task_classes,
 )
+from ltlrl.learning.settings import Bounded
 from ltlrl.learning.spec import LearnerSpec
 from ltlrl.verify import ExactVerifier
 from tests.random_models import random_plmdp, random_task
@@ -206,3 +207,42 @@ def test_results_do_not_depend_on_the_chunk_size():
     assert np.array_equal(small.policy, full.policy)
     assert _timeless(small.certificate) == _timeless(full.certificate)
     _same_state(small.state, full.state)
+
+
+def test_an_episode_ends_where_the_upper_bounds_choices_loop():
+    """At a key where a waiting action's self-loop ties for the best upper bound (and is
+    the least sampled at the check), an episode of the upper bound's kind comes back to
+    the same key and ends, instead of drawing that choice until τ. Case 2's map refined
+    to 20 × 20 (τ = 400), measured: the most-drawn choice gets 31-38 × n* draws without
+    the rule and 4.5 × with it. The run is certified as before."""
+    from pathlib import Path
+
+    from ltlrl.models import load_grid_toml
+
+    case2 = Path(__file__).resolve().parents[2] / "examples" / "case2.toml"
+    model = load_grid_toml(case2, refine=4)
+    r = ltlrl.learn(model, None, "bounded", verify=False, seed=0, steps=400)
+    c = r.certificate
+    assert c["stop"] == "certified gap" and c["lower_bound"] >= 0.99
+    assert r.state.extra["N"][: model.num_choices].max() <= 10 * c["n_star"]
+
+
+def test_states_entered_between_checks_have_their_choices_wanted_at_once():
+    """Exploration does not wait for the next bound computation: after a few episodes,
+    every choice of every state entered (its label not one the automaton blocks on) is
+    wanted ``explore_start`` draws or has them, whether or not a check saw the state."""
+    model = ltlrl.load_model("case2")
+    r = ltlrl.learn(model, None, "bounded", verify=False, seed=0, episodes=3)
+    x, cp = r.state.extra, model.choice_ptr
+    C = int(cp[-1])
+    start = Bounded().explore_start
+    obs = 1 << model.props.index("Obs")  # (G !Obs: the automaton blocks on it)
+    entered = 0
+    for y in range(model.num_states):
+        masks, _ = model.labels(y)
+        if x["N"][C + 1 + y] == 0 or (np.asarray(masks) & obs).any():
+            continue
+        entered += 1
+        for c in range(cp[y], cp[y + 1]):
+            assert x["target"][c] >= start or x["N"][c] >= start, (y, c)
+    assert entered > 1 and len(x["checks"]) <= 2  # (states seen by no check among them)

@@ -19,8 +19,10 @@ minus the estimate, against the estimate minus the plan's lower bound; 1 to UP_S
 of every ten). The first follow the upper bound's choice at each product key (the
 optimistic choice of the last bound computation, upper bounds within ``tie`` of the best
 settled towards the least sampled; at a key not explored yet the
-least sampled MDP choice) and end after τ steps, in the sink, or at a key whose bounds are
-within ``stop_gap`` (BRTDP, Brázdil et al. 2014): they lower the upper bound. The
+least sampled MDP choice) and end after τ steps, in the sink, at a key whose bounds are
+within ``stop_gap`` (BRTDP, Brázdil et al. 2014), or back at a key they stood at (an end
+component of the optimistic choices, where they would walk until τ; Brázdil et al. find
+such components on the fly): they lower the upper bound. The
 others go for the plan's *deficit*, the MDP choices it takes where it reaches whose
 support is not certified yet: they raise the plan's lower bound, which waits for
 exactly those choices (the certificate's floor). Their route is the fewest expected
@@ -477,6 +479,7 @@ class BoundedLearner:
             x["wait"],
             x["pending"],
             self.dead,
+            self.settings.explore_start,
             ROUTE_SWEEPS,
             self.settings.stop_gap_value(),
             self._up_share(),

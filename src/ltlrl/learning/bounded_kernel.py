@@ -11,17 +11,27 @@ draws that certify a support; ``pending[0]`` counts the open ones): at MDP state
 take ``route[s]`` (:func:`deficit_route`: the discounted probability of reaching an open deficit
 choice over the observed outcomes, avoiding the label classes ``dead`` the automaton blocks on;
 recomputed here each time a tenth more of the deficit is filled, ``pending[1]``, and
-when a route leads to a target filled already, at most once per max(1000, C) steps, the
-least sampled choice there in between); where no route leads or nothing is pending,
-they follow the plan ``act_low[k]`` and stop by ``gap``. Where no entry was left (a key not explored
-yet) the least sampled MDP choice of s is taken. Every episode also ends after τ steps
-or in the sink, and never on the gap before its first draw. Once the whole deficit is
-filled, or the part of it the plan's lower bound waits for (``wait[c]``, ``pending[2]``
-of them open; ``pending[3]``: the step of the last route), the kernel returns at once
-(RET_RECHECK, ending the episode) so that the caller recomputes the bounds. The initial
-label's distribution (index C) is drawn at every reset: when it is all the deficit has
-left (N[C] < ``target[C]``, nothing pending), episodes of the second kind are resets
-alone, and the kernel returns once it has them.
+when a route leads to a target filled already, at most once per max(1000, C /
+REROUTE_SHARE) steps, the least sampled choice there in between); where no route leads
+or nothing is pending, they follow the plan ``act_low[k]`` and stop by ``gap``. An
+episode of the first kind also ends where it comes back to a key it stood at: an end
+component of the upper bound's choices (a waiting action's self-loop tied for the best
+upper bound, say) would hold it there until τ, and the choices are only recomputed at
+the next bound computation (on a 100 × 100 grid 30 % of the episodes sampled one such
+choice 75,000 times). The plan's walks keep going: on a recurrent task they are what
+narrows the intervals of its end component (measured on Mungojerrie's rps3: ended at a
+revisit, they ran into the episode cap with the gap at 0.05). Where no entry was left
+(a key not explored yet) the least sampled MDP choice of s is taken. A state entered for
+the first time with a label the automaton does not block on has its choices wanted
+``explore_start`` draws at once, as a bound computation would want them (exploration
+goes on between computations, not one ring of states per computation). Every episode
+also ends after τ steps or in the sink, and never on the gap before its first draw.
+Once the whole deficit is filled, or the part of it the plan's lower bound waits for
+(``wait[c]``, ``pending[2]`` of them open; ``pending[3]``: the step of the last route),
+the kernel returns at once (RET_RECHECK, ending the episode) so that the caller
+recomputes the bounds. The initial label's distribution (index C) is drawn at every
+reset: when it is all the deficit has left (N[C] < ``target[C]``, nothing pending),
+episodes of the second kind are resets alone, and the kernel returns once it has them.
 
 Every MDP step's outcome (s', lc') is recorded twice, as the PL-MDP factors it: the
 successor s' for its choice c (distribution c, label field 0), and the label class lc'
@@ -56,6 +66,8 @@ RET_DONE, RET_BUDGET, RET_GROW, RET_RECHECK = range(4)
 
 #: Discount per step of :func:`deficit_route`'s reach probability.
 ROUTE_GAMMA = 0.99
+#: Routes are recomputed on a stale target at most once per max(1000, C / this) steps.
+REROUTE_SHARE = 10
 
 
 class Outcomes(NamedTuple):
@@ -133,6 +145,7 @@ def bounded_episodes(
     wait: np.ndarray,
     pending: np.ndarray,
     dead: np.ndarray,
+    explore_start: int,
     sweeps: int,
     stop_gap: float,
     up_share: int,
@@ -151,8 +164,11 @@ def bounded_episodes(
     N, n_slots = tab.N, tab.n_slots
     S = len(choice_ptr) - 1
     C = choice_ptr[S]  # distributions: the MDP choices, the initial label, the states' labels
-    reroute_gap = max(1000, C)  # steps between routes recomputed on a stale target
+    reroute_gap = max(1000, C // REROUTE_SHARE)  # steps between routes on a stale target
     cap = len(tab.o_s)
+    # The episode that last stood at each key: one of the upper bound's kind ends where it
+    # comes back to a key (in an end component of its choices it would walk until τ).
+    visit = np.full(len(act_up), -1, dtype=np.int64)
     ret = RET_DONE
     while progress[0] < stop_episode:
         if progress[1] >= budget:
@@ -179,6 +195,7 @@ def bounded_episodes(
         act = act_up if up else act_low
         while t < tau:
             k = (s * LC + lc) * QT + qt
+            nA = choice_ptr[s + 1] - choice_ptr[s]
             r = -1 if up or pending[0] <= 0 else route[s]
             stale = r >= 0 and 0 < target[choice_ptr[s] + r] <= N[choice_ptr[s] + r]
             if stale and progress[1] - pending[3] >= reroute_gap:
@@ -192,11 +209,14 @@ def bounded_episodes(
                 u = -1
             elif r >= 0:
                 u = r
-            else:
-                if ns > 0 and gap[k] <= stop_gap:  # (only after a draw: a reset has none)
-                    break
+            else:  # (only after a draw: a reset has none)
                 u = act[k]
-            nA = choice_ptr[s + 1] - choice_ptr[s]
+                if ns > 0 and gap[k] <= stop_gap:
+                    break
+                if up and ns > 0 and visit[k] == progress[0] and 0 <= u < nA:
+                    # back at a key: an end component of the upper bound's choices
+                    break
+            visit[k] = progress[0]
             if u < 0:  # unexplored: the least sampled choice (first on ties)
                 u = 0
                 for a in range(1, nA):
@@ -213,6 +233,12 @@ def bounded_episodes(
             _record(c, s2, 0, tab)  # the successor, for c
             _record(C + 1 + s2, s2, lc2, tab)  # its label, for s2
             progress[1] += 1
+            if N[C + 1 + s2] == 1 and not dead[lc2]:  # entered for the first time: its
+                for c2 in range(choice_ptr[s2], choice_ptr[s2 + 1]):  # choices are wanted
+                    if target[c2] == 0 and N[c2] < explore_start:  # (as at a check)
+                        target[c2] = explore_start
+                        pending[0] += 1
+                        pending[1] += 1  # (new routes after as many fills as before)
             ns += 1
             for d in (c, C + 1 + s2):
                 if N[d] == target[d]:

@@ -722,8 +722,9 @@ RECIPES: dict[str, Loop] = {
     "model-based-tight": ModelBased(
         episodes=500_000, check_every=0, target=None, top_up="states", gap=0.01
     ),
-    # A prototype, not the default: ~11x the model-based learner's samples on the suite.
-    "bounded": Bounded(episodes=1_000_000, check_every=0, target=None),
+    # Not the default yet (issue 20). Its step budget ends a run; the episode cap is only
+    # a backstop (episodes of the upper bound's kind are short).
+    "bounded": Bounded(episodes=10_000_000, check_every=0, target=None),
 }
 
 
