@@ -246,3 +246,13 @@ def test_states_entered_between_checks_have_their_choices_wanted_at_once():
         for c in range(cp[y], cp[y + 1]):
             assert x["target"][c] >= start or x["N"][c] >= start, (y, c)
     assert entered > 1 and len(x["checks"]) <= 2  # (states seen by no check among them)
+
+
+def test_a_small_models_recheck_comes_soon_after_its_deficit_is_filled():
+    """Once the deficit is filled, the next bound computation waits at most 10 steps per
+    distribution on a small model (not a quarter of ``check_min_steps``, 5,000 steps,
+    as before: example1 was certified at 10,023 samples, now at 3,334)."""
+    r = ltlrl.learn(ltlrl.load_model("example1"), None, "bounded", verify=False, seed=0)
+    c = r.certificate
+    assert c["stop"] == "certified gap" and c["lower_bound"] >= 0.99
+    assert r.steps < 5_000

@@ -409,8 +409,11 @@ class BoundedLearner:
                 self._grow()
             elif ret == RET_RECHECK:
                 # the deficit is filled: new bounds, but not sooner than a quarter of
-                # check_min_steps after the last (each check solves the estimate anew)
-                status[4] = max(st.steps, status[3] + cfg.check_min_steps // 4)
+                # check_min_steps after the last (each check solves the estimate anew),
+                # or 10 steps per distribution where that is less (a small model's check
+                # is cheap: example1 waited 5,000 steps for its certifying check)
+                spacing = min(cfg.check_min_steps // 4, 10 * self.D)
+                status[4] = max(st.steps, status[3] + spacing)
             elif st.steps >= self.budget:
                 self._check()
                 if not st.converged:
