@@ -216,7 +216,8 @@ def bounded_episodes(
                 if up and ns > 0 and visit[k] == progress[0] and 0 <= u < nA:
                     # back at a key: an end component of the upper bound's choices
                     break
-            visit[k] = progress[0]
+            if up:
+                visit[k] = progress[0]
             if u < 0:  # unexplored: the least sampled choice (first on ties)
                 u = 0
                 for a in range(1, nA):
