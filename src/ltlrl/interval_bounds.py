@@ -383,7 +383,8 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     _vi(node_ptr, cs, ptr, tnode, lo, hi, val, free, True, MAX_SWEEPS, TOL)
     upper_state = val[node[:n]]
     # -- the plan: the point estimate's optimum ---------------------------------------
-    res = max_probability_product(product, fast=False, max_sweeps=PLAN_SWEEPS)
+    # (its value-1 paths measured by the lower bounds: well-sampled choices first)
+    res = max_probability_product(product, fast=False, max_sweeps=PLAN_SWEEPS, path_weights=t_lo)
     policy = np.asarray(res.strategy, dtype=np.int64)
     count = np.full(nc + 1, np.iinfo(np.int64).max // 2, dtype=np.int64)  # jumps: last
     count[:nc][c_mdp] = m.count[dist[c_mdp]]

@@ -192,3 +192,33 @@ def test_product_with_starts_keeps_x0_and_holds_every_start():
     )
     fresh = (wide.state_q == aut.initial) & (wide.state_T == (1 << aut.acceptance_sets) - 1)
     assert set(wide.state_s[fresh & (wide.state_s >= 0)].tolist()) == set(range(m.num_states))
+
+
+def test_path_weights_choose_among_the_value_one_choices():
+    """Two moves reach the goal almost surely: ``sure`` at once, ``slippy`` after
+    retries. The most likely path takes ``sure``; measured by weights that trust
+    ``sure`` less (a planner's lower confidence bounds: few samples), ``slippy``. The
+    values are the same either way."""
+    from tests.analysis.models import plmdp
+
+    m = plmdp(
+        ["s", "g"],
+        ["sure", "slippy", "stay"],
+        0,
+        [[(0, {1: 1.0}), (1, {1: 0.8, 0: 0.2})], [(2, {1: 1.0})]],
+        [{0b0: 1.0}, {0b1: 1.0}],
+        ["g"],
+    )
+    product = build_product(m, translate("F G g"))
+    plain = max_probability_product(product, fast=False)
+    x0 = int(product.init_states[0])
+    action = {c: m.action_names[int(product.choice_action[c])] for c in range(product.num_choices)}
+    assert action[int(plain.strategy[x0])] == "sure"
+    owner = np.repeat(np.arange(product.num_choices), np.diff(product.trans_ptr))
+    weights = product.trans_prob.copy()
+    sure = np.array([action.get(int(c)) == "sure" for c in owner])
+    weights[sure] = 0.3
+    weighted = max_probability_product(product, fast=False, path_weights=weights)
+    assert action[int(weighted.strategy[x0])] == "slippy"
+    np.testing.assert_array_equal(weighted.values, plain.values)
+    assert abs(policy_probability_product(product, weighted.strategy) - 1.0) < 1e-12

@@ -29,17 +29,19 @@ def transition_owner(product: EPMDP) -> np.ndarray:
     return np.repeat(np.arange(product.num_choices, dtype=np.int64), np.diff(product.trans_ptr))
 
 
-def choice_matrix(product: EPMDP) -> csr_matrix:
-    """The C × n matrix of successor probabilities: row c is the distribution of choice c.
+def choice_matrix(product: EPMDP, weights: np.ndarray | None = None) -> csr_matrix:
+    """The C × n matrix of successor probabilities: row c is the distribution of choice c
+    (or its ``weights``, one per transition, in their place).
 
     Duplicate (choice, successor) entries, if any, are summed.
     """
     from scipy.sparse import csr_matrix
 
     C, n = product.num_choices, product.num_states
+    data = product.trans_prob if weights is None else np.asarray(weights, dtype=np.float64)
     # Copies: sum_duplicates sorts in place and must not touch the product's arrays.
     m = csr_matrix(
-        (product.trans_prob.copy(), product.trans_next.astype(np.int64), product.trans_ptr.copy()),
+        (data.copy(), product.trans_next.astype(np.int64), product.trans_ptr.copy()),
         shape=(C, n),
     )
     m.sum_duplicates()
@@ -97,7 +99,11 @@ _STEP = 1e-6  # per-edge cost added to -log p (a tie-break towards fewer steps)
 
 
 def attractor(
-    product: EPMDP, target: np.ndarray, choice_mask: np.ndarray, strategy: np.ndarray | None = None
+    product: EPMDP,
+    target: np.ndarray,
+    choice_mask: np.ndarray,
+    strategy: np.ndarray | None = None,
+    weights: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Positive-probability attractor of ``target`` through allowed choices.
 
@@ -107,9 +113,13 @@ def attractor(
     choice of a *most likely* such path (Dijkstra over -log p, ties broken towards fewer
     steps), so that a grid robot takes the intended move rather than relying on a slip.
     The chosen choices form a tree towards the target, so a memoryless policy following
-    them inside a region it cannot leave reaches the target almost surely.
+    them inside a region it cannot leave reaches the target almost surely. ``weights``
+    (per transition, default ``trans_prob``): the probabilities the paths are measured
+    by; a transition of weight 0 is not used.
     """
-    reached, strat, _ = attractors(product, np.asarray(target, dtype=bool)[None], choice_mask)
+    reached, strat, _ = attractors(
+        product, np.asarray(target, dtype=bool)[None], choice_mask, weights
+    )
     out = np.full(product.num_states, -1, dtype=np.int64) if strategy is None else strategy.copy()
     inner = reached[0] & ~target
     out[inner] = strat[0][inner]
@@ -117,18 +127,19 @@ def attractor(
 
 
 def attractors(
-    product: EPMDP, targets: np.ndarray, choice_mask: np.ndarray
+    product: EPMDP, targets: np.ndarray, choice_mask: np.ndarray, weights: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`attractor` of each row of ``targets`` (a (k, n) bool array) at once, over
     one graph: (reached, strategy, distance) as (k, n) arrays, strategy -1 where a state
     is not reached or is a target; ``distance`` the path length (inf where not reached),
-    which every state's chosen choice decreases strictly for some successor."""
+    which every state's chosen choice decreases strictly for some successor; ``weights``
+    as :func:`attractor`'s."""
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
 
     n, C = product.num_states, product.num_choices
     k = len(targets)
-    P = choice_matrix(product).tocoo()
+    P = choice_matrix(product, weights).tocoo()
     keep = choice_mask[P.row] & (P.data > 0)
     rows, cols, p = P.row[keep].astype(np.int64), P.col[keep].astype(np.int64), P.data[keep]
     allowed = np.nonzero(choice_mask)[0]

@@ -140,7 +140,12 @@ def _goal_choices(product: EPMDP, mecs: MECDecomposition) -> np.ndarray:
 
 
 def _value_one_strategy(
-    product: EPMDP, mecs: MECDecomposition, one: np.ndarray, strategy: np.ndarray, fast: bool
+    product: EPMDP,
+    mecs: MECDecomposition,
+    one: np.ndarray,
+    strategy: np.ndarray,
+    fast: bool,
+    path_weights: np.ndarray | None = None,
 ) -> np.ndarray:
     """The strategy on the value-1 states: goal states (owning a goal choice) take it;
     accepting-MEC states move inside their MEC, other value-1 states only to value-1
@@ -155,7 +160,7 @@ def _value_one_strategy(
     gmask = np.zeros(product.num_states, dtype=bool)
     gmask[gstates] = True
     allowed = (choices_inside(product, one) & ~in_acc[owner]) | mecs.accepting_choices()
-    _, strategy = attractor(product, gmask, allowed, strategy)
+    _, strategy = attractor(product, gmask, allowed, strategy, path_weights)
     if fast:
         strategy = fastest(product, one & ~gmask, allowed, strategy)
     return strategy
@@ -169,6 +174,7 @@ def max_probability_product(
     fast: bool = True,
     strategy: bool = True,
     max_sweeps: int = 10_000_000,
+    path_weights: np.ndarray | None = None,
 ) -> PmaxResult:
     """Pmax of the EP-MDP's task from its initial distribution (see the module docs).
 
@@ -179,6 +185,11 @@ def max_probability_product(
     (:mod:`ltlrl.analysis.fastest`); otherwise the most-likely-path attractors alone.
     ``strategy=False``: Pmax, its bounds and the values only (``strategy`` is None).
     ``max_sweeps``: of the interval iteration (the bounds stay sound, only wider).
+    ``path_weights`` (per transition, default the probabilities): what the value-1
+    states' most likely paths are measured by. A planner on an estimate passes lower
+    confidence bounds, so that among choices of value 1 its plan takes well-sampled
+    ones rather than ones whose rare outcomes have not been seen yet (which look the
+    most likely).
     """
     t0 = time.perf_counter()
     mecs = mec_decomposition(product, accepting_only=True)
@@ -198,7 +209,7 @@ def max_probability_product(
     chosen: np.ndarray | None = None
     if strategy:
         t1 = time.perf_counter()
-        chosen = _value_one_strategy(product, mecs, reach.one, reach.strategy, fast)
+        chosen = _value_one_strategy(product, mecs, reach.one, reach.strategy, fast, path_weights)
         reach.strategy = chosen
         reach.phases["strategy"] += time.perf_counter() - t1
     values = reach.values
