@@ -227,6 +227,29 @@ def test_an_episode_ends_where_the_upper_bounds_choices_loop():
     assert r.state.extra["N"][: model.num_choices].max() <= 10 * c["n_star"]
 
 
+def test_a_walk_ends_at_an_absorbing_state_whose_draws_are_certified():
+    """A finished protocol's state: its only choice loops back to it and it shows one
+    label. Once both have the draws that certify a support, another draw teaches
+    nothing, so a walk that reaches it ends there instead of drawing it until τ. Measured
+    (τ = 1000, seeds 0-2): the two loops got 10,000-17,000 draws each without the rule,
+    n* with it; the run is certified as before."""
+    from tests.analysis.models import plmdp
+
+    m = plmdp(
+        ["s", "g", "t"],
+        ["try", "go", "stay"],
+        0,
+        [[(0, {1: 0.5, 0: 0.3, 2: 0.2}), (1, {2: 1.0})], [(2, {1: 1.0})], [(2, {2: 1.0})]],
+        [{0b00: 1.0}, {0b01: 1.0}, {0b10: 1.0}],
+        ["goal", "done"],
+    )
+    r = ltlrl.learn(m, "F goal", "bounded", verify=False, seed=0, steps=1000)
+    c, N = r.certificate, r.state.extra["N"]
+    assert c["stop"] == "certified gap"
+    assert c["lower_bound"] <= 5 / 7 <= c["upper_bound"] and c["lower_bound"] >= 5 / 7 - 0.01
+    assert N[2] <= 2 * c["n_star"] and N[3] <= 2 * c["n_star"]  # the loops of g and t
+
+
 def test_states_entered_between_checks_have_their_choices_wanted_at_once():
     """Exploration does not wait for the next bound computation: after a few episodes,
     every choice of every state entered (its label not one the automaton blocks on) is

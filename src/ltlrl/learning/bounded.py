@@ -162,9 +162,6 @@ Engine = Callable[[IntervalModel], Bounds]
 STOP_RUNNING, STOP_GAP, STOP_BUDGET = range(3)
 STOP_NAMES = ("running", "certified gap", "step budget")
 
-#: The step budget of a run without one (the loop's episode cap still ends it).
-NO_BUDGET = int(np.iinfo(np.int64).max // 2)
-
 #: One row per bound computation (the learning curve ``checks``).
 CHECK_COLUMNS = ("steps", "episodes", "estimate", "lower_bound", "upper_bound")
 
@@ -382,8 +379,7 @@ class BoundedLearner:
         # The kernel on this simulator (a Python one, an environment's, rebinds it).
         bind: Callable[[Callable[..., Any]], Callable[..., Any]] = simulator.bind
         self._kernel = bind(bounded_episodes)
-        budget = settings.budget()
-        self.budget = NO_BUDGET if budget is None else budget
+        self.budget = settings.budget(self.D, self.n_cert)
 
     # -- the loop's questions ---------------------------------------------------------
     def run(self, stop_episode: int) -> int:
@@ -483,6 +479,7 @@ class BoundedLearner:
             x["pending"],
             self.dead,
             self.settings.explore_start,
+            self.n_cert,
             ROUTE_SWEEPS,
             self.settings.stop_gap_value(),
             self._up_share(),

@@ -25,7 +25,12 @@ revisit, they ran into the episode cap with the gap at 0.05). Where no entry was
 the first time with a label the automaton does not block on has its choices wanted
 ``explore_start`` draws at once, as a bound computation would want them (exploration
 goes on between computations, not one ring of states per computation). Every episode
-also ends after τ steps or in the sink, and never on the gap before its first draw.
+also ends after τ steps or in the sink, and never on the gap before its first draw; and
+where the choice it would take (the key's entry, or any, at a state whose every choice
+does) has only ever led back to its state, which has only ever shown one label, both
+drawn the ``n_cert`` times that certify a support: every further draw would be the
+same (a finished protocol's self-loop; its key's gap is stale until the next bound
+computation, or unknown while the plan's product does not reach it).
 Once the whole deficit is filled, or the part of it the plan's lower bound waits for
 (``wait[c]``, ``pending[2]`` of them open; ``pending[3]``: the step of the last route),
 the kernel returns at once (RET_RECHECK, ending the episode) so that the caller
@@ -125,6 +130,21 @@ def _record(d: int, s2: int, l2: int, t: Outcomes) -> None:
         t.dirty[d] = 1
 
 
+@njit(cache=True, inline="always")
+def _spent_loop(c: int, s: int, C: int, n_cert: int, t: Outcomes) -> bool:
+    """Whether choice c of state s has only ever led back to s, s has only ever shown one
+    label, and both have the draws that certify a support (``n_cert``): taking it again
+    (and again: it returns to the same key) can teach nothing. Without this a walk held
+    there until τ whenever the key's gap was stale (measured on consensus: a finished
+    state's self-loop drawn 0.5 M times in 10 M samples, between a bound computation
+    that first saw the state and the next)."""
+    i = t.head[c]
+    j = t.head[C + 1 + s]
+    if i < 0 or j < 0 or t.o_next[i] >= 0 or t.o_next[j] >= 0 or t.o_s[i] != s:
+        return False
+    return bool(t.N[c] >= n_cert and t.N[C + 1 + s] >= n_cert)
+
+
 @njit(cache=True)
 def bounded_episodes(
     sim: tuple[np.ndarray, ...],
@@ -146,6 +166,7 @@ def bounded_episodes(
     pending: np.ndarray,
     dead: np.ndarray,
     explore_start: int,
+    n_cert: int,
     sweeps: int,
     stop_gap: float,
     up_share: int,
@@ -213,6 +234,8 @@ def bounded_episodes(
                 u = act[k]
                 if ns > 0 and gap[k] <= stop_gap:
                     break
+                if 0 <= u < nA and _spent_loop(choice_ptr[s] + u, s, C, n_cert, tab):
+                    break  # this key's entry again and again, every draw certified alike
                 if up and ns > 0 and visit[k] == progress[0] and 0 <= u < nA:
                     # back at a key: an end component of the upper bound's choices
                     break
@@ -220,9 +243,13 @@ def bounded_episodes(
                 visit[k] = progress[0]
             if u < 0:  # unexplored: the least sampled choice (first on ties)
                 u = 0
+                spent = _spent_loop(choice_ptr[s], s, C, n_cert, tab)
                 for a in range(1, nA):
                     if N[choice_ptr[s] + a] < N[choice_ptr[s] + u]:
                         u = a
+                    spent = spent and _spent_loop(choice_ptr[s] + a, s, C, n_cert, tab)
+                if spent and ns > 0:
+                    break  # s is absorbing whatever is taken, and certified: as below
             t += 1
             if u >= nA:  # an ε-jump: the automaton state only
                 qt = qt_jump[qt_jump_ptr[qt] + u - nA]

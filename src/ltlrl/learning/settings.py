@@ -630,15 +630,21 @@ class Bounded(Loop):
         20_000, "and at least this many steps apart", Interval(1), learning=True
     )
     step_budget: int | None = setting(
-        50_000_000,
-        "total simulator steps of a run (none: no step budget, only the episode cap)",
+        None,
+        "total simulator steps of a run (none: the draws that certify a support, n*, "
+        "for every distribution, at least 50,000,000)",
         Interval(1),
         learning=True,
     )
 
-    def budget(self) -> int | None:
-        """The run's step budget (None: none)."""
-        return None if self.step_budget is None else int(self.step_budget)
+    def budget(self, num_distributions: int, n_star: int) -> int:
+        """The run's step budget for ``num_distributions`` distributions (choices, the
+        states' labels, the initial label) whose supports are certified at ``n_star``
+        draws: room for every one of them to be (a run that certifies stops sooner;
+        case 2 at 100 × 100 certified after 74 M samples, 60,000 distributions)."""
+        if self.step_budget is not None:
+            return int(self.step_budget)
+        return max(50_000_000, int(num_distributions) * int(n_star))
 
     def stop_gap_value(self) -> float:
         """Where an episode ends: bounds within this."""
