@@ -476,6 +476,12 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     rows[kx] = policy[real] - product.choice_ptr[:-1][real]
     act_low = np.full(nkeys, -1, dtype=np.int32)
     act_low[kx] = rows[kx]
+    values = np.zeros(nkeys)
+    values[kx] = np.asarray(res.values)[real]
+    reached = np.zeros(nkeys, dtype=bool)
+    visited, _ = induced_chain(product, policy)
+    vk = key[visited]
+    reached[vk[vk >= 0]] = True
     return Bounds(
         lower=float(max(0.0, lower - 1e-12)) if 0 < lower < 1 else float(lower),
         upper=float(min(1.0, upper + 1e-12)) if 0 < upper < 1 else float(upper),
@@ -487,6 +493,8 @@ def interval_bounds(m: IntervalModel) -> Bounds:
         deficit=deficit,
         explore=explore & ~deficit,
         product_states=int(n),
+        values=values,
+        reached=reached,
     )
 
 

@@ -230,3 +230,14 @@ def test_the_report_does_not_call_robust_the_default():
     assert "Default (robust)" not in text and "robust Q-learning recipe" in text
     committed = (ROOT / "docs" / "reproduce" / "report.md").read_text()
     assert not re.search(r"[Dd]efault \(robust\)|default recipe \(seed", committed)
+
+
+def test_a_bounded_runs_map_has_its_plans_arrows(tmp_path, monkeypatch, capsys):
+    """The bounded learner's run directory holds the point estimate's values where its
+    plan goes (its tables were all zeros: no arrows, an empty learned map)."""
+    run = tmp_path / "run"
+    assert main(["learn", "case1", "--recipe", "bounded", "--out", str(run), "--quiet"]) == 0
+    fig = _plot_capturing(monkeypatch, run)["values"]
+    panels = [ax for ax in fig.axes if ax.get_title()]
+    arrows = [c for ax in panels for c in ax.collections if isinstance(c, Quiver)]
+    assert arrows and sum(len(c.U) for c in arrows) >= 5

@@ -140,7 +140,8 @@ class IntervalModel:
 class Bounds:
     """The engine's answer: the plan's certified ``lower`` bound and the ``upper`` bound
     on Pmax at x0, the point estimate's Pmax, and per learner key (s, lc, qt): the plan's
-    row entry, the optimistic row entry (-1: none) and the gap U - L."""
+    row entry, the optimistic row entry (-1: none), the gap U - L, the point estimate's
+    optimal probability and whether the plan reaches the key in the estimate from x0."""
 
     lower: float
     upper: float
@@ -152,6 +153,8 @@ class Bounds:
     act_low: np.ndarray  # the plan's row entry per key (-1: a key the product lacks)
     deficit: np.ndarray  # (C + 1,) bool: uncertified distributions the lower bound waits for
     explore: np.ndarray  # (C + 1,) bool: others the upper bound's choices take
+    values: np.ndarray  # the point estimate's optimal probability per key (0: none)
+    reached: np.ndarray  # bool per key: the plan reaches it in the estimate from x0
 
 
 #: The engine's contract (:func:`ltlrl.interval_bounds.interval_bounds`).
@@ -358,6 +361,8 @@ class BoundedLearner:
                 **_deficit_tables(spec, self.D),
                 "n_star": np.array([self.n_cert], dtype=np.int64),
                 "rows": np.zeros(nkeys, dtype=np.int32),
+                "values": np.zeros(nkeys),  # the estimate's, where the plan reaches
+                "reached": np.zeros(nkeys, dtype=np.int8),
                 # lower, upper, estimate, steps of the last check, next check, stop
                 # code, seconds in the bound computations
                 "status": np.array([0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0]),
@@ -374,6 +379,8 @@ class BoundedLearner:
                 if name not in state.extra or state.extra[name].shape != table.shape:
                     state.extra[name] = table
             state.extra.setdefault("n_star", np.array([self.n_cert], dtype=np.int64))
+            state.extra.setdefault("values", np.zeros(nkeys))
+            state.extra.setdefault("reached", np.zeros(nkeys, dtype=np.int8))
         self.state = state
         simulator.attach(state)
         # The kernel on this simulator (a Python one, an environment's, rebinds it).
@@ -445,15 +452,35 @@ class BoundedLearner:
         return latest_bounds(self.state)[2]
 
     def tables(self) -> tuple[np.ndarray, np.ndarray]:
-        W = self.spec.width
-        return np.zeros((self.spec.num_keys, W)), np.zeros((self.spec.num_keys, W), dtype=np.int64)
+        """(values, counts) per key and row entry of ``spec`` (the run directory, the
+        figures): at each key the last plan reaches from x0 in the estimate, its entry
+        holds the estimate's optimal probability and the draws of its MDP choice (1 for
+        an ε-jump); 0 elsewhere."""
+        spec, x = self.spec, self.state.extra
+        W = spec.width
+        q = np.zeros((spec.num_keys, W))
+        counts = np.zeros((spec.num_keys, W), dtype=np.int64)
+        mine = self._spec_keys()
+        keys = np.nonzero(x["reached"][mine])[0]
+        u = x["rows"][mine[keys]].astype(np.int64)
+        q[keys, u] = x["values"][mine[keys]]
+        s = spec.keys.decode(keys)[0]
+        mdp = u < np.diff(spec.choice_ptr)[s]
+        n = np.ones(len(keys), dtype=np.int64)
+        n[mdp] = x["N"][spec.choice_ptr[s[mdp]] + u[mdp]]
+        counts[keys, u] = n
+        return q, counts
 
     # -- the parts --------------------------------------------------------------------
-    def _spec_rows(self, rows: np.ndarray) -> np.ndarray:
+    def _spec_keys(self) -> np.ndarray:
+        """The learner's key (s, lc, qt) of every key (s, l, q, T) of ``spec``."""
         spec = self.spec
         s, li, q, T = spec.keys.decode(np.arange(spec.num_keys, dtype=np.int64))
-        mine = (s * self.LC + self.proj[li]) * self.QT + q * spec.num_frontiers + T
-        out: np.ndarray = np.asarray(rows, dtype=np.int32)[mine]
+        out: np.ndarray = (s * self.LC + self.proj[li]) * self.QT + q * spec.num_frontiers + T
+        return out
+
+    def _spec_rows(self, rows: np.ndarray) -> np.ndarray:
+        out: np.ndarray = np.asarray(rows, dtype=np.int32)[self._spec_keys()]
         return out
 
     def _episodes(self, stop_episode: int, limit: int) -> int:
@@ -656,6 +683,8 @@ class BoundedLearner:
         b = self.bound(self.interval_model())
         x["status"][6] += time.perf_counter() - t0
         x["rows"][:] = b.rows
+        x["values"][:] = b.values
+        x["reached"][:] = b.reached
         if final:
             x["final"][:] = b.lower, b.upper, b.estimate, st.steps
             return
