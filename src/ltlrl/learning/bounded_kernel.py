@@ -135,9 +135,8 @@ def _spent_loop(c: int, s: int, C: int, n_cert: int, t: Outcomes) -> bool:
     """Whether choice c of state s has only ever led back to s, s has only ever shown one
     label, and both have the draws that certify a support (``n_cert``): taking it again
     (and again: it returns to the same key) can teach nothing. Without this a walk held
-    there until τ whenever the key's gap was stale (measured on consensus: a finished
-    state's self-loop drawn 0.5 M times in 10 M samples, between a bound computation
-    that first saw the state and the next)."""
+    there until τ whenever the key's gap was stale or unknown (measured on consensus
+    N=2, K=2: a finished state's self-loop drawn 0.9 M times in 10 M samples)."""
     i = t.head[c]
     j = t.head[C + 1 + s]
     if i < 0 or j < 0 or t.o_next[i] >= 0 or t.o_next[j] >= 0 or t.o_s[i] != s:
@@ -234,7 +233,7 @@ def bounded_episodes(
                 u = act[k]
                 if ns > 0 and gap[k] <= stop_gap:
                     break
-                if 0 <= u < nA and _spent_loop(choice_ptr[s] + u, s, C, n_cert, tab):
+                if ns > 0 and 0 <= u < nA and _spent_loop(choice_ptr[s] + u, s, C, n_cert, tab):
                     break  # this key's entry again and again, every draw certified alike
                 if up and ns > 0 and visit[k] == progress[0] and 0 <= u < nA:
                     # back at a key: an end component of the upper bound's choices
@@ -249,7 +248,7 @@ def bounded_episodes(
                         u = a
                     spent = spent and _spent_loop(choice_ptr[s] + a, s, C, n_cert, tab)
                 if spent and ns > 0:
-                    break  # s is absorbing whatever is taken, and certified: as below
+                    break  # s is absorbing whatever is taken, and certified: as above
             t += 1
             if u >= nA:  # an ε-jump: the automaton state only
                 qt = qt_jump[qt_jump_ptr[qt] + u - nA]
