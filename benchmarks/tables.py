@@ -71,9 +71,10 @@ def suite() -> str:
     return _md(head, rows, "lrrrrrrrr") + "\n\n" + _made_by(commands)
 
 
-def table1() -> str:
+def table1(name: str = "table1_model_based.json") -> str:
     """The paper's Table I, learned by the default learner without the model."""
-    data = _load("table1_model_based.json")
+    data = _load(name)
+    commands = data["command"] if isinstance(data["command"][0], list) else [data["command"]]
     rows = [
         [
             f"{r['side']} × {r['side']}",
@@ -89,7 +90,36 @@ def table1() -> str:
     ]
     head = ["grid", "MDP states", "steps", "seconds", "exact P of its policy (Pmax)"]
     head += ["certified P ≥", "certified Pmax ≤", "stop"]
-    return _md(head, rows, "lrrrrrrl") + "\n\n" + _made_by([" ".join(data["command"])])
+    return _md(head, rows, "lrrrrrrl") + "\n\n" + _made_by([" ".join(c) for c in commands])
+
+
+def table1_bounded() -> str:
+    """Table I learned by the ``bounded`` recipe."""
+    return table1("table1_bounded_v6.json")
+
+
+def qvbs_learn() -> str:
+    """QVBS protocol models learned through their PRISM files (``benchmarks/qvbs_learn.py``)."""
+    data = _load("qvbs_learn.json")
+    rows = [
+        [
+            f"`{r['instance']}`",
+            f"{r['states']:,}",
+            f"`{r['recipe']}`",
+            f"{r['samples']:,}",
+            f"{r['seconds']:.0f}",
+            f"{r['probability']:.4g} ({r['pmax']:.4g})",
+            f"{r['ratio']:.3f}",
+            _num(r.get("lower_bound"), ".4g"),
+            _num(r.get("upper_bound"), ".4g"),
+            r.get("stop", "–"),
+        ]
+        for r in data["runs"]
+    ]
+    head = ["instance", "MDP states", "recipe", "samples", "seconds"]
+    head += ["exact P of its policy (Pmax)", "P / Pmax", "certified P ≥", "certified Pmax ≤"]
+    head += ["stop"]
+    return _md(head, rows, "lrlrrrrrrl") + "\n\n" + _made_by(data["commands"])
 
 
 def toytext() -> str:
@@ -219,8 +249,10 @@ def mungojerrie() -> str:
 TABLES: dict[str, Callable[[], str]] = {
     "check_vs_storm": check_vs_storm,
     "mungojerrie": mungojerrie,
+    "qvbs_learn": qvbs_learn,
     "suite": suite,
     "table1": table1,
+    "table1_bounded": table1_bounded,
     "toytext": toytext,
     "translator_sizes": translator_sizes,
 }

@@ -84,7 +84,7 @@ def test_the_site_builds_with_warnings_as_errors(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     bench = (tmp_path / "benchmarks" / "index.html").read_text()
-    assert "<!-- table:" not in bench and bench.count("<table>") == 7
+    assert "<!-- table:" not in bench and bench.count("<table>") == 9
     assert (tmp_path / "reproduce" / "report" / "index.html").exists()
     changelog = (tmp_path / "changelog" / "index.html").read_text()
     entries = [ln[2:] for ln in (ROOT / "CHANGELOG.md").read_text().splitlines() if ln[:2] == "- "]
