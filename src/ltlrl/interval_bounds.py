@@ -459,11 +459,13 @@ def interval_bounds(m: IntervalModel) -> Bounds:
             np.append(init_vals, 1.0), np.append(init_lo, 0.0), np.append(init_hi, 1.0), True
         )
         lower = 0.0 if not init_ok else lower
-    deficit = _deficit(product, policy, unknown & (np.asarray(res.values)[owner[:nc]] > 0), dist, C)
+    visited, _ = induced_chain(product, policy)
+    deficit = _deficit(policy, visited, unknown & (np.asarray(res.values)[owner[:nc]] > 0), dist, C)
     deficit[C] = not init_ok  # the initial label: a draw per episode
     explore = np.zeros(C + 1, dtype=bool)
     if upper > res.pmax + 1e-9:  # the upper bound is above the estimate: what it rests on
-        explore = _deficit(product, np.where(act[:n] >= 0, act[:n], policy), unknown, dist, C)
+        optimistic = np.where(act[:n] >= 0, act[:n], policy)
+        explore = _deficit(optimistic, induced_chain(product, optimistic)[0], unknown, dist, C)
     nkeys = spec.num_states * m.num_classes * QT
     gap = np.ones(nkeys)
     act_key = np.full(nkeys, -1, dtype=np.int32)
@@ -479,7 +481,6 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     values = np.zeros(nkeys)
     values[kx] = np.asarray(res.values)[real]
     reached = np.zeros(nkeys, dtype=bool)
-    visited, _ = induced_chain(product, policy)
     vk = key[visited]
     reached[vk[vk >= 0]] = True
     return Bounds(
@@ -499,12 +500,11 @@ def interval_bounds(m: IntervalModel) -> Bounds:
 
 
 def _deficit(
-    product: EPMDP, policy: np.ndarray, unknown: np.ndarray, dist: np.ndarray, C: int
+    policy: np.ndarray, visited: np.ndarray, unknown: np.ndarray, dist: np.ndarray, C: int
 ) -> np.ndarray:
     """(C + 1,) bool: the MDP choices (distributions) the strategy ``policy`` takes at
-    the product states it visits from x0 (over the point estimate's transitions) whose
-    support is not certified (the initial label's entry C is left to the caller)."""
-    visited, _ = induced_chain(product, policy)
+    the product states it ``visited`` from x0 (over the point estimate's transitions)
+    whose support is not certified (the initial label's entry C is left to the caller)."""
     d = dist[policy[visited][unknown[policy[visited]]]]
     out = np.zeros(C + 1, dtype=bool)
     out[d[d >= 0]] = True

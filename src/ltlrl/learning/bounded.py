@@ -456,20 +456,10 @@ class BoundedLearner:
         figures): at each key the last plan reaches from x0 in the estimate, its entry
         holds the estimate's optimal probability and the draws of its MDP choice (1 for
         an ε-jump); 0 elsewhere."""
-        spec, x = self.spec, self.state.extra
-        W = spec.width
-        q = np.zeros((spec.num_keys, W))
-        counts = np.zeros((spec.num_keys, W), dtype=np.int64)
+        x = self.state.extra
         mine = self._spec_keys()
         keys = np.nonzero(x["reached"][mine])[0]
-        u = x["rows"][mine[keys]].astype(np.int64)
-        q[keys, u] = x["values"][mine[keys]]
-        s = spec.keys.decode(keys)[0]
-        mdp = u < np.diff(spec.choice_ptr)[s]
-        n = np.ones(len(keys), dtype=np.int64)
-        n[mdp] = x["N"][spec.choice_ptr[s[mdp]] + u[mdp]]
-        counts[keys, u] = n
-        return q, counts
+        return self.spec.plan_tables(keys, x["rows"][mine[keys]], x["values"][mine[keys]], x["N"])
 
     # -- the parts --------------------------------------------------------------------
     def _spec_keys(self) -> np.ndarray:

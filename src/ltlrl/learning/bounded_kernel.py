@@ -242,13 +242,15 @@ def bounded_episodes(
                 visit[k] = progress[0]
             if u < 0:  # unexplored: the least sampled choice (first on ties)
                 u = 0
-                spent = _spent_loop(choice_ptr[s], s, C, n_cert, tab)
                 for a in range(1, nA):
                     if N[choice_ptr[s] + a] < N[choice_ptr[s] + u]:
                         u = a
-                    spent = spent and _spent_loop(choice_ptr[s] + a, s, C, n_cert, tab)
-                if spent and ns > 0:
-                    break  # s is absorbing whatever is taken, and certified: as above
+                if ns > 0 and N[choice_ptr[s] + u] >= n_cert:  # (so has every choice)
+                    spent = True
+                    for a in range(nA):
+                        spent = spent and _spent_loop(choice_ptr[s] + a, s, C, n_cert, tab)
+                    if spent:
+                        break  # s is absorbing whatever is taken, and certified: as above
             t += 1
             if u >= nA:  # an ε-jump: the automaton state only
                 qt = qt_jump[qt_jump_ptr[qt] + u - nA]

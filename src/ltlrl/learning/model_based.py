@@ -407,22 +407,13 @@ class ModelBasedLearner:
         last plan reaches from x0 in the estimate, its entry holds the estimate's optimal
         probability and the samples of its MDP choice (1 for an ε-jump); 0 elsewhere."""
         spec, x = self.spec, self.x
-        W = spec.width
-        q = np.zeros((spec.num_keys, W))
-        counts = np.zeros((spec.num_keys, W), dtype=np.int64)
         if x.phase[PH_ROUNDS] == 0:
-            return q, counts
+            none = np.zeros(0, dtype=np.int64)
+            return spec.plan_tables(none, none, np.zeros(0), self.state.counts)
         rows = x.rows
         _, reached = self._plan_choices(rows)
         keys = np.nonzero(reached)[0]
-        u = rows[keys].astype(np.int64)
-        q[keys, u] = x.values[keys]
-        s = spec.decode(keys)[0]
-        mdp = u < spec.state_actions[s]
-        n = np.ones(len(keys), dtype=np.int64)
-        n[mdp] = self.state.counts[spec.choice_ptr[s[mdp]] + u[mdp]]
-        counts[keys, u] = n
-        return q, counts
+        return spec.plan_tables(keys, rows[keys], x.values[keys], self.state.counts)
 
     # -- the two steps ----------------------------------------------------------------
     def _explore(self, stop_episode: int) -> int:

@@ -231,6 +231,24 @@ class LearnerSpec:
         )
         return widths
 
+    def plan_tables(
+        self, keys: np.ndarray, entries: np.ndarray, values: np.ndarray, draws: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(values, counts) per key and row entry as a planning learner reports them (the
+        run directory, the figures): at each of ``keys`` its plan's ``entries`` holds its
+        ``values`` and the ``draws`` of that MDP choice (per MDP choice; 1 for an ε-jump);
+        0 elsewhere."""
+        q = np.zeros((self.num_keys, self.width))
+        counts = np.zeros((self.num_keys, self.width), dtype=np.int64)
+        u = np.asarray(entries, dtype=np.int64)
+        q[keys, u] = values
+        s = self.decode(keys)[0]
+        mdp = u < self.state_actions[s]
+        n = np.ones(len(keys), dtype=np.int64)
+        n[mdp] = draws[self.choice_ptr[s[mdp]] + u[mdp]]
+        counts[keys, u] = n
+        return q, counts
+
     def action_name(self, s: int, q: int, u: int) -> str:
         """A readable name of row entry u at (s, ·, q, ·): an MDP action or ``eps->q'``."""
         a, j = self.num_actions(s, q)
