@@ -152,3 +152,19 @@ def test_bad_settings_are_one_line_without_a_wholesale_catch():
         ltlrl("learn", EX1, "--steps", "0", "--quiet"),
         "argument --steps: must be int ≥ 1 or none, not 0",
     )
+
+
+def test_a_ctrl_c_inside_an_import_counts_as_an_interrupt():
+    """A SIGINT while an import creates a class reaches the CLI as the RuntimeError
+    "Error calling __set_name__" around the KeyboardInterrupt (seen in the Ctrl-C fault
+    test, during matplotlib's import): an interrupt, not an internal error."""
+    from ltlrl.cli import _interrupted
+
+    try:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as cause:
+            raise RuntimeError("Error calling __set_name__") from cause
+    except RuntimeError as exc:
+        assert _interrupted(exc)
+    assert not _interrupted(ValueError("not an interrupt"))

@@ -1112,12 +1112,28 @@ def main(argv: Sequence[str] | None = None) -> int:
             what = f"cannot write the output: {exc.strerror or exc}"
         sys.stderr.write(f"ltlrl: error: {what}\n")
         return 2
-    except Exception:
+    except Exception as exc:
+        if _interrupted(exc):
+            sys.stderr.write("ltlrl: interrupted\n")
+            return INTERRUPTED
         import traceback
 
         traceback.print_exc()
         sys.stderr.write(REPORT.format(version=__version__) + "\n")
         return 1
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether a Ctrl-C caused ``exc``: one during a class's creation (an import) reaches
+    here as the RuntimeError "Error calling __set_name__" around the KeyboardInterrupt."""
+    seen: BaseException | None = exc
+    for _ in range(10):
+        seen = seen.__cause__ or seen.__context__ if seen is not None else None
+        if seen is None:
+            return False
+        if isinstance(seen, KeyboardInterrupt):
+            return True
+    return False
 
 
 if __name__ == "__main__":
