@@ -30,7 +30,7 @@ per recipe (overall, per origin, per family) and the failing (task, seed) pairs;
 every run record and the summary as JSON (atomically, also while running, so an
 interrupted run keeps what it did).
 
-    python3 benchmarks/suite.py [--recipes robust,paper] [--seeds 5] [--jobs N]
+    python3 benchmarks/suite.py [--recipes bounded,model-based] [--seeds 5] [--jobs N]
         [--ray ADDRESS] [--sweep-dir DIR] [--force] [--retry-failed] [--limit N]
         [--family F ...] [--origin O ...] [--suite-seed 0] [--list]
         [--out benchmarks/results/suite.json]
@@ -733,7 +733,11 @@ def select(
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--recipes", default="robust,paper", help="comma-separated recipe names")
+    ap.add_argument(
+        "--recipes",
+        default="bounded,model-based",
+        help="comma-separated recipe names (default: the default learner and the former one)",
+    )
     ap.add_argument("--seeds", type=int, default=5, help="learning seeds 0..N-1 (default 5)")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     ap.add_argument(

@@ -64,11 +64,22 @@ def suite() -> str:
                 _num(s["seconds_p90"], ".2f"),
                 _num(s["value_within"], ".0%"),
                 _num(s["worst_ratio"], ".3f"),
+                _num(_tight_share([r for r in runs if r["recipe"] == recipe]), ".0%"),
             ]
         )
     head = ["recipe", "runs", "success", "median steps", "p90 steps", "median s", "p90 s"]
-    head += ["\\|U(x0) − P\\| ≤ 0.05", "worst P/Pmax"]
-    return _md(head, rows, "lrrrrrrrr") + "\n\n" + _made_by(commands)
+    head += ["\\|U(x0) − P\\| ≤ 0.05", "worst P/Pmax", "certified P ≥ 0.95·P"]
+    return _md(head, rows, "lrrrrrrrrr") + "\n\n" + _made_by(commands)
+
+
+def _tight_share(runs: Sequence[dict]) -> float | None:
+    """The share of runs whose certified lower bound is at least 0.95 × the exact
+    probability of their policy, among the runs with a certificate and a policy of
+    non-zero probability (None when there are none)."""
+    known = [r for r in runs if r.get("lower_bound") is not None and r.get("probability")]
+    if not known:
+        return None
+    return sum(r["lower_bound"] >= 0.95 * r["probability"] for r in known) / len(known)
 
 
 def table1(name: str = "table1_model_based.json") -> str:

@@ -1,7 +1,7 @@
-"""The default (model-based) learner against its documentation (issue 17, items 4, 6, 7):
-flags that do not apply are refused, help shows every recipe's values, a finished run's
-resume has nothing to do, totals add up over resumes, progress names the stage, rates
-read at any size."""
+"""The default learner (bounded) and the model-based one against their documentation
+(issue 17, items 4, 6, 7; issue 20): flags that do not apply are refused, help shows every
+recipe's values, a finished run's resume has nothing to do, totals add up over resumes,
+progress names the stage, rates read at any size."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from ltlrl.cli import main
-from ltlrl.learning.settings import RECIPES
+from ltlrl.learning.settings import DEFAULT_RECIPE, RECIPES
 from ltlrl.learning.state import LearningState
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,8 +47,9 @@ def test_a_flag_that_does_not_apply_is_refused_on_one_line(argv, named, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("ltlrl: error: ")
     assert f"{named} does not apply to recipe" in err[0]
-    if named in ("--target", "--settle"):
-        assert "the model-based learner stops by itself" in err[0]
+    if named in ("--target", "--settle"):  # refused by the default recipe, with its reason
+        assert f"to recipe {DEFAULT_RECIPE} " in err[0]
+        assert f"the {DEFAULT_RECIPE} learner stops by itself" in err[0]
 
 
 def _help_values(help_text: str, flag: str) -> str:
@@ -68,10 +69,12 @@ def test_help_shows_every_recipes_value_the_default_first(capsys, monkeypatch):
         main(["learn", "--help"])
     text = capsys.readouterr().out
     episodes = _help_values(text, "--episodes")
+    assert DEFAULT_RECIPE == "bounded"
+    assert episodes.startswith(f"bounded {RECIPES['bounded'].episodes}; robust 50000")
     mb = RECIPES["model-based"].episodes
-    assert episodes.startswith(f"model-based, model-based-tight {mb}; robust 50000")
     for name in ("paper", "zeta-reach", "kc"):
         assert f"{name} {RECIPES[name].episodes}" in episodes
+    assert f"model-based, model-based-tight {mb}" in episodes
     assert _help_values(text, "--m") == str(RECIPES["model-based"].m)
     assert _help_values(text, "--top-up") == "model-based choices; model-based-tight states"
     assert _help_values(text, "--gap") == "model-based none; model-based-tight 0.01"
@@ -197,7 +200,7 @@ def test_the_summary_prints_the_rate_with_its_unit(tmp_path):
 
 
 def test_plain_progress_names_each_stage_and_what_ends_it():
-    proc = ltlrl("learn", "case2", "--progress", "plain")
+    proc = ltlrl("learn", "case2", "--recipe", "model-based", "--progress", "plain")
     assert proc.returncode == 0
     lines = proc.stderr.splitlines()
     stages = [
@@ -210,6 +213,17 @@ def test_plain_progress_names_each_stage_and_what_ends_it():
     assert all("\r" not in ln for ln in lines)  # lines for a log, not a redrawn bar
     quiet = ltlrl("learn", "case2", "--progress", "plain", "--quiet")
     assert quiet.returncode == 0 and quiet.stderr == ""
+
+
+def test_plain_progress_of_the_default_names_its_bounds():
+    """The bounded learner samples until its bounds meet: each line shows them."""
+    proc = ltlrl("learn", "case3", "--progress", "plain")
+    assert proc.returncode == 0
+    lines = [ln for ln in proc.stderr.splitlines() if "steps (" in ln]
+    assert lines and all(ln.startswith("ltlrl: sampling: bounds [") for ln in lines), lines
+    shape = r"bounds \[[01]\.\d{4}, [01]\.\d{4}\] after \d+ checks;"
+    assert all(re.search(shape, ln) for ln in lines)
+    assert not any("10000000" in ln or "10,000,000" in ln for ln in lines)  # no episode cap
 
 
 def test_plain_progress_of_q_learning_counts_episodes_of_its_budget():
@@ -248,11 +262,22 @@ class Terminal(io.StringIO):
         return True
 
 
-def test_the_bar_on_a_terminal_names_the_stage_and_has_no_episode_total(monkeypatch):
+def test_the_bar_on_a_terminal_names_the_stage_and_has_no_episode_total(monkeypatch, capsys):
     term = Terminal()
     monkeypatch.setattr(sys, "stderr", term)
-    assert main(["learn", "case2", "--json"]) == 0
+    assert main(["learn", "case2", "--recipe", "model-based", "--json"]) == 0
     text = term.getvalue()
     assert "exploring" in text and "choices in reach short" in text
     assert "certifying the final plan" in text
     assert "/500000" not in text and "500000" not in text and "ETA" not in text
+    # The default: its bounds, and as the bar's last line the bounds it stopped on.
+    term.seek(0)
+    term.truncate()
+    capsys.readouterr()
+    assert main(["learn", "case3", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    text = term.getvalue()
+    assert "sampling" in text and "ETA" not in text and "10000000" not in text
+    last = text[: text.index("certifying the final plan")].rsplit("\r", 2)[-2]
+    lo, up = result["lower_bound"], result["upper_bound"]
+    assert "done" in last and f"certified gap: bounds [{lo:.4f}, {up:.4f}]" in last, last

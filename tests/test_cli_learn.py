@@ -181,11 +181,20 @@ def test_ldba_mode_learns_with_one_accepting_set(capsys):
     "name", ["example1.json", "case1.toml", "case2.toml", "case3.toml", "office.json"]
 )
 def test_default_learn_is_within_one_percent_of_pmax(name, capsys):
-    """``ltlrl learn MODEL`` with nothing else: the model-based learner stops by itself
-    within 1 % of Pmax; so does ``--no-verify``, scored afterwards by ``check --policy``;
-    ``--recipe robust`` stops verified."""
+    """``ltlrl learn MODEL`` with nothing else: the default (bounded) learner stops by
+    itself on a certified gap within 1 % of Pmax, its certified lower bound at most the
+    exact probability and within 1 % of it; the model-based learner stops within 1 % of
+    Pmax too; ``--recipe robust`` stops verified."""
     model = str(ROOT / "examples" / name)
     assert main(["learn", model, "--json", "--quiet"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["recipe"] == "bounded" and data["stop_reason"] == "converged"
+    assert data["stop"] == "certified gap" and data["contradictions"] == 0
+    p = data["policy_probability"]
+    assert p >= 0.99 * data["pmax"] - 1e-9
+    assert p - 0.01 - 1e-9 <= data["lower_bound"] <= p + 1e-9
+    assert data["pmax"] - 1e-9 <= data["upper_bound"] <= data["lower_bound"] + 0.01 + 1e-9
+    assert main(["learn", model, "--recipe", "model-based", "--json", "--quiet"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["recipe"] == "model-based" and data["stop_reason"] == "converged"
     assert data["policy_probability"] >= 0.99 * data["pmax"] - 1e-9

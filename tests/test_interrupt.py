@@ -101,6 +101,21 @@ def test_a_ctrl_c_swallowed_as_the_block_ends_is_raised_when_it_ends(monkeypatch
     time.sleep(0.1)  # and the redelivery, cancelled, never comes
 
 
+def test_a_ctrl_c_delivered_again_and_handled_in_the_block_is_not_raised_at_its_end():
+    """The learning loop catches the Ctrl-C delivered again and saves the run; the block
+    then ends normally (was: a second KeyboardInterrupt, a second 'ltlrl: interrupted'
+    line, after a Ctrl-C swallowed while numba loaded a kernel mid-run)."""
+    handled = 0
+    with redelivered():
+        _RaisesInDel()
+        try:
+            time.sleep(5)  # cut short by the delivery
+        except KeyboardInterrupt:
+            handled += 1
+        time.sleep(0.1)
+    assert handled == 1
+
+
 def test_an_error_with_no_ctrl_c_stays_an_error():
     with pytest.raises(RuntimeError):
         with redelivered():

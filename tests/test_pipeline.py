@@ -37,11 +37,13 @@ def default_run(case1):
 
 def test_the_default_recipe_learns_a_model_and_certifies_it(default_run):
     r = default_run
-    assert r.learner == "model-based" and r.settings == RECIPES["model-based"]
-    assert r.stop_reason == "converged"
+    assert r.learner == "bounded" and r.settings == RECIPES["bounded"]
+    assert r.stop_reason == "converged" and r.certificate["stop"] == "certified gap"
     assert r.pmax == pytest.approx(1.0, abs=1e-9)
-    assert r.policy_probability == pytest.approx(1.0, abs=1e-9)
-    assert r.certificate is not None and r.certificate["lower_bound"] > 0.9
+    # Its contract: the policy's certified lower bound within ε of the bound on Pmax.
+    lower, eps = r.certificate["lower_bound"], r.settings.epsilon_gap
+    assert 1.0 - eps <= lower <= r.policy_probability + 1e-12
+    assert r.certificate["upper_bound"] >= r.pmax - 1e-12
     assert r.state.settings["simulator"] == "table" and r.state.settings["tau"] == 100
 
 
@@ -155,7 +157,7 @@ def test_tau_is_computed_in_one_place():
 
 def test_the_recipe_is_chosen_by_one_rule():
     learners = {"q-learning": type(RECIPES["robust"]), "model-based": type(RECIPES["model-based"])}
-    assert choose_recipe(None) == "model-based"
+    assert choose_recipe(None) == "bounded"
     assert choose_recipe("paper") == "paper"
     assert choose_recipe(None, kept="kc") == "kc"  # a resumed run keeps its own
     assert choose_recipe(None, learner="q-learning", learners=learners, kept="kc") == "robust"
@@ -165,9 +167,9 @@ def test_the_recipe_is_chosen_by_one_rule():
 
 def test_the_frontier_is_a_setting_of_every_learner():
     """Without the frontier no memoryless policy satisfies example 1's task (the paper's
-    point), for the model-based learner as for Q-learning."""
+    point), for the bounded and the model-based learner as for Q-learning."""
     model = ltlrl.load_model("example1")
-    for recipe in ("model-based", "paper"):
+    for recipe in ("bounded", "model-based", "paper"):
         r = ltlrl.learn(model, None, recipe, seed=0, frontier=False, episodes=300)
         assert not r.spec.frontier and r.state.settings["frontier"] is False
         assert r.pmax == pytest.approx(1.0, abs=1e-9)  # Pmax itself needs no frontier

@@ -13,6 +13,7 @@ import pytest
 
 from ltlrl.cli import main
 from ltlrl.errors import SweepError
+from ltlrl.learning.settings import DEFAULT_RECIPE
 from ltlrl.sweep import Cell, columns, load_sweep, model_digest, read_records, run_sweep
 
 #: What depends on the machine and the moment, not on the cell.
@@ -80,7 +81,7 @@ def test_a_sweep_file_expands_into_every_combination_once(tmp_path):
     assert [(c.task, c.seed) for c in sweep.cells] == [
         (t, s) for t in ("G F r1", "F G r0", "G !r2") for s in (0, 1)
     ]
-    assert {c.recipe for c in sweep.cells} == {"model-based"}  # the default recipe
+    assert {c.recipe for c in sweep.cells} == {DEFAULT_RECIPE} == {"bounded"}  # the default
 
 
 def _bundled_text(name: str) -> str:

@@ -752,13 +752,14 @@ def _add_learn_arguments(lp: argparse.ArgumentParser) -> None:
         choices=list(RECIPES),
         default=None,
         help="named settings, each flag below overriding one of them: "
-        "model-based (the default: explore, then plan exactly on the learner's "
-        "own estimate, and certify it), model-based-tight (more samples: also a "
-        "tight bound on Pmax), robust (the best Q-learning), paper (Algorithm 2 as "
-        "published: r_F 0.99, γ_F 0.9999, ε 1/episode, α 1/Count, Q 0, 2000 "
-        "episodes), zeta-reach (Hahn et al. 2019), kc (Shao & Kwiatkowska "
-        "2023), bounded (a prototype: samples where the bounds on the values are "
-        "apart, stops on a certified gap); a resumed run keeps its own",
+        "bounded (the default: samples where the bounds on the values are apart, "
+        "stops once the plan's certified lower bound is within --epsilon-gap of the "
+        "upper bound on Pmax), model-based (explore every choice to m samples, then "
+        "plan exactly on the learner's own estimate, and certify it), "
+        "model-based-tight (more samples: also a tight bound on Pmax), robust (the "
+        "best Q-learning), paper (Algorithm 2 as published: r_F 0.99, γ_F 0.9999, "
+        "ε 1/episode, α 1/Count, Q 0, 2000 episodes), zeta-reach (Hahn et al. "
+        "2019), kc (Shao & Kwiatkowska 2023); a resumed run keeps its own",
     )
     recipes_of = {
         name: ", ".join(n for n, r in RECIPES.items() if type(r) is cls)
@@ -923,11 +924,12 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         "learn",
         help="learn a policy for a task from samples, then check it",
         description="Learn a policy for an LTL task on MODEL from samples, "
-        "over the EP-MDP: by default by exploring and planning on the "
-        "learner's own estimate (--recipe model-based), or by Q-learning (the "
-        "paper's Algorithm 2 and its peers: --recipe robust, paper, "
-        "zeta-reach, kc). Unless --no-verify, the model is also used to report "
-        "the exact probability of the learned policy beside Pmax.",
+        "over the EP-MDP: by default by sampling where certified bounds on the "
+        "values are apart and planning on the learner's own estimate until the "
+        "bounds meet (--recipe bounded; --recipe model-based explores every choice "
+        "first), or by Q-learning (the paper's Algorithm 2 and its peers: --recipe "
+        "robust, paper, zeta-reach, kc). Unless --no-verify, the model is also used "
+        "to report the exact probability of the learned policy beside Pmax.",
     )
     if only in (None, "learn"):  # its flags come from the learners' settings (slow import)
         _add_learn_arguments(lp)

@@ -76,6 +76,11 @@ def redelivered() -> Iterator[None]:
     instead of printing it, for the block."""
     before = sys.unraisablehook
     timers: list[threading.Timer] = []  # one per swallowed Ctrl-C
+    fired = [0]  # how many of them delivered theirs
+
+    def deliver() -> None:
+        fired[0] += 1
+        signal.pthread_kill(threading.main_thread().ident or 0, signal.SIGINT)
 
     def hook(unraisable: Any) -> None:
         if _half_built(unraisable):
@@ -86,8 +91,7 @@ def redelivered() -> Iterator[None]:
             # the call), which Python then prints as "Exception ignored". A timer thread
             # delivers it once the hook has returned; should it land in a callback again,
             # this hook sends it on again.
-            main = threading.main_thread().ident
-            timer = threading.Timer(_REDELIVER_AFTER, signal.pthread_kill, (main, signal.SIGINT))
+            timer = threading.Timer(_REDELIVER_AFTER, deliver)
             timer.daemon = True
             timers.append(timer)
             timer.start()
@@ -110,8 +114,8 @@ def redelivered() -> Iterator[None]:
         for timer in timers:  # none fires once the block is over
             timer.cancel()
         sys.unraisablehook = _dropping_half_built(before) if interrupted or timers else before
-    if timers:  # swallowed as the block ended, not delivered yet
-        raise KeyboardInterrupt
+    if len(timers) > fired[0]:  # swallowed as the block ended, not delivered yet (one
+        raise KeyboardInterrupt  # delivered was raised in the block, and handled there)
 
 
 def _half_built(unraisable: Any) -> bool:

@@ -49,6 +49,7 @@ import numpy as np
 from numba import njit
 
 from ltlrl.analysis import kernels
+from ltlrl.analysis.graph import attractor
 from ltlrl.analysis.pmax import max_probability_product
 from ltlrl.analysis.policy import induced_chain
 from ltlrl.certificate import bound_at_start, box_expectation, policy_lower_bound, reachable
@@ -62,6 +63,10 @@ from ltlrl.product import EPMDP, build_product
 #: choices circle with a leak of 4e-5 did not converge in 10 M sweeps), which a plan does
 #: not need (the plan's own bounds come from the intervals, not from these).
 PLAN_SWEEPS = 20_000
+
+#: Choices within this of the best under the lower bound of Pmax count as tied (the
+#: robust candidate's).
+ROBUST_TIE = 1e-9
 
 #: Sweeps of the value iterations per call (every iterate is sound), and their tolerance.
 MAX_SWEEPS = 2000
@@ -117,6 +122,41 @@ def _vi(
 
 
 @njit(cache=True)
+def _tied(
+    node_ptr: np.ndarray,
+    node_choices: np.ndarray,
+    ptr: np.ndarray,
+    nxt: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    val: np.ndarray,
+    which: np.ndarray,
+    nature_max: bool,
+    tie: float,
+) -> np.ndarray:
+    """Per choice (indexed as ``ptr``), whether it is within ``tie`` of the best choice
+    of its node, for the nodes in ``which`` (a choice worth the box maximum of ``val``,
+    or with ``nature_max`` false its minimum); False elsewhere."""
+    width = 1
+    for c in node_choices:
+        width = max(width, ptr[c + 1] - ptr[c])
+    order = np.empty(width, dtype=np.int64)
+    out = np.zeros(len(ptr) - 1, dtype=np.bool_)
+    v = np.empty(len(node_choices))
+    for u in range(len(node_ptr) - 1):
+        if not which[u]:
+            continue
+        best = -1.0
+        for k in range(node_ptr[u], node_ptr[u + 1]):
+            c = node_choices[k]
+            v[k] = box_expectation(val, nxt, ptr[c], ptr[c + 1], lo, hi, nature_max, order)
+            best = max(best, v[k])
+        for k in range(node_ptr[u], node_ptr[u + 1]):
+            out[node_choices[k]] = v[k] >= best - tie
+    return out
+
+
+@njit(cache=True)
 def _best_choice(
     node_ptr: np.ndarray,
     node_choices: np.ndarray,
@@ -131,31 +171,19 @@ def _best_choice(
     nature_max: bool,
     tie: float,
 ) -> np.ndarray:
-    """The best choice of each node in ``which`` (a choice worth the box maximum of
-    ``val``, or with ``nature_max`` false its minimum); among those
-    within ``tie`` of the best, ``prefer[u]`` (the plan's) if it is one, else the least
-    sampled (``count`` per choice): BRTDP's choice with ties settled towards the plan's
-    support, then towards what is least known."""
-    n = len(node_ptr) - 1
-    width = 1
-    for c in node_choices:
-        width = max(width, ptr[c + 1] - ptr[c])
-    order = np.empty(width, dtype=np.int64)
-    out = np.full(n, -1, dtype=np.int64)
-    for u in range(n):
+    """The best choice of each node in ``which`` (:func:`_tied`); among those within
+    ``tie`` of the best, ``prefer[u]`` (the plan's) if it is one, else the least sampled
+    (``count`` per choice): BRTDP's choice with ties settled towards the plan's support,
+    then towards what is least known."""
+    tied = _tied(node_ptr, node_choices, ptr, nxt, lo, hi, val, which, nature_max, tie)
+    out = np.full(len(node_ptr) - 1, -1, dtype=np.int64)
+    for u in range(len(node_ptr) - 1):
         if not which[u]:
             continue
-        best = -1.0
-        for k in range(node_ptr[u], node_ptr[u + 1]):
-            c = node_choices[k]
-            v = box_expectation(val, nxt, ptr[c], ptr[c + 1], lo, hi, nature_max, order)
-            if v > best:
-                best = v
         arg = -1
         for k in range(node_ptr[u], node_ptr[u + 1]):
             c = node_choices[k]
-            v = box_expectation(val, nxt, ptr[c], ptr[c + 1], lo, hi, nature_max, order)
-            if v >= best - tie:
+            if tied[c]:
                 if c == prefer[u]:
                     arg = c
                     break
@@ -431,21 +459,22 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     # The robust candidate: at states where the lower bound is positive and not a
     # target, the choice best under it (ties to the plan's); elsewhere the plan's. The
     # better certified one is returned (near-ties settled by the bounds).
+    rob_at = lfree & (lval > 0)
+    all_c = np.arange(nc + 1)
     robust = _best_choice(
-        choice_ptr,
-        np.arange(nc + 1),
-        ptr,
-        nxt,
-        lo,
-        hi,
-        lval,
-        lfree & (lval > 0),
-        prefer,
-        count,
-        False,
-        1e-9,
+        choice_ptr, all_c, ptr, nxt, lo, hi, lval, rob_at, prefer, count, False, ROBUST_TIE
     )
     robust = np.where(robust[:n] >= 0, robust[:n], policy)
+    # A tie under lval is no progress towards what lval counts (a self-loop ties with
+    # the best choice of its state; measured on a suite grid: a robust policy of
+    # probability 0.49 waiting in a cell, certified at 0.25, returned over a plan of
+    # probability 1): where its own choices lead to no target, the attractor's among the
+    # tied choices towards the states where they do.
+    own = np.zeros(nc, dtype=bool)
+    own[robust] = True
+    moving, _ = attractor(product, target[:n], own)
+    tied = _tied(choice_ptr, all_c, ptr, nxt, lo, hi, lval, rob_at, False, ROBUST_TIE)[:nc]
+    _, robust = attractor(product, target[:n] | moving, tied, robust)
     if not np.array_equal(robust, policy):
         lower2, _ = policy_lower_bound(product, robust, unknown, t_lo, t_hi, init_lo, init_hi)
         if lower2 > lower:

@@ -112,6 +112,8 @@ class Status:
             return
         stage = p.stage or "learning"
         if stage == "done":  # a staged learner's end: its certificate is computed next
+            if self.live and self._bar is not None:
+                self._bar_update(p, stage)  # the bar's last line: how it ended
             self.phase("certifying the final plan from the learner's own samples")
             return
         if self.live:

@@ -279,3 +279,42 @@ def test_a_small_models_recheck_comes_soon_after_its_deficit_is_filled():
     c = r.certificate
     assert c["stop"] == "certified gap" and c["lower_bound"] >= 0.99
     assert r.steps < 5_000
+
+
+def test_the_robust_candidate_makes_progress_on_a_suite_grid():
+    """The suite task where the default failed (``grid/sequence/3``, seed 0): the robust
+    candidate (the choices best under the lower bound of Pmax) waited in a cell whose
+    stay-put move ties with the best, a policy of probability 0.49 certified at 0.25,
+    returned over the plan of probability 1; every walk then ended after one step and
+    the run spent its 10 M episodes. Ties are now settled by the attractor towards the
+    targets: certified [1, 1] after about 370,000 samples."""
+    from ltlrl.models.grid import grid_from_dict
+
+    doc = {
+        "name": "sequence-3",
+        "rows": 11,
+        "cols": 7,
+        "start": [10, 2],
+        "slip": 0.235,
+        "obstacles": [],
+        "label": [
+            {"cell": [10, 0], "props": {"a": 0.928}},
+            {"cell": [8, 0], "props": {"a": 1.0}},
+            {"cell": [3, 2], "props": {"a": 1.0}},
+            {"cell": [6, 6], "props": {"b": 0.563}},
+            {"cell": [10, 6], "props": {"b": 0.592}},
+            {"cell": [9, 1], "props": {"c": 1.0}},
+            {"cell": [4, 1], "props": {"c": 0.713}},
+            {"cell": [8, 4], "props": {"c": 0.699}},
+            {"cell": [9, 0], "props": {"u": 0.794}},
+            {"cell": [2, 2], "props": {"u": 0.01}},
+        ],
+        "horizon": 180,
+        "task": "F(a & F(b & F c)) & G !u",
+    }
+    model = grid_from_dict(doc)
+    r, pmax, p = _run(model, None, 0, step_budget=3_000_000)
+    c = r.certificate
+    assert pmax == pytest.approx(1.0) and p >= 0.99
+    assert c["stop"] == "certified gap" and c["lower_bound"] >= 0.99
+    assert r.steps < 1_000_000

@@ -9,11 +9,12 @@ from ltlrl.learning import RECIPES, QLearning, resolve
 from ltlrl.learning.settings import add_arguments, learning_fields, overrides_from
 
 
-def test_robust_recipe_is_the_class_defaults_and_model_based_the_default():
-    from ltlrl.learning import DEFAULT_RECIPE, ModelBased
+def test_robust_recipe_is_the_class_defaults_and_bounded_the_default():
+    from ltlrl.learning import DEFAULT_RECIPE, Bounded, ModelBased
 
-    assert RECIPES["robust"] == QLearning() and DEFAULT_RECIPE == "model-based"
-    assert isinstance(resolve(), ModelBased) and resolve(None, episodes=7).episodes == 7
+    assert RECIPES["robust"] == QLearning() and DEFAULT_RECIPE == "bounded"
+    assert isinstance(resolve(), Bounded) and resolve(None, episodes=7).episodes == 7
+    assert isinstance(RECIPES["model-based"], ModelBased)  # the former default stays
 
 
 def test_paper_recipe_is_algorithm_2_as_published():

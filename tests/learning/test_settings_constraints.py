@@ -200,7 +200,8 @@ def test_m2_below_m_is_one_error_everywhere(tmp_path, capsys):
     needle = "setting 'm2' must be ≥ m (300) or none, not 200"
     with pytest.raises(SettingsError, match=re.escape(needle)):
         resolve("model-based", m=300, m2=200)
-    assert main(["learn", EX1, "--quiet", "--m", "300", "--m2", "200"]) == 2
+    argv = ["learn", EX1, "--quiet", "--recipe", "model-based", "--m", "300", "--m2", "200"]
+    assert main(argv) == 2
     assert capsys.readouterr().err == f"ltlrl: error: {needle}\n"
     path = tmp_path / "s.toml"
     path.write_text('models = ["case1"]\nrecipes = ["model-based"]\n[vary]\nm2 = [500, 100]\n')
@@ -274,7 +275,10 @@ def test_a_bad_value_through_the_real_command_is_one_line_without_a_traceback():
     for argv, needle in (
         (["--steps", "0"], "argument --steps: must be int ≥ 1 or none, not 0"),
         (["--recipe", "paper", "--gamma-f", "1.5"], "must be number in (0, 1], not 1.5"),
-        (["--m", "300", "--m2", "200"], "setting 'm2' must be ≥ m (300) or none, not 200"),
+        (
+            ["--recipe", "model-based", "--m", "300", "--m2", "200"],
+            "setting 'm2' must be ≥ m (300) or none, not 200",
+        ),
     ):
         proc = subprocess.run(
             [sys.executable, "-m", "ltlrl", "learn", EX1, "--quiet", *argv],

@@ -17,7 +17,7 @@ this layer must not import (the exact analysis, as planner and scorer).
   ``"model-based"``): directed exploration, then a plan on its own estimate by an
   injected planner (``ltlrl.learn(..., plan=...)``).
 * :mod:`.bounded` – :class:`BoundedLearner` (settings :class:`Bounded`, recipe
-  ``"bounded"``, a prototype): samples where the bounds on the product's values are
+  ``"bounded"``, the default): samples where the bounds on the product's values are
   apart, anytime-valid bounds from an injected engine (``ltlrl.learn(..., bound=...)``).
 * :class:`Simulator` – samples s' ~ p_S and l' ~ p_L; the only reader of probabilities.
 * :class:`LearnerSpec` – what the learner knows: MDP structure, its embedded automaton

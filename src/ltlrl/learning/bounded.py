@@ -96,6 +96,7 @@ from typing import Any
 import numpy as np
 
 from ltlrl.learning.bounded_kernel import (
+    RET_BUDGET,
     RET_GROW,
     RET_RECHECK,
     Outcomes,
@@ -175,6 +176,12 @@ UP_SHARE_MAX = 3
 
 #: Gauss–Seidel sweeps of a route computation (:func:`.bounded_kernel.deficit_route`).
 ROUTE_SWEEPS = 20
+
+#: Simulator steps of one kernel call at most (it returns at the next episode's start
+#: once it has them): a Ctrl-C waits for the call, and the progress for its chunk. An
+#: environment's Python step takes about 22 µs (a Ctrl-C on FrozenLake waited over
+#: 100 s for a chunk of 100,000 episodes), the table's about 0.7 µs.
+CALL_STEPS = 100_000
 
 
 def _deficit_tables(spec: LearnerSpec, D: int) -> dict[str, np.ndarray]:
@@ -395,19 +402,22 @@ class BoundedLearner:
         st, x, cfg = self.state, self.state.extra, self.settings
         start = st.episodes
         status = x["status"]
+        if st.episodes >= stop_episode and not st.converged and status[4] <= st.steps:
+            # The loop's prepare (no episodes): the check due now, so that the engine's
+            # kernels are loaded before learning starts; a Ctrl-C that stopped their loading
+            # mid-run left numba half-built, and the final check then crashed the process.
+            self._scheduled_check()
         while not st.converged and st.episodes < stop_episode:
             if status[4] <= st.steps:
                 if st.episodes > start:  # back to the loop first: its callback (a wall
                     break  # cap, progress) sees every check's interval, however long
-                self._check()
+                self._scheduled_check()
                 if st.converged:
                     break
-                # (whole steps: the kernel stops at an integer count)
-                status[4] = math.ceil(
-                    max(st.steps * cfg.check_growth, st.steps + cfg.check_min_steps)
-                )
-            limit = int(min(self.budget, status[4]))
+            limit = int(min(self.budget, status[4], st.steps + CALL_STEPS))
             ret = self._episodes(stop_episode, limit)
+            if ret == RET_BUDGET and st.steps < min(self.budget, status[4]):
+                break  # the call's share: back to the loop (Ctrl-C, progress)
             if ret == RET_GROW:
                 self._grow()
             elif ret == RET_RECHECK:
@@ -423,12 +433,22 @@ class BoundedLearner:
                     self._finish(STOP_BUDGET)
         return st.episodes - start
 
+    def _scheduled_check(self) -> None:
+        """A check on the schedule, and the step of the next one."""
+        st, cfg = self.state, self.settings
+        self._check()
+        if not st.converged:  # (whole steps: the kernel stops at an integer count)
+            self.state.extra["status"][4] = math.ceil(
+                max(st.steps * cfg.check_growth, st.steps + cfg.check_min_steps)
+            )
+
     def stage(self) -> tuple[str, str]:
         x = self.state.extra
         lo, up, _, _ = latest_bounds(self.state)
+        bounds = f"bounds [{lo:.4f}, {up:.4f}] after {len(x['checks'])} checks"
         if self.state.converged:
-            return "done", STOP_NAMES[int(x["status"][5])]
-        return "sampling", f"bounds [{lo:.4f}, {up:.4f}] after {len(x['checks'])} checks"
+            return "done", f"{STOP_NAMES[int(x['status'][5])]}: {bounds}"
+        return "sampling", bounds
 
     @property
     def converged(self) -> bool:

@@ -20,7 +20,7 @@ resumed run must agree on them.
 * :class:`ModelBased`: the model-based learner (:mod:`.model_based`): directed
   exploration until every relevant choice has enough samples, then an exact plan on its
   own estimate of the model.
-* :class:`Bounded`: the bounded learner (:mod:`.bounded`, a prototype): episodes where
+* :class:`Bounded`: the bounded learner (:mod:`.bounded`, the default): episodes where
   the bounds on the product's values are apart, stopping on a certified gap.
 """
 
@@ -561,7 +561,7 @@ class ModelBased(Loop):
 
 @dataclass(frozen=True)
 class Bounded(Loop):
-    """The bounded learner (:mod:`.bounded`, a prototype): episodes follow the upper
+    """The bounded learner (:mod:`.bounded`, the default): episodes follow the upper
     bound towards where the bounds on the product's values are apart; bounds from
     confidence intervals at a fixed schedule of sample levels (anytime-valid); stops once
     the plan's certified lower bound is within ``epsilon_gap`` of the upper bound on
@@ -632,19 +632,28 @@ class Bounded(Loop):
     step_budget: int | None = setting(
         None,
         "total simulator steps of a run (none: the draws that certify a support, n*, "
-        "for every distribution, at least 50,000,000)",
+        "for every distribution, at least 10,000,000)",
         Interval(1),
         learning=True,
     )
+
+    #: The least default step budget. Where the gap cannot close (values strictly between
+    #: 0 and 1 over many uncertain steps: a suite grid kept a gap of 0.21 after 50 M
+    #: samples), the samples beyond it mostly narrow the upper bound on Pmax. On the 40
+    #: suite runs (seed 0) that took more than 5 M samples at 50 M: at 10 M the lower
+    #: bound was within 5 % of the policy's probability on 34 (50 M: 36), the gap
+    #: certified on 8 (14), in 486 s (1,036 s).
+    MIN_STEP_BUDGET: ClassVar[int] = 10_000_000
 
     def budget(self, num_distributions: int, n_star: int) -> int:
         """The run's step budget for ``num_distributions`` distributions (choices, the
         states' labels, the initial label) whose supports are certified at ``n_star``
         draws: room for every one of them to be (a run that certifies stops sooner;
-        case 2 at 100 × 100 certified after 74 M samples, 60,000 distributions)."""
+        case 2 at 100 × 100 certified after 74 M samples, 60,000 distributions), at
+        least :attr:`MIN_STEP_BUDGET`."""
         if self.step_budget is not None:
             return int(self.step_budget)
-        return max(50_000_000, int(num_distributions) * int(n_star))
+        return max(self.MIN_STEP_BUDGET, int(num_distributions) * int(n_star))
 
     def stop_gap_value(self) -> float:
         """Where an episode ends: bounds within this."""
@@ -728,15 +737,15 @@ RECIPES: dict[str, Loop] = {
     "model-based-tight": ModelBased(
         episodes=500_000, check_every=0, target=None, top_up="states", gap=0.01
     ),
-    # Not the default yet (issue 20). Its step budget ends a run; the episode cap is only
-    # a backstop (episodes of the upper bound's kind are short).
+    # The default. Its step budget ends a run; the episode cap is only a backstop
+    # (episodes of the upper bound's kind are short).
     "bounded": Bounded(episodes=10_000_000, check_every=0, target=None),
 }
 
 
 #: The recipe of ``ltlrl learn`` and ``ltlrl.learn`` when none is named: the learner
 #: that does best on ``benchmarks/suite.py`` with the model as a simulator only.
-DEFAULT_RECIPE = "model-based"
+DEFAULT_RECIPE = "bounded"
 
 #: The seed of a run when none is given (``ltlrl.learn``, ``ltlrl learn``): it seeds the
 #: learner's generator and an environment's first reset.

@@ -630,7 +630,8 @@ def scalability_side(side: int, seed: int = 0, episodes: int = 20_000) -> dict:
         "p_violated": p_sink,
         "p_loop": p_loop,
     }
-    # The default learner beside it: online from the start state, the model a simulator
+    # The model-based learner beside it (the quicker of ltlrl's two model-learning
+    # recipes on these maps): online from the start state, the model a simulator
     # only; its policy scored exactly afterwards, its certificate from its own samples.
     from ltlrl.verify import policy_probability_of_rows
 
@@ -673,7 +674,7 @@ def scalability_report(parts: list[dict], seed: int, episodes: int) -> dict:
     md = [
         "## Scalability (Table I): refined case-2 maps",
         "",
-        f"The robust Q-learning recipe (the default learner, model-based, is below), seed "
+        f"The robust Q-learning recipe (the model-based learner is below), seed "
         f"{seed}, budget {episodes} episodes, stop at "
         "0.99·Pmax; episode length τ = 100 × the refinement factor (the paper does not "
         'say). "Discounted optimum P": exact satisfaction probability of the exact '
@@ -703,7 +704,7 @@ def scalability_report(parts: list[dict], seed: int, episodes: int) -> dict:
         ]
     md += [
         "",
-        "The default learner (`--recipe model-based`) on the same maps, online from "
+        "The model-based learner (`--recipe model-based`) on the same maps, online from "
         "the start state with the model as a simulator only (no verification), its "
         "returned policy scored exactly afterwards; the certificate is its own, from "
         "its samples alone (confidence 0.95, every non-zero probability assumed >= "
