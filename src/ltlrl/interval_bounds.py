@@ -160,22 +160,15 @@ def _tied(
 def _best_choice(
     node_ptr: np.ndarray,
     node_choices: np.ndarray,
-    ptr: np.ndarray,
-    nxt: np.ndarray,
-    lo: np.ndarray,
-    hi: np.ndarray,
-    val: np.ndarray,
+    tied: np.ndarray,
     which: np.ndarray,
     prefer: np.ndarray,
     count: np.ndarray,
-    nature_max: bool,
-    tie: float,
 ) -> np.ndarray:
-    """The best choice of each node in ``which`` (:func:`_tied`); among those within
-    ``tie`` of the best, ``prefer[u]`` (the plan's) if it is one, else the least sampled
-    (``count`` per choice): BRTDP's choice with ties settled towards the plan's support,
-    then towards what is least known."""
-    tied = _tied(node_ptr, node_choices, ptr, nxt, lo, hi, val, which, nature_max, tie)
+    """The best choice of each node in ``which``: among its ``tied`` ones (:func:`_tied`),
+    ``prefer[u]`` (the plan's) if it is one, else the least sampled (``count`` per
+    choice): BRTDP's choice with ties settled towards the plan's support, then towards
+    what is least known."""
     out = np.full(len(node_ptr) - 1, -1, dtype=np.int64)
     for u in range(len(node_ptr) - 1):
         if not which[u]:
@@ -417,29 +410,17 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     count = np.full(nc + 1, np.iinfo(np.int64).max // 2, dtype=np.int64)  # jumps: last
     count[:nc][c_mdp] = m.count[dist[c_mdp]]
     prefer = np.append(policy, -1)
-    best_node = _best_choice(
-        node_ptr,
-        cs,
-        ptr,
-        tnode,
-        lo,
-        hi,
-        val,
-        free,
-        np.full(nn, -1, dtype=np.int64),
-        count,
-        True,
-        m.tie,
-    )
+    tied_node = _tied(node_ptr, cs, ptr, tnode, lo, hi, val, free, True, m.tie)
+    best_node = _best_choice(node_ptr, cs, tied_node, free, np.full(nn, -1, dtype=np.int64), count)
     # Optimistic choices: per state its best; in a collapsed component, the route.
     act = np.full(n + 1, -1, dtype=np.int64)
     plain = ~collapse[:n] & ~target[:n]
     sp = np.zeros(n + 1, dtype=bool)
     sp[:n] = plain
     no_prefer = np.full(n + 1, -1, dtype=np.int64)  # ties: the least sampled
-    best_state = _best_choice(
-        choice_ptr, np.arange(nc + 1), ptr, tnode, lo, hi, val, sp, no_prefer, count, True, m.tie
-    )
+    all_c = np.arange(nc + 1)
+    tied_state = _tied(choice_ptr, all_c, ptr, tnode, lo, hi, val, sp, True, m.tie)
+    best_state = _best_choice(choice_ptr, all_c, tied_state, sp, no_prefer, count)
     act[:n][plain] = best_state[:n][plain]
     bc = best_node[node[:n]]
     exit_owner = collapse[:n] & (bc >= 0) & (owner[np.maximum(bc, 0)] == np.arange(n))
@@ -451,7 +432,7 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     lfree = ~target
     lfree[win] = False
     lfree[:n] &= upper_state > 0
-    _vi(choice_ptr, np.arange(nc + 1), ptr, nxt, lo, hi, lval, lfree, False, MAX_SWEEPS, TOL)
+    _vi(choice_ptr, all_c, ptr, nxt, lo, hi, lval, lfree, False, MAX_SWEEPS, TOL)
     # -- the plan's lower bound ------------------------------------------------------
     unknown = ~cert_c
     init_lo, init_hi, init_ok = _init_box(m, product)
@@ -460,10 +441,8 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     # target, the choice best under it (ties to the plan's); elsewhere the plan's. The
     # better certified one is returned (near-ties settled by the bounds).
     rob_at = lfree & (lval > 0)
-    all_c = np.arange(nc + 1)
-    robust = _best_choice(
-        choice_ptr, all_c, ptr, nxt, lo, hi, lval, rob_at, prefer, count, False, ROBUST_TIE
-    )
+    tied = _tied(choice_ptr, all_c, ptr, nxt, lo, hi, lval, rob_at, False, ROBUST_TIE)
+    robust = _best_choice(choice_ptr, all_c, tied, rob_at, prefer, count)
     robust = np.where(robust[:n] >= 0, robust[:n], policy)
     # A tie under lval is no progress towards what lval counts (a self-loop ties with
     # the best choice of its state; measured on a suite grid: a robust policy of
@@ -473,8 +452,7 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     own = np.zeros(nc, dtype=bool)
     own[robust] = True
     moving, _ = attractor(product, target[:n], own)
-    tied = _tied(choice_ptr, all_c, ptr, nxt, lo, hi, lval, rob_at, False, ROBUST_TIE)[:nc]
-    _, robust = attractor(product, target[:n] | moving, tied, robust)
+    _, robust = attractor(product, target[:n] | moving, tied[:nc], robust)
     if not np.array_equal(robust, policy):
         lower2, _ = policy_lower_bound(product, robust, unknown, t_lo, t_hi, init_lo, init_hi)
         if lower2 > lower:
