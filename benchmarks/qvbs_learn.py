@@ -10,6 +10,12 @@ probability against Pmax, the certified bounds and their gap, the stop; writes
 
     python3 benchmarks/qvbs_learn.py [--instances consensus:N=2,K=2]
         [--recipes bounded,model-based] [--seeds 1] [--steps 1000] [--max-seconds S]
+        [--p-min P]
+
+``--p-min`` is the learners' assumed least probability (their default otherwise): the
+grey-box knowledge of Ashok et al. (CAV 2019), given, never read from the model. The
+protocols' own least probabilities: consensus and csma 1/2 (coin flips), wlan 1/16
+(the backoff draw).
 """
 
 from __future__ import annotations
@@ -60,7 +66,13 @@ def parse_instance(text: str) -> tuple[str, dict[str, str]]:
 
 
 def run(
-    instance: str, recipe: str, seed: int, steps: int, folder: Path, cap: float | None = None
+    instance: str,
+    recipe: str,
+    seed: int,
+    steps: int,
+    folder: Path,
+    cap: float | None = None,
+    p_min: float | None = None,
 ) -> dict:
     import ltlrl
     from ltlrl.verify import ExactVerifier
@@ -77,6 +89,7 @@ def run(
         seed=seed,
         steps=steps,
         callback=None if cap is None else (lambda p: p.seconds > cap),
+        **({} if p_min is None else {"p_min": p_min}),
     )
     seconds = time.perf_counter() - t0
     v = ExactVerifier(model, r.spec)
@@ -99,6 +112,7 @@ def run(
         "stop_reason": r.stop_reason,
         "stop": c.get("stop", r.stop_reason),
         "contradictions": c.get("contradictions"),
+        "p_min": c.get("p_min", p_min),
     }
 
 
@@ -111,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--max-seconds", type=float, default=None, help="wall-time cap per run (stop: callback)"
     )
+    ap.add_argument("--p-min", type=float, default=None, help="the learners' p_min")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "qvbs_learn.json"))
     args = ap.parse_args(argv)
     rows = []
@@ -118,7 +133,9 @@ def main(argv: list[str] | None = None) -> int:
         for inst in args.instances:
             for recipe in args.recipes.split(","):
                 for seed in args.seeds:
-                    rows.append(run(inst, recipe, seed, args.steps, Path(tmp), args.max_seconds))
+                    rows.append(
+                        run(inst, recipe, seed, args.steps, Path(tmp), args.max_seconds, args.p_min)
+                    )
                     print(json.dumps(rows[-1]), file=sys.stderr)
     head = (
         f"{'instance':<20}{'states':>8}{'recipe':>13}{'seed':>5}{'samples':>12}{'s':>8}"

@@ -8,7 +8,11 @@ samples (lower bound on the policy's probability, upper bound on Pmax) beside it
 a table and writes JSON.
 
     python3 benchmarks/table1.py [--recipes robust] [--sizes 15,25,40] [--seconds 60]
-        [--seeds 1] [--out benchmarks/results/table1.json]
+        [--seeds 1] [--p-min P] [--out benchmarks/results/table1.json]
+
+``--p-min`` is the learner's assumed least probability (its default otherwise). Case 2's
+map has none below 0.05 (its slips), so 0.05 is a true one: the grey-box knowledge of
+Ashok et al. (CAV 2019), given, never read from the model.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from ltlrl.product import build_product  # noqa: E402
 from ltlrl.verify import policy_probability_of_rows  # noqa: E402
 
 
-def run(side: int, recipe: str, seed: int, seconds: float) -> dict:
+def run(side: int, recipe: str, seed: int, seconds: float, p_min: float | None = None) -> dict:
     """One model-free run on the case-2 map refined to ``side`` × ``side``."""
     k = side // 5
     model = load_grid_toml(ROOT / "examples" / "case2.toml", refine=k)
@@ -44,6 +48,7 @@ def run(side: int, recipe: str, seed: int, seconds: float) -> dict:
         verify=False,
         steps=tau,
         callback=lambda p: p.seconds > seconds,
+        **({} if p_min is None else {"p_min": p_min}),
     )
     wall = time.perf_counter() - t0
     product = build_product(model, result.spec.automaton, frontier=result.spec.frontier)
@@ -66,6 +71,7 @@ def run(side: int, recipe: str, seed: int, seconds: float) -> dict:
         "lower_bound": cert.get("lower_bound"),
         "upper_bound": cert.get("upper_bound"),
         "certificate_seconds": cert.get("seconds"),
+        "p_min": cert.get("p_min", p_min),
     }
 
 
@@ -75,6 +81,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default="15,25,40")
     ap.add_argument("--seeds", type=int, default=1)
     ap.add_argument("--seconds", type=float, default=60.0, help="wall-time cap per run")
+    ap.add_argument("--p-min", type=float, default=None, help="the learner's p_min")
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/table1.json"))
     args = ap.parse_args(argv)
     rows = []
@@ -85,7 +92,7 @@ def main(argv=None) -> int:
     for side in (int(x) for x in args.sizes.split(",")):
         for recipe in args.recipes.split(","):
             for seed in range(args.seeds):
-                r = run(side, recipe, seed, args.seconds)
+                r = run(side, recipe, seed, args.seconds, args.p_min)
                 rows.append(r)
                 print(
                     f"{side:>3} x {side:<3} {r['states']:>7} {r['tau']:>5} {recipe:<12} "

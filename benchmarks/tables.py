@@ -82,14 +82,22 @@ def _tight_share(runs: Sequence[dict]) -> float | None:
     return sum(r["lower_bound"] >= 0.95 * r["probability"] for r in known) / len(known)
 
 
-def table1(name: str = "table1_model_based.json") -> str:
-    """The paper's Table I, learned by the default learner without the model."""
-    data = _load(name)
-    commands = data["command"] if isinstance(data["command"][0], list) else [data["command"]]
+def table1(*names: str) -> str:
+    """The paper's Table I, learned without the model: the runs of the files ``names``
+    (default the model-based learner's), with the learner's p_min where they record it."""
+    runs: list[dict] = []
+    commands: list[str] = []
+    for name in names or ("table1_model_based.json",):
+        data = _load(name)
+        cmds = data["command"] if isinstance(data["command"][0], list) else [data["command"]]
+        commands += [" ".join(c) for c in cmds]
+        runs += data["runs"]
+    with_p_min = any("p_min" in r for r in runs)
     rows = [
         [
             f"{r['side']} × {r['side']}",
             f"{r['states']:,}",
+            *([_num(r.get("p_min"), "g")] if with_p_min else []),
             f"{r['steps']:,}",
             f"{r['seconds']:.1f}",
             f"{r['probability']:.4g} ({r['pmax']:.4g})",
@@ -97,27 +105,35 @@ def table1(name: str = "table1_model_based.json") -> str:
             _num(r.get("upper_bound"), ".4g"),
             r.get("stop_reason", "–"),
         ]
-        for r in data["runs"]
+        for r in runs
     ]
-    head = ["grid", "MDP states", "steps", "seconds", "exact P of its policy (Pmax)"]
-    head += ["certified P ≥", "certified Pmax ≤", "stop"]
-    return _md(head, rows, "lrrrrrrl") + "\n\n" + _made_by([" ".join(c) for c in commands])
+    head = ["grid", "MDP states", *(["p_min"] if with_p_min else []), "steps", "seconds"]
+    head += ["exact P of its policy (Pmax)", "certified P ≥", "certified Pmax ≤", "stop"]
+    align = "lr" + ("r" if with_p_min else "") + "rrrrrl"
+    return _md(head, rows, align) + "\n\n" + _made_by(commands)
 
 
 def table1_bounded() -> str:
-    """Table I learned by the ``bounded`` recipe."""
-    return table1("table1_bounded_v6.json")
+    """Table I learned by the ``bounded`` recipe: with its default p_min, and told the
+    map's least probability (0.05)."""
+    return table1("table1_bounded_v7.json", "table1_bounded_pmin05.json")
 
 
 #: The QVBS learning results in the docs' table, in its order: one file per run of
 #: ``benchmarks/qvbs_learn.py`` (each holds its command).
 QVBS_LEARN = (
     "qvbs_learn_consensus.json",
+    "qvbs_learn_consensus22_pmin.json",
     "qvbs_learn_consensus24.json",
+    "qvbs_learn_consensus44_60.json",
     "qvbs_learn_wlan1.json",
     "qvbs_learn_wlan2.json",
+    "qvbs_learn_wlan2_pmin.json",
     "qvbs_learn_csma1.json",
+    "qvbs_learn_csma1_pmin.json",
 )
+#: Both recipes' p_min where a run does not record it (runs before ``--p-min``).
+DEFAULT_P_MIN = 0.01
 
 
 def qvbs_learn(files: Sequence[str] = QVBS_LEARN) -> str:
@@ -133,6 +149,7 @@ def qvbs_learn(files: Sequence[str] = QVBS_LEARN) -> str:
             f"`{r['instance']}`",
             f"{r['states']:,}",
             f"`{r['recipe']}`",
+            f"{r.get('p_min') or DEFAULT_P_MIN:g}",
             f"{r['samples']:,}",
             f"{r['seconds']:.0f}",
             f"{r['probability']:.4g} ({r['pmax']:.4g})",
@@ -143,10 +160,10 @@ def qvbs_learn(files: Sequence[str] = QVBS_LEARN) -> str:
         ]
         for r in runs
     ]
-    head = ["instance", "MDP states", "recipe", "samples", "seconds"]
+    head = ["instance", "MDP states", "recipe", "p_min", "samples", "seconds"]
     head += ["exact P of its policy (Pmax)", "P / Pmax", "certified P ≥", "certified Pmax ≤"]
     head += ["stop"]
-    return _md(head, rows, "lrlrrrrrrl") + "\n\n" + _made_by(commands)
+    return _md(head, rows, "lrlrrrrrrrl") + "\n\n" + _made_by(commands)
 
 
 def toytext() -> str:

@@ -2,8 +2,15 @@
 second kind of episode towards the deficit."""
 
 import numpy as np
+import pytest
 
-from ltlrl.learning.bounded_kernel import Outcomes, deficit_route
+from ltlrl.learning.bounded_kernel import (
+    ROUTE_GAMMA,
+    Outcomes,
+    deficit_route,
+    local_route,
+    route_values,
+)
 
 
 def _tables(num_dists: int, outcomes: list[tuple[int, int, int, int]]) -> Outcomes:
@@ -92,3 +99,39 @@ def test_the_least_filled_target_first():
     tab = _tables(4, [(0, 0, 0, 5), (1, 0, 0, 1), (3, 0, 0, 6)])
     target = np.array([20, 20, 0, 0])
     assert deficit_route(choice_ptr, tab, target, np.array([False]), 5).tolist() == [1]
+
+
+def test_a_backup_at_the_fixed_point_changes_nothing():
+    choice_ptr, tab = _five_states()
+    dead = np.array([False, True])
+    target = np.zeros(16, dtype=np.int64)
+    target[5] = 20
+    V = np.zeros(5)
+    route = route_values(choice_ptr, tab, target, dead, 400, V)
+    assert route.tolist() == deficit_route(choice_ptr, tab, target, dead, 400).tolist()
+    assert V[3] == 0.0 and 0.0 < V[0] < V[1] < V[2] <= 1.0 + 1e-9  # 3 only loops
+    W = V.copy()
+    for s in range(5):
+        assert local_route(s, choice_ptr, tab, target, dead, W) == route[s]
+    assert np.allclose(W, V, rtol=0, atol=1e-12)
+
+
+def test_where_a_target_filled_since_the_walker_turns_and_the_values_fall():
+    # 0 -a0-> 1 surely, 0 -a1-> 2 half of the time (else back to 0); 1 and 2 loop; both
+    # of 1's choices and 2's a0 open
+    choice_ptr = np.arange(0, 7, 2)
+    tab = _tables(
+        10, [(0, 1, 0, 10), (1, 2, 0, 5), (1, 0, 0, 5), (2, 1, 0, 5), (3, 1, 0, 5), (4, 2, 0, 5)]
+    )
+    target = np.zeros(10, dtype=np.int64)
+    target[[2, 3, 4]] = [6, 8, 20]
+    dead = np.array([False])
+    V = np.zeros(3)
+    route = route_values(choice_ptr, tab, target, dead, 50, V)
+    assert route[0] == 0  # to 1, surely
+    target[[2, 3]] = 5  # 1's targets filled since: 0 still counts on them
+    assert local_route(1, choice_ptr, tab, target, dead, V) == -1  # loops: no target
+    assert V[1] == 0.0  # (not γ × its old value: a loop keeps nothing)
+    assert local_route(0, choice_ptr, tab, target, dead, V) == 1  # towards 2 now
+    # taken until it leaves (half of the time): γ V[2] / (2 - γ)
+    assert V[0] == pytest.approx(ROUTE_GAMMA * V[2] / (2 - ROUTE_GAMMA))

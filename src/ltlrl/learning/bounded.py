@@ -27,9 +27,10 @@ others go for the plan's *deficit*, the MDP choices it takes where it reaches wh
 support is not certified yet: they raise the plan's lower bound, which waits for
 exactly those choices (the certificate's floor). Their route is the fewest expected
 steps to an open deficit choice over the observed outcomes' frequencies, avoiding labels
-the automaton blocks on (:func:`.bounded_kernel.deficit_route`); the kernel recomputes
-it each time a tenth more of the deficit is filled, and returns for new bounds once all
-of it is. The simulator draws the successor:
+the automaton blocks on (:func:`.bounded_kernel.route_values`), backed up at each state
+the walker stands at (:func:`.bounded_kernel.local_route`, so that it turns where a
+target filled since); the kernel recomputes it each time a tenth more of the deficit is
+filled, and returns for new bounds once all of it is. The simulator draws the successor:
 the learner cannot pick it, so where the bounds differ is reached by the choices and by
 ending episodes where they do not.
 
@@ -101,7 +102,7 @@ from ltlrl.learning.bounded_kernel import (
     RET_RECHECK,
     Outcomes,
     bounded_episodes,
-    deficit_route,
+    route_values,
 )
 from ltlrl.learning.confidence import clopper_pearson
 from ltlrl.learning.rng import seed_state
@@ -174,7 +175,7 @@ CHECK_COLUMNS = ("steps", "episodes", "estimate", "lower_bound", "upper_bound")
 #: targets explore breadth first, which long optimistic walks do not.
 UP_SHARE_MAX = 3
 
-#: Gauss–Seidel sweeps of a route computation (:func:`.bounded_kernel.deficit_route`).
+#: Gauss–Seidel sweeps of a route computation (:func:`.bounded_kernel.route_values`).
 ROUTE_SWEEPS = 20
 
 #: Simulator steps of one kernel call at most (it returns at the next episode's start
@@ -190,6 +191,7 @@ def _deficit_tables(spec: LearnerSpec, D: int) -> dict[str, np.ndarray]:
         "target": np.zeros(D, dtype=np.int64),
         "wait": np.zeros(D, dtype=np.int64),  # 1: the plan's lower bound waits for it
         "route": np.full(spec.num_states, -1, dtype=np.int32),
+        "route_v": np.zeros(spec.num_states),  # its values (backed up where the walk goes)
         # open, reroute at, open of ``wait``, the step of the last route
         "pending": np.array([0, 0, 0, -(1 << 40)], dtype=np.int64),
     }
@@ -511,6 +513,7 @@ class BoundedLearner:
             x["gap"],
             x["act_low"],
             x["route"],
+            x["route_v"],
             x["target"],
             x["wait"],
             x["pending"],
@@ -572,8 +575,8 @@ class BoundedLearner:
         wait[C] = False  # (the initial label's draws are counted by the kernel itself)
         x["target"][:] = target
         x["wait"][:] = wait
-        x["route"][:] = deficit_route(
-            spec.choice_ptr, self._outcomes(), x["target"], self.dead, ROUTE_SWEEPS
+        x["route"][:] = route_values(
+            spec.choice_ptr, self._outcomes(), x["target"], self.dead, ROUTE_SWEEPS, x["route_v"]
         )
         open_ = int(np.count_nonzero(target)) - int(target[C] > 0)
         x["pending"][:] = open_, open_ * 9 // 10, int(wait.sum()), self.state.steps

@@ -8,13 +8,18 @@ frontier). Of every ten episodes the first ``up_share`` take row entry ``act_up[
 bounds are within ``stop_gap`` (``gap``). The others go for the *deficit*: the choices c
 with fewer draws N[c] than their ``target[c]`` (the plan's uncertified choices want the
 draws that certify a support; ``pending[0]`` counts the open ones): at MDP state s they
-take ``route[s]`` (:func:`deficit_route`: the discounted probability of reaching an open deficit
-choice over the observed outcomes, avoiding the label classes ``dead`` the automaton blocks on;
-recomputed here each time a tenth more of the deficit is filled, ``pending[1]``, and
-when a route leads to a target filled already, at most once per max(1000, C /
-REROUTE_SHARE) steps, the least sampled choice there in between); where no route leads
-or nothing is pending, they follow the plan ``act_low[k]`` and stop by ``gap``. An
-episode of the first kind also ends where it comes back to a key it stood at: an end
+take the action of one backup at s (:func:`local_route`) on the values ``route_v`` of the
+last route computation (:func:`route_values`: the discounted probability of reaching an
+open deficit choice over the observed outcomes, avoiding the label classes ``dead`` the
+automaton blocks on), which sets ``route_v[s]``: where a target filled since, the values
+that counted on it fall where the walker goes (learning real-time search; measured on
+Table I's 40 × 40 map: 7.2 M samples against 8.4 M taking the least sampled choice at
+a filled target). The routes are computed anew each time a tenth more of the deficit
+is filled (``pending[1]``), and where the route ``route[s]`` leads to a target filled
+already, at most once per max(1000, C / REROUTE_SHARE, slots · sweeps /
+ROUTE_WORK_PER_STEP) steps (so that they take at most about half the time); where no
+route leads or nothing is pending, they follow the plan ``act_low[k]`` and stop by
+``gap``. An episode of the first kind also ends where it comes back to a key it stood at: an end
 component of the upper bound's choices (a waiting action's self-loop tied for the best
 upper bound, say) would hold it there until τ, and the choices are only recomputed at
 the next bound computation (on a 100 × 100 grid 30 % of the episodes sampled one such
@@ -69,10 +74,15 @@ from ltlrl.learning.simulator import sample_reset, sample_step
 #: the deficit was filled to recompute the bounds.
 RET_DONE, RET_BUDGET, RET_GROW, RET_RECHECK = range(4)
 
-#: Discount per step of :func:`deficit_route`'s reach probability.
+#: Discount per step of :func:`route_values`'s reach probability.
 ROUTE_GAMMA = 0.99
 #: Routes are recomputed on a stale target at most once per max(1000, C / this) steps.
 REROUTE_SHARE = 10
+#: ... and at most once per (outcome slots × sweeps) / this steps: a route's sweeps cost
+#: about 16–30 ns per slot and a step about 1.3 µs (measured on consensus.4-4, where a
+#: route took 40–75 ms and, once per C / 10 steps, most of the kernel's time), so routes
+#: take at most about half of it.
+ROUTE_WORK_PER_STEP = 64
 
 
 class Outcomes(NamedTuple):
@@ -144,6 +154,15 @@ def _spent_loop(c: int, s: int, C: int, n_cert: int, t: Outcomes) -> bool:
     return bool(t.N[c] >= n_cert and t.N[C + 1 + s] >= n_cert)
 
 
+@njit(cache=True, inline="always")
+def _route_paid(
+    progress: np.ndarray, pending: np.ndarray, n_slots: np.ndarray, sweeps: int
+) -> bool:
+    """Whether the steps since the last route paid for a new one: routes take at most
+    about half the kernel's time (:data:`ROUTE_WORK_PER_STEP`)."""
+    return bool(progress[1] - pending[3] >= n_slots[0] * sweeps // ROUTE_WORK_PER_STEP)
+
+
 @njit(cache=True)
 def bounded_episodes(
     sim: tuple[np.ndarray, ...],
@@ -160,6 +179,7 @@ def bounded_episodes(
     gap: np.ndarray,
     act_low: np.ndarray,
     route: np.ndarray,
+    route_v: np.ndarray,
     target: np.ndarray,
     wait: np.ndarray,
     pending: np.ndarray,
@@ -216,18 +236,20 @@ def bounded_episodes(
         while t < tau:
             k = (s * LC + lc) * QT + qt
             nA = choice_ptr[s + 1] - choice_ptr[s]
-            r = -1 if up or pending[0] <= 0 else route[s]
-            stale = r >= 0 and 0 < target[choice_ptr[s] + r] <= N[choice_ptr[s] + r]
-            if stale and progress[1] - pending[3] >= reroute_gap:
-                # the target this route led to is filled: new routes (at most once per
-                # reroute_gap steps; in between, the least sampled choice here)
-                route[:] = deficit_route(choice_ptr, tab, target, dead, sweeps)
+            going = not up and pending[0] > 0  # for the deficit
+            g = route[s] if going else -1  # the last route computation's choice here
+            if (  # the target it leads to is filled: new routes (module docstring)
+                g >= 0
+                and 0 < target[choice_ptr[s] + g] <= N[choice_ptr[s] + g]
+                and progress[1] - pending[3] >= reroute_gap
+                and _route_paid(progress, pending, n_slots, sweeps)
+            ):
+                route[:] = route_values(choice_ptr, tab, target, dead, sweeps, route_v)
                 pending[3] = progress[1]
-                r = route[s]
-                stale = r >= 0 and 0 < target[choice_ptr[s] + r] <= N[choice_ptr[s] + r]
-            if stale:
-                u = -1
-            elif r >= 0:
+            r = -1
+            if going:  # the route from here as the values stand now (module docstring)
+                r = local_route(s, choice_ptr, tab, target, dead, route_v)
+            if r >= 0:
                 u = r
             else:  # (only after a draw: a reset has none)
                 u = act[k]
@@ -275,9 +297,9 @@ def bounded_episodes(
                     pending[2] -= wait[d]
                     if pending[0] == 0 or (wait[d] and pending[2] == 0):
                         ret = RET_RECHECK  # the deficit (or what the lower bound waits
-                    elif pending[0] <= pending[1]:  # for) is filled: new bounds; a tenth
-                        route[:] = deficit_route(choice_ptr, tab, target, dead, sweeps)
-                        pending[3] = progress[1]  # more filled: new routes
+                    elif pending[0] <= pending[1]:  # for) is filled: new bounds;
+                        route[:] = route_values(choice_ptr, tab, target, dead, sweeps, route_v)
+                        pending[3] = progress[1]  # a tenth more filled: new routes
                         pending[1] = pending[0] * 9 // 10
             if ret == RET_RECHECK:
                 break
@@ -299,6 +321,89 @@ def deficit_route(
     dead: np.ndarray,
     sweeps: int,
 ) -> np.ndarray:
+    """:func:`route_values` without the values."""
+    return route_values(choice_ptr, tab, target, dead, sweeps, np.zeros(len(choice_ptr) - 1))
+
+
+@njit(cache=True, inline="always")
+def _open_value(n: int, want: int) -> float:
+    """A route's value at an open target with ``n`` of its ``want`` draws: 1, and the
+    least filled first."""
+    return float(1.0 + 1e-9 * (1.0 - n / want))
+
+
+@njit(cache=True, inline="always")
+def _alive(y: int, C: int, t: Outcomes, dead: np.ndarray) -> float:
+    """The share of state y's labels seen that the automaton does not block on."""
+    n = t.N[C + 1 + y]
+    if n == 0:
+        return 1.0
+    bad = 0
+    i = t.head[C + 1 + y]
+    while i >= 0:
+        if dead[t.o_l[i]]:
+            bad += t.o_n[i]
+        i = t.o_next[i]
+    return float(1.0 - bad / n)
+
+
+@njit(cache=True)
+def local_route(
+    s: int,
+    choice_ptr: np.ndarray,
+    tab: Outcomes,
+    target: np.ndarray,
+    dead: np.ndarray,
+    V: np.ndarray,
+) -> int:
+    """One backup of :func:`route_values` at state s on the values ``V`` (``V[s]`` set):
+    the action it takes there now, -1 where nothing leads. Between route computations
+    the values of the states whose route led to a target filled since are too high; the
+    walker backs up each state it stands at, so that they fall where it goes (learning
+    real-time search, as the model-based learner's explorer backs up its choices), and
+    takes a state's new targets as soon as it stands there. Each choice is valued as if
+    taken at s until it leaves: a loop back to s keeps no stale value (one backup would
+    only shrink it by γ, and a walker at a filled target waited there, drawing a
+    self-loop, until it fell: measured on a suite grid, 10 M samples and a policy of
+    probability 0, against 181 k and 1)."""
+    C = choice_ptr[len(choice_ptr) - 1]
+    N, head, o_next, o_s, o_n = tab.N, tab.head, tab.o_next, tab.o_s, tab.o_n
+    best = 0.0
+    arg = -1
+    for c in range(choice_ptr[s], choice_ptr[s + 1]):
+        if N[c] < target[c]:
+            v = _open_value(N[c], target[c])
+        elif N[c] == 0:
+            continue
+        else:
+            acc = 0.0
+            back = 0.0  # the share of c's draws that came back to s (and may go on)
+            i = head[c]
+            while i >= 0:
+                y = o_s[i]
+                if N[C + 1 + y] < target[C + 1 + y]:  # entering y draws its label
+                    acc += o_n[i]
+                elif y == s:
+                    back += o_n[i] * _alive(y, C, tab, dead)
+                else:
+                    acc += o_n[i] * _alive(y, C, tab, dead) * V[y]
+                i = o_next[i]
+            v = ROUTE_GAMMA * acc / (N[c] - ROUTE_GAMMA * back)  # v = γ (acc + back v) / N
+        if v > best:
+            best, arg = v, c - choice_ptr[s]
+    V[s] = best
+    return arg
+
+
+@njit(cache=True)
+def route_values(
+    choice_ptr: np.ndarray,
+    tab: Outcomes,
+    target: np.ndarray,
+    dead: np.ndarray,
+    sweeps: int,
+    V: np.ndarray,
+) -> np.ndarray:
     """Per MDP state the action most likely to reach an open deficit soon: a choice c
     with N[c] < ``target[c]``, or a state whose label distribution (index C + 1 + y) is
     short of its target (entering it draws one): the discounted probability
@@ -307,21 +412,14 @@ def deficit_route(
     whatever its state: the episode ends); -1 where no observed path leads to one.
     Gauss–Seidel sweeps in breadth-first order back from the deficit, from 0 (below the
     fixed point: a detour that makes no progress decays, so the choices are proper), at
-    most ``sweeps``."""
+    most ``sweeps``; the values in ``V`` (per state, overwritten)."""
     S = len(choice_ptr) - 1
     C = choice_ptr[S]
-    N, head, o_next, o_s, o_l, o_n = tab.N, tab.head, tab.o_next, tab.o_s, tab.o_l, tab.o_n
+    N, head, o_next, o_s, o_n = tab.N, tab.head, tab.o_next, tab.o_s, tab.o_n
     lab_open = N[C + 1 :] < target[C + 1 :]  # entering the state draws its label
-    alive = np.ones(S)  # the share of its labels seen that the automaton does not block on
+    alive = np.empty(S)  # the share of its labels seen that the automaton does not block on
     for y in range(S):
-        if N[C + 1 + y] > 0:
-            bad = 0
-            i = head[C + 1 + y]
-            while i >= 0:
-                if dead[o_l[i]]:
-                    bad += o_n[i]
-                i = o_next[i]
-            alive[y] = 1.0 - bad / N[C + 1 + y]
+        alive[y] = _alive(y, C, tab, dead)
     owner = np.empty(C, dtype=np.int64)
     for z in range(S):
         owner[choice_ptr[z] : choice_ptr[z + 1]] = z
@@ -365,7 +463,7 @@ def deficit_route(
                 seen[z] = True
                 order[qn] = z
                 qn += 1
-    V = np.zeros(S)
+    V[:] = 0.0
     route = np.full(S, -1, dtype=np.int32)
     for _ in range(sweeps):
         change = 0.0
@@ -375,7 +473,7 @@ def deficit_route(
             arg = -1
             for c in range(choice_ptr[z], choice_ptr[z + 1]):
                 if N[c] < target[c]:
-                    v = 1.0 + 1e-9 * (1.0 - N[c] / target[c])  # the least filled first
+                    v = _open_value(N[c], target[c])
                 elif N[c] == 0:
                     continue
                 else:
