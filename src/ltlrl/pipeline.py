@@ -85,7 +85,7 @@ def learn(
     recipe: a settings object (:class:`~ltlrl.learning.settings.QLearning`,
         :class:`~ltlrl.learning.settings.ModelBased`), a recipe's name
         (:data:`~ltlrl.learning.settings.RECIPES`), or None for the default recipe
-        (:data:`~ltlrl.learning.settings.DEFAULT_RECIPE`, ``"model-based"``);
+        (:data:`~ltlrl.learning.settings.DEFAULT_RECIPE`, ``"bounded"``);
         ``overrides`` (field names, e.g. ``episodes=5000, r_f=0.99``) change fields of
         it. ``episodes`` is the budget of this call: on resume, ``episodes=N`` runs N
         further episodes, and without it the run finishes its own recorded budget.
