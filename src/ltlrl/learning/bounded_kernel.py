@@ -19,13 +19,14 @@ is filled (``pending[1]``), and where the route ``route[s]`` leads to a target f
 already, at most once per max(1000, C / REROUTE_SHARE, slots · sweeps /
 ROUTE_WORK_PER_STEP) steps (so that they take at most about half the time); where no
 route leads or nothing is pending, they follow the plan ``act_low[k]`` and stop by
-``gap``. An episode of the first kind also ends where it comes back to a key it stood at: an end
-component of the upper bound's choices (a waiting action's self-loop tied for the best
-upper bound, say) would hold it there until τ, and the choices are only recomputed at
-the next bound computation (on a 100 × 100 grid 30 % of the episodes sampled one such
-choice 75,000 times). The plan's walks keep going: on a recurrent task they are what
-narrows the intervals of its end component (measured on Mungojerrie's rps3: ended at a
-revisit, they ran into the episode cap with the gap at 0.05). Where no entry was left
+``gap``. An episode of the first kind also ends where it comes back to a key it stood
+at: an end component of the upper bound's choices (a waiting action's self-loop tied
+for the best upper bound, say) would hold it there until τ, and the choices are only
+recomputed at the next bound computation (on a 100 × 100 grid 30 % of the episodes
+sampled one such choice 75,000 times). The plan's walks keep going: on a recurrent
+task they are what narrows the intervals of its end component (measured on
+Mungojerrie's rps3: ended at a revisit, they ran into the episode cap with the gap at
+0.05). Where no entry was left
 (a key not explored yet) the least sampled MDP choice of s is taken. A state entered for
 the first time with a label the automaton does not block on has its choices wanted
 ``explore_start`` draws at once, as a bound computation would want them (exploration
