@@ -192,3 +192,30 @@ def test_policy_mdp_choices_are_the_choices_taken_where_the_policy_goes(name):
                 int(y) for y in product.trans_next[product.trans_ptr[c] : product.trans_ptr[c + 1]]
             ]
         assert policy_mdp_choices(product, policy).tolist() == sorted(want)
+
+
+def test_chain_reach_is_exactly_one_where_no_zero_state_comes_first():
+    """A slow chain (each state stays with 0.999, else moves on) ends at the good state:
+    every state reaches it almost surely, and gets exactly 1.0 (a sparse solve gives
+    about 1 - 1e-9 there), also when good is not absorbing; a branch into a dead end
+    gets its exact share."""
+    from scipy.sparse import csr_matrix
+
+    from ltlrl.analysis.policy import _chain_reach
+
+    n = 60
+    rows, cols, probs = [], [], []
+    for i in range(n):
+        rows += [i, i]
+        cols += [i, i + 1]
+        probs += [0.999, 0.001]
+    rows += [n, n + 1, n + 2, n + 2, n + 2]  # good n goes on to n + 1 (a dead end)
+    cols += [n + 1, n + 1, n + 2, 0, n + 1]
+    probs += [1.0, 1.0, 0.5, 0.25, 0.25]  # n + 2: back to 0 with 1/4, dead with 1/4
+    M = csr_matrix((probs, (rows, cols)), shape=(n + 3, n + 3))
+    good = np.zeros(n + 3, dtype=bool)
+    good[n] = True
+    val = _chain_reach(M, good)
+    assert (val[: n + 1] == 1.0).all()
+    assert val[n + 1] == 0.0
+    assert val[n + 2] == pytest.approx(0.5, abs=1e-12)

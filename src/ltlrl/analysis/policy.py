@@ -125,34 +125,45 @@ def policy_state_probabilities(
     return out
 
 
-def _chain_reach(M: csr_matrix, good: np.ndarray) -> np.ndarray:
-    """Probability to reach a ``good`` state from every state of the chain ``M``: zero
-    where no good state is reachable (backward search), one sparse solve for the rest."""
-    from scipy.sparse import csr_matrix, identity
+def _reaching(rev: csr_matrix, sources: np.ndarray) -> np.ndarray:
+    """The states of a chain with a path to one of ``sources`` (bool), from its reverse
+    ``rev`` (a backward search from a root joined to every source)."""
+    from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import breadth_first_order
-    from scipy.sparse.linalg import spsolve
 
-    m = M.shape[0]
-    rev = M.T.tocsr()
-    root = m
-    gi = np.nonzero(good)[0]
+    m = rev.shape[0]
+    si = np.nonzero(sources)[0]
     rg = csr_matrix(
         (
-            np.concatenate([rev.data, np.ones(len(gi))]),
-            np.concatenate([rev.indices, gi]),
-            np.append(rev.indptr, rev.indptr[-1] + len(gi)),
+            np.concatenate([rev.data, np.ones(len(si))]),
+            np.concatenate([rev.indices, si]),
+            np.append(rev.indptr, rev.indptr[-1] + len(si)),
         ),
         shape=(m + 1, m + 1),
     )
-    order = breadth_first_order(rg, root, directed=True, return_predecessors=False)
-    can = np.zeros(m, dtype=bool)
-    can[order[order < m]] = True
-    val = np.where(good, 1.0, 0.0)
-    trans = np.nonzero(can & ~good)[0]
+    order = breadth_first_order(rg, m, directed=True, return_predecessors=False)
+    out = np.zeros(m, dtype=bool)
+    out[order[order < m]] = True
+    return out
+
+
+def _chain_reach(M: csr_matrix, good: np.ndarray) -> np.ndarray:
+    """Probability to reach a ``good`` state from every state of the chain ``M``: zero
+    where no good state is reachable, one where no such zero state is before a good one
+    (both by backward search, so exact), one sparse solve for the rest (a solve alone
+    left 4e-9 below one where the answer is one: a suite policy scored 0.9999999958)."""
+    from scipy.sparse import diags, identity
+    from scipy.sparse.linalg import spsolve
+
+    rev = (diags((~good).astype(np.float64)) @ M).T.tocsr()  # (paths end at good states)
+    can = _reaching(rev, good)
+    certain = good | (can & ~_reaching(rev, ~can))
+    val = np.where(certain, 1.0, 0.0)
+    trans = np.nonzero(can & ~certain)[0]
     if len(trans):
         rows = M[trans]
         A = identity(len(trans), format="csc") - rows[:, trans].tocsc()
-        b = np.asarray(rows[:, gi].sum(axis=1)).ravel()
+        b = np.asarray(rows[:, np.nonzero(certain)[0]].sum(axis=1)).ravel()
         val[trans] = np.clip(np.atleast_1d(spsolve(A, b)), 0.0, 1.0)
     return val
 
