@@ -91,3 +91,77 @@ def test_a_p_min_contradiction_makes_the_checks_cold():
     assert r.certificate["contradictions"] > 0
     assert calls[-1][0].warm_upper is None and calls[-1][0].warm_lower is None
     assert any(m.warm_upper is not None for m, _ in calls)
+
+
+def _two_routes_model(b_certified: bool) -> tuple[IntervalModel, int]:
+    """s0's choice A reaches g through s1 (half the time, else back to s0), certified;
+    its choice B reaches g at once, certified or not; g's loop is not certified (so that
+    every plan's certified lower bound is 0 and none is preferred for it): both of s0's
+    choices have value 1 under G F a. Returns the hand-made interval model and s0's
+    learner key."""
+    from tests.learning.models import plmdp
+
+    model = plmdp(
+        ["s0", "s1", "g"],
+        ["A", "B"],
+        [
+            ("s0", "A", "s1", 0.5),
+            ("s0", "A", "s0", 0.5),
+            ("s0", "B", "g", 1.0),
+            ("s1", "A", "g", 1.0),
+            ("g", "A", "g", 1.0),
+        ],
+        {"g": [(("a",), 1.0)]},
+        ("a",),
+        "s0",
+        initial_label=0,
+    )
+    r = ltlrl.learn(model, "G F a", "bounded", verify=False, seed=0, steps=10)
+    spec = r.spec
+    proj, class_mask = task_classes(spec)
+    none, a = (int(proj[spec.embedded.label_index(bits)]) for bits in (0, 1))
+    s0, s1, g = 0, 1, 2
+    # per distribution (c0 = s0 A, c1 = s0 B, c2 = s1 A, c3 = g A, then the initial
+    # label): (successor, label class, estimate, interval)
+    outs = [
+        [(s0, none, 0.5, 0.43, 0.57), (s1, none, 0.5, 0.43, 0.57)],
+        [(g, a, 1.0, 1.0 if b_certified else 0.98, 1.0)],
+        [(g, a, 1.0, 1.0, 1.0)],
+        [(g, a, 1.0, 0.98, 1.0)],
+        [(s0, none, 1.0, 1.0, 1.0)],
+    ]
+    flat = [x for o in outs for x in o]
+
+    def col(i: int, t: type) -> np.ndarray:
+        return np.array([x[i] for x in flat], dtype=t)
+
+    m = IntervalModel(
+        spec=spec,
+        num_classes=len(class_mask),
+        class_mask=class_mask,
+        initial_class=none,
+        d_ptr=np.cumsum([0] + [len(o) for o in outs]).astype(np.int64),
+        out_s=col(0, np.int64),
+        out_l=col(1, np.int64),
+        out_p=col(2, float),
+        out_lo=col(3, float),
+        out_hi=col(4, float),
+        known=np.ones(5, dtype=bool),
+        certified=np.array([True, b_certified, True, False, True]),
+        count=np.array([400, 300, 400, 300, 400], dtype=np.int64),
+    )
+    QT = spec.num_q * spec.num_frontiers
+    return m, (s0 * len(class_mask) + none) * QT + spec.initial_qt
+
+
+@pytest.mark.parametrize("b_certified", [False, True])
+def test_the_plan_keeps_to_certified_choices_among_equally_optimal_routes(b_certified):
+    """Both of s0's choices have value 1 in the estimate; B's route is the likelier.
+    Uncertified, B loses to the certified A: the plan keeps to what is certified, and
+    its deficit (what its certificate waits for) is g's loop alone. Certified, B wins on
+    likelihood."""
+    m, key0 = _two_routes_model(b_certified)
+    b = interval_bounds(m)
+    assert b.estimate == pytest.approx(1.0) and b.lower == 0.0
+    assert b.rows[key0] == (1 if b_certified else 0)
+    assert b.deficit[:4].tolist() == [False, False, False, True]

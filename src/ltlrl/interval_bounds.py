@@ -74,6 +74,14 @@ from ltlrl.product import EPMDP, build_product
 #: not need (the plan's own bounds come from the intervals, not from these).
 PLAN_SWEEPS = 20_000
 
+#: The plan's value-1 paths weigh an uncertified choice's transition by its lower bound
+#: times this (a certified one's by its lower bound): among equally optimal routes the
+#: plan keeps to certified choices. With the lower bounds alone it switched, check after
+#: check, to tied uncertified ones whose lower bounds had come to look likelier (on
+#: Table I's 40 x 40 map 30 checks of the 33 found such switches, and the certificate
+#: waited for each).
+UNCERTIFIED_WEIGHT = 1e-3
+
 #: Choices within this of the best under the lower bound of Pmax count as tied (the
 #: robust candidate's).
 ROBUST_TIE = 1e-9
@@ -422,8 +430,10 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     _vi(node_ptr, cs, ptr, tnode, lo, hi, val, free, True, MAX_SWEEPS, TOL)
     upper_state = val[node[:n]]
     # -- the plan: the point estimate's optimum ---------------------------------------
-    # (its value-1 paths measured by the lower bounds: well-sampled choices first)
-    res = max_probability_product(product, fast=False, max_sweeps=PLAN_SWEEPS, path_weights=t_lo)
+    # (its value-1 paths measured by the lower bounds, a certified choice's far above an
+    # uncertified one's: the plan keeps to what is certified where it can)
+    weights = np.where(cert_c[tc], t_lo, t_lo * UNCERTIFIED_WEIGHT)
+    res = max_probability_product(product, fast=False, max_sweeps=PLAN_SWEEPS, path_weights=weights)
     policy = np.asarray(res.strategy, dtype=np.int64)
     count = np.full(nc + 1, np.iinfo(np.int64).max // 2, dtype=np.int64)  # jumps: last
     count[:nc][c_mdp] = m.count[dist[c_mdp]]
