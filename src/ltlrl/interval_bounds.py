@@ -26,9 +26,11 @@ probabilities), and on that product, with the intervals per transition:
 * **Lower bound on Pmax per state** (what the learner's episodes stop on): interval
   value iteration from 0, targets the accepting end components, WIN worth 0.
 * **The plan and its lower bound.** The plan is the exact optimal strategy of the point
-  estimate (:func:`ltlrl.analysis.max_probability_product`, made from every sample), or
-  the lower bound's own choices where they certify more (near-ties settled by the
-  bounds); its lower bound is the certificate's (:mod:`ltlrl.certificate`, step 5:
+  estimate (:func:`ltlrl.analysis.max_probability_product`, made from every sample;
+  among its equally optimal routes of value 1, those through certified choices, so
+  that it does not move to choices its certificate would wait for), or the lower
+  bound's own choices where they certify more (near-ties settled by the bounds); its
+  lower bound is the certificate's (:mod:`ltlrl.certificate`, step 5:
   uncertified choices absorbing and rejecting, bottom components exact, interval
   iteration from 0).
 * **The deficit**: the MDP choices the plan takes at the states it reaches whose support
@@ -484,6 +486,7 @@ def interval_bounds(m: IntervalModel) -> Bounds:
     own[robust] = True
     moving = backward_reachable(product, target[:n], own)
     _, robust = attractor(product, target[:n] | moving, tied[:nc], robust)
+    plan = policy
     if not np.array_equal(robust, policy):
         lower2, _ = policy_lower_bound(product, robust, unknown, t_lo, t_hi, init_lo, init_hi)
         if lower2 > lower:
@@ -498,7 +501,13 @@ def interval_bounds(m: IntervalModel) -> Bounds:
         )
         lower = 0.0 if not init_ok else lower
     visited, _ = induced_chain(product, policy)
-    deficit = _deficit(policy, visited, unknown & (np.asarray(res.values)[owner[:nc]] > 0), dist, C)
+    worth = unknown & (np.asarray(res.values)[owner[:nc]] > 0)
+    deficit = _deficit(policy, visited, worth, dist, C)
+    if policy is not plan:  # (and the plan's: the robust candidate is only the better
+        # certified now; measured on a suite grid, a robust policy certified at 0.01
+        # whose choices were all certified left nothing to sample, while the plan's
+        # uncertified choices would have certified it at 1)
+        deficit |= _deficit(plan, induced_chain(product, plan)[0], worth, dist, C)
     deficit[C] = not init_ok  # the initial label: a draw per episode
     explore = np.zeros(C + 1, dtype=bool)
     if upper > res.pmax + 1e-9:  # the upper bound is above the estimate: what it rests on

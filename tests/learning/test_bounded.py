@@ -321,6 +321,88 @@ def test_the_robust_candidate_makes_progress_on_a_suite_grid():
     assert r.steps < 1_000_000
 
 
+def test_walkers_get_new_routes_when_none_leads_from_where_they_stand():
+    """The suite task ``grid/until-persist/1``, seed 0. A version that put a tenth
+    filled's new routes off until they were paid for, and asked for none later, left
+    the walkers at x0 with no route: each took one step, and the run spent its 10 M
+    samples on 9.6 M one-step episodes (policy 0.65, lower bound 0). Routes put off are
+    computed once paid for, and a walker with no route from where it stands asks for
+    new ones (at most once per ``reroute_gap``, and when paid for): certified at about
+    300,000 samples."""
+    from ltlrl.models.grid import grid_from_dict
+
+    doc = {
+        "name": "until-persist-1",
+        "rows": 12,
+        "cols": 11,
+        "start": [9, 9],
+        "slip": 0.167,
+        "obstacles": [
+            [4, 3],
+            [8, 2],
+            [7, 2],
+            [9, 3],
+            [2, 0],
+            [1, 9],
+            [0, 9],
+            [3, 1],
+            [8, 9],
+            [11, 5],
+            [5, 6],
+        ],  # fmt: skip
+        "label": [
+            {"cell": [0, 6], "props": {"a": 1.0}},
+            {"cell": [1, 2], "props": {"a": 1.0}},
+            {"cell": [6, 9], "props": {"u": 0.706}},
+            {"cell": [1, 2], "props": {"u": 0.02}},
+        ],
+        "horizon": 230,
+        "task": "(!u U a) & F G !u",
+    }
+    r, pmax, p = _run(grid_from_dict(doc), None, 0, step_budget=3_000_000)
+    c = r.certificate
+    assert pmax == pytest.approx(1.0) and p >= 0.99
+    assert c["stop"] == "certified gap" and c["lower_bound"] >= 0.99
+    assert r.steps < 1_000_000 and r.episodes < 100_000
+
+
+def test_the_plans_uncertified_choices_are_sampled_while_a_robust_policy_is_returned():
+    """The suite task ``grid/gf-or/1``, seed 0: the robust candidate (certified at
+    0.01, every choice it reaches certified) was returned over the plan (its lower bound
+    0, four reached choices uncertified), and the deficit, the returned policy's alone,
+    was empty: nothing was sampled that could raise either bound, and the run spent its
+    10 M samples on 9.8 M one-step walks. The plan's uncertified choices are wanted
+    too: certified [1, 1] after about 155,000 samples."""
+    from ltlrl.models.grid import grid_from_dict
+
+    doc = {
+        "name": "gf-or-1",
+        "rows": 7,
+        "cols": 9,
+        "start": [4, 3],
+        "slip": 0.112,
+        "obstacles": [[4, 6]],
+        "label": [
+            {"cell": [4, 2], "props": {"a": 1.0}},
+            {"cell": [2, 4], "props": {"a": 0.988}},
+            {"cell": [5, 2], "props": {"a": 0.515}},
+            {"cell": [2, 8], "props": {"b": 0.662}},
+            {"cell": [3, 5], "props": {"u": 0.076}},
+            {"cell": [4, 8], "props": {"u": 0.033}},
+            {"cell": [2, 6], "props": {"u": 0.103}},
+            {"cell": [1, 2], "props": {"u": 0.067}},
+            {"cell": [5, 7], "props": {"u": 0.149}},
+        ],
+        "horizon": 160,
+        "task": "(G F a | G F b) & G !u",
+    }
+    r, pmax, p = _run(grid_from_dict(doc), None, 0, step_budget=3_000_000)
+    c = r.certificate
+    assert pmax == pytest.approx(1.0) and p >= 0.99
+    assert c["stop"] == "certified gap" and c["lower_bound"] >= 0.99
+    assert r.steps < 1_000_000
+
+
 def _lists(x: dict) -> dict[int, list[tuple[int, ...]]]:
     """Every distribution's outcome list, walked from its head."""
     out = {}

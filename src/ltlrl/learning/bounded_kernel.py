@@ -14,13 +14,14 @@ open deficit choice over the observed outcomes, avoiding the label classes ``dea
 automaton blocks on), which sets ``route_v[s]``: where a target filled since, the values
 that counted on it fall where the walker goes (learning real-time search; measured on
 Table I's 40 × 40 map: 7.2 M samples against 8.4 M taking the least sampled choice at
-a filled target). The routes are computed anew each time a tenth more of the deficit
-is filled (``pending[1]``), and where the route ``route[s]`` leads to a target filled
-already, at most once per max(1000, C / REROUTE_SHARE, slots · sweeps /
-ROUTE_WORK_PER_STEP) steps (so that they take at most about half the time); where no
-route leads or nothing is pending, they follow the plan ``act_low[k]`` and stop by
-``gap``. An episode of the first kind also ends where it comes back to a key it stood
-at: an end component of the upper bound's choices (a waiting action's self-loop tied
+a filled target). The routes are computed anew, at the walker's next step, once a
+tenth more of the deficit is filled (``pending[1]``), where the route ``route[s]``
+leads to a target filled already, or where no route leads from s; at most once per
+slots · sweeps / ROUTE_WORK_PER_STEP steps (so that they take at most about a tenth of
+the time), and the last two at most once per max(1000, C / REROUTE_SHARE) steps. Where
+no route leads or nothing is pending, the walkers follow the plan ``act_low[k]`` and
+stop by ``gap``. An episode of the first kind also ends where it comes back to a key it
+stood at: an end component of the upper bound's choices (a waiting action's self-loop tied
 for the best upper bound, say) would hold it there until τ, and the choices are only
 recomputed at the next bound computation (on a 100 × 100 grid 30 % of the episodes
 sampled one such choice 75,000 times). The plan's walks keep going: on a recurrent
@@ -79,11 +80,15 @@ RET_DONE, RET_BUDGET, RET_GROW, RET_RECHECK = range(4)
 ROUTE_GAMMA = 0.99
 #: Routes are recomputed on a stale target at most once per max(1000, C / this) steps.
 REROUTE_SHARE = 10
-#: ... and at most once per (outcome slots × sweeps) / this steps: a route's sweeps cost
-#: about 16–30 ns per slot and a step about 1.3 µs (measured on consensus.4-4, where a
-#: route took 40–75 ms and, once per C / 10 steps, most of the kernel's time), so routes
-#: take at most about half of it.
-ROUTE_WORK_PER_STEP = 64
+#: Routes (on a stale target, or a tenth more filled) at most once per (outcome slots ×
+#: sweeps) / this steps: a route's sweeps cost about 16–30 ns per slot and a step about
+#: 1.3 µs, so routes take at most about a tenth of the kernel's time. (Measured: on
+#: consensus.4-4 a route took 40–75 ms and, once per C / 10 steps, most of the kernel's
+#: time; on Table I's 100 × 100 map told p_min = 0.05, with routes at up to half the
+#: time and after every tenth filled, the kernel took 1.8 µs a step and the run 10.9 M
+#: samples, at a tenth 0.6 µs and 9.8 M: between routes the walker's own backups
+#: (:func:`local_route`) steer as well.)
+ROUTE_WORK_PER_STEP = 8
 
 
 class Outcomes(NamedTuple):
@@ -160,7 +165,7 @@ def _route_paid(
     progress: np.ndarray, pending: np.ndarray, n_slots: np.ndarray, sweeps: int
 ) -> bool:
     """Whether the steps since the last route paid for a new one: routes take at most
-    about half the kernel's time (:data:`ROUTE_WORK_PER_STEP`)."""
+    about a tenth of the kernel's time (:data:`ROUTE_WORK_PER_STEP`)."""
     return bool(progress[1] - pending[3] >= n_slots[0] * sweeps // ROUTE_WORK_PER_STEP)
 
 
@@ -239,14 +244,20 @@ def bounded_episodes(
             nA = choice_ptr[s + 1] - choice_ptr[s]
             going = not up and pending[0] > 0  # for the deficit
             g = route[s] if going else -1  # the last route computation's choice here
-            if (  # the target it leads to is filled: new routes (module docstring)
-                g >= 0
-                and 0 < target[choice_ptr[s] + g] <= N[choice_ptr[s] + g]
-                and progress[1] - pending[3] >= reroute_gap
+            if (
+                going
+                and (  # a tenth more filled, or the target the route leads to is
+                    pending[0] <= pending[1]  # filled, or none leads from here: new
+                    or (  # routes (module docstring)
+                        (g < 0 or 0 < target[choice_ptr[s] + g] <= N[choice_ptr[s] + g])
+                        and progress[1] - pending[3] >= reroute_gap
+                    )
+                )
                 and _route_paid(progress, pending, n_slots, sweeps)
             ):
                 route[:] = route_values(choice_ptr, tab, target, dead, sweeps, route_v)
                 pending[3] = progress[1]
+                pending[1] = pending[0] * 9 // 10
             r = -1
             if going:  # the route from here as the values stand now (module docstring)
                 r = local_route(s, choice_ptr, tab, target, dead, route_v)
@@ -298,10 +309,7 @@ def bounded_episodes(
                     pending[2] -= wait[d]
                     if pending[0] == 0 or (wait[d] and pending[2] == 0):
                         ret = RET_RECHECK  # the deficit (or what the lower bound waits
-                    elif pending[0] <= pending[1]:  # for) is filled: new bounds;
-                        route[:] = route_values(choice_ptr, tab, target, dead, sweeps, route_v)
-                        pending[3] = progress[1]  # a tenth more filled: new routes
-                        pending[1] = pending[0] * 9 // 10
+                        # for) is filled: new bounds
             if ret == RET_RECHECK:
                 break
             if nq < 0:  # the automaton blocks: the sink
