@@ -14,15 +14,21 @@ open deficit choice over the observed outcomes, avoiding the label classes ``dea
 automaton blocks on), which sets ``route_v[s]``: where a target filled since, the values
 that counted on it fall where the walker goes (learning real-time search; measured on
 Table I's 40 × 40 map: 7.2 M samples against 8.4 M taking the least sampled choice at
-a filled target). The routes are computed anew, at the walker's next step, once a
-tenth more of the deficit is filled (``pending[1]``), where the route ``route[s]``
-leads to a target filled already, or where no route leads from s; at most once per
-slots · sweeps / ROUTE_WORK_PER_STEP steps (so that they take at most about a tenth of
-the time), and the last two at most once per max(1000, C / REROUTE_SHARE) steps. Where
-no route leads or nothing is pending, the walkers follow the plan ``act_low[k]`` and
-stop by ``gap``. An episode of the first kind also ends where it comes back to a key it
-stood at: an end component of the upper bound's choices (a waiting action's self-loop tied
-for the best upper bound, say) would hold it there until τ, and the choices are only
+a filled target). Every other such episode (of odd number) goes for the part of the
+deficit the plan's lower bound waits for alone (``wait``), on routes and values of its
+own: walks to the nearest open target starved it where many exploration targets lie
+nearer (csma K = 1 told p_min 0.5: 30 of the plan's choices short of n* among 30,000
+open exploration targets, the lower bound 0.18 at the 10 M budget; with these walks
+0.856, its policy's exact probability). The routes are computed anew, at the walker's
+next step, once a tenth more of the deficit is filled (``pending[1]``), where the
+route ``route[s]`` leads to a target filled already, or where no route leads from s; at
+most once per slots · sweeps / ROUTE_WORK_PER_STEP steps (so that they take at most
+about a tenth of the time), and the last two at most once per max(1000, C /
+REROUTE_SHARE) steps. Where no route leads or nothing is pending, the walkers follow
+the plan ``act_low[k]`` and stop by ``gap``. An episode of the first kind also ends
+where it comes back to a key it stood at: an end component of the upper bound's choices
+(a waiting action's self-loop tied for the best upper bound, say) would hold it there
+until τ, and the choices are only
 recomputed at the next bound computation (on a 100 × 100 grid 30 % of the episodes
 sampled one such choice 75,000 times). The plan's walks keep going: on a recurrent
 task they are what narrows the intervals of its end component (measured on
@@ -215,6 +221,13 @@ def bounded_episodes(
     # The episode that last stood at each key: one of the upper bound's kind ends where it
     # comes back to a key (in an end component of its choices it would walk until τ).
     visit = np.full(len(act_up), -1, dtype=np.int64)
+    # Every other deficit walk goes for what the plan's lower bound waits for alone, on
+    # routes of their own (many open exploration targets, nearer, starved them).
+    target_w = np.where(wait > 0, target, 0)
+    route_w = np.full(S, -1, dtype=np.int32)
+    route_vw = np.zeros(S)
+    if pending[2] > 0:
+        route_w[:] = route_values(choice_ptr, tab, target_w, dead, sweeps, route_vw)
     ret = RET_DONE
     while progress[0] < stop_episode:
         if progress[1] >= budget:
@@ -239,28 +252,32 @@ def bounded_episodes(
         t = 0
         ns = 0  # MDP steps of this episode
         act = act_up if up else act_low
+        waits = not up and pending[2] > 0 and progress[0] % 2 == 1
+        tg, rt, rv = (target_w, route_w, route_vw) if waits else (target, route, route_v)
         while t < tau:
             k = (s * LC + lc) * QT + qt
             nA = choice_ptr[s + 1] - choice_ptr[s]
-            going = not up and pending[0] > 0  # for the deficit
-            g = route[s] if going else -1  # the last route computation's choice here
+            going = not up and (pending[2] if waits else pending[0]) > 0  # for the deficit
+            g = rt[s] if going else -1  # the last route computation's choice here
             if (
                 going
                 and (  # a tenth more filled, or the target the route leads to is
                     pending[0] <= pending[1]  # filled, or none leads from here: new
                     or (  # routes (module docstring)
-                        (g < 0 or 0 < target[choice_ptr[s] + g] <= N[choice_ptr[s] + g])
+                        (g < 0 or 0 < tg[choice_ptr[s] + g] <= N[choice_ptr[s] + g])
                         and progress[1] - pending[3] >= reroute_gap
                     )
                 )
                 and _route_paid(progress, pending, n_slots, sweeps)
             ):
                 route[:] = route_values(choice_ptr, tab, target, dead, sweeps, route_v)
+                if pending[2] > 0:
+                    route_w[:] = route_values(choice_ptr, tab, target_w, dead, sweeps, route_vw)
                 pending[3] = progress[1]
                 pending[1] = pending[0] * 9 // 10
             r = -1
             if going:  # the route from here as the values stand now (module docstring)
-                r = local_route(s, choice_ptr, tab, target, dead, route_v)
+                r = local_route(s, choice_ptr, tab, tg, dead, rv)
             if r >= 0:
                 u = r
             else:  # (only after a draw: a reset has none)
