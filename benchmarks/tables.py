@@ -118,8 +118,12 @@ def table1(*names: str) -> str:
 
 def table1_bounded() -> str:
     """Table I learned by the ``bounded`` recipe: with its default p_min, and told the
-    map's least probability (0.05)."""
-    return table1("table1_bounded_v9.json", "table1_bounded_v9_pmin05.json")
+    map's least probability (0.05), also at 300 × 300."""
+    return table1(
+        "table1_bounded_v10.json",
+        "table1_bounded_v10_pmin05.json",
+        "table1_bounded_v10_300_pmin05.json",
+    )
 
 
 #: The QVBS learning results in the docs' table, in its order: one file per run of

@@ -282,6 +282,19 @@ def test_a_small_models_recheck_comes_soon_after_its_deficit_is_filled():
     assert r.steps < 5_000
 
 
+def _certifies_suite_grid(doc: dict):
+    """Learn a suite grid (seed 0, a 3 M budget): its policy reaches Pmax = 1, certified
+    in under 1 M samples; returns the result."""
+    from ltlrl.models.grid import grid_from_dict
+
+    r, pmax, p = _run(grid_from_dict(doc), None, 0, step_budget=3_000_000)
+    c = r.certificate
+    assert pmax == pytest.approx(1.0) and p >= 0.99
+    assert c["stop"] == "certified gap" and c["lower_bound"] >= 0.99
+    assert r.steps < 1_000_000
+    return r
+
+
 def test_the_robust_candidate_makes_progress_on_a_suite_grid():
     """The suite task where the default failed (``grid/sequence/3``, seed 0): the robust
     candidate (the choices best under the lower bound of Pmax) waited in a cell whose
@@ -289,7 +302,6 @@ def test_the_robust_candidate_makes_progress_on_a_suite_grid():
     returned over the plan of probability 1; every walk then ended after one step and
     the run spent its 10 M episodes. Ties are now settled by the attractor towards the
     targets: certified [1, 1] after about 370,000 samples."""
-    from ltlrl.models.grid import grid_from_dict
 
     doc = {
         "name": "sequence-3",
@@ -313,12 +325,7 @@ def test_the_robust_candidate_makes_progress_on_a_suite_grid():
         "horizon": 180,
         "task": "F(a & F(b & F c)) & G !u",
     }
-    model = grid_from_dict(doc)
-    r, pmax, p = _run(model, None, 0, step_budget=3_000_000)
-    c = r.certificate
-    assert pmax == pytest.approx(1.0) and p >= 0.99
-    assert c["stop"] == "certified gap" and c["lower_bound"] >= 0.99
-    assert r.steps < 1_000_000
+    _certifies_suite_grid(doc)
 
 
 def test_walkers_get_new_routes_when_none_leads_from_where_they_stand():
@@ -329,7 +336,6 @@ def test_walkers_get_new_routes_when_none_leads_from_where_they_stand():
     computed once paid for, and a walker with no route from where it stands asks for
     new ones (at most once per ``reroute_gap``, and when paid for): certified at about
     300,000 samples."""
-    from ltlrl.models.grid import grid_from_dict
 
     doc = {
         "name": "until-persist-1",
@@ -359,11 +365,7 @@ def test_walkers_get_new_routes_when_none_leads_from_where_they_stand():
         "horizon": 230,
         "task": "(!u U a) & F G !u",
     }
-    r, pmax, p = _run(grid_from_dict(doc), None, 0, step_budget=3_000_000)
-    c = r.certificate
-    assert pmax == pytest.approx(1.0) and p >= 0.99
-    assert c["stop"] == "certified gap" and c["lower_bound"] >= 0.99
-    assert r.steps < 1_000_000 and r.episodes < 100_000
+    assert _certifies_suite_grid(doc).episodes < 100_000
 
 
 def test_the_plans_uncertified_choices_are_sampled_while_a_robust_policy_is_returned():
@@ -373,8 +375,6 @@ def test_the_plans_uncertified_choices_are_sampled_while_a_robust_policy_is_retu
     was empty: nothing was sampled that could raise either bound, and the run spent its
     10 M samples on 9.8 M one-step walks. The plan's uncertified choices are wanted
     too: certified [1, 1] after about 155,000 samples."""
-    from ltlrl.models.grid import grid_from_dict
-
     doc = {
         "name": "gf-or-1",
         "rows": 7,
@@ -396,11 +396,7 @@ def test_the_plans_uncertified_choices_are_sampled_while_a_robust_policy_is_retu
         "horizon": 160,
         "task": "(G F a | G F b) & G !u",
     }
-    r, pmax, p = _run(grid_from_dict(doc), None, 0, step_budget=3_000_000)
-    c = r.certificate
-    assert pmax == pytest.approx(1.0) and p >= 0.99
-    assert c["stop"] == "certified gap" and c["lower_bound"] >= 0.99
-    assert r.steps < 1_000_000
+    _certifies_suite_grid(doc)
 
 
 def _lists(x: dict) -> dict[int, list[tuple[int, ...]]]:

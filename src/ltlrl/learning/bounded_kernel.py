@@ -92,7 +92,7 @@ REROUTE_SHARE = 10
 #: consensus.4-4 a route took 40–75 ms and, once per C / 10 steps, most of the kernel's
 #: time; on Table I's 100 × 100 map told p_min = 0.05, with routes at up to half the
 #: time and after every tenth filled, the kernel took 1.8 µs a step and the run 10.9 M
-#: samples, at a tenth 0.6 µs and 9.8 M: between routes the walker's own backups
+#: samples, at a tenth 1.2 µs and 10.0 M: between routes the walker's own backups
 #: (:func:`local_route`) steer as well.)
 ROUTE_WORK_PER_STEP = 8
 
