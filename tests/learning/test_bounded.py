@@ -210,6 +210,23 @@ def test_results_do_not_depend_on_the_chunk_size():
     _same_state(small.state, full.state)
 
 
+def test_results_do_not_depend_on_the_chunk_size_while_the_lower_bound_waits():
+    """The walks for what the plan's lower bound waits for keep their routes in the
+    learner's state (computed with the others), so a run's kernel calls, however they
+    fall, sample as one. A version that computed those routes at every call's start
+    made the run depend on the chunk size (a wall-time choice), and spent 0.2 s a call
+    on Table I's 300 x 300 map."""
+    from ltlrl.models.grid import grid_from_dict
+
+    model = grid_from_dict(GF_OR_1)
+    kw = {"verify": False, "seed": 0, "episodes": 800}
+    full = ltlrl.learn(model, None, "bounded", **kw)
+    small = ltlrl.learn(model, None, "bounded", chunk=13, **kw)
+    assert full.state.extra["route_w"].max() >= 0  # (the lower bound waited, with routes)
+    assert np.array_equal(small.policy, full.policy)
+    _same_state(small.state, full.state)
+
+
 def test_an_episode_ends_where_the_upper_bounds_choices_loop():
     """At a key where a waiting action's self-loop ties for the best upper bound (and is
     the least sampled at the check), an episode of the upper bound's kind comes back to
@@ -368,6 +385,30 @@ def test_walkers_get_new_routes_when_none_leads_from_where_they_stand():
     assert _certifies_suite_grid(doc).episodes < 100_000
 
 
+#: The suite task ``grid/gf-or/1``.
+GF_OR_1 = {
+    "name": "gf-or-1",
+    "rows": 7,
+    "cols": 9,
+    "start": [4, 3],
+    "slip": 0.112,
+    "obstacles": [[4, 6]],
+    "label": [
+        {"cell": [4, 2], "props": {"a": 1.0}},
+        {"cell": [2, 4], "props": {"a": 0.988}},
+        {"cell": [5, 2], "props": {"a": 0.515}},
+        {"cell": [2, 8], "props": {"b": 0.662}},
+        {"cell": [3, 5], "props": {"u": 0.076}},
+        {"cell": [4, 8], "props": {"u": 0.033}},
+        {"cell": [2, 6], "props": {"u": 0.103}},
+        {"cell": [1, 2], "props": {"u": 0.067}},
+        {"cell": [5, 7], "props": {"u": 0.149}},
+    ],
+    "horizon": 160,
+    "task": "(G F a | G F b) & G !u",
+}
+
+
 def test_the_plans_uncertified_choices_are_sampled_while_a_robust_policy_is_returned():
     """The suite task ``grid/gf-or/1``, seed 0: the robust candidate (certified at
     0.01, every choice it reaches certified) was returned over the plan (its lower bound
@@ -375,28 +416,7 @@ def test_the_plans_uncertified_choices_are_sampled_while_a_robust_policy_is_retu
     was empty: nothing was sampled that could raise either bound, and the run spent its
     10 M samples on 9.8 M one-step walks. The plan's uncertified choices are wanted
     too: certified [1, 1] after about 155,000 samples."""
-    doc = {
-        "name": "gf-or-1",
-        "rows": 7,
-        "cols": 9,
-        "start": [4, 3],
-        "slip": 0.112,
-        "obstacles": [[4, 6]],
-        "label": [
-            {"cell": [4, 2], "props": {"a": 1.0}},
-            {"cell": [2, 4], "props": {"a": 0.988}},
-            {"cell": [5, 2], "props": {"a": 0.515}},
-            {"cell": [2, 8], "props": {"b": 0.662}},
-            {"cell": [3, 5], "props": {"u": 0.076}},
-            {"cell": [4, 8], "props": {"u": 0.033}},
-            {"cell": [2, 6], "props": {"u": 0.103}},
-            {"cell": [1, 2], "props": {"u": 0.067}},
-            {"cell": [5, 7], "props": {"u": 0.149}},
-        ],
-        "horizon": 160,
-        "task": "(G F a | G F b) & G !u",
-    }
-    _certifies_suite_grid(doc)
+    _certifies_suite_grid(GF_OR_1)
 
 
 def _lists(x: dict) -> dict[int, list[tuple[int, ...]]]:

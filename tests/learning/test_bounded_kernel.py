@@ -6,6 +6,7 @@ import pytest
 
 from ltlrl.learning.bounded_kernel import (
     ROUTE_GAMMA,
+    ROUTE_RISK,
     Outcomes,
     deficit_route,
     local_route,
@@ -135,3 +136,27 @@ def test_where_a_target_filled_since_the_walker_turns_and_the_values_fall():
     assert local_route(0, choice_ptr, tab, target, dead, V) == 1  # towards 2 now
     # taken until it leaves (half of the time): γ V[2] / (2 - γ)
     assert V[0] == pytest.approx(ROUTE_GAMMA * V[2] / (2 - ROUTE_GAMMA))
+
+
+def test_a_walker_goes_round_a_label_that_ends_its_walk_one_time_in_five():
+    """From state 0, a0 reaches the open target through state 1, whose label the
+    automaton blocks on one time in five; a1 through a safe corridor 30 steps longer.
+    A walk that ends there starts again at x0, so the way round is taken. With the risk
+    weighed as the discount alone (a 20 % risk worth 22 steps) walks on Table I's
+    300 x 300 map ended in a blocked label after 190 steps on average, 138,000 of
+    140,000 of them, and the map's far corner was not explored in 217 M samples."""
+    corridor = list(range(2, 32))  # states 2-31, then the target's state 32
+    S = 33
+    choice_ptr = np.concatenate([[0], np.arange(2, S + 2)])  # state 0: two choices
+    C = int(choice_ptr[-1])
+    slots = [(0, 1, 0, 10), (1, 2, 0, 10), (2, 32, 0, 10)]
+    slots += [(s + 1, s + 1, 0, 10) for s in corridor]  # s -> s + 1 (31 -> 32)
+    slots += [(C + 1 + 1, 1, 0, 8), (C + 1 + 1, 1, 1, 2)]  # state 1: blocked 2 in 10
+    slots += [(C + 1 + y, y, 0, 10) for y in [0, *corridor, 32]]
+    tab = _tables(C + 1 + S, slots)
+    target = np.zeros(C + 1 + S, dtype=np.int64)
+    target[C - 1] = 20  # state 32's choice: never drawn
+    route = deficit_route(choice_ptr, tab, target, np.array([False, True]), 50)
+    assert route[0] == 1 and route[1] == 0 and (route[corridor] == 0).all()
+    assert ROUTE_GAMMA**31 > 0.8**ROUTE_RISK * ROUTE_GAMMA**2  # (the way round is better)
+    assert ROUTE_GAMMA**31 < 0.8 * ROUTE_GAMMA**2  # (and would not be at the power 1)

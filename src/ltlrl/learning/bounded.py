@@ -206,6 +206,8 @@ def _deficit_tables(spec: LearnerSpec, D: int) -> dict[str, np.ndarray]:
         "wait": np.zeros(D, dtype=np.int64),  # 1: the plan's lower bound waits for it
         "route": np.full(spec.num_states, -1, dtype=np.int32),
         "route_v": np.zeros(spec.num_states),  # its values (backed up where the walk goes)
+        "route_w": np.full(spec.num_states, -1, dtype=np.int32),  # the same for ``wait``
+        "route_vw": np.zeros(spec.num_states),
         # open, reroute at, open of ``wait``, the step of the last route
         "pending": np.array([0, 0, 0, -(1 << 40)], dtype=np.int64),
     }
@@ -564,6 +566,8 @@ class BoundedLearner:
             x["act_low"],
             x["route"],
             x["route_v"],
+            x["route_w"],
+            x["route_vw"],
             x["target"],
             x["wait"],
             x["pending"],
@@ -631,9 +635,17 @@ class BoundedLearner:
         wait[C] = False  # (the initial label's draws are counted by the kernel itself)
         x["target"][:] = target
         x["wait"][:] = wait
+        tab = self._outcomes()
         x["route"][:] = route_values(
-            spec.choice_ptr, self._outcomes(), x["target"], self.dead, ROUTE_SWEEPS, x["route_v"]
+            spec.choice_ptr, tab, target, self.dead, ROUTE_SWEEPS, x["route_v"]
         )
+        x["route_w"][:] = -1
+        x["route_vw"][:] = 0.0
+        if wait.any():
+            only = np.where(wait, target, 0)
+            x["route_w"][:] = route_values(
+                spec.choice_ptr, tab, only, self.dead, ROUTE_SWEEPS, x["route_vw"]
+            )
         open_ = int(np.count_nonzero(target)) - int(target[C] > 0)
         x["pending"][:] = open_, open_ * 9 // 10, int(wait.sum()), self.state.steps
 

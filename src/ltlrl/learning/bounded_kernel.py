@@ -11,12 +11,15 @@ draws that certify a support; ``pending[0]`` counts the open ones): at MDP state
 take the action of one backup at s (:func:`local_route`) on the values ``route_v`` of the
 last route computation (:func:`route_values`: the discounted probability of reaching an
 open deficit choice over the observed outcomes, avoiding the label classes ``dead`` the
-automaton blocks on), which sets ``route_v[s]``: where a target filled since, the values
-that counted on it fall where the walker goes (learning real-time search; measured on
-Table I's 40 × 40 map: 7.2 M samples against 8.4 M taking the least sampled choice at
-a filled target). Every other such episode (of odd number) goes for the part of the
-deficit the plan's lower bound waits for alone (``wait``), on routes and values of its
-own: walks to the nearest open target starved it where many exploration targets lie
+automaton blocks on, their risk weighed at the power :data:`ROUTE_RISK`), which sets
+``route_v[s]``: where a target filled since, the values that counted on it fall where
+the walker goes (learning real-time search; measured on Table I's 40 × 40 map: 7.2 M
+samples against 8.4 M taking the least sampled choice at a filled target). Every other
+such episode (of odd number) goes for the part of the deficit the plan's lower bound
+waits for alone (``wait``), on routes and values of its own (``route_w``,
+``route_vw``: kept in the learner's state and computed with the others, so that a run
+samples alike however its kernel calls fall): walks to the nearest open target
+starved it where many exploration targets lie
 nearer (csma K = 1 told p_min 0.5: 30 of the plan's choices short of n* among 30,000
 open exploration targets, the lower bound 0.18 at the 10 M budget; with these walks
 0.856, its policy's exact probability). The routes are computed anew, at the walker's
@@ -84,6 +87,17 @@ RET_DONE, RET_BUDGET, RET_GROW, RET_RECHECK = range(4)
 
 #: Discount per step of :func:`route_values`'s reach probability.
 ROUTE_GAMMA = 0.99
+#: A route values the share of a state's labels seen that the automaton does not block
+#: on (a walk that enters one ends; the next starts at x0 again) at this power: a risk q
+#: is worth -ROUTE_RISK ln(1 - q) / (1 - γ) steps of a detour, 223 for q = 0.2. (Measured
+#: at power 1, 22 steps: on Table I's 300 x 300 map 138,000 of 140,000 deficit walks took
+#: the short way through the obstacles' cells and ended after 190 steps, the far corner
+#: was never explored, and the run ended at its 217 M budget with a policy of
+#: probability 0. A discount of 0.999 instead priced the risk alike but made distance
+#: count for little: walks on Mungojerrie's anothergrid wandered into labels the
+#: automaton blocks on only in some of its states, and were not certified in 10 M
+#: samples, against 137 k.)
+ROUTE_RISK = 10
 #: Routes are recomputed on a stale target at most once per max(1000, C / this) steps.
 REROUTE_SHARE = 10
 #: Routes (on a stale target, or a tenth more filled) at most once per (outcome slots ×
@@ -192,6 +206,8 @@ def bounded_episodes(
     act_low: np.ndarray,
     route: np.ndarray,
     route_v: np.ndarray,
+    route_w: np.ndarray,
+    route_vw: np.ndarray,
     target: np.ndarray,
     wait: np.ndarray,
     pending: np.ndarray,
@@ -224,10 +240,6 @@ def bounded_episodes(
     # Every other deficit walk goes for what the plan's lower bound waits for alone, on
     # routes of their own (many open exploration targets, nearer, starved them).
     target_w = np.where(wait > 0, target, 0)
-    route_w = np.full(S, -1, dtype=np.int32)
-    route_vw = np.zeros(S)
-    if pending[2] > 0:
-        route_w[:] = route_values(choice_ptr, tab, target_w, dead, sweeps, route_vw)
     ret = RET_DONE
     while progress[0] < stop_episode:
         if progress[1] >= budget:
@@ -360,7 +372,8 @@ def _open_value(n: int, want: int) -> float:
 
 @njit(cache=True, inline="always")
 def _alive(y: int, C: int, t: Outcomes, dead: np.ndarray) -> float:
-    """The share of state y's labels seen that the automaton does not block on."""
+    """The share of state y's labels seen that the automaton does not block on, at the
+    power :data:`ROUTE_RISK`."""
     n = t.N[C + 1 + y]
     if n == 0:
         return 1.0
@@ -370,7 +383,7 @@ def _alive(y: int, C: int, t: Outcomes, dead: np.ndarray) -> float:
         if dead[t.o_l[i]]:
             bad += t.o_n[i]
         i = t.o_next[i]
-    return float(1.0 - bad / n)
+    return float((1.0 - bad / n) ** ROUTE_RISK)
 
 
 @njit(cache=True)
